@@ -1,0 +1,15 @@
+//! # meshless
+//!
+//! Compatible meshless discretisation of PDEs on point clouds, following the framework of nodal
+//! operators (volume `V_i`, boundary `Γ_ij`, gradient `A_ij`, reconstruction `φ_i`) and their
+//! compatibility, the discrete Stokes formula `Σ_i A_ij = Σ_i Γ_ij`.
+//!
+//! Conventions (exactly the thesis's): `V_i ∇_i f = Σ_j A_ij f_j`; dual gradient
+//! `A*_ij = −A_ji + Γ_ji`; the smoothing length `h` is the support radius of the kernel.
+
+pub mod error;
+
+pub use error::{Error, Result};
+
+/// A point of `R^D`.
+pub type Point<const D: usize> = nalgebra::SVector<f64, D>;
