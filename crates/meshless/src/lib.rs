@@ -6,8 +6,20 @@
 //!
 //! Conventions (exactly the thesis's): `V_i ∇_i f = Σ_j A_ij f_j`; dual gradient
 //! `A*_ij = −A_ji + Γ_ji`; the smoothing length `h` is the support radius of the kernel.
+//!
+//! The pipeline: [`geometry::Domain`] → [`cloud::PointCloud`] →
+//! [`neighbors::neighbor_graph`] → volumes and boundary ([`ops::volumes`], [`ops::boundary`]) →
+//! a gradient construction ([`ops::sph`], [`ops::mls`]) → [`ops::Operators`] →
+//! [`ops::diagnostics`].
 
+pub mod cloud;
 pub mod error;
+pub mod geometry;
+pub mod io;
+pub mod kernel;
+pub mod neighbors;
+pub mod ops;
+pub mod sparse;
 
 pub use error::{Error, Result};
 

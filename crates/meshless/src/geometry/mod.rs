@@ -1,0 +1,397 @@
+//! Domains `Ω ⊂ R^D`: axis-aligned boxes, balls and (in 2-D) polygons with holes.
+//!
+//! A [`Domain`] answers the questions the point-cloud constructions ask: membership, measure
+//! `|Ω|`, boundary measure `|∂Ω|`, the outward normal at a boundary point, and an evenly spaced
+//! sampling of `∂Ω` (a "boundary row", thesis §4.3.1) with outward normals and surface weights.
+
+mod polygon;
+
+pub use polygon::Polygon;
+
+use crate::{Error, Point, Result};
+use std::f64::consts::PI;
+
+/// A domain of `R^D`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Domain<const D: usize> {
+    /// The axis-aligned box `[lower, upper]`.
+    Box { lower: Point<D>, upper: Point<D> },
+    /// The open ball of centre `centre` and radius `radius`.
+    Ball { centre: Point<D>, radius: f64 },
+    /// A polygon with holes; only constructed for `D = 2` (see [`Domain::polygon`]).
+    Polygon(Polygon),
+}
+
+/// Evenly spaced points on `∂Ω` with outward unit normals and surface weights.
+///
+/// The weights sum to `|∂Ω|` (exactly for boxes and polygons, to the quadrature error for curved
+/// boundaries), so `Γ_i = weight_i n_i` is the diagonal boundary-row operator of thesis eq. 4.32.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundarySample<const D: usize> {
+    pub points: Vec<Point<D>>,
+    pub normals: Vec<Point<D>>,
+    pub weights: Vec<f64>,
+}
+
+impl<const D: usize> Domain<D> {
+    /// The unit box `[0,1]^D`.
+    pub fn unit_box() -> Self {
+        Domain::Box {
+            lower: Point::zeros(),
+            upper: Point::repeat(1.0),
+        }
+    }
+
+    /// The box `[lower, upper]`.
+    ///
+    /// # Errors
+    /// [`Error::Unsupported`] unless `lower < upper` component-wise and all numbers are finite.
+    pub fn new_box(lower: Point<D>, upper: Point<D>) -> Result<Self> {
+        let ok =
+            (0..D).all(|a| lower[a].is_finite() && upper[a].is_finite() && lower[a] < upper[a]);
+        if !ok {
+            return Err(Error::Unsupported(format!(
+                "a box needs finite corners with lower < upper in every coordinate, got {:?} and {:?}",
+                lower.as_slice(),
+                upper.as_slice()
+            )));
+        }
+        Ok(Domain::Box { lower, upper })
+    }
+
+    /// The ball of centre `centre` and radius `radius`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidLength`] if `radius` is not positive and finite.
+    pub fn new_ball(centre: Point<D>, radius: f64) -> Result<Self> {
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(Error::InvalidLength {
+                name: "radius",
+                value: radius,
+            });
+        }
+        Ok(Domain::Ball { centre, radius })
+    }
+
+    /// Whether `x` lies in the closed domain.
+    pub fn contains(&self, x: &Point<D>) -> bool {
+        match self {
+            Domain::Box { lower, upper } => (0..D).all(|a| lower[a] <= x[a] && x[a] <= upper[a]),
+            Domain::Ball { centre, radius } => (x - centre).norm() <= *radius,
+            Domain::Polygon(polygon) => polygon.contains([x[0], x[1]]),
+        }
+    }
+
+    /// Whether `x` lies strictly inside, at distance more than `margin` from `∂Ω`.
+    pub fn contains_with_margin(&self, x: &Point<D>, margin: f64) -> bool {
+        match self {
+            Domain::Box { lower, upper } => {
+                (0..D).all(|a| lower[a] + margin < x[a] && x[a] < upper[a] - margin)
+            }
+            Domain::Ball { centre, radius } => (x - centre).norm() < radius - margin,
+            Domain::Polygon(polygon) => {
+                let p = [x[0], x[1]];
+                polygon.contains(p) && polygon.distance_to_boundary(p) > margin
+            }
+        }
+    }
+
+    /// The measure `|Ω|`.
+    pub fn measure(&self) -> f64 {
+        match self {
+            Domain::Box { lower, upper } => (upper - lower).product(),
+            Domain::Ball { radius, .. } => unit_ball_volume(D) * radius.powi(D as i32),
+            Domain::Polygon(polygon) => polygon.area(),
+        }
+    }
+
+    /// The boundary measure `|∂Ω|` (perimeter in 2-D, surface area in 3-D).
+    pub fn boundary_measure(&self) -> f64 {
+        match self {
+            Domain::Box { lower, upper } => {
+                let sides = upper - lower;
+                (0..D).map(|a| 2.0 * sides.product() / sides[a]).sum()
+            }
+            Domain::Ball { radius, .. } => unit_sphere_area(D) * radius.powi(D as i32 - 1),
+            Domain::Polygon(polygon) => polygon.perimeter(),
+        }
+    }
+
+    /// The axis-aligned bounding box `(lower, upper)`.
+    pub fn bounding_box(&self) -> (Point<D>, Point<D>) {
+        match self {
+            Domain::Box { lower, upper } => (*lower, *upper),
+            Domain::Ball { centre, radius } => (
+                centre - Point::repeat(*radius),
+                centre + Point::repeat(*radius),
+            ),
+            Domain::Polygon(polygon) => {
+                let (lo, hi) = polygon.bounding_box();
+                (Point::from_fn(|a, _| lo[a]), Point::from_fn(|a, _| hi[a]))
+            }
+        }
+    }
+
+    /// The outward unit normal at the boundary point nearest to `x`.
+    ///
+    /// For a box the normal of the nearest face is returned (at an edge or corner, the face
+    /// found first); for a polygon, the normal of the nearest edge.
+    pub fn outward_normal(&self, x: &Point<D>) -> Point<D> {
+        match self {
+            Domain::Box { lower, upper } => {
+                let mut best = (f64::INFINITY, 0, 1.0);
+                for a in 0..D {
+                    for (distance, sign) in [
+                        ((x[a] - lower[a]).abs(), -1.0),
+                        ((upper[a] - x[a]).abs(), 1.0),
+                    ] {
+                        if distance < best.0 {
+                            best = (distance, a, sign);
+                        }
+                    }
+                }
+                let mut normal = Point::zeros();
+                normal[best.1] = best.2;
+                normal
+            }
+            Domain::Ball { centre, .. } => {
+                let offset = x - centre;
+                let norm = offset.norm();
+                if norm > 0.0 {
+                    offset / norm
+                } else {
+                    let mut normal = Point::zeros();
+                    normal[0] = 1.0;
+                    normal
+                }
+            }
+            Domain::Polygon(polygon) => {
+                let n = polygon.outward_normal([x[0], x[1]]);
+                Point::from_fn(|a, _| n[a])
+            }
+        }
+    }
+
+    /// About `n` evenly spaced boundary points with outward normals and surface weights.
+    ///
+    /// Boxes and polygons are sampled at the midpoints of equal sub-segments (sub-squares in
+    /// 3-D) of each face, so the weights integrate affine functions exactly; a circle is
+    /// sampled at equal angles; a sphere by a Fibonacci lattice with equal weights.
+    ///
+    /// # Errors
+    /// [`Error::Unsupported`] if `n` is zero, or for balls in more than three dimensions.
+    pub fn sample_boundary(&self, n: usize) -> Result<BoundarySample<D>> {
+        if n == 0 {
+            return Err(Error::Unsupported(
+                "a boundary row needs at least one node".into(),
+            ));
+        }
+        match self {
+            Domain::Box { lower, upper } => Ok(sample_box_boundary(lower, upper, n)),
+            Domain::Ball { centre, radius } => sample_sphere(centre, *radius, n),
+            Domain::Polygon(polygon) => {
+                let (points, normals, weights) = polygon.sample_boundary(n);
+                let lift = |p: [f64; 2]| Point::from_fn(|a, _| p[a]);
+                Ok(BoundarySample {
+                    points: points.into_iter().map(lift).collect(),
+                    normals: normals.into_iter().map(lift).collect(),
+                    weights,
+                })
+            }
+        }
+    }
+}
+
+impl Domain<2> {
+    /// A polygon with holes: the outer loop and the holes as vertex lists (any orientation).
+    ///
+    /// # Errors
+    /// [`Error::Unsupported`] for loops with fewer than three vertices, non-finite vertices or
+    /// zero area.
+    pub fn polygon(outer: Vec<[f64; 2]>, holes: Vec<Vec<[f64; 2]>>) -> Result<Self> {
+        Ok(Domain::Polygon(Polygon::new(outer, holes)?))
+    }
+}
+
+/// Volume of the unit ball of `R^d`: `π^{d/2} / Γ(d/2 + 1)`.
+pub fn unit_ball_volume(d: usize) -> f64 {
+    unit_sphere_area(d) / d as f64
+}
+
+/// Area of the unit sphere `S^{d−1} ⊂ R^d`: `2 π^{d/2} / Γ(d/2)` (thesis eq. 2.46).
+pub fn unit_sphere_area(d: usize) -> f64 {
+    // Γ(d/2) by the recurrences Γ(1) = 1, Γ(1/2) = √π, Γ(x+1) = x Γ(x).
+    let mut gamma = if d % 2 == 0 { 1.0 } else { PI.sqrt() };
+    let mut x = if d % 2 == 0 { 1.0 } else { 0.5 };
+    while x < d as f64 / 2.0 {
+        gamma *= x;
+        x += 1.0;
+    }
+    2.0 * PI.powf(d as f64 / 2.0) / gamma
+}
+
+fn sample_box_boundary<const D: usize>(
+    lower: &Point<D>,
+    upper: &Point<D>,
+    n: usize,
+) -> BoundarySample<D> {
+    let sides = upper - lower;
+    let total: f64 = (0..D).map(|a| 2.0 * sides.product() / sides[a]).sum();
+    // Spacing s such that the faces hold about n cells of size s^{D-1}.
+    let spacing = if D == 1 {
+        1.0
+    } else {
+        (total / n as f64).powf(1.0 / (D as f64 - 1.0))
+    };
+    let mut sample = BoundarySample {
+        points: vec![],
+        normals: vec![],
+        weights: vec![],
+    };
+    for axis in 0..D {
+        let tangential: Vec<usize> = (0..D).filter(|&b| b != axis).collect();
+        let counts: Vec<usize> = tangential
+            .iter()
+            .map(|&b| ((sides[b] / spacing).round() as usize).max(1))
+            .collect();
+        let cell: f64 = tangential
+            .iter()
+            .zip(&counts)
+            .map(|(&b, &m)| sides[b] / m as f64)
+            .product();
+        for (side, sign) in [(lower[axis], -1.0), (upper[axis], 1.0)] {
+            let mut normal = Point::zeros();
+            normal[axis] = sign;
+            let mut index = vec![0usize; tangential.len()];
+            loop {
+                let mut p = Point::zeros();
+                p[axis] = side;
+                for (k, &b) in tangential.iter().enumerate() {
+                    p[b] = lower[b] + (index[k] as f64 + 0.5) * sides[b] / counts[k] as f64;
+                }
+                sample.points.push(p);
+                sample.normals.push(normal);
+                sample.weights.push(cell);
+                // Odometer over the tangential indices.
+                let mut k = 0;
+                while k < index.len() {
+                    index[k] += 1;
+                    if index[k] < counts[k] {
+                        break;
+                    }
+                    index[k] = 0;
+                    k += 1;
+                }
+                if k == index.len() {
+                    break;
+                }
+            }
+        }
+    }
+    sample
+}
+
+fn sample_sphere<const D: usize>(
+    centre: &Point<D>,
+    radius: f64,
+    n: usize,
+) -> Result<BoundarySample<D>> {
+    let directions: Vec<Point<D>> = match D {
+        2 => (0..n)
+            .map(|k| {
+                let t = 2.0 * PI * (k as f64 + 0.5) / n as f64;
+                Point::from_fn(|a, _| if a == 0 { t.cos() } else { t.sin() })
+            })
+            .collect(),
+        3 => {
+            let golden = PI * (3.0 - 5f64.sqrt());
+            (0..n)
+                .map(|k| {
+                    let z = 1.0 - 2.0 * (k as f64 + 0.5) / n as f64;
+                    let r = (1.0 - z * z).sqrt();
+                    let t = golden * k as f64;
+                    let v = [r * t.cos(), r * t.sin(), z];
+                    Point::from_fn(|a, _| v[a])
+                })
+                .collect()
+        }
+        _ => {
+            return Err(Error::Unsupported(format!(
+                "boundary sampling of a ball is implemented in 2-D and 3-D, not {D}-D"
+            )))
+        }
+    };
+    let weight = unit_sphere_area(D) * radius.powi(D as i32 - 1) / n as f64;
+    Ok(BoundarySample {
+        points: directions.iter().map(|d| centre + d * radius).collect(),
+        weights: vec![weight; n],
+        normals: directions,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sphere_constants_match_closed_forms() {
+        assert!((unit_sphere_area(2) - 2.0 * PI).abs() < 1e-14);
+        assert!((unit_sphere_area(3) - 4.0 * PI).abs() < 1e-14);
+        assert!((unit_ball_volume(3) - 4.0 / 3.0 * PI).abs() < 1e-14);
+        assert!((unit_ball_volume(4) - PI * PI / 2.0).abs() < 1e-13);
+    }
+
+    #[test]
+    fn box_boundary_sample_integrates_affine_fluxes_exactly() {
+        // ∮ n = 0 and ∮ n ⊗ x = |Ω| I (Prop. 2.3) hold to round-off for midpoint sampling.
+        let domain = Domain::<3>::new_box(
+            Point::<3>::new(0.0, 0.0, 0.0),
+            Point::<3>::new(2.0, 1.0, 0.5),
+        )
+        .unwrap();
+        let sample = domain.sample_boundary(600).unwrap();
+        let total: f64 = sample.weights.iter().sum();
+        assert!((total - domain.boundary_measure()).abs() < 1e-12);
+        let mut flux = Point::<3>::zeros();
+        let mut moment = nalgebra::Matrix3::zeros();
+        for ((p, n), w) in sample.points.iter().zip(&sample.normals).zip(&sample.weights) {
+            flux += n * *w;
+            moment += n * p.transpose() * *w;
+        }
+        assert!(flux.norm() < 1e-12);
+        assert!((moment - nalgebra::Matrix3::identity() * domain.measure()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn circle_sample_has_exact_moments() {
+        let domain = Domain::<2>::new_ball(Point::<2>::new(0.5, 0.5), 0.4).unwrap();
+        let sample = domain.sample_boundary(97).unwrap();
+        let mut moment = nalgebra::Matrix2::zeros();
+        for ((p, n), w) in sample.points.iter().zip(&sample.normals).zip(&sample.weights) {
+            moment += n * p.transpose() * *w;
+        }
+        assert!((moment - nalgebra::Matrix2::identity() * domain.measure()).norm() < 1e-13);
+    }
+
+    #[test]
+    fn box_normals_point_outward() {
+        let domain = Domain::<2>::unit_box();
+        assert_eq!(
+            domain.outward_normal(&Point::<2>::new(0.5, 0.01)),
+            Point::<2>::new(0.0, -1.0)
+        );
+        assert_eq!(
+            domain.outward_normal(&Point::<2>::new(0.999, 0.5)),
+            Point::<2>::new(1.0, 0.0)
+        );
+    }
+
+    #[test]
+    fn invalid_domains_are_rejected() {
+        assert!(
+            Domain::<2>::new_box(Point::<2>::new(1.0, 0.0), Point::<2>::new(0.0, 1.0)).is_err()
+        );
+        assert!(Domain::<2>::new_ball(Point::zeros(), -1.0).is_err());
+        assert!(Domain::<2>::unit_box().sample_boundary(0).is_err());
+    }
+}

@@ -1,0 +1,203 @@
+//! Planar polygons with holes.
+
+use crate::{Error, Result};
+
+/// A polygon with holes. The outer loop is stored counter-clockwise and the holes clockwise, so
+/// the outward normal of every edge `a → b` is the edge direction turned clockwise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Polygon {
+    loops: Vec<Vec<[f64; 2]>>,
+}
+
+fn signed_area(ring: &[[f64; 2]]) -> f64 {
+    let n = ring.len();
+    (0..n)
+        .map(|k| {
+            let (a, b) = (ring[k], ring[(k + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+        / 2.0
+}
+
+impl Polygon {
+    /// Builds a polygon from its outer loop and holes, in any orientation.
+    ///
+    /// # Errors
+    /// [`Error::Unsupported`] for a loop with fewer than three vertices, a non-finite vertex or a
+    /// loop of zero area.
+    pub fn new(outer: Vec<[f64; 2]>, holes: Vec<Vec<[f64; 2]>>) -> Result<Self> {
+        let mut loops = Vec::with_capacity(1 + holes.len());
+        for (k, mut ring) in std::iter::once(outer).chain(holes).enumerate() {
+            let what = if k == 0 {
+                "outer loop".to_string()
+            } else {
+                format!("hole {k}")
+            };
+            if ring.len() < 3 {
+                return Err(Error::Unsupported(format!(
+                    "polygon {what} has fewer than 3 vertices"
+                )));
+            }
+            if ring.iter().flatten().any(|c| !c.is_finite()) {
+                return Err(Error::Unsupported(format!(
+                    "polygon {what} has a non-finite vertex"
+                )));
+            }
+            let area = signed_area(&ring);
+            if area == 0.0 {
+                return Err(Error::Unsupported(format!("polygon {what} has zero area")));
+            }
+            if (area > 0.0) != (k == 0) {
+                ring.reverse();
+            }
+            loops.push(ring);
+        }
+        Ok(Polygon { loops })
+    }
+
+    fn edges(&self) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
+        self.loops
+            .iter()
+            .flat_map(|ring| (0..ring.len()).map(move |k| (ring[k], ring[(k + 1) % ring.len()])))
+    }
+
+    /// Area of the outer loop minus the holes.
+    pub fn area(&self) -> f64 {
+        self.loops.iter().map(|ring| signed_area(ring)).sum()
+    }
+
+    /// Total length of all loops.
+    pub fn perimeter(&self) -> f64 {
+        self.edges().map(|(a, b)| (b[0] - a[0]).hypot(b[1] - a[1])).sum()
+    }
+
+    /// Even-odd point-in-polygon test (points on an edge may go either way).
+    pub fn contains(&self, p: [f64; 2]) -> bool {
+        let mut inside = false;
+        for (a, b) in self.edges() {
+            if (a[1] > p[1]) != (b[1] > p[1]) {
+                let x = a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
+                if p[0] < x {
+                    inside = !inside;
+                }
+            }
+        }
+        inside
+    }
+
+    fn nearest_edge(&self, p: [f64; 2]) -> (f64, [f64; 2], [f64; 2]) {
+        let mut best = (f64::INFINITY, [0.0; 2], [0.0; 2]);
+        for (a, b) in self.edges() {
+            let d = [b[0] - a[0], b[1] - a[1]];
+            let t = (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / (d[0] * d[0] + d[1] * d[1]))
+                .clamp(0.0, 1.0);
+            let distance = (a[0] + t * d[0] - p[0]).hypot(a[1] + t * d[1] - p[1]);
+            if distance < best.0 {
+                best = (distance, a, b);
+            }
+        }
+        best
+    }
+
+    /// Distance from `p` to the nearest edge.
+    pub fn distance_to_boundary(&self, p: [f64; 2]) -> f64 {
+        self.nearest_edge(p).0
+    }
+
+    /// Outward unit normal of the edge nearest to `p`.
+    pub fn outward_normal(&self, p: [f64; 2]) -> [f64; 2] {
+        let (_, a, b) = self.nearest_edge(p);
+        let length = (b[0] - a[0]).hypot(b[1] - a[1]);
+        [(b[1] - a[1]) / length, -(b[0] - a[0]) / length]
+    }
+
+    /// Bounding box of the outer loop.
+    pub fn bounding_box(&self) -> ([f64; 2], [f64; 2]) {
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for p in &self.loops[0] {
+            for a in 0..2 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// Midpoints of equal sub-segments of every edge (about `n` in all), with outward normals
+    /// and lengths as weights.
+    pub fn sample_boundary(&self, n: usize) -> (Vec<[f64; 2]>, Vec<[f64; 2]>, Vec<f64>) {
+        let spacing = self.perimeter() / n as f64;
+        let (mut points, mut normals, mut weights) = (vec![], vec![], vec![]);
+        for (a, b) in self.edges() {
+            let length = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let count = ((length / spacing).round() as usize).max(1);
+            let normal = [(b[1] - a[1]) / length, -(b[0] - a[0]) / length];
+            for k in 0..count {
+                let t = (k as f64 + 0.5) / count as f64;
+                points.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+                normals.push(normal);
+                weights.push(length / count as f64);
+            }
+        }
+        (points, normals, weights)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square_with_hole() -> Polygon {
+        let outer = vec![[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]]; // clockwise on purpose
+        let hole = vec![[0.25, 0.25], [0.75, 0.25], [0.75, 0.75], [0.25, 0.75]];
+        Polygon::new(outer, vec![hole]).unwrap()
+    }
+
+    #[test]
+    fn measures_and_membership() {
+        let p = square_with_hole();
+        assert!((p.area() - 0.75).abs() < 1e-15);
+        assert!((p.perimeter() - 6.0).abs() < 1e-15);
+        assert!(p.contains([0.1, 0.1]));
+        assert!(!p.contains([0.5, 0.5]));
+        assert!(!p.contains([1.5, 0.5]));
+    }
+
+    #[test]
+    fn hole_normals_point_into_the_hole() {
+        let p = square_with_hole();
+        let n = p.outward_normal([0.5, 0.24]);
+        assert!((n[0] - 0.0).abs() < 1e-15 && (n[1] - 1.0).abs() < 1e-15);
+        let n = p.outward_normal([0.5, -0.01]);
+        assert!((n[1] + 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn boundary_sample_satisfies_stokes_moments() {
+        // Σ w n = 0 and Σ w n ⊗ x = |Ω| I for midpoint sampling of straight edges.
+        let p = square_with_hole();
+        let (points, normals, weights) = p.sample_boundary(120);
+        let mut flux = [0.0; 2];
+        let mut moment = [[0.0; 2]; 2];
+        for ((x, n), w) in points.iter().zip(&normals).zip(&weights) {
+            for a in 0..2 {
+                flux[a] += w * n[a];
+                for b in 0..2 {
+                    moment[a][b] += w * n[a] * x[b];
+                }
+            }
+        }
+        assert!(flux[0].abs() < 1e-14 && flux[1].abs() < 1e-14);
+        assert!((moment[0][0] - 0.75).abs() < 1e-14 && (moment[1][1] - 0.75).abs() < 1e-14);
+        assert!(moment[0][1].abs() < 1e-14 && moment[1][0].abs() < 1e-14);
+    }
+
+    #[test]
+    fn degenerate_loops_are_rejected() {
+        assert!(Polygon::new(vec![[0.0, 0.0], [1.0, 0.0]], vec![]).is_err());
+        assert!(Polygon::new(vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]], vec![]).is_err());
+        assert!(Polygon::new(vec![[0.0, 0.0], [1.0, f64::NAN], [2.0, 1.0]], vec![]).is_err());
+    }
+}

@@ -1,0 +1,3 @@
+//! Reading and writing clouds and fields.
+
+pub mod csv;

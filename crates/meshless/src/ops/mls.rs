@@ -1,0 +1,326 @@
+//! Least-squares operators (thesis App. D): MLS reconstruction (Def. D.4), the diffuse
+//! derivative DMLS (Def. D.5) with regular or singular weights, and the full MLS derivative FMLS
+//! (Def. D.6).
+//!
+//! Every fit uses the basis `b(y)` of monomials in `y = (x − c)/h` around the fit centre `c`.
+//! With `u = M⁻¹ e_0`, the MLS shape function at `c` is `φ_j = w_j b_jᵀ u`, and
+//! - DMLS (D.13): `A_ij = V_i w_ij (M_i⁻¹ b_j)_{1..D} / h`;
+//! - singular DMLS: the fit of `f_j − f_i` on the monomials of degree `1..p`, over `j ≠ i`, with
+//!   `A_ii = −Σ_{j≠i} A_ij` (the limit `w(0) → ∞`, digest §9.3);
+//! - FMLS (D.21): `A_ij = V_i ∇φ_j(x_i)`, with
+//!   `∇φ_j = ∇w_j (b_j·u) + w_j (M⁻¹ b_j)_{1..D}/h − w_j (b_j · M⁻¹ g_α)`,
+//!   `g_α = Σ_k ∂_α w_k b_k (b_k·u)` (the derivative of `M⁻¹`).
+
+use super::basis::{Basis, Cholesky, MomentMatrix, MAX_BASIS};
+use crate::kernel::{Kernel, Weight};
+use crate::neighbors::CellList;
+use crate::sparse::{Graph, VecCsr};
+use crate::{Error, Point, Result};
+use std::sync::Arc;
+
+/// Checks the inputs shared by the gradient constructions.
+#[track_caller]
+fn check_lengths<const D: usize>(points: &[Point<D>], graph: &Graph, volumes: &[f64]) {
+    assert_eq!(points.len(), graph.n_rows(), "one graph row per node");
+    assert_eq!(volumes.len(), points.len(), "one volume per node");
+}
+
+fn scaled_offset<const D: usize>(from: &Point<D>, to: &Point<D>, h: f64) -> [f64; D] {
+    std::array::from_fn(|a| (to[a] - from[a]) / h)
+}
+
+fn norm<const D: usize>(y: &[f64; D]) -> f64 {
+    y.iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
+/// The DMLS gradient of order `order` (1 or 2) on `graph` (the neighbours within `h`, each node
+/// included in its own row).
+///
+/// # Errors
+/// [`Error::SingularMomentMatrix`] naming the first node whose neighbourhood cannot support the
+/// basis; [`Error::Unsupported`] for an order other than 1 or 2.
+///
+/// # Panics
+/// If the lengths of `points`, `graph` and `volumes` disagree.
+pub fn dmls<const D: usize>(
+    points: &[Point<D>],
+    graph: &Arc<Graph>,
+    volumes: &[f64],
+    h: f64,
+    order: usize,
+    weight: Weight,
+) -> Result<VecCsr<D>> {
+    if weight.is_singular() {
+        dmls_singular(points, graph, volumes, h, order, |_, _, q| weight.value(q))
+    } else {
+        check_order(order, 1..=2, "DMLS")?;
+        check_lengths(points, graph, volumes);
+        let basis = Basis::<D>::complete(order);
+        let start = basis.linear_start();
+        VecCsr::try_from_rows(graph.clone(), |i, columns, out| {
+            let mut b = [0.0; MAX_BASIS];
+            let mut moment = MomentMatrix::zeros(basis.len());
+            for &j in columns {
+                let y = scaled_offset(&points[i], &points[j as usize], h);
+                basis.evaluate(&y, &mut b);
+                moment.add_outer(weight.value(norm(&y)), &b[..basis.len()]);
+            }
+            let cholesky = factor(moment, i, columns.len(), basis.len())?;
+            let rows: [[f64; MAX_BASIS]; D] =
+                std::array::from_fn(|a| cholesky.inverse_column(start + a));
+            for (&j, a_ij) in columns.iter().zip(out.iter_mut()) {
+                let y = scaled_offset(&points[i], &points[j as usize], h);
+                basis.evaluate(&y, &mut b);
+                let scale = volumes[i] * weight.value(norm(&y)) / h;
+                *a_ij = Point::from_fn(|a, _| scale * dot(&rows[a], &b, basis.len()));
+            }
+            Ok(())
+        })
+    }
+}
+
+/// Singular-weight DMLS with arbitrary edge weights `w(i, j, q)` for `j ≠ i` (`q = r/h`): the
+/// least-squares fit of `f_j − f_i` on the monomials of `(x − x_i)/h` of degree `1..=order`.
+///
+/// With `order = 1` and `w_ij = V_j W'(q)/(c_D h r)` this is the renormalised SPH gradient R1
+/// (thesis remark D.16).
+///
+/// # Errors
+/// As [`dmls`].
+///
+/// # Panics
+/// As [`dmls`].
+pub fn dmls_singular<const D: usize>(
+    points: &[Point<D>],
+    graph: &Arc<Graph>,
+    volumes: &[f64],
+    h: f64,
+    order: usize,
+    edge_weight: impl Fn(usize, usize, f64) -> f64 + Sync,
+) -> Result<VecCsr<D>> {
+    check_order(order, 1..=2, "singular DMLS")?;
+    check_lengths(points, graph, volumes);
+    let basis = Basis::<D>::without_constant(order);
+    VecCsr::try_from_rows(graph.clone(), |i, columns, out| {
+        let mut b = [0.0; MAX_BASIS];
+        let mut moment = MomentMatrix::zeros(basis.len());
+        for &j in columns.iter().filter(|&&j| j as usize != i) {
+            let y = scaled_offset(&points[i], &points[j as usize], h);
+            basis.evaluate(&y, &mut b);
+            moment.add_outer(edge_weight(i, j as usize, norm(&y)), &b[..basis.len()]);
+        }
+        let cholesky = factor(moment, i, columns.len(), basis.len())?;
+        let rows: [[f64; MAX_BASIS]; D] = std::array::from_fn(|a| cholesky.inverse_column(a));
+        let mut diagonal = None;
+        let mut sum = Point::zeros();
+        for (k, (&j, a_ij)) in columns.iter().zip(out.iter_mut()).enumerate() {
+            if j as usize == i {
+                diagonal = Some(k);
+                continue;
+            }
+            let y = scaled_offset(&points[i], &points[j as usize], h);
+            basis.evaluate(&y, &mut b);
+            let scale = volumes[i] * edge_weight(i, j as usize, norm(&y)) / h;
+            *a_ij = Point::from_fn(|a, _| scale * dot(&rows[a], &b, basis.len()));
+            sum += *a_ij;
+        }
+        let k = diagonal.ok_or_else(|| {
+            Error::Unsupported(format!("row {i} of the graph does not contain node {i}"))
+        })?;
+        out[k] = -sum;
+        Ok(())
+    })
+}
+
+/// The FMLS gradient `A_ij = V_i ∇φ_j^{MLS}(x_i)` of order `order` (1 or 2) with the kernel
+/// profile `kernel` as weight.
+///
+/// # Errors
+/// As [`dmls`].
+///
+/// # Panics
+/// As [`dmls`].
+pub fn fmls<const D: usize>(
+    points: &[Point<D>],
+    graph: &Arc<Graph>,
+    volumes: &[f64],
+    h: f64,
+    order: usize,
+    kernel: Kernel,
+) -> Result<VecCsr<D>> {
+    check_order(order, 1..=2, "FMLS")?;
+    check_lengths(points, graph, volumes);
+    let basis = Basis::<D>::complete(order);
+    let weight = Weight::Regular(kernel);
+    VecCsr::try_from_rows(graph.clone(), |i, columns, out| {
+        let neighbours: Vec<(usize, [f64; D])> = columns
+            .iter()
+            .map(|&j| {
+                (
+                    j as usize,
+                    scaled_offset(&points[i], &points[j as usize], h),
+                )
+            })
+            .collect();
+        let mut values = vec![0.0; columns.len()];
+        mls_fit(&neighbours, h, basis, weight, i, &mut values, Some(out))?;
+        for a_ij in out.iter_mut() {
+            *a_ij *= volumes[i];
+        }
+        Ok(())
+    })
+}
+
+/// MLS shape functions and their gradients at `x`: the nodes `j` with `‖x_j − x‖ < h`, the
+/// values `φ_j(x)` and the gradients `∇φ_j(x)` (Def. D.4; gradients as in FMLS).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShapeFunctions<const D: usize> {
+    pub nodes: Vec<usize>,
+    pub values: Vec<f64>,
+    pub gradients: Vec<Point<D>>,
+}
+
+/// Evaluates the MLS reconstruction of order `order` (0 = Shepard, 1, 2) at any point `x`.
+///
+/// With a singular weight and `x` at a node `k`, the result is `φ_j = δ_jk` (the delta
+/// property) with zero gradients, since the singular MLS gradient is not defined at nodes.
+///
+/// # Errors
+/// [`Error::SingularMomentMatrix`] if the nodes near `x` cannot support the basis (the error's
+/// node index is `usize::MAX` when `x` is not a node); [`Error::Unsupported`] for an order above 2.
+pub fn shape_functions<const D: usize>(
+    cells: &CellList<'_, D>,
+    points: &[Point<D>],
+    x: &Point<D>,
+    h: f64,
+    order: usize,
+    weight: Weight,
+) -> Result<ShapeFunctions<D>> {
+    check_order(order, 0..=2, "MLS reconstruction")?;
+    let mut neighbours = Vec::new();
+    cells.for_each_within(x, |j, _| {
+        neighbours.push((j, scaled_offset(x, &points[j], h)))
+    });
+    neighbours.sort_unstable_by_key(|n| n.0);
+    let nodes: Vec<usize> = neighbours.iter().map(|n| n.0).collect();
+    if weight.is_singular() {
+        if let Some(k) = neighbours.iter().position(|n| norm(&n.1) == 0.0) {
+            let mut values = vec![0.0; nodes.len()];
+            values[k] = 1.0;
+            return Ok(ShapeFunctions {
+                gradients: vec![Point::zeros(); nodes.len()],
+                nodes,
+                values,
+            });
+        }
+    }
+    let mut values = vec![0.0; nodes.len()];
+    let mut gradients = vec![Point::zeros(); nodes.len()];
+    mls_fit(
+        &neighbours,
+        h,
+        Basis::complete(order),
+        weight,
+        usize::MAX,
+        &mut values,
+        Some(&mut gradients),
+    )?;
+    Ok(ShapeFunctions {
+        nodes,
+        values,
+        gradients,
+    })
+}
+
+/// The MLS fit at a centre `c` with neighbours `(j, (x_j − c)/h)`: writes `φ_j(c)` and, if
+/// asked, `∇φ_j(c)`. `node` names the centre in errors.
+fn mls_fit<const D: usize>(
+    neighbours: &[(usize, [f64; D])],
+    h: f64,
+    basis: Basis<D>,
+    weight: Weight,
+    node: usize,
+    values: &mut [f64],
+    gradients: Option<&mut [Point<D>]>,
+) -> Result<()> {
+    let m = basis.len();
+    let mut b = [0.0; MAX_BASIS];
+    let mut moment = MomentMatrix::zeros(m);
+    for (_, y) in neighbours {
+        basis.evaluate(y, &mut b);
+        moment.add_outer(weight.value(norm(y)), &b[..m]);
+    }
+    let cholesky = factor(moment, node, neighbours.len(), m)?;
+    let u = cholesky.inverse_column(0);
+    for ((_, y), value) in neighbours.iter().zip(values.iter_mut()) {
+        basis.evaluate(y, &mut b);
+        *value = weight.value(norm(y)) * dot(&u, &b, m);
+    }
+    let Some(gradients) = gradients else {
+        return Ok(());
+    };
+    // ∂_α w_k at the centre: w(‖x_k − x‖/h) differentiated in x gives −w'(q) y_k/(q h).
+    let weight_gradient = |y: &[f64; D]| -> Point<D> {
+        let q = norm(y);
+        if q == 0.0 {
+            Point::zeros()
+        } else {
+            Point::from_fn(|a, _| -weight.derivative(q) * y[a] / (q * h))
+        }
+    };
+    let mut g = [[0.0; MAX_BASIS]; D];
+    for (_, y) in neighbours {
+        basis.evaluate(y, &mut b);
+        let bu = dot(&u, &b, m);
+        let dw = weight_gradient(y);
+        for a in 0..D {
+            for r in 0..m {
+                g[a][r] += dw[a] * b[r] * bu;
+            }
+        }
+    }
+    for g_a in g.iter_mut() {
+        cholesky.solve(&mut g_a[..m]);
+    }
+    let linear: [[f64; MAX_BASIS]; D] =
+        std::array::from_fn(|a| cholesky.inverse_column(basis.linear_start() + a));
+    for ((_, y), gradient) in neighbours.iter().zip(gradients.iter_mut()) {
+        basis.evaluate(y, &mut b);
+        let w = weight.value(norm(y));
+        let bu = dot(&u, &b, m);
+        let dw = weight_gradient(y);
+        *gradient = Point::from_fn(|a, _| {
+            dw[a] * bu + w * dot(&linear[a], &b, m) / h - w * dot(&g[a], &b, m)
+        });
+    }
+    Ok(())
+}
+
+fn dot(a: &[f64; MAX_BASIS], b: &[f64; MAX_BASIS], m: usize) -> f64 {
+    (0..m).map(|k| a[k] * b[k]).sum()
+}
+
+fn factor(
+    moment: MomentMatrix,
+    node: usize,
+    neighbours: usize,
+    basis_size: usize,
+) -> Result<Cholesky> {
+    moment.factor().ok_or(Error::SingularMomentMatrix {
+        node,
+        neighbours,
+        basis_size,
+    })
+}
+
+fn check_order(order: usize, allowed: std::ops::RangeInclusive<usize>, what: &str) -> Result<()> {
+    if allowed.contains(&order) {
+        Ok(())
+    } else {
+        Err(Error::Unsupported(format!(
+            "{what} is defined for orders {}..={}, not {order}",
+            allowed.start(),
+            allowed.end()
+        )))
+    }
+}
