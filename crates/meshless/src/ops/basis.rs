@@ -115,19 +115,21 @@ impl MomentMatrix {
         }
     }
 
-    /// Factors `M = L Lᵀ` in place; `None` if a pivot falls below the relative tolerance.
+    /// Factors `M = L Lᵀ` in place; `None` if a pivot falls below the tolerance relative to
+    /// its own diagonal entry (a test invariant under diagonal scaling, so one huge weight, as
+    /// near a node with a singular weight, does not hide or fake a singularity).
     pub fn factor(mut self) -> Option<Cholesky> {
         let m = self.size;
-        let scale = (0..m).map(|r| self.entries[r * MAX_BASIS + r]).fold(0.0, f64::max);
-        if !(scale > 0.0 && scale.is_finite()) {
-            return None;
-        }
         for c in 0..m {
-            let mut d = self.entries[c * MAX_BASIS + c];
+            let diagonal = self.entries[c * MAX_BASIS + c];
+            if !(diagonal > 0.0 && diagonal.is_finite()) {
+                return None;
+            }
+            let mut d = diagonal;
             for k in 0..c {
                 d -= self.entries[c * MAX_BASIS + k].powi(2);
             }
-            if d <= PIVOT_TOLERANCE * scale {
+            if d <= PIVOT_TOLERANCE * diagonal {
                 return None;
             }
             let d = d.sqrt();

@@ -79,7 +79,8 @@ pub fn dmls<const D: usize>(
     }
 }
 
-/// Singular-weight DMLS with arbitrary edge weights `w(i, j, q)` for `j ≠ i` (`q = r/h`): the
+/// Singular-weight DMLS with arbitrary positive edge weights `w(i, j, q)` for `j ≠ i`
+/// (`q = r/h`): the
 /// least-squares fit of `f_j − f_i` on the monomials of `(x − x_i)/h` of degree `1..=order`.
 ///
 /// With `order = 1` and `w_ij = V_j W'(q)/(c_D h r)` this is the renormalised SPH gradient R1
