@@ -18,11 +18,19 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Generate a point cloud and report its separation and fill distance.
+    Cloud(commands::cloud::CloudCommand),
+    /// Build volumes, boundary and gradient operators and report consistency and compatibility.
+    Operators(commands::operators::OperatorsCommand),
+}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result = match &cli.command {
+        Command::Cloud(command) => commands::cloud::run(command),
+        Command::Operators(command) => commands::operators::run(command),
+    };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {

@@ -1,1 +1,5 @@
 //! One module per subcommand.
+
+pub mod cloud;
+pub mod common;
+pub mod operators;

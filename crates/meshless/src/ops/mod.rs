@@ -8,6 +8,7 @@
 
 pub mod basis;
 pub mod boundary;
+pub mod construction;
 pub mod diagnostics;
 pub mod mls;
 pub mod sph;

@@ -1,0 +1,72 @@
+//! `meshless cloud`: generate a point cloud, report its quality, write it as CSV.
+
+use super::common::{default_boundary_nodes, CloudArgs};
+use anyhow::Result;
+use clap::Args;
+use meshless::geometry::Domain;
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Arguments of `meshless cloud`.
+#[derive(Debug, Args)]
+pub struct CloudCommand {
+    #[command(flatten)]
+    pub cloud: CloudArgs,
+    /// Append a row of N evenly spaced boundary nodes (0: automatic size).
+    #[arg(long, value_name = "N")]
+    pub boundary_row: Option<usize>,
+    /// Write the nodes to this CSV file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print a JSON report instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(command: &CloudCommand) -> Result<()> {
+    let (spec, dimension) = command.cloud.resolve()?;
+    match dimension {
+        2 => run_in(command, &spec.domain::<2>()?),
+        _ => run_in(command, &spec.domain::<3>()?),
+    }
+}
+
+fn run_in<const D: usize>(command: &CloudCommand, domain: &Domain<D>) -> Result<()> {
+    let mut cloud = command.cloud.interior(domain, command.cloud.n)?;
+    let n_interior = cloud.n_nodes();
+    if let Some(requested) = command.boundary_row {
+        let count = if requested == 0 {
+            default_boundary_nodes(domain, n_interior)
+        } else {
+            requested
+        };
+        cloud = cloud.with_boundary_row(domain, count)?;
+    }
+    let separation = cloud.separation_distance()?;
+    let fill = cloud.fill_distance(domain)?;
+    if let Some(path) = &command.out {
+        meshless::io::csv::write(&cloud, path)?;
+    }
+    let report = json!({
+        "n_nodes": cloud.n_nodes(),
+        "n_boundary": cloud.boundary.indices.len(),
+        "dim": D,
+        "separation": separation,
+        "fill": fill,
+        "quasi_uniformity": fill / separation,
+        "out": command.out.as_ref().map(|p| p.display().to_string()),
+    });
+    if command.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("nodes              {}", cloud.n_nodes());
+        println!("  boundary row     {}", cloud.boundary.indices.len());
+        println!("separation d_s     {separation:.6e}");
+        println!("fill distance d_f  {fill:.6e}");
+        println!("d_f / d_s          {:.3}", fill / separation);
+        if let Some(path) = &command.out {
+            println!("written to         {}", path.display());
+        }
+    }
+    Ok(())
+}

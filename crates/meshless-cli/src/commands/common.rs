@@ -1,0 +1,173 @@
+//! Arguments shared by the commands: domains by name, cloud generation, dimension dispatch.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use meshless::cloud::{CloudKind, PointCloud};
+use meshless::geometry::Domain;
+use meshless::Point;
+use std::path::PathBuf;
+
+/// A domain named on the command line.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DomainSpec {
+    UnitSquare,
+    UnitCube,
+    /// Centre (0.5, 0.5), radius 0.4.
+    Disk,
+    /// Centre (0.5, 0.5, 0.5), radius 0.4.
+    Ball,
+    /// `box:x0,y0,x1,y1` or `box:x0,y0,z0,x1,y1,z1`.
+    Box(Vec<f64>),
+}
+
+impl DomainSpec {
+    /// Parses `unit-square`, `unit-cube`, `disk`, `ball` or `box:…`.
+    pub fn parse(text: &str) -> Result<Self> {
+        Ok(match text {
+            "unit-square" => DomainSpec::UnitSquare,
+            "unit-cube" => DomainSpec::UnitCube,
+            "disk" => DomainSpec::Disk,
+            "ball" => DomainSpec::Ball,
+            _ => match text.strip_prefix("box:") {
+                Some(list) => {
+                    let numbers: Vec<f64> = list
+                        .split(',')
+                        .map(|s| s.trim().parse::<f64>())
+                        .collect::<Result<_, _>>()
+                        .with_context(|| format!("box corners must be numbers: {text:?}"))?;
+                    if numbers.len() != 4 && numbers.len() != 6 {
+                        bail!("a box is box:x0,y0,x1,y1 or box:x0,y0,z0,x1,y1,z1, got {} numbers", numbers.len());
+                    }
+                    DomainSpec::Box(numbers)
+                }
+                None => bail!(
+                    "unknown domain {text:?}: expected unit-square, unit-cube, disk, ball or box:x0,y0,x1,y1"
+                ),
+            },
+        })
+    }
+
+    /// The dimension of the domain.
+    pub fn dimension(&self) -> usize {
+        match self {
+            DomainSpec::UnitSquare | DomainSpec::Disk => 2,
+            DomainSpec::UnitCube | DomainSpec::Ball => 3,
+            DomainSpec::Box(numbers) => numbers.len() / 2,
+        }
+    }
+
+    /// The domain in `D` dimensions.
+    pub fn domain<const D: usize>(&self) -> Result<Domain<D>> {
+        if self.dimension() != D {
+            bail!(
+                "the domain is {}-dimensional, not {D}-dimensional",
+                self.dimension()
+            );
+        }
+        Ok(match self {
+            DomainSpec::UnitSquare | DomainSpec::UnitCube => Domain::unit_box(),
+            DomainSpec::Disk | DomainSpec::Ball => Domain::new_ball(Point::repeat(0.5), 0.4)?,
+            DomainSpec::Box(numbers) => Domain::new_box(
+                Point::from_fn(|a, _| numbers[a]),
+                Point::from_fn(|a, _| numbers[D + a]),
+            )?,
+        })
+    }
+}
+
+/// Node placement on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum KindArg {
+    Cartesian,
+    Halton,
+    Hammersley,
+    Random,
+    Jittered,
+}
+
+/// How to obtain the nodes: generated in a domain, or read from a CSV file.
+#[derive(Debug, Clone, Args)]
+pub struct CloudArgs {
+    /// unit-square, unit-cube, disk, ball, or box:x0,y0,x1,y1 (default: the unit box of --dim).
+    #[arg(long)]
+    pub domain: Option<String>,
+    /// Node placement.
+    #[arg(long, value_enum, default_value = "halton")]
+    pub kind: KindArg,
+    /// Number of interior nodes.
+    #[arg(long, default_value_t = 2500)]
+    pub n: usize,
+    /// Seed of random and jittered clouds; Halton skips this many points.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Jitter amplitude in half-spacings (jittered clouds).
+    #[arg(long, default_value_t = 0.5)]
+    pub jitter: f64,
+    /// Space dimension (2 or 3); inferred from the domain or the cloud file when omitted.
+    #[arg(long)]
+    pub dim: Option<usize>,
+    /// Read the nodes from a CSV file (header x,y[,z]) instead of generating them.
+    #[arg(long)]
+    pub cloud: Option<PathBuf>,
+}
+
+impl CloudArgs {
+    /// The domain given (or implied by `dim`), and the dimension to run in.
+    pub fn resolve(&self) -> Result<(DomainSpec, usize)> {
+        let file_dimension = match &self.cloud {
+            Some(path) => Some(meshless::io::csv::dimension(path)?),
+            None => None,
+        };
+        let implied = self.dim.or(file_dimension);
+        let spec = match (&self.domain, implied) {
+            (Some(name), _) => DomainSpec::parse(name)?,
+            (None, Some(3)) => DomainSpec::UnitCube,
+            (None, _) => DomainSpec::UnitSquare,
+        };
+        let dimension = spec.dimension();
+        for (what, d) in [("--dim", self.dim), ("the cloud file", file_dimension)] {
+            if let Some(d) = d {
+                if d != dimension {
+                    bail!("{what} says {d} dimensions but the domain is {dimension}-dimensional");
+                }
+            }
+        }
+        if !(2..=3).contains(&dimension) {
+            bail!("only 2-D and 3-D runs are supported, not {dimension}-D");
+        }
+        Ok((spec, dimension))
+    }
+
+    /// The kind of generated cloud.
+    pub fn kind(&self) -> CloudKind {
+        match self.kind {
+            KindArg::Cartesian => CloudKind::Cartesian,
+            KindArg::Halton => CloudKind::Halton { skip: self.seed },
+            KindArg::Hammersley => CloudKind::Hammersley,
+            KindArg::Random => CloudKind::Random { seed: self.seed },
+            KindArg::Jittered => CloudKind::Jittered {
+                amplitude: self.jitter,
+                seed: self.seed,
+            },
+        }
+    }
+
+    /// The interior nodes, `n` of them generated (or read from the file).
+    pub fn interior<const D: usize>(&self, domain: &Domain<D>, n: usize) -> Result<PointCloud<D>> {
+        let cloud = match &self.cloud {
+            Some(path) => meshless::io::csv::read(path)?,
+            None => PointCloud::generate(domain, self.kind(), n)?,
+        };
+        cloud.validate()?;
+        Ok(cloud)
+    }
+}
+
+/// The default size of a boundary row: the boundary measure over the node spacing `s^{D−1}`,
+/// `s = (|Ω|/n)^{1/D}` (`4√n` on the unit square, as in thesis §4.3.1).
+pub fn default_boundary_nodes<const D: usize>(domain: &Domain<D>, n_interior: usize) -> usize {
+    let spacing = (domain.measure() / n_interior as f64).powf(1.0 / D as f64);
+    (domain.boundary_measure() / spacing.powi(D as i32 - 1))
+        .round()
+        .max(1.0) as usize
+}

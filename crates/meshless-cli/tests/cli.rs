@@ -1,0 +1,202 @@
+//! The `meshless` binary end to end: reports, and exit code 2 with a clear message on bad input.
+
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn meshless(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_meshless"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = meshless(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("valid JSON on stdout")
+}
+
+/// Runs and expects exit code 2 with `needle` in the message.
+fn fails_with(args: &[&str], needle: &str) {
+    let out = meshless(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    assert!(
+        stderr.contains(needle),
+        "{args:?}: expected {needle:?} in {stderr}"
+    );
+}
+
+fn temp_file(name: &str, contents: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("meshless-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, contents).unwrap();
+    path
+}
+
+#[test]
+fn operators_report_has_the_documented_keys() {
+    let r = json(&[
+        "operators",
+        "--domain",
+        "unit-square",
+        "--kind",
+        "halton",
+        "--n",
+        "900",
+        "--gradient",
+        "dmls",
+        "--json",
+    ]);
+    for key in [
+        "n_nodes",
+        "h",
+        "nnz",
+        "consistency",
+        "stokes_error",
+        "timings",
+    ] {
+        assert!(r.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(r["n_nodes"], 900 + 120);
+    assert!(r["consistency"]["order1"].as_f64().unwrap() < 1e-12);
+    assert!(r["stokes_error"].as_f64().unwrap() > 1.0);
+    for key in ["neighbours", "gradient"] {
+        assert!(r["timings"][key].as_f64().is_some(), "missing timing {key}");
+    }
+}
+
+#[test]
+fn second_order_3d_report_includes_order2() {
+    let r = json(&[
+        "operators",
+        "--dim",
+        "3",
+        "--n",
+        "1500",
+        "--gradient",
+        "fmls",
+        "--order",
+        "2",
+        "--h-factor",
+        "2.6",
+        "--json",
+    ]);
+    assert_eq!(r["dim"], 3);
+    assert!(r["consistency"]["order2"].as_f64().unwrap() < 1e-10, "{r}");
+}
+
+#[test]
+fn sweep_reports_a_growing_stokes_error() {
+    let r = json(&[
+        "operators",
+        "--gradient",
+        "rsph1",
+        "--sweep",
+        "400,900,1600",
+        "--json",
+    ]);
+    assert_eq!(r["runs"].as_array().unwrap().len(), 3);
+    let slope = r["stokes_slope"].as_f64().unwrap();
+    assert!(slope < -0.5, "{slope}");
+}
+
+#[test]
+fn cloud_command_writes_a_readable_csv() {
+    let out = temp_file("written.csv", "");
+    let r = json(&[
+        "cloud",
+        "--domain",
+        "disk",
+        "--kind",
+        "hammersley",
+        "--n",
+        "500",
+        "--boundary-row",
+        "60",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(r["n_boundary"], 60);
+    assert!(
+        r["separation"].as_f64().unwrap() > 0.0
+            && r["fill"].as_f64().unwrap() > r["separation"].as_f64().unwrap()
+    );
+    let back = json(&[
+        "operators",
+        "--domain",
+        "disk",
+        "--cloud",
+        out.to_str().unwrap(),
+        "--boundary",
+        "none",
+        "--gradient",
+        "sph",
+        "--json",
+    ]);
+    assert_eq!(back["n_nodes"], r["n_nodes"]);
+}
+
+#[test]
+fn bad_input_exits_with_code_2_and_says_why() {
+    fails_with(
+        &["operators", "--domain", "moon"],
+        "unknown domain \"moon\"",
+    );
+    fails_with(
+        &["operators", "--gradient", "magic"],
+        "invalid value 'magic'",
+    );
+    fails_with(
+        &["operators", "--n", "400", "--h-factor", "0.6"],
+        "cannot support a basis",
+    );
+    fails_with(
+        &["operators", "--n", "400", "--h-factor", "0.6"],
+        "neighbour(s)",
+    );
+    fails_with(&["cloud", "--n", "0"], "empty");
+    fails_with(
+        &["operators", "--dim", "3", "--domain", "disk"],
+        "domain is 2-dimensional",
+    );
+
+    let nan = temp_file("nan.csv", "x,y\n0.1,0.2\n0.3,nan\n");
+    fails_with(
+        &["operators", "--cloud", nan.to_str().unwrap()],
+        "node 1 has a non-finite coordinate",
+    );
+    let inf = temp_file("inf.csv", "x,y\n0.1,inf\n");
+    fails_with(
+        &["cloud", "--cloud", inf.to_str().unwrap()],
+        "node 0 has a non-finite coordinate",
+    );
+    let duplicate = temp_file("dup.csv", "x,y\n0.1,0.2\n0.5,0.5\n0.1,0.2\n");
+    fails_with(
+        &[
+            "operators",
+            "--cloud",
+            duplicate.to_str().unwrap(),
+            "--gradient",
+            "sph",
+        ],
+        "nodes 0 and 2 are at the same position",
+    );
+    let columns = temp_file("columns.csv", "x,y\n0.1,0.2\n0.3,0.4,0.5\n");
+    fails_with(
+        &["operators", "--cloud", columns.to_str().unwrap()],
+        "columns.csv:3: expected 2 columns, found 3",
+    );
+    let empty = temp_file("empty.csv", "x,y\n");
+    fails_with(
+        &["operators", "--cloud", empty.to_str().unwrap()],
+        "the point cloud is empty",
+    );
+}
