@@ -422,3 +422,25 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn lean_diagnostics_agree_with_the_materialised_dual() {
+    // dual_consistency and symmetry_defect avoid forming A*; compare with the explicit dual.
+    use meshless::ops::diagnostics::{dual_consistency, symmetry_defect};
+    let s = setup::<2>(300, 2.8, 8);
+    let points = &s.cloud.points;
+    let a = fmls(points, &s.graph, &s.volumes, s.h, 1, Kernel::WendlandC2).unwrap();
+    let ops = Operators::new(s.volumes.clone(), a, boundary::boundary_row(&s.cloud));
+    let dual = ops.dual_gradient();
+    let explicit = consistency(&dual, points, &s.volumes, s.h);
+    let lean = dual_consistency(&ops, points, s.h);
+    assert!((lean.order0 - explicit.order0).abs() <= 1e-12 * explicit.order0.max(1.0));
+    assert!((lean.order1 - explicit.order1).abs() <= 1e-12 * explicit.order1.max(1.0));
+    let difference = ops.gradient.linear_combination(1.0, &dual, -1.0).frobenius_norm();
+    let expected = difference / ops.gradient.frobenius_norm();
+    assert!(
+        (symmetry_defect(&ops) - expected).abs() < 1e-13 * expected,
+        "{expected}"
+    );
+    assert!(expected > 1e-3, "FMLS with a boundary row is not symmetric");
+}

@@ -282,7 +282,7 @@ fn build_and_diagnose<const D: usize>(
         "nnz": nnz,
         "gradient": format!("{kind:?}"),
         "consistency": consistency(diagnostics.consistency),
-        "dual_consistency": consistency(diagnostics.dual_consistency),
+        "dual_consistency": diagnostics.dual_consistency,
         "stokes_error": diagnostics.stokes_error,
         "column_sum_defect": diagnostics.column_sum_defect,
         "prop_2_3": diagnostics.prop_2_3,

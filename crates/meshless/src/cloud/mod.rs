@@ -8,6 +8,7 @@ pub use sequences::{halton, hammersley, radical_inverse, SplitMix64};
 use crate::geometry::Domain;
 use crate::{Error, Point, Result};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
 use std::num::NonZero;
 
 /// How the nodes of a cloud are placed.
@@ -62,7 +63,8 @@ impl<const D: usize> PointCloud<D> {
     }
 
     /// About `n` nodes of the given kind inside `domain` (exactly `n` for Halton and random
-    /// clouds, the nearest lattice count otherwise).
+    /// clouds, the nearest lattice count otherwise), in Morton (Z-curve) order so that nodes
+    /// close in space are close in memory (see [`morton_order`]).
     ///
     /// # Errors
     /// [`Error::EmptyCloud`] if `n == 0`; [`Error::InvalidLength`] for a jitter amplitude
@@ -118,7 +120,10 @@ impl<const D: usize> PointCloud<D> {
                 lattice(domain, n, |_| amplitude * (2.0 * rng.next_f64() - 1.0))
             }
         };
-        Ok(PointCloud::new(points))
+        let order = morton_order(&points);
+        Ok(PointCloud::new(
+            order.into_iter().map(|k| points[k]).collect(),
+        ))
     }
 
     /// Keeps only the nodes inside `domain` (a boundary row is dropped, since indices change).
@@ -211,6 +216,45 @@ impl<const D: usize> PointCloud<D> {
     }
 }
 
+/// The permutation that sorts `points` along the Morton (Z-order) curve of their bounding box:
+/// `result[k]` is the index of the `k`-th point in curve order. Ties keep their input order.
+///
+/// Sweeping nodes in this order keeps neighbourhoods in cache; on a 10⁶-node Halton cloud it
+/// makes neighbour search and gradient construction several times faster (BENCHMARKS.md).
+pub fn morton_order<const D: usize>(points: &[Point<D>]) -> Vec<usize> {
+    if points.is_empty() {
+        return vec![];
+    }
+    let bits = (64 / D).min(21) as u32;
+    let mut lower = points[0];
+    let mut upper = points[0];
+    for p in points {
+        lower = lower.inf(p);
+        upper = upper.sup(p);
+    }
+    let scale: [f64; D] = std::array::from_fn(|a| {
+        let extent = upper[a] - lower[a];
+        if extent > 0.0 {
+            ((1u64 << bits) - 1) as f64 / extent
+        } else {
+            0.0
+        }
+    });
+    let key = |p: &Point<D>| -> u64 {
+        let cells: [u64; D] = std::array::from_fn(|a| ((p[a] - lower[a]) * scale[a]) as u64);
+        let mut key = 0u64;
+        for bit in (0..bits).rev() {
+            for cell in cells.iter().rev() {
+                key = (key << 1) | ((cell >> bit) & 1);
+            }
+        }
+        key
+    };
+    let mut keyed: Vec<(u64, usize)> = points.par_iter().map(key).zip(0..points.len()).collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, k)| k).collect()
+}
+
 /// Cell centres of a lattice over the bounding box of `domain` with about `n` cells inside the
 /// domain, each offset by `jitter(k)` half-spacings per coordinate, clipped to the domain.
 fn lattice<const D: usize>(
@@ -295,6 +339,21 @@ mod tests {
         assert_eq!(cloud.n_nodes(), 140);
         assert_eq!(cloud.boundary.indices, (100..140).collect::<Vec<_>>());
         assert!((cloud.boundary.weights.iter().sum::<f64>() - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn morton_order_is_a_locality_preserving_permutation() {
+        let domain = Domain::<2>::unit_box();
+        let cloud = PointCloud::generate(&domain, CloudKind::Random { seed: 1 }, 4096).unwrap();
+        let mut order = morton_order(&cloud.points);
+        // Generated clouds are already in curve order.
+        assert_eq!(order, (0..4096).collect::<Vec<_>>());
+        order.sort_unstable();
+        assert_eq!(order, (0..4096).collect::<Vec<_>>());
+        // Consecutive nodes are close: the mean step is a few node spacings, not O(1).
+        let mean_step: f64 =
+            cloud.points.windows(2).map(|w| (w[1] - w[0]).norm()).sum::<f64>() / 4095.0;
+        assert!(mean_step < 4.0 / 64.0, "{mean_step}");
     }
 
     #[test]

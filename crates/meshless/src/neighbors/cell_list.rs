@@ -9,8 +9,9 @@ const MAX_CELLS_PER_POINT: usize = 4;
 /// Sources sorted into a uniform grid of cells of size at least `radius`, so that the points
 /// within `radius` of any query lie in the `3^D` cells around it.
 #[derive(Debug, Clone)]
-pub struct CellList<'a, const D: usize> {
-    sources: &'a [Point<D>],
+pub struct CellList<const D: usize> {
+    /// The sources in cell order, so that a query reads each cell's points contiguously.
+    sorted_points: Vec<Point<D>>,
     radius: f64,
     origin: Point<D>,
     cell_size: f64,
@@ -20,12 +21,12 @@ pub struct CellList<'a, const D: usize> {
     sorted: Vec<u32>,
 }
 
-impl<'a, const D: usize> CellList<'a, D> {
+impl<const D: usize> CellList<D> {
     /// Sorts `sources` (finite, fewer than `u32::MAX`) into cells for queries of radius `radius`.
     ///
     /// # Panics
     /// If `sources` is empty or `radius` is not positive.
-    pub fn new(sources: &'a [Point<D>], radius: f64) -> Self {
+    pub fn new(sources: &[Point<D>], radius: f64) -> Self {
         assert!(
             !sources.is_empty() && radius > 0.0,
             "a cell list needs sources and a positive radius"
@@ -47,13 +48,13 @@ impl<'a, const D: usize> CellList<'a, D> {
         let dims: [usize; D] = std::array::from_fn(|a| (extent[a] / cell_size) as usize + 1);
         let n_cells: usize = dims.iter().product();
         let mut list = CellList {
-            sources,
             radius,
             origin: lower,
             cell_size,
             dims,
             cell_start: vec![0; n_cells + 1],
             sorted: vec![0; sources.len()],
+            sorted_points: Vec::new(),
         };
         // Counting sort of the sources by cell.
         let cell_of: Vec<u32> = sources
@@ -71,6 +72,7 @@ impl<'a, const D: usize> CellList<'a, D> {
             list.sorted[next[c as usize] as usize] = i as u32;
             next[c as usize] += 1;
         }
+        list.sorted_points = list.sorted.iter().map(|&i| sources[i as usize]).collect();
         list
     }
 
@@ -96,17 +98,20 @@ impl<'a, const D: usize> CellList<'a, D> {
         if (0..D).any(|a| lo[a] > hi[a]) {
             return;
         }
+        // Cells along axis 0 are adjacent in the sorted order: scan each run lo[0]..=hi[0] as one
+        // contiguous range, and step an odometer over the other axes.
         let mut coords = lo;
         loop {
-            let c = self.flat_cell(&coords);
-            for &j in &self.sorted[self.cell_start[c] as usize..self.cell_start[c + 1] as usize] {
-                let d2 = (self.sources[j as usize] - x).norm_squared();
+            let first = self.flat_cell(&coords);
+            let last = first + (hi[0] - lo[0]) as usize;
+            let range = self.cell_start[first] as usize..self.cell_start[last + 1] as usize;
+            for (p, &j) in self.sorted_points[range.clone()].iter().zip(&self.sorted[range]) {
+                let d2 = (p - x).norm_squared();
                 if d2 < radius_squared {
                     visit(j as usize, d2);
                 }
             }
-            // Odometer over the (at most 3^D) cells of the box lo..=hi.
-            let mut a = 0;
+            let mut a = 1;
             while a < D {
                 coords[a] += 1;
                 if coords[a] <= hi[a] {

@@ -129,18 +129,84 @@ pub fn prop_2_3_residuals<const D: usize>(
 }
 
 /// `‖A − A*‖_F / ‖A‖_F`: zero for a symmetric gradient (`∇ = ∇*`).
+///
+/// `A − A* = A + Aᵀ − Γᵀ` is summed entry by entry over the union of the three patterns
+/// without forming it (each entry is visited once, from the first pattern that holds it).
 pub fn symmetry_defect<const D: usize>(operators: &Operators<D>) -> f64 {
-    let difference = operators
-        .gradient
-        .linear_combination(1.0, &operators.dual_gradient(), -1.0);
-    difference.frobenius_norm() / operators.gradient.frobenius_norm()
+    let (a, gamma) = (&operators.gradient, &operators.boundary);
+    let entry = |i: usize, j: usize| a.get(i, j) + a.get(j, i) - gamma.get(j, i);
+    let squared: f64 = (0..operators.n_nodes())
+        .into_par_iter()
+        .map(|i| {
+            let mut sum = 0.0;
+            // (i, j) ∈ P(A).
+            for &j in a.row(i).0 {
+                sum += entry(i, j as usize).norm_squared();
+            }
+            // (j, i) ∈ P(A) gives (i, j) ∈ P(Aᵀ); count it if (i, j) ∉ P(A).
+            for &j in a.row(i).0 {
+                let j = j as usize;
+                if a.graph().position(j, i).is_none() {
+                    sum += entry(j, i).norm_squared();
+                }
+            }
+            // (i, j) ∈ P(Γ) gives (j, i) ∈ P(Γᵀ); count it if in neither A nor Aᵀ.
+            for &j in gamma.row(i).0 {
+                let j = j as usize;
+                if a.graph().position(j, i).is_none() && a.graph().position(i, j).is_none() {
+                    sum += entry(j, i).norm_squared();
+                }
+            }
+            sum
+        })
+        .sum();
+    squared.sqrt() / a.frobenius_norm()
+}
+
+/// Order-0 and order-1 residuals of the dual gradient (defined as in [`consistency`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DualConsistency {
+    pub order0: f64,
+    pub order1: f64,
+}
+
+/// Consistency residuals of the dual gradient `A* = (Γ − A)ᵀ`, accumulated by scattering the
+/// entries of `A` and `Γ` instead of forming the transpose.
+pub fn dual_consistency<const D: usize>(
+    operators: &Operators<D>,
+    points: &[Point<D>],
+    h: f64,
+) -> DualConsistency {
+    let n = operators.n_nodes();
+    let mut sum = vec![Point::<D>::zeros(); n];
+    let mut first = vec![SMatrix::<f64, D, D>::zeros(); n];
+    for (operator, sign) in [(&operators.gradient, -1.0), (&operators.boundary, 1.0)] {
+        for j in 0..n {
+            let (columns, values) = operator.row(j);
+            for (&i, value) in columns.iter().zip(values) {
+                // Entry (j, i) of the operator is entry (i, j) of its transpose.
+                let i = i as usize;
+                let c = value * sign;
+                sum[i] += c;
+                first[i] += c * (points[j] - points[i]).transpose();
+            }
+        }
+    }
+    let v = &operators.volumes;
+    let identity = SMatrix::<f64, D, D>::identity();
+    DualConsistency {
+        order0: (0..n).map(|i| sum[i].norm() * h / v[i]).fold(0.0, f64::max),
+        order1: (0..n)
+            .map(|i| (first[i] - identity * v[i]).norm() / v[i])
+            .fold(0.0, f64::max),
+    }
 }
 
 /// Every diagnostic of a triple, as the CLI reports it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Diagnostics {
     pub consistency: Consistency,
-    pub dual_consistency: Consistency,
+    pub dual_consistency: DualConsistency,
     pub stokes_error: f64,
     pub column_sum_defect: f64,
     pub prop_2_3: Prop23Residuals,
@@ -153,10 +219,9 @@ pub fn diagnose<const D: usize>(
     points: &[Point<D>],
     h: f64,
 ) -> Diagnostics {
-    let dual = operators.dual_gradient();
     Diagnostics {
         consistency: consistency(&operators.gradient, points, &operators.volumes, h),
-        dual_consistency: consistency(&dual, points, &operators.volumes, h),
+        dual_consistency: dual_consistency(operators, points, h),
         stokes_error: stokes_error(operators),
         column_sum_defect: column_sum_defect(operators),
         prop_2_3: prop_2_3_residuals(operators, points),

@@ -190,7 +190,7 @@ pub struct ShapeFunctions<const D: usize> {
 /// [`Error::SingularMomentMatrix`] if the nodes near `x` cannot support the basis (the error's
 /// node index is `usize::MAX` when `x` is not a node); [`Error::Unsupported`] for an order above 2.
 pub fn shape_functions<const D: usize>(
-    cells: &CellList<'_, D>,
+    cells: &CellList<D>,
     points: &[Point<D>],
     x: &Point<D>,
     h: f64,
