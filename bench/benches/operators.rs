@@ -17,16 +17,24 @@ use std::sync::Arc;
 use std::time::Duration;
 
 fn halton<const D: usize>(n: usize) -> Vec<Point<D>> {
-    PointCloud::generate(&Domain::<D>::unit_box(), CloudKind::Halton { skip: 0 }, n).unwrap().points
+    PointCloud::generate(&Domain::<D>::unit_box(), CloudKind::Halton { skip: 0 }, n)
+        .unwrap()
+        .points
 }
 
 fn bench_dimension<const D: usize>(c: &mut Criterion, sizes: &[usize], factor: f64) {
     let mut group = c.benchmark_group(format!("{D}d"));
-    group.sample_size(10).measurement_time(Duration::from_secs(8)).warm_up_time(Duration::from_secs(1));
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(8))
+        .warm_up_time(Duration::from_secs(1));
     for &n in sizes {
         let points = halton::<D>(n);
         let h = factor * (1.0 / n as f64).powf(1.0 / D as f64);
-        for (name, search) in [("neighbours/cell-list", NeighborSearch::CellList), ("neighbours/kd-tree", NeighborSearch::KdTree)] {
+        for (name, search) in [
+            ("neighbours/cell-list", NeighborSearch::CellList),
+            ("neighbours/kd-tree", NeighborSearch::KdTree),
+        ] {
             group.bench_with_input(BenchmarkId::new(name, n), &points, |b, p| {
                 b.iter(|| black_box(neighbor_graph(p, h, search).unwrap()))
             });

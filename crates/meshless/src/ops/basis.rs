@@ -109,8 +109,8 @@ impl MomentMatrix {
         let m = self.size;
         for r in 0..m {
             let wb = w * b[r];
-            for c in 0..=r {
-                self.entries[r * MAX_BASIS + c] += wb * b[c];
+            for (c, bc) in b[..=r].iter().enumerate() {
+                self.entries[r * MAX_BASIS + c] += wb * bc;
             }
         }
     }
