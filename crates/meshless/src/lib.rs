@@ -11,6 +11,31 @@
 //! [`neighbors::neighbor_graph`] → volumes and boundary ([`ops::volumes`], [`ops::boundary`]) →
 //! a gradient construction ([`ops::sph`], [`ops::mls`]) → [`ops::Operators`] →
 //! [`ops::diagnostics`].
+//!
+//! ```
+//! use meshless::cloud::{CloudKind, PointCloud};
+//! use meshless::geometry::Domain;
+//! use meshless::kernel::Weight;
+//! use meshless::neighbors::{neighbor_graph, NeighborSearch};
+//! use meshless::ops::{boundary, diagnostics, mls, volumes, Operators};
+//! use std::sync::Arc;
+//!
+//! // 900 Halton nodes in the unit square and a row of 120 boundary nodes.
+//! let domain = Domain::<2>::unit_box();
+//! let cloud = PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, 900)?
+//!     .with_boundary_row(&domain, 120)?;
+//! let n = cloud.n_nodes();
+//! let h = 4.0 / (std::f64::consts::PI * n as f64).sqrt(); // about 16 neighbours
+//! let graph = Arc::new(neighbor_graph(&cloud.points, h, NeighborSearch::CellList)?);
+//! let v = volumes::uniform(n, domain.measure());
+//! let a = mls::dmls(&cloud.points, &graph, &v, h, 1, Weight::default())?;
+//! let ops = Operators::new(v, a, boundary::boundary_row(&cloud));
+//!
+//! let report = diagnostics::diagnose(&ops, &cloud.points, h);
+//! assert!(report.consistency.order1 < 1e-12); // linearly consistent...
+//! assert!(report.stokes_error > 1.0); // ...but not compatible
+//! # Ok::<(), meshless::Error>(())
+//! ```
 
 pub mod cloud;
 pub mod error;

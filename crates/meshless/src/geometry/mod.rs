@@ -374,6 +374,18 @@ mod tests {
     }
 
     #[test]
+    fn margins_exclude_a_layer_along_the_boundary() {
+        let square = Domain::<2>::unit_box();
+        assert!(square.contains_with_margin(&Point::<2>::new(0.5, 0.15), 0.1));
+        assert!(!square.contains_with_margin(&Point::<2>::new(0.5, 0.05), 0.1));
+        let disk = Domain::<2>::new_ball(Point::<2>::new(0.0, 0.0), 1.0).unwrap();
+        assert!(!disk.contains_with_margin(&Point::<2>::new(0.95, 0.0), 0.1));
+        let polygon = Domain::polygon(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], vec![]).unwrap();
+        assert!(polygon.contains_with_margin(&Point::<2>::new(0.2, 0.2), 0.1));
+        assert!(!polygon.contains_with_margin(&Point::<2>::new(0.45, 0.45), 0.1));
+    }
+
+    #[test]
     fn box_normals_point_outward() {
         let domain = Domain::<2>::unit_box();
         assert_eq!(

@@ -105,6 +105,7 @@ impl MomentMatrix {
     }
 
     /// Adds `w b bᵀ` (lower triangle only).
+    #[inline]
     pub fn add_outer(&mut self, w: f64, b: &[f64]) {
         let m = self.size;
         for r in 0..m {

@@ -56,27 +56,36 @@ pub fn dmls<const D: usize>(
         check_order(order, 1..=2, "DMLS")?;
         check_lengths(points, graph, volumes);
         let basis = Basis::<D>::complete(order);
-        let start = basis.linear_start();
+        let (m, start) = (basis.len(), basis.linear_start());
         VecCsr::try_from_rows(graph.clone(), |i, columns, out| {
-            let mut b = [0.0; MAX_BASIS];
-            let mut moment = MomentMatrix::zeros(basis.len());
-            for &j in columns {
-                let y = scaled_offset(&points[i], &points[j as usize], h);
-                basis.evaluate(&y, &mut b);
-                moment.add_outer(weight.value(norm(&y)), &b[..basis.len()]);
-            }
-            let cholesky = factor(moment, i, columns.len(), basis.len())?;
-            let rows: [[f64; MAX_BASIS]; D] =
-                std::array::from_fn(|a| cholesky.inverse_column(start + a));
-            for (&j, a_ij) in columns.iter().zip(out.iter_mut()) {
-                let y = scaled_offset(&points[i], &points[j as usize], h);
-                basis.evaluate(&y, &mut b);
-                let scale = volumes[i] * weight.value(norm(&y)) / h;
-                *a_ij = Point::from_fn(|a, _| scale * dot(&rows[a], &b, basis.len()));
-            }
-            Ok(())
+            STENCIL.with_borrow_mut(|stencil| {
+                // One pass evaluates w_j b_j; the second reuses them.
+                stencil.clear();
+                let mut moment = MomentMatrix::zeros(m);
+                for &j in columns {
+                    let y = scaled_offset(&points[i], &points[j as usize], h);
+                    let mut b = [0.0; MAX_BASIS];
+                    basis.evaluate(&y, &mut b);
+                    let w = weight.value(norm(&y));
+                    moment.add_outer(w, &b[..m]);
+                    stencil.push((w, b));
+                }
+                let cholesky = factor(moment, i, columns.len(), m)?;
+                let rows: [[f64; MAX_BASIS]; D] =
+                    std::array::from_fn(|a| cholesky.inverse_column(start + a));
+                let scale = volumes[i] / h;
+                for ((w, b), a_ij) in stencil.iter().zip(out.iter_mut()) {
+                    *a_ij = Point::from_fn(|a, _| scale * w * dot(&rows[a], b, m));
+                }
+                Ok(())
+            })
         })
     }
+}
+
+thread_local! {
+    /// Per-thread scratch of `(w_j, b_j)` for one stencil, reused across rows.
+    static STENCIL: std::cell::RefCell<Vec<(f64, [f64; MAX_BASIS])>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Singular-weight DMLS with arbitrary positive edge weights `w(i, j, q)` for `j ≠ i`
@@ -297,6 +306,7 @@ fn mls_fit<const D: usize>(
     Ok(())
 }
 
+#[inline]
 fn dot(a: &[f64; MAX_BASIS], b: &[f64; MAX_BASIS], m: usize) -> f64 {
     (0..m).map(|k| a[k] * b[k]).sum()
 }
