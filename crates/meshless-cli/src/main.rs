@@ -7,20 +7,22 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "meshless", version, about = "Compatible meshless discretisation on point clouds")]
+#[command(
+    name = "meshless",
+    version,
+    about = "Compatible meshless discretisation on point clouds"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
 #[derive(Subcommand)]
-enum Command {
-}
+enum Command {}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {
-    };
+    let result: anyhow::Result<()> = match cli.command {};
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {

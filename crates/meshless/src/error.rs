@@ -26,7 +26,11 @@ pub enum Error {
         "node {node} cannot support a basis of {basis_size} functions: it has {neighbours} \
          neighbour(s) within h and its moment matrix is singular; increase the smoothing length"
     )]
-    SingularMomentMatrix { node: usize, neighbours: usize, basis_size: usize },
+    SingularMomentMatrix {
+        node: usize,
+        neighbours: usize,
+        basis_size: usize,
+    },
     /// A renormalisation matrix `Σ_j A_ij ⊗ (x_j − x_i)` is not invertible.
     #[error("node {node} has a singular renormalisation matrix ({neighbours} neighbour(s))")]
     SingularRenormalisation { node: usize, neighbours: usize },
@@ -35,13 +39,20 @@ pub enum Error {
     Unsupported(String),
     /// Malformed input file.
     #[error("{file}:{line}: {message}")]
-    Parse { file: String, line: usize, message: String },
+    Parse {
+        file: String,
+        line: usize,
+        message: String,
+    },
     /// An I/O failure while reading or writing a file.
     #[error("{path}: {message}")]
     Io { path: String, message: String },
     /// The volume/boundary pair cannot admit a compatible, linearly consistent gradient.
     #[error("Prop. 2.3 fails: {condition} (residual {residual:.3e})")]
     IncompatibleIntegration { condition: String, residual: f64 },
+    /// A mesh that cannot be built, oriented, measured or imported.
+    #[error(transparent)]
+    Mesh(#[from] crate::mesh::MeshError),
 }
 
 /// Result alias of the library.

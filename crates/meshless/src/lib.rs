@@ -8,6 +8,8 @@
 //! `A*_ij = −A_ji + Γ_ji`; the smoothing length `h` is the support radius of the kernel.
 
 pub mod error;
+pub mod io;
+pub mod mesh;
 
 pub use error::{Error, Result};
 

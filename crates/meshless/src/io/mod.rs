@@ -1,0 +1,3 @@
+//! File output and input: VTK `.vtu` for meshes and point clouds.
+
+pub mod vtk;
