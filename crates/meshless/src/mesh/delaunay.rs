@@ -118,7 +118,7 @@ pub fn triangulate(
         .into());
     }
     let area = domain.area();
-    if !(area > 0.0) {
+    if area.is_nan() || area <= 0.0 {
         return Err(MeshError::InvalidParameter {
             name: "domain",
             message: format!("area {area} is not positive"),

@@ -122,12 +122,12 @@ mod tests {
         for k in 0..3 {
             assert_eq!(uv[k], -vu[k]);
         }
-        // v ∧ u as a 2-form: its vector area is v × u.
+        // u ∧ v as a 2-form: its vector area is u × v.
         let g: [f64; 3] = vector_area(&uv);
         let cross = [
-            v[1] * u[2] - v[2] * u[1],
-            v[2] * u[0] - v[0] * u[2],
-            v[0] * u[1] - v[1] * u[0],
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
         ];
         assert_eq!(g, cross);
         let volume = wedge(

@@ -52,8 +52,8 @@ impl<T: Real, const N: usize> CellMoments<T, N> {
         let inverse_count = T::constant(1.0 / facets.len() as f64);
         let mut c = [zero; N];
         for (_, f) in facets {
-            for j in 0..N {
-                c[j] += f.centroid[j] * inverse_count;
+            for (cj, &xj) in c.iter_mut().zip(&f.centroid) {
+                *cj += xj * inverse_count;
             }
         }
         let sign = |o: i8| T::constant(f64::from(o));
@@ -137,9 +137,9 @@ fn solve<T: Real, const N: usize>(mut a: [[T; N]; N], mut b: [T; N]) -> Option<[
         b.swap(k, pivot);
         for i in k + 1..N {
             let factor = a[i][k] / a[k][k];
-            for j in k..N {
-                let akj = a[k][j];
-                a[i][j] = a[i][j] - factor * akj;
+            let pivot_row = a[k];
+            for (entry, &akj) in a[i][k..].iter_mut().zip(&pivot_row[k..]) {
+                *entry = *entry - factor * akj;
             }
             let bk = b[k];
             b[i] = b[i] - factor * bk;
@@ -196,7 +196,7 @@ impl<const N: usize> Geometry<N> {
                 .map_init(Vec::new, |facets, cell| {
                     facets.clear();
                     facets.extend(topology.facets(p, cell).map(|(f, o)| (o, lower[f])));
-                    CellMoments::from_facets(p, facets).ok_or_else(|| MeshError::DegenerateCell {
+                    CellMoments::from_facets(p, facets).ok_or(MeshError::DegenerateCell {
                         dimension: p,
                         cell,
                         measure: 0.0,
@@ -256,9 +256,9 @@ impl<const N: usize> Geometry<N> {
         matrix
     }
 
-    pub(crate) fn negate_top_cell(&mut self, cell: usize) {
-        let top = self.levels.last_mut().expect("d ≥ 1");
-        let moments = &mut top[cell];
+    /// Negates `V` and `m₁` of a p-cell whose orientation was reversed (the centroid stays).
+    pub(crate) fn negate_cell(&mut self, p: usize, cell: usize) {
+        let moments = &mut self.levels[p][cell];
         moments.volume = moments.volume.map(|v| -v);
         for form in &mut moments.first_moment {
             *form = form.map(|v| -v);

@@ -42,8 +42,9 @@ pub struct Mesh<const N: usize> {
 }
 
 impl<const N: usize> Mesh<N> {
-    /// Builds the geometry and, in full dimension (`d = N`), orients each connected component
-    /// so that its cells have positive volume (boundary faces outward).
+    /// Builds the geometry; in full dimension (`d = N`) orients each connected component so
+    /// that its cells have positive volume; then orients every boundary face positively
+    /// relative to its cell, so that boundary vector areas point outward.
     ///
     /// # Errors
     /// [`MeshError::NonFiniteVertex`], [`MeshError::DegenerateCell`] (a p-cell with zero
@@ -72,7 +73,7 @@ impl<const N: usize> Mesh<N> {
                 if sum < 0.0 {
                     topology.flip_component(component);
                     for cell in (0..n_cells).filter(|&c| components[c] == component) {
-                        geometry.negate_top_cell(cell);
+                        geometry.negate_cell(d, cell);
                     }
                 }
             }
@@ -90,6 +91,9 @@ impl<const N: usize> Mesh<N> {
                     return Err(MeshError::InvertedCell { cell, volume });
                 }
             }
+        }
+        for face in topology.orient_boundary_faces_outward() {
+            geometry.negate_cell(d - 1, face);
         }
         Ok(Self {
             vertices,
@@ -158,7 +162,7 @@ impl<const N: usize> Mesh<N> {
             .sum()
     }
 
-    /// The outward vector areas `o(F, C) Γ(F)` of the boundary faces (`d = N`).
+    /// The outward vector areas `o(F, C) Γ(F) = Γ(F)` of the boundary faces (`d = N`).
     ///
     /// # Panics
     /// If `d ≠ N`.

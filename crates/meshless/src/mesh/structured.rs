@@ -37,7 +37,7 @@ fn check_box<const N: usize>(
     counts: &[usize; N],
 ) -> Result<(), MeshError> {
     for k in 0..N {
-        if !(upper[k] > lower[k]) || !lower[k].is_finite() || !upper[k].is_finite() {
+        if upper[k] <= lower[k] || !lower[k].is_finite() || !upper[k].is_finite() {
             return Err(MeshError::InvalidParameter {
                 name: "box",
                 message: format!(

@@ -82,6 +82,15 @@ impl SignedIncidence {
         nonzeros
     }
 
+    fn flip_entry(&mut self, facet: usize, cell: usize) {
+        let range = self.offsets[cell]..self.offsets[cell + 1];
+        for k in range {
+            if self.facets[k] == facet {
+                self.orientations[k] = -self.orientations[k];
+            }
+        }
+    }
+
     fn flip_cell(&mut self, cell: usize) {
         for o in &mut self.orientations[self.offsets[cell]..self.offsets[cell + 1]] {
             *o = -*o;
@@ -580,6 +589,26 @@ impl Topology {
                     .expect("t is a flag")
             })
             .product()
+    }
+
+    /// Re-orients the boundary faces with `o(F, C) = −1` (negating `F`'s row of `D_{d−1}` and
+    /// its entry in `D_d`), so that every boundary face is positively oriented relative to its
+    /// cell (digest §1.9 convention); returns the faces flipped. Nothing to do for `d = 1`.
+    pub(crate) fn orient_boundary_faces_outward(&mut self) -> Vec<usize> {
+        let d = self.dimension;
+        if d < 2 {
+            return Vec::new();
+        }
+        let flipped: Vec<usize> = self
+            .boundary_faces()
+            .filter(|&f| self.face_cells(f).next().is_some_and(|(_, o)| o < 0))
+            .collect();
+        for &face in &flipped {
+            let cell = self.face_cells[face][0];
+            self.incidences[d - 1].flip_entry(face, cell);
+            self.incidences[d - 2].flip_cell(face);
+        }
+        flipped
     }
 
     pub(crate) fn flip_component(&mut self, component: usize) {
