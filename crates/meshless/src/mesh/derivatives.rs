@@ -2,7 +2,7 @@
 //! volume-based SFEM operators, eq. 3.86), by forward-mode dual numbers pushed through the
 //! recursion of Prop. 1.13. Nothing assumes that planarity is preserved by the motion.
 
-use super::geometry::CellMoments;
+use super::geometry::{CellMoments, FacetSum};
 use super::scalar::{Dual, Real};
 use super::topology::Topology;
 use super::Mesh;
@@ -25,12 +25,11 @@ pub(crate) fn closure_moments<T: Real, const N: usize>(
     let moments = if p == 0 {
         CellMoments::vertex(position(cell))
     } else {
-        let facets: Vec<(i8, CellMoments<T, N>)> = topology
-            .facets(p, cell)
-            .map(|(f, o)| (o, closure_moments(topology, p - 1, f, position, memo)))
-            .collect();
-        CellMoments::from_facets(p, &facets)
-            .expect("Mesh::new checked that no cell has zero volume")
+        let mut sum = FacetSum::new(p);
+        for (f, o) in topology.facets(p, cell) {
+            sum.add(o, &closure_moments(topology, p - 1, f, position, memo));
+        }
+        sum.finish().expect("Mesh::new checked that no cell has zero volume")
     };
     memo.push(((p, cell), moments));
     moments
@@ -74,7 +73,10 @@ impl<const N: usize> VertexDerivatives<N> {
     }
 }
 
-/// The vertex derivatives of the signed volume and centroid of every cell, in parallel.
+/// The vertex derivatives of the signed volume and centroid of every cell, in parallel over
+/// the (cell, vertex) pairs. 2-D cells use the closed forms of digest §2.6 (polygons are
+/// planar); 3-D cells push dual numbers through the recursion, which stays exact when the motion
+/// makes faces non-planar.
 ///
 /// # Panics
 /// If the mesh is not full-dimensional (`d ≠ N`).
@@ -85,42 +87,117 @@ pub fn cell_vertex_derivatives<const N: usize>(mesh: &Mesh<N>) -> VertexDerivati
         "vertex derivatives are defined for full-dimensional meshes"
     );
     let topology = mesh.topology();
-    let per_cell: Vec<Vec<(Point<N>, SMatrix<f64, N, N>)>> = (0..mesh.n_cells())
-        .into_par_iter()
-        .map_init(Vec::new, |memo, cell| {
-            topology
-                .cell_vertices(cell)
-                .iter()
-                .map(|&k| {
-                    memo.clear();
-                    let m = closure_moments(
-                        topology,
-                        d,
-                        cell,
-                        &seeded_positions(mesh.vertices(), k),
-                        memo,
-                    );
-                    let volume = Point::from(m.volume[0].gradient);
-                    let centroid = SMatrix::from_fn(|i, j| m.centroid[i].gradient[j]);
-                    (volume, centroid)
-                })
-                .collect()
-        })
-        .collect();
-    let mut offsets = Vec::with_capacity(per_cell.len() + 1);
+    let mut offsets = Vec::with_capacity(mesh.n_cells() + 1);
     offsets.push(0);
-    let mut volume = Vec::new();
-    let mut centroid = Vec::new();
-    for cell in per_cell {
-        for (v, x) in cell {
-            volume.push(v);
-            centroid.push(x);
-        }
-        offsets.push(volume.len());
+    for cell in 0..mesh.n_cells() {
+        offsets.push(offsets[cell] + topology.cell_vertices(cell).len());
     }
+    let mut owners = vec![0; offsets[mesh.n_cells()]];
+    for cell in 0..mesh.n_cells() {
+        owners[offsets[cell]..offsets[cell + 1]].fill(cell);
+    }
+    let (volume, centroid): (Vec<Point<N>>, Vec<SMatrix<f64, N, N>>) = owners
+        .par_iter()
+        .enumerate()
+        .map_init(Vec::new, |memo, (entry, &cell)| {
+            let slot = entry - offsets[cell];
+            if N == 2 {
+                polygon_vertex_derivative(mesh, cell, slot)
+            } else {
+                recursion_vertex_derivative(mesh, cell, slot, memo)
+            }
+        })
+        .unzip();
     VertexDerivatives {
         offsets,
         volume,
         centroid,
     }
+}
+
+/// `∂V(C)/∂x_k` and `∂x(C)/∂x_k` for the `slot`-th vertex `k` of top cell `cell`, by dual
+/// numbers through the recursion of Prop. 1.13 (any cell shape, `d = N`).
+///
+/// # Panics
+/// If the mesh is not full-dimensional or `slot` is not a vertex slot of `cell`.
+pub fn vertex_derivative_by_recursion<const N: usize>(
+    mesh: &Mesh<N>,
+    cell: usize,
+    slot: usize,
+) -> (Point<N>, SMatrix<f64, N, N>) {
+    assert_eq!(
+        mesh.dimension(),
+        N,
+        "vertex derivatives are defined for full-dimensional meshes"
+    );
+    recursion_vertex_derivative(mesh, cell, slot, &mut Vec::new())
+}
+
+fn recursion_vertex_derivative<const N: usize>(
+    mesh: &Mesh<N>,
+    cell: usize,
+    slot: usize,
+    memo: &mut Vec<((usize, usize), CellMoments<Dual<N>, N>)>,
+) -> (Point<N>, SMatrix<f64, N, N>) {
+    memo.clear();
+    let topology = mesh.topology();
+    let k = topology.cell_vertices(cell)[slot];
+    let m = closure_moments(
+        topology,
+        N,
+        cell,
+        &seeded_positions(mesh.vertices(), k),
+        memo,
+    );
+    (
+        Point::from(m.volume[0].gradient),
+        SMatrix::from_fn(|i, j| m.centroid[i].gradient[j]),
+    )
+}
+
+/// Closed forms for a polygon `x_1 … x_m` (digest §2.6), with `a × b = a_x b_y − a_y b_x`:
+/// `∂V/∂x_k = ½ (y_{k+1} − y_{k−1}, x_{k−1} − x_{k+1})` and, with `S = V x_C`,
+/// `∂S/∂x_k = ⅙ [(x_{k−1} + x_k) ⊗ (−y_{k−1}, x_{k−1}) + (x_k + x_{k+1}) ⊗ (y_{k+1}, −x_{k+1})
+/// + (x_{k−1} × x_k + x_k × x_{k+1}) I]`, `∂x_C/∂x_k = (∂S/∂x_k − x_C ⊗ ∂V/∂x_k)/V`.
+/// Coordinates are taken relative to the cell's centroid (a constant) to limit cancellation;
+/// the signs follow the mesh orientation of the cell.
+fn polygon_vertex_derivative<const N: usize>(
+    mesh: &Mesh<N>,
+    cell: usize,
+    slot: usize,
+) -> (Point<N>, SMatrix<f64, N, N>) {
+    let cycle = mesh.topology().cell_vertices(cell);
+    let m = cycle.len();
+    let centre = mesh.geometry().centroid(2, cell);
+    let at = |i: usize| {
+        let x = mesh.vertices()[cycle[i % m]] - centre;
+        [x[0], x[1]]
+    };
+    let (previous, current, next) = (at(slot + m - 1), at(slot), at(slot + 1));
+    let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
+    // The cycle's own signed area fixes the sign relative to the mesh orientation.
+    let cycle_area: f64 = 0.5 * (0..m).map(|i| cross(at(i), at(i + 1))).sum::<f64>();
+    let sign = if cycle_area * mesh.cell_volume(cell) < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    let d_volume = [0.5 * (next[1] - previous[1]), 0.5 * (previous[0] - next[0])];
+    let (c_previous, c_current) = (cross(previous, current), cross(current, next));
+    let left = [-previous[1], previous[0]];
+    let right = [next[1], -next[0]];
+    // Relative to the centre, x_C = 0, so the x_C ⊗ ∂V/∂x_k term vanishes.
+    let mut d_centroid = SMatrix::<f64, N, N>::zeros();
+    for a in 0..2 {
+        for b in 0..2 {
+            let identity = if a == b { c_previous + c_current } else { 0.0 };
+            let d_moment = ((previous[a] + current[a]) * left[b]
+                + (current[a] + next[a]) * right[b]
+                + identity)
+                / 6.0;
+            d_centroid[(a, b)] = d_moment / cycle_area;
+        }
+    }
+    let d_volume = Point::<N>::from_fn(|i, _| sign * d_volume[i]);
+    (d_volume, d_centroid)
 }

@@ -12,20 +12,12 @@ pub type Form<T> = [T; 3];
 pub const MAX_DIMENSION: usize = 3;
 
 /// Basis multi-indices of `Λ^p(R^n)` as bit masks (bit `i` set when `e_{i+1}` is a factor).
-fn basis(n: usize, p: usize) -> &'static [u8] {
-    const BASES: [[&[u8]; 4]; 4] = [
-        [&[0], &[], &[], &[]],
-        [&[0], &[1], &[], &[]],
-        [&[0], &[1, 2], &[3], &[]],
-        [&[0], &[1, 2, 4], &[3, 5, 6], &[7]],
-    ];
-    BASES[n][p]
-}
-
-/// The number of basis p-forms of `R^n`, `C(n, p)`.
-pub fn basis_len(n: usize, p: usize) -> usize {
-    basis(n, p).len()
-}
+const BASES: [[&[u8]; 4]; 4] = [
+    [&[0], &[], &[], &[]],
+    [&[0], &[1], &[], &[]],
+    [&[0], &[1, 2], &[3], &[]],
+    [&[0], &[1, 2, 4], &[3, 5, 6], &[7]],
+];
 
 /// The zero form.
 pub fn zero<T: Real>() -> Form<T> {
@@ -39,30 +31,85 @@ pub fn one<T: Real>() -> Form<T> {
     form
 }
 
-/// `v ∧ ω` for a vector `v ∈ R^n` (on the left) and a p-form `ω`; the result has grade `p + 1`.
-pub fn wedge<T: Real, const N: usize>(p: usize, v: &[T; N], omega: &Form<T>) -> Form<T> {
-    let source = basis(N, p);
-    let target = basis(N, p + 1);
-    let mut out = zero();
-    for (slot, &mask) in source.iter().enumerate() {
-        let coefficient = omega[slot];
-        for (j, &vj) in v.iter().enumerate() {
+/// One term `ω_src (v_j) e_j ∧ e_src = sign · v_j ω_src e_dst` of a wedge product.
+#[derive(Clone, Copy)]
+struct WedgeTerm {
+    source: usize,
+    axis: usize,
+    target: usize,
+    positive: bool,
+}
+
+const NO_TERM: WedgeTerm = WedgeTerm {
+    source: 0,
+    axis: 0,
+    target: 0,
+    positive: true,
+};
+
+/// The terms of `v ∧ ω` for `ω ∈ Λ^p(R^n)`: `e_j ∧ e_I = (−1)^{#{i ∈ I : i < j}} e_{I ∪ j}`.
+const fn wedge_terms(n: usize, p: usize) -> ([WedgeTerm; 6], usize) {
+    let mut terms = [NO_TERM; 6];
+    let mut count = 0;
+    if p >= n {
+        return (terms, 0);
+    }
+    let source = BASES[n][p];
+    let target = BASES[n][p + 1];
+    let mut s = 0;
+    while s < source.len() {
+        let mask = source[s];
+        let mut j = 0;
+        while j < n {
             let bit = 1u8 << j;
-            if mask & bit != 0 {
-                continue;
+            if mask & bit == 0 {
+                let swaps = (mask & (bit - 1)).count_ones();
+                let mut t = 0;
+                while target[t] != mask | bit {
+                    t += 1;
+                }
+                terms[count] = WedgeTerm {
+                    source: s,
+                    axis: j,
+                    target: t,
+                    positive: swaps % 2 == 0,
+                };
+                count += 1;
             }
-            // e_j ∧ e_I = (−1)^{#{i ∈ I : i < j}} e_{I ∪ j}.
-            let swaps = (mask & (bit - 1)).count_ones();
-            let index = target
-                .iter()
-                .position(|&m| m == mask | bit)
-                .expect("basis is complete");
-            let term = vj * coefficient;
-            if swaps % 2 == 0 {
-                out[index] += term;
-            } else {
-                out[index] += -term;
-            }
+            j += 1;
+        }
+        s += 1;
+    }
+    (terms, count)
+}
+
+const fn wedge_tables() -> [[([WedgeTerm; 6], usize); 4]; 4] {
+    let mut tables = [[([NO_TERM; 6], 0); 4]; 4];
+    let mut n = 0;
+    while n < 4 {
+        let mut p = 0;
+        while p < 4 {
+            tables[n][p] = wedge_terms(n, p);
+            p += 1;
+        }
+        n += 1;
+    }
+    tables
+}
+
+const WEDGE_TABLES: [[([WedgeTerm; 6], usize); 4]; 4] = wedge_tables();
+
+/// `v ∧ ω` for a vector `v ∈ R^n` (on the left) and a p-form `ω`; the result has grade `p + 1`.
+#[inline]
+pub fn wedge<T: Real, const N: usize>(p: usize, v: &[T; N], omega: &Form<T>) -> Form<T> {
+    let (terms, count) = &WEDGE_TABLES[N][p];
+    let mut out = zero();
+    for term in &terms[..*count] {
+        let product = v[term.axis] * omega[term.source];
+        if term.positive {
+            out[term.target] += product;
+        } else {
+            out[term.target] += -product;
         }
     }
     out

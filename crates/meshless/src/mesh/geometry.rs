@@ -8,7 +8,7 @@
 //!   `L v = ⟨V, v ∧ Σ_F o m₁'(F)⟩` (eq. 1.33, `m₁'` the first moment about `c`);
 //! - `m₁ = (V ⊗ x + Σ_F o (x_F − x) ∧ m₁(F)) / (p + 1)` (from the proof of Prop. 1.13).
 //!
-//! The reference point is the mean facet centroid, which limits cancellation. The recursion
+//! The reference point is the first facet's centroid, which limits cancellation. The recursion
 //! runs on any [`Real`] so that [`super::derivatives`] can push dual numbers through it.
 
 use super::error::MeshError;
@@ -47,77 +47,102 @@ impl<T: Real, const N: usize> CellMoments<T, N> {
     }
 
     /// The p-cell bounded by `facets` (signed by `o(F, C)`), or `None` when `V(C) = 0`.
-    pub fn from_facets(p: usize, facets: &[(i8, CellMoments<T, N>)]) -> Option<Self> {
-        let zero = T::constant(0.0);
-        let inverse_count = T::constant(1.0 / facets.len() as f64);
-        let mut c = [zero; N];
-        for (_, f) in facets {
-            for (cj, &xj) in c.iter_mut().zip(&f.centroid) {
-                *cj += xj * inverse_count;
-            }
+    pub fn from_facets(
+        p: usize,
+        facets: impl IntoIterator<Item = (i8, CellMoments<T, N>)>,
+    ) -> Option<Self> {
+        let mut sum = FacetSum::new(p);
+        for (o, facet) in facets {
+            sum.add(o, &facet);
         }
-        let sign = |o: i8| T::constant(f64::from(o));
-        let shifted = |f: &CellMoments<T, N>| -> ([T; N], [Form<T>; N]) {
-            let y = std::array::from_fn(|j| f.centroid[j] - c[j]);
-            let m = std::array::from_fn(|j| {
-                exterior::combine(T::constant(1.0), &f.first_moment[j], -c[j], &f.volume)
-            });
-            (y, m)
-        };
-        let mut volume = exterior::zero();
-        let mut moment_sum = [exterior::zero(); N];
-        for (o, f) in facets {
-            let (y, m) = shifted(f);
-            exterior::add_scaled(
-                &mut volume,
-                sign(*o),
-                &exterior::wedge(p - 1, &y, &f.volume),
+        sum.finish()
+    }
+}
+
+/// The sums over the facets of a p-cell that eqs 1.32–1.33 need, taken about the first
+/// facet's centroid `c`: `Σ o y_F ∧ V_F`, `M_i = Σ o m₁'(F)_i` and `R_i = Σ o y_F ∧ m₁'(F)_i`
+/// with `y_F = x_F − c` and `m₁' = m₁ − V ⊗ c`. One pass over the facets suffices, because
+/// `Σ_F o (y_F − y) ∧ m₁'(F) = R − y ∧ M`.
+pub(crate) struct FacetSum<T, const N: usize> {
+    p: usize,
+    reference: Option<[T; N]>,
+    volume: Form<T>,
+    moment_sum: [Form<T>; N],
+    wedge_sum: [Form<T>; N],
+}
+
+impl<T: Real, const N: usize> FacetSum<T, N> {
+    pub(crate) fn new(p: usize) -> Self {
+        Self {
+            p,
+            reference: None,
+            volume: exterior::zero(),
+            moment_sum: [exterior::zero(); N],
+            wedge_sum: [exterior::zero(); N],
+        }
+    }
+
+    pub(crate) fn add(&mut self, orientation: i8, facet: &CellMoments<T, N>) {
+        let c = *self.reference.get_or_insert(facet.centroid);
+        let o = T::constant(f64::from(orientation));
+        let y: [T; N] = std::array::from_fn(|j| facet.centroid[j] - c[j]);
+        exterior::add_scaled(
+            &mut self.volume,
+            o,
+            &exterior::wedge(self.p - 1, &y, &facet.volume),
+        );
+        for i in 0..N {
+            let shifted = exterior::combine(
+                T::constant(1.0),
+                &facet.first_moment[i],
+                -c[i],
+                &facet.volume,
             );
-            for i in 0..N {
-                exterior::add_scaled(&mut moment_sum[i], sign(*o), &m[i]);
-            }
+            exterior::add_scaled(&mut self.moment_sum[i], o, &shifted);
+            exterior::add_scaled(
+                &mut self.wedge_sum[i],
+                o,
+                &exterior::wedge(self.p - 1, &y, &shifted),
+            );
         }
-        let volume = volume.map(|v| v / T::constant(p as f64));
+    }
+
+    pub(crate) fn finish(self) -> Option<CellMoments<T, N>> {
+        let p = self.p;
+        let c = self.reference?;
+        let zero = T::constant(0.0);
+        let volume = self.volume.map(|v| v / T::constant(p as f64));
         let norm2 = exterior::inner(&volume, &volume);
         if !(norm2.value() > 0.0 && norm2.value().is_finite()) {
             return None;
         }
+        // (p‖V‖² I + L) y = ⟨V, R⟩ with (L)_ij = ⟨V, e_j ∧ M_i⟩ (Cor. 1.14).
         let mut matrix = [[zero; N]; N];
-        for (i, row) in matrix.iter_mut().enumerate() {
-            for (j, entry) in row.iter_mut().enumerate() {
+        let mut rhs = [zero; N];
+        for i in 0..N {
+            for j in 0..N {
                 let mut unit = [zero; N];
                 unit[j] = T::constant(1.0);
-                *entry = exterior::inner(&volume, &exterior::wedge(p - 1, &unit, &moment_sum[i]));
-                if i == j {
-                    *entry += T::constant(p as f64) * norm2;
-                }
+                matrix[i][j] =
+                    exterior::inner(&volume, &exterior::wedge(p - 1, &unit, &self.moment_sum[i]));
             }
-        }
-        let mut rhs = [zero; N];
-        for (o, f) in facets {
-            let (y, m) = shifted(f);
-            for i in 0..N {
-                rhs[i] += sign(*o) * exterior::inner(&volume, &exterior::wedge(p - 1, &y, &m[i]));
-            }
+            matrix[i][i] += T::constant(p as f64) * norm2;
+            rhs[i] = exterior::inner(&volume, &self.wedge_sum[i]);
         }
         let y = solve(matrix, rhs)?;
-        let mut first_moment: [Form<T>; N] = std::array::from_fn(|j| volume.map(|v| v * y[j]));
-        for (o, f) in facets {
-            let (yf, m) = shifted(f);
-            let arm: [T; N] = std::array::from_fn(|j| yf[j] - y[j]);
-            for j in 0..N {
-                exterior::add_scaled(
-                    &mut first_moment[j],
-                    sign(*o),
-                    &exterior::wedge(p - 1, &arm, &m[j]),
-                );
-            }
-        }
         let scale = T::constant(1.0 / (p + 1) as f64);
+        let first_moment = std::array::from_fn(|j| {
+            // m₁' = (V y_j + R_j − y ∧ M_j)/(p + 1), then back to the origin: m₁ = m₁' + c_j V.
+            let mut form = exterior::combine(y[j], &volume, T::constant(1.0), &self.wedge_sum[j]);
+            exterior::add_scaled(
+                &mut form,
+                T::constant(-1.0),
+                &exterior::wedge(p - 1, &y, &self.moment_sum[j]),
+            );
+            exterior::combine(scale, &form, c[j], &volume)
+        });
         let centroid = std::array::from_fn(|j| c[j] + y[j]);
-        let first_moment =
-            std::array::from_fn(|j| exterior::combine(scale, &first_moment[j], c[j], &volume));
-        Some(Self {
+        Some(CellMoments {
             volume,
             centroid,
             first_moment,
@@ -193,10 +218,12 @@ impl<const N: usize> Geometry<N> {
             let lower: &Vec<CellMoments<f64, N>> = &levels[p - 1];
             let level = (0..topology.n_cells_of_dimension(p))
                 .into_par_iter()
-                .map_init(Vec::new, |facets, cell| {
-                    facets.clear();
-                    facets.extend(topology.facets(p, cell).map(|(f, o)| (o, lower[f])));
-                    CellMoments::from_facets(p, facets).ok_or(MeshError::DegenerateCell {
+                .map(|cell| {
+                    CellMoments::from_facets(
+                        p,
+                        topology.facets(p, cell).map(|(f, o)| (o, lower[f])),
+                    )
+                    .ok_or(MeshError::DegenerateCell {
                         dimension: p,
                         cell,
                         measure: 0.0,

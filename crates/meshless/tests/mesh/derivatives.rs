@@ -3,7 +3,7 @@
 //! central differences is O(step²) and the cancellation error O(1e-16/step)).
 
 use super::common::*;
-use meshless::mesh::derivatives::cell_vertex_derivatives;
+use meshless::mesh::derivatives::{cell_vertex_derivatives, vertex_derivative_by_recursion};
 use meshless::mesh::{Geometry, Mesh};
 use meshless::Point;
 use nalgebra::SMatrix;
@@ -52,6 +52,35 @@ fn triangle_and_quadrilateral_derivatives_match_finite_differences() {
 fn tetrahedron_and_non_planar_hexahedron_derivatives_match_finite_differences() {
     check_against_finite_differences(&tetrahedra(1, 3), 1.0);
     check_against_finite_differences(&perturbed(&jittered_hexes(2, 4), 0.05, 5), 0.25);
+}
+
+#[test]
+fn polygon_closed_forms_match_the_dual_number_recursion() {
+    // 2-D meshes use the closed forms of digest §2.6; the generic route pushes dual numbers
+    // through Prop. 1.13. Both must agree to round-off, for either cycle direction.
+    for mesh in [
+        jittered_quads(3, 6),
+        disk(0.3),
+        clockwise(jittered_triangles(2, 7)),
+    ] {
+        let derivatives = cell_vertex_derivatives(&mesh);
+        for cell in 0..mesh.n_cells() {
+            for slot in 0..mesh.topology().cell_vertices(cell).len() {
+                let (dv, dx) = vertex_derivative_by_recursion(&mesh, cell, slot);
+                assert!((derivatives.volume(cell)[slot] - dv).norm() < 1e-15);
+                assert!(max_abs(&(derivatives.centroid(cell)[slot] - dx)) < 1e-13);
+            }
+        }
+    }
+}
+
+/// The same mesh with every cycle reversed.
+fn clockwise(mesh: Mesh<2>) -> Mesh<2> {
+    let cells: Vec<Vec<usize>> = (0..mesh.n_cells())
+        .map(|c| mesh.topology().cell_vertices(c).iter().rev().copied().collect())
+        .collect();
+    let topology = meshless::mesh::Topology::from_polygons(mesh.vertices().len(), &cells).unwrap();
+    Mesh::new(mesh.vertices().to_vec(), topology).unwrap()
 }
 
 #[test]
