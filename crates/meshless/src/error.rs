@@ -50,6 +50,9 @@ pub enum Error {
     /// The volume/boundary pair cannot admit a compatible, linearly consistent gradient.
     #[error("Prop. 2.3 fails: {condition} (residual {residual:.3e})")]
     IncompatibleIntegration { condition: String, residual: f64 },
+    /// A mesh that cannot be built, oriented, measured or imported.
+    #[error(transparent)]
+    Mesh(#[from] crate::mesh::MeshError),
 }
 
 /// Result alias of the library.

@@ -42,6 +42,7 @@ pub mod error;
 pub mod geometry;
 pub mod io;
 pub mod kernel;
+pub mod mesh;
 pub mod neighbors;
 pub mod ops;
 pub mod sparse;
