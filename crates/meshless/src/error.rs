@@ -50,6 +50,17 @@ pub enum Error {
     /// The volume/boundary pair cannot admit a compatible, linearly consistent gradient.
     #[error("Prop. 2.3 fails: {condition} (residual {residual:.3e})")]
     IncompatibleIntegration { condition: String, residual: f64 },
+    /// A gradient that a construction requires to be linearly consistent is not.
+    #[error(
+        "the gradient is not linearly consistent at node {node} (relative residual {residual:.3e})"
+    )]
+    NotLinearlyConsistent { node: usize, residual: f64 },
+    /// An iterative solver stopped at its iteration limit before reaching its target.
+    #[error("no convergence after {iterations} iterations (residual {residual:.3e})")]
+    NoConvergence { iterations: usize, residual: f64 },
+    /// A sparse factorisation failed (the matrix is not positive definite or memory ran out).
+    #[error("sparse factorisation failed: {0}")]
+    Factorization(String),
 }
 
 /// Result alias of the library.

@@ -1,0 +1,292 @@
+//! Least-norm correction of a linearly consistent gradient for compatibility (thesis
+//! Defs. 2.21–2.22, partial correction of §4.3.2).
+//!
+//! Every linearly consistent gradient is `Ã = A + P(λ)` with one vector `λ_ij` per edge
+//! (Def. 2.21). The correction minimises `Σ_ij ‖λ_ij‖² / W_h(x_j − x_i)` subject to prescribed
+//! column sums of `Ã` ([`ConstraintSet`]; compatibility `Σ_i Ã_ij = Σ_i Γ_ij` by default). The
+//! `D` components decouple into `D` systems `S μ^(α) = r^(α)` with one matrix
+//! `S = C D Cᵀ` (`n × n`, symmetric positive semi-definite, null space `{1, x^(β)}`) and
+//! `r_j = t_j − Σ_i A_ij`; then `λ = D Cᵀ μ`. The system is solvable exactly when Prop. 2.3
+//! holds, which is checked first.
+//!
+//! Two solvers ([`CorrectionSolver`]): sparse Cholesky of the assembled `S` (default: measured
+//! faster at every size up to `10⁵` nodes, `BENCHMARKS.md`, "Correction") and Jacobi-
+//! preconditioned conjugate gradients with matrix-free `S`. Partial correction stops once the
+//! defect norm (the Stokes error, for compatibility) reaches a target: CG stops its iteration
+//! there; the direct solver scales the full least-norm correction down to the target, which is
+//! the least-norm correction that removes that fraction of the defect.
+
+mod cg;
+mod constraints;
+mod direct;
+mod system;
+
+pub use constraints::{Compatibility, ConstraintSet};
+
+use super::diagnostics::stokes_error;
+use super::Operators;
+use crate::kernel::Weight;
+use crate::sparse::VecCsr;
+use crate::{Error, Point, Result};
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use serde::Serialize;
+use system::CorrectionSystem;
+
+/// Which solver handles the correction system.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum CorrectionSolver {
+    /// Sparse Cholesky of `S` on its 2-ring pattern (faer), `D + 1` nodes pinned, with
+    /// iterative refinement.
+    #[default]
+    Direct,
+    /// Jacobi-preconditioned conjugate gradients, matrix-free.
+    ConjugateGradient,
+}
+
+/// Parameters of [`least_norm_correction`] and [`correct`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct CorrectionParams {
+    /// The solver.
+    pub solver: CorrectionSolver,
+    /// Full correction stops when the defect norm is at most `tolerance` times its initial
+    /// value.
+    pub tolerance: f64,
+    /// Iteration limit of conjugate gradients, or limit on the solves (one plus refinements)
+    /// of the direct solver.
+    pub max_iterations: usize,
+    /// Partial correction: stop once the defect norm (the Stokes error) is at most this value,
+    /// instead of at `tolerance`.
+    pub stokes_target: Option<f64>,
+}
+
+impl Default for CorrectionParams {
+    fn default() -> Self {
+        CorrectionParams {
+            solver: CorrectionSolver::default(),
+            // The round-off floor of the defect `r − S μ` (a sum over 2-ring stencils of
+            // O(n) nodes) measured 5e-13 at 2e3 nodes and 1e-12 at 3e4 nodes; 1e-10 leaves a
+            // margin at 1e6 nodes.
+            tolerance: 1e-10,
+            max_iterations: 100_000,
+            stokes_target: None,
+        }
+    }
+}
+
+impl CorrectionParams {
+    /// These parameters with another solver.
+    pub fn with_solver(mut self, solver: CorrectionSolver) -> Self {
+        self.solver = solver;
+        self
+    }
+
+    /// These parameters with a partial-correction target (`None`: full correction).
+    pub fn with_stokes_target(mut self, stokes_target: Option<f64>) -> Self {
+        self.stokes_target = stokes_target;
+        self
+    }
+}
+
+/// What a correction did.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CorrectionInfo {
+    /// CG iterations, or direct solves (one plus refinements).
+    pub iterations: usize,
+    /// Final defect norm relative to the initial one.
+    pub residual: f64,
+    /// Defect norm before the correction (the Stokes error, for compatibility).
+    pub stokes_before: f64,
+    /// Defect norm after the correction.
+    pub stokes_after: f64,
+    /// Wall-clock time of the correction.
+    pub seconds: f64,
+}
+
+/// Corrects `operators.gradient` for compatibility with `(V, Γ)` in place, with the edge weights
+/// `W_h(x_k − x_i) = weight((‖x_k − x_i‖)/h)` (Defs. 2.21–2.22). `stokes_after` is the Stokes
+/// error [`stokes_error`] of the corrected triple.
+///
+/// With a singular weight and a singular-weight DMLS gradient built with the same weight, the
+/// result is Chiu's optimal gradient (Prop. 2.5, [`crate::ops::chiu`]).
+///
+/// # Errors
+/// As [`least_norm_correction`].
+///
+/// # Panics
+/// If `points` and `operators` have different node counts.
+pub fn correct<const D: usize>(
+    operators: &mut Operators<D>,
+    points: &[Point<D>],
+    h: f64,
+    weight: Weight,
+    params: &CorrectionParams,
+) -> Result<CorrectionInfo> {
+    let constraints = Compatibility {
+        boundary: &operators.boundary,
+        volumes: &operators.volumes,
+    };
+    let edge_weight = |i: usize, k: usize| weight.value((points[k] - points[i]).norm() / h);
+    let (gradient, mut info) = least_norm_correction(
+        &operators.gradient,
+        points,
+        &operators.volumes,
+        edge_weight,
+        &constraints,
+        params,
+    )?;
+    operators.gradient = gradient;
+    info.stokes_after = stokes_error(operators);
+    Ok(info)
+}
+
+/// The least-norm correction `Ã = A + P(λ)` of the linearly consistent `gradient` that meets
+/// `constraints`, with cost `Σ_ij ‖λ_ij‖² / edge_weight(i, j)` over the edges `j ≠ i` of the
+/// gradient's graph (Defs. 2.21–2.22). The corrected gradient keeps the graph of `gradient`.
+///
+/// # Errors
+/// - [`Error::NotLinearlyConsistent`] if `gradient` is not linearly consistent;
+/// - [`Error::IncompatibleIntegration`] naming the violated condition of Prop. 2.3;
+/// - [`Error::NoConvergence`] if the solver reaches `max_iterations` first;
+/// - [`Error::Factorization`] if the direct solver cannot factor `S`.
+///
+/// # Panics
+/// If the lengths of `points`, `volumes` and the gradient's rows disagree, or if `edge_weight`
+/// returns a negative or non-finite value.
+pub fn least_norm_correction<const D: usize>(
+    gradient: &VecCsr<D>,
+    points: &[Point<D>],
+    volumes: &[f64],
+    edge_weight: impl Fn(usize, usize) -> f64 + Sync,
+    constraints: &impl ConstraintSet<D>,
+    params: &CorrectionParams,
+) -> Result<(VecCsr<D>, CorrectionInfo)> {
+    let clock = std::time::Instant::now();
+    let system = CorrectionSystem::new(gradient, points, volumes, edge_weight)?;
+    let targets = constraints.column_targets();
+    assert_eq!(targets.len(), points.len(), "one column target per node");
+    constraints::check_solvable(&targets, points, volumes, constraints.target_name())?;
+    let defect_weights = constraints.defect_weights();
+    let defect_norm = |defect: &[Point<D>]| -> f64 {
+        defect
+            .par_iter()
+            .zip(&defect_weights)
+            .map(|(r, w)| w * r.norm_squared())
+            .sum::<f64>()
+            .sqrt()
+    };
+    let defect_of = |a: &VecCsr<D>| -> Vec<Point<D>> {
+        targets.iter().zip(a.column_sums()).map(|(t, s)| t - s).collect()
+    };
+    let mut rhs = defect_of(gradient);
+    let before = defect_norm(&rhs);
+    let goal = params.stokes_target.unwrap_or(params.tolerance * before);
+    if before <= goal {
+        let info = CorrectionInfo {
+            iterations: 0,
+            residual: 1.0,
+            stokes_before: before,
+            stokes_after: before,
+            seconds: clock.elapsed().as_secs_f64(),
+        };
+        return Ok((gradient.clone(), info));
+    }
+    project_off_null_space(&mut rhs, points);
+    let (multipliers, iterations) = match params.solver {
+        CorrectionSolver::ConjugateGradient => {
+            let solution = cg::conjugate_gradient(
+                &system,
+                &rhs,
+                &defect_weights,
+                goal,
+                params.max_iterations,
+            )?;
+            (solution.multipliers, solution.iterations)
+        }
+        CorrectionSolver::Direct => {
+            let full = params.tolerance * before;
+            let solution = direct::solve_direct(
+                &system,
+                points,
+                &rhs,
+                &defect_weights,
+                full.min(goal),
+                params.max_iterations,
+            )?;
+            if solution.residual_norm > full.min(goal) {
+                return Err(Error::NoConvergence {
+                    iterations: solution.solves,
+                    residual: solution.residual_norm,
+                });
+            }
+            // Partial: the defect of θ μ is (1 − θ) r + θ ρ, whose norm is at most the goal.
+            let scale = if goal > full {
+                1.0 - (goal - solution.residual_norm) / before
+            } else {
+                1.0
+            };
+            let multipliers = solution.multipliers.into_iter().map(|m| m * scale).collect();
+            (multipliers, solution.solves)
+        }
+    };
+    let mut correction = vec![Point::<D>::zeros(); gradient.nnz()];
+    system.correction_into(&multipliers, &mut correction);
+    let corrected = VecCsr::new(
+        gradient.graph().clone(),
+        gradient
+            .values()
+            .iter()
+            .zip(&correction)
+            .map(|(a, p)| a + p)
+            .collect(),
+    );
+    let after = defect_norm(&defect_of(&corrected));
+    let info = CorrectionInfo {
+        iterations,
+        residual: after / before,
+        stokes_before: before,
+        stokes_after: after,
+        seconds: clock.elapsed().as_secs_f64(),
+    };
+    Ok((corrected, info))
+}
+
+/// Removes from each component of `r` its Euclidean projection on `{1, x^(β)}` (in coordinates
+/// centred at the mean node), so that the system is consistent to round-off: after the
+/// Prop. 2.3 check this changes `r` by at most the check's tolerance.
+fn project_off_null_space<const D: usize>(rhs: &mut [Point<D>], points: &[Point<D>]) {
+    let centre = points.iter().sum::<Point<D>>() / points.len() as f64;
+    let basis = |x: &Point<D>, r: usize| {
+        if r == 0 {
+            1.0
+        } else {
+            x[r - 1] - centre[r - 1]
+        }
+    };
+    let m = D + 1;
+    let mut gram = DMatrix::<f64>::zeros(m, m);
+    let mut moments = DMatrix::<f64>::zeros(m, D);
+    for (x, r) in points.iter().zip(rhs.iter()) {
+        for p in 0..m {
+            for q in 0..m {
+                gram[(p, q)] += basis(x, p) * basis(x, q);
+            }
+            for a in 0..D {
+                moments[(p, a)] += basis(x, p) * r[a];
+            }
+        }
+    }
+    let coefficients = gram
+        .cholesky()
+        .expect("the nodes span R^D affinely (checked by the linear consistency of A)")
+        .solve(&moments);
+    for (x, r) in points.iter().zip(rhs.iter_mut()) {
+        let phi = DVector::from_fn(m, |p, _| basis(x, p));
+        for a in 0..D {
+            r[a] -= phi.dot(&coefficients.column(a));
+        }
+    }
+}
