@@ -8,6 +8,7 @@
 
 pub mod basis;
 pub mod boundary;
+pub mod chiu;
 pub mod correction;
 pub mod diagnostics;
 pub mod mls;

@@ -60,7 +60,7 @@ const SOLVABILITY_TOLERANCE: f64 = 1e-10;
 ///
 /// # Errors
 /// [`Error::IncompatibleIntegration`] naming the violated condition.
-pub(super) fn check_solvable<const D: usize>(
+pub(crate) fn check_solvable<const D: usize>(
     targets: &[Point<D>],
     points: &[Point<D>],
     volumes: &[f64],

@@ -121,7 +121,7 @@ pub(super) fn solve_direct<const D: usize>(
 ///
 /// # Panics
 /// If the nodes do not span `R^D` affinely.
-fn affinely_independent_nodes<const D: usize>(points: &[Point<D>]) -> Vec<usize> {
+pub(crate) fn affinely_independent_nodes<const D: usize>(points: &[Point<D>]) -> Vec<usize> {
     let centre = points.iter().sum::<Point<D>>() / points.len() as f64;
     let farthest = |distance: &dyn Fn(&Point<D>) -> f64| -> (usize, f64) {
         points

@@ -23,6 +23,9 @@ mod system;
 
 pub use constraints::{Compatibility, ConstraintSet};
 
+pub(crate) use constraints::check_solvable;
+pub(crate) use direct::affinely_independent_nodes;
+
 use super::diagnostics::stokes_error;
 use super::Operators;
 use crate::kernel::Weight;

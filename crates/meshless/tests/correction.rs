@@ -1,0 +1,250 @@
+//! Least-norm correction for compatibility (thesis Defs. 2.21–2.22, §4.3.2) and Chiu's optimal
+//! gradient (Def. 2.20, Prop. 2.5), in 2-D and 3-D.
+//!
+//! Tolerances: after a full correction the defect sits at the round-off floor of the column
+//! sums of `S μ` (about 1e-12 of the initial Stokes error at these sizes); linear consistency
+//! is preserved exactly by the parametrisation, so it stays at the 1e-14 round-off of the
+//! uncorrected construction.
+
+use meshless::cloud::{CloudKind, PointCloud};
+use meshless::geometry::Domain;
+use meshless::kernel::{Kernel, Weight};
+use meshless::neighbors::{neighbor_graph, NeighborSearch};
+use meshless::ops::chiu::chiu_gradient;
+use meshless::ops::correction::{correct, CorrectionParams, CorrectionSolver};
+use meshless::ops::diagnostics::{column_sum_defect, consistency, stokes_error};
+use meshless::ops::mls::dmls;
+use meshless::ops::sph::sph_gradient;
+use meshless::ops::{boundary, volumes, Operators};
+use meshless::sparse::{Graph, VecCsr};
+use meshless::{Error, Point};
+use std::sync::Arc;
+
+struct Setup<const D: usize> {
+    points: Vec<Point<D>>,
+    graph: Arc<Graph>,
+    volumes: Vec<f64>,
+    boundary: VecCsr<D>,
+    h: f64,
+}
+
+/// Halton nodes in the unit box plus a boundary row, uniform volumes,
+/// `h = factor (|Ω|/n)^{1/D}`; the boundary row of a box meets Prop. 2.3 exactly.
+fn setup<const D: usize>(n: usize, factor: f64) -> Setup<D> {
+    let domain = Domain::<D>::unit_box();
+    let spacing = (1.0 / n as f64).powf(1.0 / D as f64);
+    let n_boundary = (domain.boundary_measure() / spacing.powi(D as i32 - 1)).round() as usize;
+    let cloud = PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, n)
+        .unwrap()
+        .with_boundary_row(&domain, n_boundary)
+        .unwrap();
+    let n_total = cloud.n_nodes();
+    let h = factor * (1.0 / n_total as f64).powf(1.0 / D as f64);
+    let graph = Arc::new(neighbor_graph(&cloud.points, h, NeighborSearch::CellList).unwrap());
+    Setup {
+        boundary: boundary::boundary_row(&cloud),
+        points: cloud.points,
+        graph,
+        volumes: volumes::uniform(n_total, 1.0),
+        h,
+    }
+}
+
+impl<const D: usize> Setup<D> {
+    fn dmls_operators(&self, weight: Weight) -> Operators<D> {
+        let a = dmls(&self.points, &self.graph, &self.volumes, self.h, 1, weight).unwrap();
+        Operators::new(self.volumes.clone(), a, self.boundary.clone())
+    }
+}
+
+fn full(solver: CorrectionSolver) -> CorrectionParams {
+    let mut params = CorrectionParams::default().with_solver(solver);
+    params.tolerance = 1e-12;
+    params
+}
+
+fn check_full_correction<const D: usize>(n: usize, factor: f64, solver: CorrectionSolver) {
+    let s = setup::<D>(n, factor);
+    let weight = Weight::Regular(Kernel::WendlandC2);
+    let mut ops = s.dmls_operators(weight);
+    let before = stokes_error(&ops);
+    let info = correct(&mut ops, &s.points, s.h, weight, &full(solver)).unwrap();
+    let after = stokes_error(&ops);
+    let label = format!("{D}-D {solver:?}: {info:?}");
+    assert!(
+        before > 1.0,
+        "the uncorrected Stokes error is O(1/h): {label}"
+    );
+    assert!(
+        (info.stokes_before - before).abs() <= 1e-12 * before,
+        "{label}"
+    );
+    assert!(info.stokes_after == after && info.iterations > 0, "{label}");
+    assert!(after <= 1e-9 && after <= 1e-10 * before, "{label}");
+    assert!(
+        column_sum_defect(&ops) <= 1e-10 * s.volumes[0] / s.h,
+        "{label}"
+    );
+    let c = consistency(&ops.gradient, &s.points, &s.volumes, s.h);
+    assert!(c.order0 <= 1e-10 && c.order1 <= 1e-10, "{label}: {c:?}");
+}
+
+#[test]
+fn full_correction_is_compatible_and_linearly_consistent_2d() {
+    check_full_correction::<2>(800, 2.6, CorrectionSolver::Direct);
+    check_full_correction::<2>(800, 2.6, CorrectionSolver::ConjugateGradient);
+}
+
+#[test]
+fn full_correction_is_compatible_and_linearly_consistent_3d() {
+    check_full_correction::<3>(1200, 2.4, CorrectionSolver::Direct);
+    check_full_correction::<3>(1200, 2.4, CorrectionSolver::ConjugateGradient);
+}
+
+#[test]
+fn violated_prop_2_3_names_the_condition() {
+    let s = setup::<2>(400, 2.6);
+    let weight = Weight::default();
+    let params = CorrectionParams::default();
+    // Σ V ≠ Σ Γ ⊗ x: volumes 10 % too large, gradient built consistently with them.
+    let larger: Vec<f64> = s.volumes.iter().map(|v| 1.1 * v).collect();
+    let a = dmls(&s.points, &s.graph, &larger, s.h, 1, weight).unwrap();
+    let mut ops = Operators::new(larger, a, s.boundary.clone());
+    match correct(&mut ops, &s.points, s.h, weight, &params) {
+        Err(Error::IncompatibleIntegration {
+            condition,
+            residual,
+        }) => {
+            assert!(condition.contains("⊗ x_j"), "{condition}");
+            assert!(
+                (residual - 0.1 * 2f64.sqrt() / 1.1).abs() < 1e-9,
+                "{residual}"
+            );
+        }
+        other => panic!("expected the moment condition to fail, got {other:?}"),
+    }
+    // Σ Γ ≠ 0: one boundary weight changed.
+    let mut ops = s.dmls_operators(weight);
+    ops.boundary.values_mut()[0] *= 1.5;
+    match correct(&mut ops, &s.points, s.h, weight, &params) {
+        Err(Error::IncompatibleIntegration { condition, .. }) => {
+            assert!(condition.contains("Σ_ij Γ_ij = 0"), "{condition}");
+        }
+        other => panic!("expected the flux condition to fail, got {other:?}"),
+    }
+    // The correction is defined for linearly consistent gradients only.
+    let sph = sph_gradient(&s.points, &s.graph, &s.volumes, s.h, Kernel::WendlandC2);
+    let mut ops = Operators::new(s.volumes.clone(), sph, s.boundary.clone());
+    assert!(matches!(
+        correct(&mut ops, &s.points, s.h, weight, &params),
+        Err(Error::NotLinearlyConsistent { .. })
+    ));
+}
+
+/// `Σ_ij ‖A_ij‖² / W_h(x_j − x_i)`, the cost of Def. 2.20 (zero on a singular weight's centre).
+fn cost<const D: usize>(a: &VecCsr<D>, s: &Setup<D>, weight: Weight) -> f64 {
+    (0..s.points.len())
+        .map(|i| {
+            let (columns, values) = a.row(i);
+            columns
+                .iter()
+                .zip(values)
+                .map(|(&j, v)| {
+                    let q = (s.points[j as usize] - s.points[i]).norm() / s.h;
+                    v.norm_squared() / weight.value(q)
+                })
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+fn max_difference<const D: usize>(a: &VecCsr<D>, b: &VecCsr<D>) -> f64 {
+    let scale = a.values().iter().map(|v| v.norm()).fold(0.0, f64::max);
+    a.values()
+        .iter()
+        .zip(b.values())
+        .map(|(x, y)| (x - y).norm())
+        .fold(0.0, f64::max)
+        / scale
+}
+
+fn check_chiu<const D: usize>(n: usize, factor: f64) {
+    let s = setup::<D>(n, factor);
+    // Prop. 2.5: with a singular weight, corrected DMLS is Chiu's gradient.
+    let singular = Weight::Singular;
+    let mut corrected = s.dmls_operators(singular);
+    let params = full(CorrectionSolver::Direct);
+    correct(&mut corrected, &s.points, s.h, singular, &params).unwrap();
+    let chiu = chiu_gradient(&s.points, &s.graph, &s.volumes, &s.boundary, s.h, singular).unwrap();
+    let chiu_ops = Operators::new(s.volumes.clone(), chiu.clone(), s.boundary.clone());
+    let c = consistency(&chiu, &s.points, &s.volumes, s.h);
+    assert!(c.order0 < 1e-10 && c.order1 < 1e-10, "{D}-D Chiu: {c:?}");
+    assert!(stokes_error(&chiu_ops) < 1e-9, "{D}-D Chiu is compatible");
+    let difference = max_difference(&corrected.gradient, &chiu);
+    assert!(difference < 1e-9, "{D}-D singular: {difference:e}");
+    // With a regular weight the two differ, and Chiu's cost is lower (it is the optimum).
+    let regular = Weight::Regular(Kernel::WendlandC2);
+    let mut corrected = s.dmls_operators(regular);
+    correct(&mut corrected, &s.points, s.h, regular, &params).unwrap();
+    let chiu = chiu_gradient(&s.points, &s.graph, &s.volumes, &s.boundary, s.h, regular).unwrap();
+    let difference = max_difference(&corrected.gradient, &chiu);
+    assert!(difference > 1e-3, "{D}-D regular: {difference:e}");
+    let (chiu_cost, corrected_cost) = (
+        cost(&chiu, &s, regular),
+        cost(&corrected.gradient, &s, regular),
+    );
+    assert!(
+        chiu_cost < (1.0 - 1e-3) * corrected_cost,
+        "{D}-D: {chiu_cost} vs {corrected_cost}"
+    );
+}
+
+#[test]
+fn corrected_singular_dmls_is_chius_gradient_2d() {
+    check_chiu::<2>(300, 2.6);
+}
+
+#[test]
+fn corrected_singular_dmls_is_chius_gradient_3d() {
+    check_chiu::<3>(350, 2.4);
+}
+
+fn check_partial<const D: usize>(n: usize, factor: f64, targets: &[f64]) {
+    let s = setup::<D>(n, factor);
+    let weight = Weight::Singular;
+    for solver in [
+        CorrectionSolver::ConjugateGradient,
+        CorrectionSolver::Direct,
+    ] {
+        for &target in targets {
+            let mut ops = s.dmls_operators(weight);
+            let params = CorrectionParams::default()
+                .with_solver(solver)
+                .with_stokes_target(Some(target));
+            let info = correct(&mut ops, &s.points, s.h, weight, &params).unwrap();
+            let after = stokes_error(&ops);
+            let label = format!("{D}-D {solver:?} target {target}: {info:?}");
+            assert!(info.stokes_before > targets[0], "{label}");
+            assert!(after <= target, "{label}");
+            // CG stops at the first iterate below the target; the direct solver lands on it.
+            let floor = match solver {
+                CorrectionSolver::Direct => 0.999,
+                _ => 0.5,
+            };
+            assert!(after >= floor * target, "{label}");
+            let c = consistency(&ops.gradient, &s.points, &s.volumes, s.h);
+            assert!(c.order0 <= 1e-10 && c.order1 <= 1e-10, "{label}: {c:?}");
+        }
+    }
+}
+
+#[test]
+fn partial_correction_stops_at_the_target_2d() {
+    // Thesis Fig. 4.13 thresholds.
+    check_partial::<2>(1500, 2.3, &[20.0, 5.0, 1.0, 0.1]);
+}
+
+#[test]
+fn partial_correction_stops_at_the_target_3d() {
+    check_partial::<3>(1200, 2.4, &[5.0, 0.5]);
+}
