@@ -348,3 +348,97 @@ fn check_linear_consistency<const D: usize>(
         None => Ok(()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cloud::{CloudKind, PointCloud};
+    use crate::geometry::Domain;
+    use crate::kernel::Weight;
+    use crate::neighbors::{neighbor_graph, NeighborSearch};
+    use crate::ops::mls::dmls;
+    use std::sync::Arc;
+
+    struct Problem {
+        points: Vec<Point<2>>,
+        volumes: Vec<f64>,
+        gradient: VecCsr<2>,
+        h: f64,
+    }
+
+    fn problem() -> Problem {
+        let domain = Domain::<2>::unit_box();
+        let cloud = PointCloud::generate(&domain, CloudKind::Halton { skip: 5 }, 300)
+            .unwrap()
+            .with_boundary_row(&domain, 70)
+            .unwrap();
+        let h = 2.6 / (cloud.n_nodes() as f64).sqrt();
+        let graph = Arc::new(neighbor_graph(&cloud.points, h, NeighborSearch::CellList).unwrap());
+        let volumes = vec![1.0 / cloud.n_nodes() as f64; cloud.n_nodes()];
+        let gradient = dmls(&cloud.points, &graph, &volumes, h, 1, Weight::default()).unwrap();
+        Problem {
+            points: cloud.points,
+            volumes,
+            gradient,
+            h,
+        }
+    }
+
+    fn system(p: &Problem) -> CorrectionSystem<'_, 2> {
+        let weight = Weight::default();
+        CorrectionSystem::new(&p.gradient, &p.points, &p.volumes, |i, k| {
+            weight.value((p.points[k] - p.points[i]).norm() / p.h)
+        })
+        .unwrap()
+    }
+
+    fn apply(s: &CorrectionSystem<'_, 2>, mu: &[Point<2>]) -> Vec<Point<2>> {
+        let mut entries = vec![Point::zeros(); s.n_entries()];
+        let mut out = vec![Point::zeros(); s.n_nodes()];
+        s.apply(mu, &mut entries, &mut out);
+        out
+    }
+
+    #[test]
+    fn affine_multipliers_span_the_null_space() {
+        // 1ᵀC = 0 and x^(β)ᵀC = 0 (Cᵀμ is the Taylor residual, zero on affine μ).
+        let p = problem();
+        let s = system(&p);
+        let mu: Vec<Point<2>> =
+            p.points.iter().map(|x| Point::new(1.0, 0.3 + 2.0 * x.x - x.y)).collect();
+        let scale = s.diagonal().iter().fold(0.0f64, |m, d| m.max(*d));
+        for r in apply(&s, &mu) {
+            assert!(r.norm() < 1e-12 * scale, "{r}");
+        }
+    }
+
+    #[test]
+    fn matrix_free_and_assembled_systems_agree() {
+        let p = problem();
+        let s = system(&p);
+        let assembled = s.assemble();
+        let mu: Vec<Point<2>> = p
+            .points
+            .iter()
+            .map(|x| Point::new((7.0 * x.x).sin() * x.y, (x.x * x.y * 13.0).cos()))
+            .collect();
+        let matrix_free = apply(&s, &mu);
+        let diagonal = s.diagonal();
+        let scale = diagonal.iter().fold(0.0f64, |m, d| m.max(*d));
+        for (j, expected) in matrix_free.iter().enumerate() {
+            let range = assembled.offsets[j]..assembled.offsets[j + 1];
+            let columns = &assembled.columns[range.clone()];
+            let values = &assembled.values[range];
+            let product: Point<2> = columns.iter().zip(values).map(|(&l, v)| mu[l as usize] * *v).sum();
+            assert!((product - expected).norm() < 1e-12 * scale, "row {j}");
+            let k = columns.binary_search(&(j as u32)).unwrap();
+            assert!((values[k] - diagonal[j]).abs() < 1e-12 * scale, "diagonal {j}");
+            // S is symmetric.
+            for (&l, v) in columns.iter().zip(values) {
+                let other = assembled.offsets[l as usize]..assembled.offsets[l as usize + 1];
+                let m = assembled.columns[other.clone()].binary_search(&(j as u32)).unwrap();
+                assert!((assembled.values[other][m] - v).abs() < 1e-13 * scale);
+            }
+        }
+    }
+}
