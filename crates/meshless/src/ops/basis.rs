@@ -105,12 +105,13 @@ impl MomentMatrix {
     }
 
     /// Adds `w b bᵀ` (lower triangle only).
+    #[inline]
     pub fn add_outer(&mut self, w: f64, b: &[f64]) {
         let m = self.size;
         for r in 0..m {
             let wb = w * b[r];
-            for c in 0..=r {
-                self.entries[r * MAX_BASIS + c] += wb * b[c];
+            for (c, bc) in b[..=r].iter().enumerate() {
+                self.entries[r * MAX_BASIS + c] += wb * bc;
             }
         }
     }

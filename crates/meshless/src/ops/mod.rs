@@ -9,6 +9,7 @@
 pub mod basis;
 pub mod boundary;
 pub mod chiu;
+pub mod construction;
 pub mod correction;
 pub mod diagnostics;
 pub mod mls;
