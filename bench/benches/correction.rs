@@ -21,14 +21,18 @@ fn correction(c: &mut Criterion) {
             b.iter(|| black_box(HaltonSquare::new(n, weight)))
         });
         let problem = HaltonSquare::new(n, weight);
-        let mut solvers = vec![CorrectionSolver::Direct];
+        let mut runs = vec![("full_direct", CorrectionSolver::Direct, None)];
         if n <= 10_000 {
-            // CG needs O(n) iterations in 2-D: ~40 s per correction at 1e5 nodes.
-            solvers.push(CorrectionSolver::ConjugateGradient);
+            // CG needs O(n) iterations in 2-D (12 000 for a full correction at 1e4 nodes), so
+            // only the partial correction of Fig. 4.13 to a Stokes error of 1 is timed.
+            runs.push(("partial_cg", CorrectionSolver::ConjugateGradient, Some(1.0)));
+            runs.push(("partial_direct", CorrectionSolver::Direct, Some(1.0)));
         }
-        for solver in solvers {
-            let params = CorrectionParams::default().with_solver(solver);
-            let id = BenchmarkId::new(format!("correct_{solver:?}"), n);
+        for (name, solver, target) in runs {
+            let params = CorrectionParams::default()
+                .with_solver(solver)
+                .with_stokes_target(target);
+            let id = BenchmarkId::new(name, n);
             group.bench_with_input(id, &problem, |b, problem| {
                 b.iter_batched(
                     || problem.operators.clone(),

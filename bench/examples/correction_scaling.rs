@@ -26,8 +26,16 @@ fn main() -> Result<()> {
     let clock = Instant::now();
     let mut problem = HaltonSquare::new(n, weight);
     let build_seconds = clock.elapsed().as_secs_f64();
-    let params = CorrectionParams::default().with_solver(solver).with_stokes_target(target);
-    let info = correct(&mut problem.operators, &problem.points, problem.h, weight, &params)?;
+    let params = CorrectionParams::default()
+        .with_solver(solver)
+        .with_stokes_target(target);
+    let info = correct(
+        &mut problem.operators,
+        &problem.points,
+        problem.h,
+        weight,
+        &params,
+    )?;
     let c = consistency(
         &problem.operators.gradient,
         &problem.points,

@@ -76,14 +76,14 @@ pub(crate) fn check_solvable<const D: usize>(
     }
     let length = total.powf(1.0 / D as f64);
     let flux_residual = flux.norm() * length / total;
-    if !(flux_residual <= SOLVABILITY_TOLERANCE) {
+    if flux_residual.is_nan() || flux_residual > SOLVABILITY_TOLERANCE {
         return Err(Error::IncompatibleIntegration {
             condition: format!("{target_name} = 0 does not hold"),
             residual: flux_residual,
         });
     }
     let moment_residual = (moment - SMatrix::<f64, D, D>::identity() * total).norm() / total;
-    if !(moment_residual <= SOLVABILITY_TOLERANCE) {
+    if moment_residual.is_nan() || moment_residual > SOLVABILITY_TOLERANCE {
         return Err(Error::IncompatibleIntegration {
             condition: format!("{target_name} ⊗ x_j = (Σ_i V_i) I does not hold"),
             residual: moment_residual,

@@ -45,9 +45,9 @@ pub(super) fn solve_direct<const D: usize>(
     let pinned = affinely_independent_nodes(points);
     let mut reduced_index = vec![usize::MAX; n];
     let mut kept = Vec::with_capacity(n);
-    for j in 0..n {
+    for (j, index) in reduced_index.iter_mut().enumerate() {
         if !pinned.contains(&j) {
-            reduced_index[j] = kept.len();
+            *index = kept.len();
             kept.push(j);
         }
     }

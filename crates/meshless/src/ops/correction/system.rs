@@ -340,7 +340,7 @@ fn check_linear_consistency<const D: usize>(
             let v = volumes[i];
             let residual = (sum.norm() * length / v)
                 .max((first - SMatrix::<f64, D, D>::identity() * v).norm() / v);
-            (!(residual <= CONSISTENCY_TOLERANCE)).then_some((i, residual))
+            (residual.is_nan() || residual > CONSISTENCY_TOLERANCE).then_some((i, residual))
         })
         .min_by_key(|&(i, _)| i);
     match worst {
@@ -404,8 +404,11 @@ mod tests {
         // 1ᵀC = 0 and x^(β)ᵀC = 0 (Cᵀμ is the Taylor residual, zero on affine μ).
         let p = problem();
         let s = system(&p);
-        let mu: Vec<Point<2>> =
-            p.points.iter().map(|x| Point::new(1.0, 0.3 + 2.0 * x.x - x.y)).collect();
+        let mu: Vec<Point<2>> = p
+            .points
+            .iter()
+            .map(|x| Point::<2>::new(1.0, 0.3 + 2.0 * x.x - x.y))
+            .collect();
         let scale = s.diagonal().iter().fold(0.0f64, |m, d| m.max(*d));
         for r in apply(&s, &mu) {
             assert!(r.norm() < 1e-12 * scale, "{r}");
@@ -420,7 +423,7 @@ mod tests {
         let mu: Vec<Point<2>> = p
             .points
             .iter()
-            .map(|x| Point::new((7.0 * x.x).sin() * x.y, (x.x * x.y * 13.0).cos()))
+            .map(|x| Point::<2>::new((7.0 * x.x).sin() * x.y, (x.x * x.y * 13.0).cos()))
             .collect();
         let matrix_free = apply(&s, &mu);
         let diagonal = s.diagonal();
@@ -429,10 +432,14 @@ mod tests {
             let range = assembled.offsets[j]..assembled.offsets[j + 1];
             let columns = &assembled.columns[range.clone()];
             let values = &assembled.values[range];
-            let product: Point<2> = columns.iter().zip(values).map(|(&l, v)| mu[l as usize] * *v).sum();
+            let product: Point<2> =
+                columns.iter().zip(values).map(|(&l, v)| mu[l as usize] * *v).sum();
             assert!((product - expected).norm() < 1e-12 * scale, "row {j}");
             let k = columns.binary_search(&(j as u32)).unwrap();
-            assert!((values[k] - diagonal[j]).abs() < 1e-12 * scale, "diagonal {j}");
+            assert!(
+                (values[k] - diagonal[j]).abs() < 1e-12 * scale,
+                "diagonal {j}"
+            );
             // S is symmetric.
             for (&l, v) in columns.iter().zip(values) {
                 let other = assembled.offsets[l as usize]..assembled.offsets[l as usize + 1];
