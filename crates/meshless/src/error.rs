@@ -53,6 +53,17 @@ pub enum Error {
     /// A mesh that cannot be built, oriented, measured or imported.
     #[error(transparent)]
     Mesh(#[from] crate::mesh::MeshError),
+    /// A gradient that a construction requires to be linearly consistent is not.
+    #[error(
+        "the gradient is not linearly consistent at node {node} (relative residual {residual:.3e})"
+    )]
+    NotLinearlyConsistent { node: usize, residual: f64 },
+    /// An iterative solver stopped at its iteration limit before reaching its target.
+    #[error("no convergence after {iterations} iterations (residual {residual:.3e})")]
+    NoConvergence { iterations: usize, residual: f64 },
+    /// A sparse factorisation failed (the matrix is not positive definite or memory ran out).
+    #[error("sparse factorisation failed: {0}")]
+    Factorization(String),
 }
 
 /// Result alias of the library.

@@ -8,7 +8,9 @@
 
 pub mod basis;
 pub mod boundary;
+pub mod chiu;
 pub mod construction;
+pub mod correction;
 pub mod diagnostics;
 pub mod mls;
 pub mod sph;
