@@ -20,6 +20,7 @@ pub mod kernel;
 pub mod neighbors;
 pub mod ops;
 pub mod sparse;
+pub mod volume;
 
 pub use error::{Error, Result};
 

@@ -62,6 +62,11 @@ impl Polygon {
             .flat_map(|ring| (0..ring.len()).map(move |k| (ring[k], ring[(k + 1) % ring.len()])))
     }
 
+    /// The loops: the outer one counter-clockwise first, then the holes clockwise.
+    pub fn loops(&self) -> &[Vec<[f64; 2]>] {
+        &self.loops
+    }
+
     /// Area of the outer loop minus the holes.
     pub fn area(&self) -> f64 {
         self.loops.iter().map(|ring| signed_area(ring)).sum()

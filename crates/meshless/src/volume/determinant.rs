@@ -1,0 +1,192 @@
+//! Determinant volumes on a frozen weighted graph (thesis App. D.4): the non-local volume
+//! function whose primal gradient is linearly consistent, the counterpart of Prop. 3.9.
+//!
+//! - D.14 (centred basis): `V_i = det(M_i)^{1/2}`, `M_i = Σ_j w_ij (x_j − x_i)(x_j − x_i)ᵀ`,
+//!   `∂V_i/∂x_j = V_i w_ij M_i⁻¹ (x_j − x_i)` (`j ≠ i`);
+//! - D.15 (affine basis): `V_i = det(N_i)^{1/2}`, `N_i = Σ_j w_ij y_j y_jᵀ`, `y_j = (x_j, 1)`,
+//!   `∂V_i/∂x_j = V_i w_ij [N_i⁻¹ y_j]_{1..D}` (every `j`, the node itself included).
+//!
+//! Both satisfy `V_i(BX + a) = |det B| V_i(X)`, so `Σ_j A_ij = 0` and `Σ_j A_ij ⊗ x_j = V_i I`
+//! exactly. Neither depends on `Ω`: `Γ = 0`.
+
+use super::{VolumeFunction, VolumeSensitivities};
+use crate::kernel::Kernel;
+use crate::neighbors::{neighbor_graph, NeighborSearch};
+use crate::sparse::{Graph, VecCsr};
+use crate::{Error, Point, Result};
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// Which moment matrix the determinant is taken of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DeterminantBasis {
+    /// `M_i = Σ_j w_ij (x_j − x_i)(x_j − x_i)ᵀ` (eq. D.14).
+    #[default]
+    Centred,
+    /// `N_i = Σ_j w_ij (x_j, 1)(x_j, 1)ᵀ` (eq. D.15).
+    Affine,
+}
+
+/// Determinant volumes on a frozen graph with frozen weights `w_ij`, one per edge.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeterminantVolumes {
+    graph: Arc<Graph>,
+    weights: Vec<f64>,
+    basis: DeterminantBasis,
+}
+
+impl DeterminantVolumes {
+    /// Volumes on `graph` with one weight per edge, in CSR order.
+    ///
+    /// # Panics
+    /// If `weights.len() != graph.nnz()` or a row does not contain its own node.
+    #[track_caller]
+    pub fn new(graph: Arc<Graph>, weights: Vec<f64>, basis: DeterminantBasis) -> Self {
+        assert_eq!(weights.len(), graph.nnz(), "one weight per edge");
+        assert!(
+            (0..graph.n_rows()).all(|i| graph.position(i, i).is_some()),
+            "every graph row must contain its own node"
+        );
+        DeterminantVolumes {
+            graph,
+            weights,
+            basis,
+        }
+    }
+
+    /// Freezes the neighbour graph of radius `h` of the reference configuration `points` with
+    /// the weights `w_ij = W(‖x_j − x_i‖/h)` (unnormalised kernel profile).
+    ///
+    /// # Errors
+    /// As [`neighbor_graph`].
+    pub fn from_kernel<const D: usize>(
+        points: &[Point<D>],
+        h: f64,
+        kernel: Kernel,
+        basis: DeterminantBasis,
+    ) -> Result<Self> {
+        let graph = Arc::new(neighbor_graph(points, h, NeighborSearch::CellList)?);
+        let weights = (0..points.len())
+            .flat_map(|i| {
+                graph
+                    .row(i)
+                    .iter()
+                    .map(move |&j| kernel.profile((points[j as usize] - points[i]).norm() / h))
+            })
+            .collect();
+        Ok(DeterminantVolumes::new(graph, weights, basis))
+    }
+
+    /// The frozen graph.
+    pub fn graph(&self) -> &Arc<Graph> {
+        &self.graph
+    }
+
+    fn row_weights(&self, i: usize) -> &[f64] {
+        let offsets = self.graph.offsets();
+        &self.weights[offsets[i]..offsets[i + 1]]
+    }
+
+    fn singular(&self, node: usize, basis_size: usize) -> Error {
+        Error::SingularMomentMatrix {
+            node,
+            neighbours: self.graph.row(node).len(),
+            basis_size,
+        }
+    }
+
+    /// `(V_i, G_i⁻¹)` for the moment matrix `G_i` of the basis (`M_i` or `N_i`): the Cholesky
+    /// factor `G_i = L Lᵀ` gives `det(G_i)^{1/2} = Π_a L_aa`.
+    fn moment_row<const D: usize>(
+        &self,
+        points: &[Point<D>],
+        i: usize,
+    ) -> Result<(f64, DMatrix<f64>)> {
+        let size = match self.basis {
+            DeterminantBasis::Centred => D,
+            DeterminantBasis::Affine => D + 1,
+        };
+        let mut g = DMatrix::<f64>::zeros(size, size);
+        for (&j, w) in self.graph.row(i).iter().zip(self.row_weights(i)) {
+            let y = self.basis_vector(&points[j as usize], &points[i]);
+            g += &y * y.transpose() * *w;
+        }
+        let cholesky = g.cholesky().ok_or_else(|| self.singular(i, size))?;
+        let volume = cholesky.l_dirty().diagonal().product();
+        Ok((volume, cholesky.inverse()))
+    }
+
+    /// `x_j − x_i` (centred) or `(x_j, 1)` (affine).
+    fn basis_vector<const D: usize>(&self, x: &Point<D>, centre: &Point<D>) -> DVector<f64> {
+        match self.basis {
+            DeterminantBasis::Centred => DVector::from_fn(D, |a, _| x[a] - centre[a]),
+            DeterminantBasis::Affine => {
+                DVector::from_fn(D + 1, |a, _| if a < D { x[a] } else { 1.0 })
+            }
+        }
+    }
+
+    #[track_caller]
+    fn check_len<const D: usize>(&self, points: &[Point<D>]) {
+        assert_eq!(points.len(), self.graph.n_rows(), "one graph row per node");
+    }
+}
+
+impl<const D: usize> VolumeFunction<D> for DeterminantVolumes {
+    /// # Errors
+    /// [`Error::SingularMomentMatrix`] for a node whose moment matrix is not positive definite.
+    ///
+    /// # Panics
+    /// If `points` does not have one node per graph row.
+    fn volumes(&self, points: &[Point<D>]) -> Result<Vec<f64>> {
+        self.check_len(points);
+        (0..points.len())
+            .into_par_iter()
+            .map(|i| self.moment_row(points, i).map(|r| r.0))
+            .collect()
+    }
+
+    /// # Errors
+    /// As [`VolumeFunction::volumes`].
+    ///
+    /// # Panics
+    /// If `points` does not have one node per graph row.
+    fn sensitivities(&self, points: &[Point<D>]) -> Result<VolumeSensitivities<D>> {
+        let volumes = self.volumes(points)?;
+        let node_derivatives = VecCsr::try_from_rows(self.graph.clone(), |i, columns, out| {
+            let weights = self.row_weights(i);
+            let (v, inverse) = self.moment_row(points, i)?;
+            let mut diagonal = Point::<D>::zeros();
+            let mut diagonal_slot = None;
+            for (k, (&j, w)) in columns.iter().zip(weights).enumerate() {
+                if self.basis == DeterminantBasis::Centred && j as usize == i {
+                    diagonal_slot = Some(k);
+                    continue;
+                }
+                let z = &inverse * self.basis_vector(&points[j as usize], &points[i]);
+                out[k] = Point::from_fn(|a, _| z[a] * v * w);
+                diagonal -= out[k];
+            }
+            // The centred basis is translation invariant by construction: the node's own
+            // derivative balances its neighbours'.
+            if let Some(k) = diagonal_slot {
+                out[k] = diagonal;
+            }
+            Ok(())
+        })?;
+        Ok(VolumeSensitivities {
+            volumes,
+            node_derivatives,
+            boundary: VecCsr::zeros(points.len()),
+        })
+    }
+
+    /// # Errors
+    /// Always [`Error::Unsupported`]: the graph and weights are frozen, so a new node has none.
+    fn volumes_with_node(&self, _points: &[Point<D>], _x: &Point<D>) -> Result<Vec<f64>> {
+        Err(Error::Unsupported(
+            "determinant volumes live on a frozen graph: inserting a node is not defined".into(),
+        ))
+    }
+}
