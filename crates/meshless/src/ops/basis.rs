@@ -109,8 +109,8 @@ impl MomentMatrix {
         let m = self.size;
         for r in 0..m {
             let wb = w * b[r];
-            for c in 0..=r {
-                self.entries[r * MAX_BASIS + c] += wb * b[c];
+            for (entry, bc) in self.entries[r * MAX_BASIS..=r * MAX_BASIS + r].iter_mut().zip(b) {
+                *entry += wb * bc;
             }
         }
     }

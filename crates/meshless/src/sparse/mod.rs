@@ -215,10 +215,10 @@ impl<const D: usize> VecCsr<D> {
         assert_eq!(keep.len(), self.n_rows(), "mask length");
         let mut rows = Vec::with_capacity(self.n_rows());
         let mut values = Vec::new();
-        for i in 0..self.n_rows() {
+        for (i, &kept) in keep.iter().enumerate() {
             let (columns, coefficients) = self.row(i);
-            rows.push(if keep[i] { columns.to_vec() } else { vec![] });
-            if keep[i] {
+            rows.push(if kept { columns.to_vec() } else { vec![] });
+            if kept {
                 values.extend_from_slice(coefficients);
             }
         }

@@ -4,10 +4,13 @@
 //! - D.14 (centred basis): `V_i = det(M_i)^{1/2}`, `M_i = Σ_j w_ij (x_j − x_i)(x_j − x_i)ᵀ`,
 //!   `∂V_i/∂x_j = V_i w_ij M_i⁻¹ (x_j − x_i)` (`j ≠ i`);
 //! - D.15 (affine basis): `V_i = det(N_i)^{1/2}`, `N_i = Σ_j w_ij y_j y_jᵀ`, `y_j = (x_j, 1)`,
-//!   `∂V_i/∂x_j = V_i w_ij [N_i⁻¹ y_j]_{1..D}` (every `j`, the node itself included).
+//!   `∂V_i/∂x_j = V_i w_ij [N_i⁻¹ y_j]_{1..D}` (`j ≠ i`).
 //!
 //! Both satisfy `V_i(BX + a) = |det B| V_i(X)`, so `Σ_j A_ij = 0` and `Σ_j A_ij ⊗ x_j = V_i I`
-//! exactly. Neither depends on `Ω`: `Γ = 0`.
+//! exactly; the node's own derivative is therefore `−Σ_{j≠i} ∂V_i/∂x_j`. D.15 is evaluated
+//! through the Schur complement of the constant block (see `moment_row`): assembling `N_i`
+//! directly mixes entries of size 1 and `h²`, and the finite-difference check lost two digits
+//! to it. Neither volume depends on `Ω`: `Γ = 0`.
 
 use super::{VolumeFunction, VolumeSensitivities};
 use crate::kernel::Kernel;
@@ -96,35 +99,38 @@ impl DeterminantVolumes {
         }
     }
 
-    /// `(V_i, G_i⁻¹)` for the moment matrix `G_i` of the basis (`M_i` or `N_i`): the Cholesky
-    /// factor `G_i = L Lᵀ` gives `det(G_i)^{1/2} = Π_a L_aa`.
+    /// `(V_i, G_i⁻¹, c_i)`: `G_i = Σ_j w_ij (x_j − c_i)(x_j − c_i)ᵀ` about `c_i = x_i` (D.14) or
+    /// about the weighted centroid `c_i = Σ_j w_ij x_j / S_i`, `S_i = Σ_j w_ij` (D.15, by the
+    /// Schur complement `det N_i = S_i det G_i` and `[N_i⁻¹ y_j]_{1..D} = G_i⁻¹ (x_j − c_i)`).
+    /// Both forms keep `G_i` at the scale `h²`, so its Cholesky factor `L` is well conditioned;
+    /// `det(G_i)^{1/2} = Π_a L_aa`.
     fn moment_row<const D: usize>(
         &self,
         points: &[Point<D>],
         i: usize,
-    ) -> Result<(f64, DMatrix<f64>)> {
+    ) -> Result<(f64, DMatrix<f64>, Point<D>)> {
+        let row = self.graph.row(i).iter().zip(self.row_weights(i));
+        let (centre, scale) = match self.basis {
+            DeterminantBasis::Centred => (points[i], 1.0),
+            DeterminantBasis::Affine => {
+                let total: f64 = self.row_weights(i).iter().sum();
+                let shift: Point<D> =
+                    row.clone().map(|(&j, w)| (points[j as usize] - points[i]) * *w).sum();
+                (points[i] + shift / total, total.sqrt())
+            }
+        };
+        let mut g = DMatrix::<f64>::zeros(D, D);
+        for (&j, w) in row {
+            let d = DVector::from_fn(D, |a, _| points[j as usize][a] - centre[a]);
+            g += &d * d.transpose() * *w;
+        }
         let size = match self.basis {
             DeterminantBasis::Centred => D,
             DeterminantBasis::Affine => D + 1,
         };
-        let mut g = DMatrix::<f64>::zeros(size, size);
-        for (&j, w) in self.graph.row(i).iter().zip(self.row_weights(i)) {
-            let y = self.basis_vector(&points[j as usize], &points[i]);
-            g += &y * y.transpose() * *w;
-        }
         let cholesky = g.cholesky().ok_or_else(|| self.singular(i, size))?;
-        let volume = cholesky.l_dirty().diagonal().product();
-        Ok((volume, cholesky.inverse()))
-    }
-
-    /// `x_j − x_i` (centred) or `(x_j, 1)` (affine).
-    fn basis_vector<const D: usize>(&self, x: &Point<D>, centre: &Point<D>) -> DVector<f64> {
-        match self.basis {
-            DeterminantBasis::Centred => DVector::from_fn(D, |a, _| x[a] - centre[a]),
-            DeterminantBasis::Affine => {
-                DVector::from_fn(D + 1, |a, _| if a < D { x[a] } else { 1.0 })
-            }
-        }
+        let volume = scale * cholesky.l_dirty().diagonal().product();
+        Ok((volume, cholesky.inverse(), centre))
     }
 
     #[track_caller]
@@ -156,23 +162,21 @@ impl<const D: usize> VolumeFunction<D> for DeterminantVolumes {
         let volumes = self.volumes(points)?;
         let node_derivatives = VecCsr::try_from_rows(self.graph.clone(), |i, columns, out| {
             let weights = self.row_weights(i);
-            let (v, inverse) = self.moment_row(points, i)?;
+            let (v, inverse, centre) = self.moment_row(points, i)?;
             let mut diagonal = Point::<D>::zeros();
             let mut diagonal_slot = None;
             for (k, (&j, w)) in columns.iter().zip(weights).enumerate() {
-                if self.basis == DeterminantBasis::Centred && j as usize == i {
+                if j as usize == i {
                     diagonal_slot = Some(k);
                     continue;
                 }
-                let z = &inverse * self.basis_vector(&points[j as usize], &points[i]);
+                let d = DVector::from_fn(D, |a, _| points[j as usize][a] - centre[a]);
+                let z = &inverse * d;
                 out[k] = Point::from_fn(|a, _| z[a] * v * w);
                 diagonal -= out[k];
             }
-            // The centred basis is translation invariant by construction: the node's own
-            // derivative balances its neighbours'.
-            if let Some(k) = diagonal_slot {
-                out[k] = diagonal;
-            }
+            // Translation invariance: the node's own derivative balances its neighbours'.
+            out[diagonal_slot.expect("rows contain their node (checked in new)")] = diagonal;
             Ok(())
         })?;
         Ok(VolumeSensitivities {
