@@ -115,7 +115,7 @@ impl VoronoiVolumes {
         &self,
         points: &[Point<2>],
         i: usize,
-        search: &CellList<'_, 2>,
+        search: &CellList<2>,
         radius: f64,
     ) -> Result<VoronoiCell> {
         let x = points[i];
