@@ -624,29 +624,47 @@ fn small_ascent_steps_increase_the_total_volume_monotonically() {
 }
 
 #[test]
-fn blue_noise_reaches_its_stokes_target_inside_the_layers() {
-    // Fig. 3.4 at a quarter of its size: Halton nodes in two motionless layers.
+fn blue_noise_reaches_the_fig_3_4_targets_inside_the_layers() {
+    // Fig. 3.4 at 400 nodes: Halton nodes in two motionless layers, Stokes targets 1 and 5e-3
+    // (h = 2.15 spacings, which gives the thesis's start value ≈ 29 at 2500 nodes).
     let domain = Domain::<2>::unit_box();
-    let n = 625;
+    let n = 400;
     let mut params = BlueNoiseParams::default();
-    params.placement.stokes_target = 0.5;
+    params.smoothing_ratio = 2.15;
+    params.placement.stokes_target = 1.0;
     let result = blue_noise(&domain, n, &params).unwrap();
     let info = result.info;
-    assert!(info.converged && info.stokes_final <= 0.5, "{info:?}");
+    assert!(info.converged && info.stokes_final <= 1.0, "{info:?}");
     assert!(info.stokes_initial > 10.0, "Halton start: {info:?}");
     assert!(
         info.total_volume_final > info.total_volume_initial,
         "{info:?}"
     );
     assert_eq!(result.interior.n_nodes(), n);
-    assert_eq!(result.layers.len(), 4 * 2 * (25 + 2));
+    assert_eq!(result.layers.len(), 4 * 2 * (20 + 2));
     assert!(result.interior.points.iter().all(|p| domain.contains(p)));
     let halton = PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, n).unwrap();
+    let halton_separation = halton.separation_distance().unwrap();
     assert!(
-        result.interior.separation_distance().unwrap()
-            > 1.5 * halton.separation_distance().unwrap(),
+        result.interior.separation_distance().unwrap() > 1.5 * halton_separation,
         "blue noise spreads the nodes"
     );
+    // Continue to the second target from the first cloud.
+    let sph = SphVolumes::new(result.h, params.kernel).unwrap();
+    let mut points = result.interior.points.clone();
+    points.extend_from_slice(&result.layers);
+    params.placement.stokes_target = 5e-3;
+    let second = optimise_placement(&sph, &mut points, n, &domain, &params.placement).unwrap();
+    assert!(
+        second.converged && second.stokes_final <= 5e-3,
+        "{second:?}"
+    );
+    assert!(
+        second.total_volume_final > info.total_volume_final,
+        "{second:?}"
+    );
+    assert!(points[..n].iter().all(|p| domain.contains(p)));
+    assert!(points[n..] == result.layers[..], "the layers do not move");
 }
 
 #[test]

@@ -138,13 +138,29 @@ pub fn optimise_placement<const D: usize>(
         };
         match next {
             Some(next) if next.volumes.iter().sum::<f64>() > total => {
+                // Barzilai–Borwein: with s = Δx = τ g_old and y = Δg, the step −s·s/s·y is
+                // the inverse of the curvature of V_tot along s (negative near a maximum).
+                let (ss, sy) = state.gradient[..n_movable]
+                    .par_iter()
+                    .zip(&next.gradient[..n_movable])
+                    .map(|(old, new)| {
+                        (
+                            old.norm_squared() * step * step,
+                            old.dot(&(new - old)) * step,
+                        )
+                    })
+                    .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+                step = if sy < 0.0 {
+                    (-ss / sy).min(4.0 * step)
+                } else {
+                    2.0 * step
+                };
                 points[..n_movable].copy_from_slice(&trial[..n_movable]);
                 total = next.volumes.iter().sum();
                 stokes = stokes_error_of(&next.volumes, &next.gradient, n_movable);
                 state = next;
                 info.iterations += 1;
                 info.converged = stokes <= params.stokes_target;
-                step *= 1.2;
             }
             _ => {
                 info.rejected_steps += 1;
