@@ -15,8 +15,9 @@ use meshless::volume::placement::{
     background_pressure_step, blue_noise, optimise_placement, BlueNoiseParams, PlacementParams,
 };
 use meshless::volume::{
-    implicit_sph_sweep, sibson_shape_functions, volume_operators, DeterminantBasis,
-    DeterminantVolumes, RkhsVolumes, SphVolumes, VolumeFunction, VoronoiVolumes,
+    build_volume_operators, implicit_sph_sweep, sibson_shape_functions, volume_operators,
+    DeterminantBasis, DeterminantVolumes, RkhsVolumes, SphVolumes, VolumeFunction, VolumeKind,
+    VoronoiVolumes,
 };
 use meshless::{Error, Point};
 use nalgebra::{DMatrix, DVector, SMatrix};
@@ -773,4 +774,30 @@ fn bad_inputs_are_reported() {
         optimise_placement(&sph, &mut outside, 20, &domain, &params),
         Err(Error::Unsupported(_))
     ));
+}
+
+#[test]
+fn every_volume_kind_builds_by_name() {
+    fn check<const D: usize>(n: usize) {
+        let domain = Domain::<D>::unit_box();
+        let points = halton::<D>(n, 14);
+        let h = 2.5 * spacing::<D>(n);
+        for kind in VolumeKind::ALL {
+            assert_eq!(kind.name().parse::<VolumeKind>().unwrap(), kind);
+            let built = build_volume_operators(kind, &points, &domain, h, Kernel::WendlandC2);
+            if kind == VolumeKind::Voronoi && D != 2 {
+                assert!(matches!(built, Err(Error::Unsupported(_))));
+                continue;
+            }
+            // Relative to Σ_j |A_ij|, not V_i: RKHS volumes can be near zero or negative.
+            let t = translation_defect(&built.unwrap());
+            assert!(t < ROUND_OFF, "{D}-D {kind:?}: {t:e}");
+        }
+        assert!(matches!(
+            "nope".parse::<VolumeKind>(),
+            Err(Error::Unsupported(_))
+        ));
+    }
+    check::<2>(150);
+    check::<3>(150);
 }

@@ -12,12 +12,14 @@
 //! Compatibility is stationarity of the total volume: `V_j ∇*_j 1 = −∂V_tot/∂x_j|_Ω`
 //! (Cor. 3.12), which [`placement`] drives to zero by moving the nodes.
 
+pub mod construction;
 pub mod determinant;
 pub mod placement;
 pub mod rkhs;
 pub mod sph;
 pub mod voronoi;
 
+pub use construction::{build_volume_operators, VolumeKind, RKHS_MAX_NODES};
 pub use determinant::{DeterminantBasis, DeterminantVolumes};
 pub use rkhs::{implicit_sph_sweep, RkhsVolumes};
 pub use sph::SphVolumes;
