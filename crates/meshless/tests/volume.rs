@@ -801,3 +801,71 @@ fn every_volume_kind_builds_by_name() {
     check::<2>(150);
     check::<3>(150);
 }
+
+/// Both sides of Prop. 3.19 at node `j`, for `f` a field on the nodes:
+/// `V_j (∇*_j f − ∇⟨f⟩^S_{C∖j}(x_j))` and `(⟨f⟩^S_{C∖j}(x_j) − f_j) ∂V_j/∂x_j`, with the
+/// gradient of the Sibson interpolant of the cloud without `j` by central differences.
+fn prop_3_19_sides(
+    volume_function: &impl VolumeFunction<2>,
+    points: &[Point<2>],
+    f: &[f64],
+    j: usize,
+    step: f64,
+) -> (Point<2>, Point<2>) {
+    let s = volume_function.sensitivities(points).unwrap();
+    let ops = s.clone().into_operators();
+    let dual = ops.dual_gradient_of(f)[j];
+    let mut reduced = points.to_vec();
+    reduced.remove(j);
+    let mut values = f.to_vec();
+    values.remove(j);
+    let interpolant = |x: Point<2>| -> f64 {
+        sibson_shape_functions(volume_function, &reduced, &x)
+            .unwrap()
+            .iter()
+            .zip(&values)
+            .map(|(p, v)| p * v)
+            .sum()
+    };
+    let gradient = Point::<2>::from_fn(|a, _| {
+        let e = Point::<2>::from_fn(|b, _| if a == b { step } else { 0.0 });
+        (interpolant(points[j] + e) - interpolant(points[j] - e)) / (2.0 * step)
+    });
+    let left = (dual - gradient) * s.volumes[j];
+    let right = s.node_derivatives.get(j, j) * (interpolant(points[j]) - f[j]);
+    (left, right)
+}
+
+#[test]
+fn dual_gradient_and_sibson_gradient_satisfy_prop_3_19() {
+    let n = 150;
+    let points = halton::<2>(n, 15);
+    let h = 2.5 * spacing::<2>(n);
+    let mut rng = SplitMix64::new(16);
+    let f: Vec<f64> = (0..n).map(|_| rng.next_f64()).collect();
+    let sph = SphVolumes::new(h, Kernel::WendlandC2).unwrap();
+    let voronoi = VoronoiVolumes::new(&Domain::unit_box()).unwrap();
+    let cells = voronoi.cells(&points).unwrap();
+    let mut interior_checked = 0;
+    for j in (0..n).step_by(10) {
+        let (left, right) = prop_3_19_sides(&sph, &points, &f, j, 1e-6 * h);
+        assert!(
+            (left - right).norm() < 1e-7 * left.norm().max(right.norm()),
+            "SPH {j}: {left} vs {right}"
+        );
+        if cells[j].boundary_length == 0.0 {
+            // Sibson values are differences of clipped areas (absolute round-off ~1e-17 on
+            // cells of 7e-3), so the step is larger than for SPH and the bound is 1e-6.
+            let (left, right) = prop_3_19_sides(&voronoi, &points, &f, j, 1e-5);
+            assert!(
+                (left - right).norm() < 1e-6 * left.norm().max(right.norm()),
+                "Voronoi {j}: {left} vs {right}"
+            );
+            interior_checked += 1;
+        }
+    }
+    assert!(
+        interior_checked >= 3,
+        "only {interior_checked} interior Voronoi nodes checked"
+    );
+}
