@@ -761,6 +761,17 @@ fn bad_inputs_are_reported() {
         det.volumes(&line),
         Err(Error::SingularMomentMatrix { node: 0, .. })
     ));
+    let mut twins = halton::<2>(30, 0);
+    twins[9] = twins[2];
+    assert_eq!(
+        SphVolumes::new(0.3, Kernel::WendlandC2)
+            .unwrap()
+            .total_volume_gradient(&twins),
+        Err(Error::DuplicateNode {
+            first: 2,
+            second: 9
+        })
+    );
     assert!(matches!(
         SphVolumes::new(-1.0, Kernel::WendlandC2),
         Err(Error::InvalidLength { .. })

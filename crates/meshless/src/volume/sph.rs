@@ -9,7 +9,7 @@
 
 use super::{VolumeFunction, VolumeSensitivities};
 use crate::kernel::Kernel;
-use crate::neighbors::{neighbor_graph, NeighborSearch};
+use crate::neighbors::{neighbor_graph, CellList, NeighborSearch};
 use crate::sparse::{Graph, VecCsr};
 use crate::{Error, Point, Result};
 use rayon::prelude::*;
@@ -105,25 +105,55 @@ impl SphVolumes {
         points: &[Point<D>],
     ) -> Result<TotalVolumeGradient<D>> {
         self.check_masses(points.len());
-        let graph = neighbor_graph(points, self.h, NeighborSearch::CellList)?;
-        let rho = self.densities(points, &graph);
+        // The checks of the graph-based methods; duplicates show up as coincident neighbours.
+        if points.is_empty() {
+            return Err(Error::EmptyCloud);
+        }
+        for (node, p) in points.iter().enumerate() {
+            if let Some(&value) = p.iter().find(|c| !c.is_finite()) {
+                return Err(Error::NonFiniteCoordinate { node, value });
+            }
+        }
+        // Two sweeps of the cell list, no stored graph: this is the inner loop of placement.
+        let cells = CellList::new(points, self.h);
         let c = self.kernel.normalisation::<D>(self.h);
+        let rho: Vec<f64> = (0..points.len())
+            .into_par_iter()
+            .map(|i| {
+                let mut density = 0.0;
+                cells.for_each_within(&points[i], |j, dist2| {
+                    density += self.mass(j) * self.kernel.profile(dist2.sqrt() / self.h);
+                });
+                density / c
+            })
+            .collect();
         let gradient = (0..points.len())
             .into_par_iter()
             .map(|i| {
                 let mut g = Point::<D>::zeros();
-                for &j in graph.row(i) {
-                    let j = j as usize;
-                    if j != i {
-                        let (_, dw) =
-                            self.kernel.value_and_gradient(&(points[j] - points[i]), self.h, c);
-                        g += dw
-                            * (self.mass(j) * (1.0 / (rho[i] * rho[i]) + 1.0 / (rho[j] * rho[j])));
+                let mut duplicate = None;
+                cells.for_each_within(&points[i], |j, dist2| {
+                    if j == i {
+                        return;
                     }
+                    if dist2 == 0.0 {
+                        duplicate = Some(j);
+                        return;
+                    }
+                    let r = dist2.sqrt();
+                    let dw = self.kernel.derivative(r / self.h) / (c * self.h * r);
+                    let pair = self.mass(j) * (1.0 / (rho[i] * rho[i]) + 1.0 / (rho[j] * rho[j]));
+                    g += (points[j] - points[i]) * (dw * pair);
+                });
+                match duplicate {
+                    Some(j) => Err(Error::DuplicateNode {
+                        first: i.min(j),
+                        second: i.max(j),
+                    }),
+                    None => Ok(g * self.mass(i)),
                 }
-                g * self.mass(i)
             })
-            .collect();
+            .collect::<Result<Vec<_>>>()?;
         let volumes = rho.iter().enumerate().map(|(i, r)| self.mass(i) / r).collect();
         Ok(TotalVolumeGradient { volumes, gradient })
     }
