@@ -11,6 +11,11 @@
 //! [`neighbors::neighbor_graph`] → volumes and boundary ([`ops::volumes`], [`ops::boundary`]) →
 //! a gradient construction ([`ops::sph`], [`ops::mls`]) → [`ops::Operators`] →
 //! [`ops::diagnostics`].
+//!
+//! The volume method ([`volume`], thesis Ch. 3) replaces the middle of that pipeline: a
+//! [`volume::VolumeFunction`] (SPH, determinant, Voronoi, RKHS volumes) yields the whole triple
+//! by differentiation ([`volume::volume_operators`]), Sibson shape functions by node insertion,
+//! and blue-noise clouds of small Stokes error ([`volume::placement`]).
 
 pub mod cloud;
 pub mod error;

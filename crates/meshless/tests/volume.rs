@@ -322,6 +322,11 @@ fn voronoi_operators_are_invariant_dual_and_exactly_compatible() {
             t < ROUND_OFF && r < ROUND_OFF,
             "{name}: translation {t:e}, rotation {r:e}"
         );
+        // On boundary cells Ψ_j = 1_{Vor_j} I drags ∂Ω rigidly with each node, which is not a
+        // rotation of Ω, so ∇x is not symmetric there.
+        let boundary_cells = (0..cells.len()).filter(|&i| cells[i].boundary_length > 0.0);
+        let rb = rotation_defect(&ops, &points, boundary_cells);
+        assert!(rb > 1e-6, "{name}: boundary rotation defect {rb:e}");
         let d = duality_residual(&ops, 5);
         assert!(d < ROUND_OFF, "{name}: duality {d:e}");
         let m = dual_is_minus_transpose(&voronoi, &points);

@@ -5,7 +5,9 @@
 //! `∂V_i/∂x_j = ∫_{F_ij} (x_j − y)/d_ij dS` (`j ≠ i`), `∂V_i/∂x_i = Σ_j ∫_{F_ij} (y − x_i)/d_ij dS`.
 //! The boundary density is `φ_i = 1_{Vor_i}` on `∂Ω` and the advection shape functions are
 //! `Ψ_j = 1_{Vor_j} I`, so `Γ` is diagonal, `Γ_ii = ∫_{∂Ω ∩ Vor_i} n dS`, and
-//! `Σ_j A_ij = 0`. The cells tile `Ω`, so `V_tot = |Ω|` and `∇*1 = 0` (exact compatibility);
+//! `Σ_j A_ij = 0`. `∇x` is symmetric (rotation invariance) on cells away from `∂Ω` only: on a
+//! boundary cell this `Ψ` drags `∂Ω` rigidly with one node, which is no rotation of `Ω`
+//! (checked in the tests). The cells tile `Ω`, so `V_tot = |Ω|` and `∇*1 = 0` (exact compatibility);
 //! on cells away from `∂Ω`, `V_i ∇*_i x = V_i I` exactly (digest flag 9: not on boundary cells).
 //!
 //! Written here rather than taken from a crate: a cell is the domain's loops clipped by the
