@@ -23,13 +23,16 @@ enum Command {
     Cloud(commands::cloud::CloudCommand),
     /// Build volumes, boundary and gradient operators and report consistency and compatibility.
     Operators(commands::operators::OperatorsCommand),
+    /// Build a mesh of a named domain or import a gmsh file; report its size and quality.
+    Mesh(commands::mesh::MeshArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match &cli.command {
-        Command::Cloud(command) => commands::cloud::run(command),
-        Command::Operators(command) => commands::operators::run(command),
+    let result = match cli.command {
+        Command::Cloud(command) => commands::cloud::run(&command),
+        Command::Operators(command) => commands::operators::run(&command),
+        Command::Mesh(args) => commands::mesh::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

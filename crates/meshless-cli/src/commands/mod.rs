@@ -2,4 +2,5 @@
 
 pub mod cloud;
 pub mod common;
+pub mod mesh;
 pub mod operators;

@@ -105,12 +105,13 @@ impl MomentMatrix {
     }
 
     /// Adds `w b bᵀ` (lower triangle only).
+    #[inline]
     pub fn add_outer(&mut self, w: f64, b: &[f64]) {
         let m = self.size;
         for r in 0..m {
             let wb = w * b[r];
-            for (entry, bc) in self.entries[r * MAX_BASIS..=r * MAX_BASIS + r].iter_mut().zip(b) {
-                *entry += wb * bc;
+            for (c, bc) in b[..=r].iter().enumerate() {
+                self.entries[r * MAX_BASIS + c] += wb * bc;
             }
         }
     }

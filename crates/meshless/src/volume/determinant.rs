@@ -177,7 +177,7 @@ impl<const D: usize> VolumeFunction<D> for DeterminantVolumes {
             }
             // Translation invariance: the node's own derivative balances its neighbours'.
             out[diagonal_slot.expect("rows contain their node (checked in new)")] = diagonal;
-            Ok(())
+            Ok::<(), Error>(())
         })?;
         Ok(VolumeSensitivities {
             volumes,
