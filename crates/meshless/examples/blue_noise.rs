@@ -2,7 +2,9 @@
 //!
 //! `n` Halton nodes in `Ω = [0,1]²` inside two motionless lattice layers move up the gradient
 //! of `V_tot` (eq. 3.71) until the Stokes error `‖∇*1‖_{L²(C)}` of the movable nodes falls below
-//! each target in turn; the cloud at each target is written as CSV. Wendland C2 kernel,
+//! each target in turn; the cloud at each target is written as CSV (movable nodes) and `.vtu`
+//! (all nodes, with the fields `fixed`, `volume` and `dual_gradient_of_one` = `∇*1`, so that
+//! ParaView shows the Fig. 3.4 panels). Wendland C2 kernel,
 //! `h = 2.5 (|Ω|/n)^{1/2}`. Runtime: a few seconds for 2500 nodes (`--quick`: 400 nodes).
 //!
 //! ```text
@@ -13,11 +15,13 @@
 use meshless::cloud::{CloudKind, PointCloud};
 use meshless::geometry::Domain;
 use meshless::io::csv;
+use meshless::io::vtk::{write_point_cloud, Field, FieldValues};
 use meshless::volume::placement::{
     confinement_layers, optimise_placement, BlueNoiseParams, PlacementParams,
 };
 use meshless::volume::SphVolumes;
-use std::path::PathBuf;
+use meshless::Point;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -54,6 +58,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(&out_dir)?;
     let halton = PointCloud::new(points[..n].to_vec());
     csv::write(&halton, &out_dir.join("blue_noise_initial.csv"))?;
+    write_vtu(&sph, &points, n, &out_dir.join("blue_noise_initial.vtu"))?;
     println!(
         "n = {n}, layers = {} nodes, h = {:.5}",
         layers.len(),
@@ -85,9 +90,50 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             halton.fill_distance(&domain)?
         );
         csv::write(&cloud, &out_dir.join(format!("blue_noise_{target:e}.csv")))?;
+        write_vtu(
+            &sph,
+            &points,
+            n,
+            &out_dir.join(format!("blue_noise_{target:e}.vtu")),
+        )?;
         if !info.converged {
             return Err(format!("target {target} not reached: {info:?}").into());
         }
     }
+    Ok(())
+}
+
+/// All nodes with `fixed` (1 on the layers), the SPH volume and `∇*_i 1 = −g_i / V_i`.
+fn write_vtu(
+    sph: &SphVolumes,
+    points: &[Point<2>],
+    n_movable: usize,
+    path: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let state = sph.total_volume_gradient(points)?;
+    let fixed: Vec<f64> = (0..points.len())
+        .map(|i| f64::from(u8::from(i >= n_movable)))
+        .collect();
+    let dual: Vec<Point<2>> = state
+        .gradient
+        .iter()
+        .zip(&state.volumes)
+        .map(|(g, v)| -g / *v)
+        .collect();
+    let fields = [
+        Field {
+            name: "fixed",
+            values: FieldValues::Scalar(&fixed),
+        },
+        Field {
+            name: "volume",
+            values: FieldValues::Scalar(&state.volumes),
+        },
+        Field {
+            name: "dual_gradient_of_one",
+            values: FieldValues::Vector(&dual),
+        },
+    ];
+    write_point_cloud(path, points, &fields)?;
     Ok(())
 }
