@@ -16,8 +16,8 @@ use meshless::volume::placement::{
 };
 use meshless::volume::{
     build_volume_operators, implicit_sph_sweep, sibson_shape_functions, volume_operators,
-    DeterminantBasis, DeterminantVolumes, RkhsVolumes, SphVolumes, VolumeFunction, VolumeKind,
-    VoronoiVolumes,
+    DeterminantBasis, DeterminantVolumes, RkhsDomainVolumes, RkhsVolumes, SphVolumes,
+    VolumeFunction, VolumeKind, VoronoiVolumes,
 };
 use meshless::{Error, Point};
 use nalgebra::{DMatrix, DVector, SMatrix};
@@ -801,7 +801,7 @@ fn every_volume_kind_builds_by_name() {
         for kind in VolumeKind::ALL {
             assert_eq!(kind.name().parse::<VolumeKind>().unwrap(), kind);
             let built = build_volume_operators(kind, &points, &domain, h, Kernel::WendlandC2);
-            if kind == VolumeKind::Voronoi && D != 2 {
+            if kind.is_planar() && D != 2 {
                 assert!(matches!(built, Err(Error::Unsupported(_))));
                 continue;
             }
@@ -884,4 +884,109 @@ fn dual_gradient_and_sibson_gradient_satisfy_prop_3_19() {
         interior_checked >= 3,
         "only {interior_checked} interior Voronoi nodes checked"
     );
+}
+
+// ---------------------------------------------------------------------------------------------
+// RKHS volumes of order 1 on a polygonal domain (App. E, Def. E.3).
+
+#[test]
+fn rkhs_domain_kernel_integrals_match_the_geometry() {
+    // Normalised kernels: the full disk gives 1, a straight edge through the centre 1/2, a
+    // right-angled corner 1/4 (the boundary-integral form is exact up to Gauss–Legendre).
+    let h = 0.2;
+    let unit = Domain::<2>::unit_box();
+    let rkhs = RkhsDomainVolumes::new(&unit, h, Kernel::WendlandC2).unwrap();
+    for (x, expected) in [
+        (Point::<2>::new(0.5, 0.5), 1.0),
+        (Point::<2>::new(0.5, 0.0), 0.5),
+        (Point::<2>::new(1.0, 1.0), 0.25),
+        (Point::<2>::new(0.05, 0.93), f64::NAN),
+    ] {
+        let integral = rkhs.kernel_integral(&x);
+        if expected.is_nan() {
+            assert!(integral > 0.25 && integral < 1.0, "{x}: {integral}");
+        } else {
+            assert!(
+                (integral - expected).abs() < ROUND_OFF,
+                "{x}: {integral} vs {expected}"
+            );
+        }
+    }
+    // A hole well inside the support removes its measure times the kernel, and the L-shaped
+    // domain's boundary far away changes nothing.
+    let polygon = l_shape_with_hole();
+    let rkhs = RkhsDomainVolumes::new(&polygon, 0.05, Kernel::WendlandC2).unwrap();
+    let far = Point::<2>::new(0.75, 0.25);
+    assert!((rkhs.kernel_integral(&far) - 1.0).abs() < ROUND_OFF);
+    let fluxes = rkhs.kernel_boundary_flux(&far);
+    assert_eq!(fluxes, Point::<2>::zeros());
+}
+
+#[test]
+fn rkhs_domain_volumes_are_compatible_and_match_finite_differences() {
+    let unit = Domain::<2>::unit_box();
+    let polygon = l_shape_with_hole();
+    for (name, domain) in [("box", &unit), ("L with hole", &polygon)] {
+        let n = 120;
+        let points = cloud_in(domain, n);
+        let h = 2.5 * (domain.measure() / n as f64).sqrt();
+        let rkhs = RkhsDomainVolumes::new(domain, h, Kernel::WendlandC2).unwrap();
+        let ops = volume_operators(&rkhs, &points).unwrap();
+        let total: f64 = ops.volumes.iter().sum();
+        assert!(
+            (total - domain.measure()).abs() < ROUND_OFF,
+            "{name}: V_tot {total}"
+        );
+        let error = finite_difference_error(&rkhs, &points, 1e-6 * h, 4);
+        assert!(error < 1e-7, "{name}: FD {error:e}");
+        let face = ops.gradient.values().iter().map(|a| a.norm()).fold(0.0, f64::max);
+        let c = column_sum_defect(&ops) / face;
+        assert!(c < ROUND_OFF, "{name}: column-sum defect {c:e}");
+        let t = translation_defect(&ops);
+        assert!(t < ROUND_OFF, "{name}: translation {t:e}");
+        let d = duality_residual(&ops, 17);
+        assert!(d < ROUND_OFF, "{name}: duality {d:e}");
+        let gamma = &ops.boundary;
+        let asymmetry = gamma
+            .linear_combination(1.0, &gamma.transpose(), -1.0)
+            .frobenius_norm()
+            / gamma.frobenius_norm();
+        assert!(asymmetry < ROUND_OFF, "{name}: Γ asymmetry {asymmetry:e}");
+    }
+}
+
+#[test]
+fn rkhs_domain_sibson_functions_are_the_augmented_rkhs_shape_functions() {
+    // Prop. E.3 with the constant block: φ^S(x) = [D⁻¹ (k(x); 1)]_{1..n}; they sum to one
+    // (V_tot = |Ω| whatever the node count).
+    let domain = Domain::<2>::unit_box();
+    let n = 80;
+    let points = cloud_in(&domain, n);
+    let h = 2.5 * spacing::<2>(n);
+    let kernel = Kernel::WendlandC2;
+    let rkhs = RkhsDomainVolumes::new(&domain, h, kernel).unwrap();
+    let c = kernel.normalisation::<2>(h);
+    let w = |y: Point<2>| kernel.profile(y.norm() / h) / c;
+    let d = DMatrix::from_fn(n + 1, n + 1, |i, j| match (i < n, j < n) {
+        (true, true) => w(points[j] - points[i]),
+        (false, false) => 0.0,
+        _ => 1.0,
+    });
+    let lu = d.lu();
+    for x in [Point::<2>::new(0.52, 0.47), Point::<2>::new(0.03, 0.9)] {
+        let phi = sibson_shape_functions(&rkhs, &points, &x).unwrap();
+        let psi = DVector::from_fn(n + 1, |i, _| if i < n { w(x - points[i]) } else { 1.0 });
+        let expected = lu.solve(&psi).unwrap();
+        let scale = expected.amax();
+        for i in 0..n {
+            assert!(
+                (phi[i] - expected[i]).abs() < 1e-8 * scale,
+                "{x} {i}: {} vs {}",
+                phi[i],
+                expected[i]
+            );
+        }
+        let sum: f64 = phi.iter().sum();
+        assert!((sum - 1.0).abs() < 1e-10, "{x}: Σφ = {sum}");
+    }
 }

@@ -1,7 +1,8 @@
 //! One entry point for every volume function, selected by value (as the CLI does).
 
 use super::{
-    volume_operators, DeterminantBasis, DeterminantVolumes, RkhsVolumes, SphVolumes, VoronoiVolumes,
+    volume_operators, DeterminantBasis, DeterminantVolumes, RkhsDomainVolumes, RkhsVolumes,
+    SphVolumes, VoronoiVolumes,
 };
 use crate::geometry::Domain;
 use crate::kernel::Kernel;
@@ -11,7 +12,7 @@ use crate::{Error, Point, Result};
 use std::str::FromStr;
 
 /// Largest cloud [`build_volume_operators`] gives to the dense RKHS volumes (`n²` coefficients,
-/// an `O(n³)` factorisation).
+/// `O(n³)` factorisations).
 pub const RKHS_MAX_NODES: usize = 4000;
 
 /// A volume function of thesis Ch. 3 / App. D.4, E, F.
@@ -25,19 +26,27 @@ pub enum VolumeKind {
     DeterminantAffine,
     /// Voronoi volumes clipped to a 2-D box or polygon (App. F).
     Voronoi,
-    /// RKHS volumes `K V = 1` (App. E.1), dense.
+    /// RKHS volumes of order 1 on a 2-D box or polygon (App. E, Def. E.3), dense, compatible.
     Rkhs,
+    /// RKHS volumes of order 0 on `R^D`, `K V = 1` (App. E.1, "implicit SPH"), dense.
+    RkhsImplicitSph,
 }
 
 impl VolumeKind {
     /// Every kind, in the order of the names.
-    pub const ALL: [VolumeKind; 5] = [
+    pub const ALL: [VolumeKind; 6] = [
         VolumeKind::Sph,
         VolumeKind::Determinant,
         VolumeKind::DeterminantAffine,
         VolumeKind::Voronoi,
         VolumeKind::Rkhs,
+        VolumeKind::RkhsImplicitSph,
     ];
+
+    /// Whether the kind is defined in 2-D only (on a box or polygon).
+    pub fn is_planar(self) -> bool {
+        matches!(self, VolumeKind::Voronoi | VolumeKind::Rkhs)
+    }
 
     /// The name [`FromStr`] accepts.
     pub fn name(self) -> &'static str {
@@ -47,6 +56,7 @@ impl VolumeKind {
             VolumeKind::DeterminantAffine => "det-affine",
             VolumeKind::Voronoi => "voronoi",
             VolumeKind::Rkhs => "rkhs",
+            VolumeKind::RkhsImplicitSph => "rkhs-implicit",
         }
     }
 }
@@ -72,8 +82,8 @@ impl FromStr for VolumeKind {
 /// volumes; Voronoi uses neither).
 ///
 /// # Errors
-/// As the volume functions; [`Error::Unsupported`] for Voronoi outside 2-D or on a ball, and for
-/// RKHS on more than [`RKHS_MAX_NODES`] nodes.
+/// As the volume functions; [`Error::Unsupported`] for a planar kind outside 2-D or on a ball,
+/// and for the RKHS kinds on more than [`RKHS_MAX_NODES`] nodes.
 pub fn build_volume_operators<const D: usize>(
     kind: VolumeKind,
     points: &[Point<D>],
@@ -94,28 +104,32 @@ pub fn build_volume_operators<const D: usize>(
                 points,
             )
         }
-        VolumeKind::Rkhs => {
-            if points.len() > RKHS_MAX_NODES {
-                return Err(Error::Unsupported(format!(
-                    "RKHS volumes are dense: {} nodes is more than the {RKHS_MAX_NODES} allowed",
-                    points.len()
-                )));
-            }
-            volume_operators(&RkhsVolumes::new(h, kernel)?, points)
+        VolumeKind::Rkhs | VolumeKind::RkhsImplicitSph if points.len() > RKHS_MAX_NODES => {
+            Err(Error::Unsupported(format!(
+                "RKHS volumes are dense: {} nodes is more than the {RKHS_MAX_NODES} allowed",
+                points.len()
+            )))
         }
-        VolumeKind::Voronoi => voronoi_operators(points, domain),
+        VolumeKind::RkhsImplicitSph => volume_operators(&RkhsVolumes::new(h, kernel)?, points),
+        VolumeKind::Rkhs => planar_operators(points, domain, |domain, points| {
+            volume_operators(&RkhsDomainVolumes::new(domain, h, kernel)?, points)
+        }),
+        VolumeKind::Voronoi => planar_operators(points, domain, |domain, points| {
+            volume_operators(&VoronoiVolumes::new(domain)?, points)
+        }),
     }
 }
 
-/// Voronoi operators for a `D` that is 2 at run time: the points, domain and coefficients are
+/// A 2-D construction for a `D` that is 2 at run time: the points, domain and coefficients are
 /// copied between `R^D` and `R^2`.
-fn voronoi_operators<const D: usize>(
+fn planar_operators<const D: usize>(
     points: &[Point<D>],
     domain: &Domain<D>,
+    build: impl FnOnce(&Domain<2>, &[Point<2>]) -> Result<Operators<2>>,
 ) -> Result<Operators<D>> {
     if D != 2 {
         return Err(Error::Unsupported(format!(
-            "Voronoi volumes are implemented in 2-D only, not {D}-D"
+            "this volume function is implemented in 2-D only, not {D}-D"
         )));
     }
     let plane = |p: &Point<D>| Point::<2>::new(p[0], p[1]);
@@ -127,12 +141,12 @@ fn voronoi_operators<const D: usize>(
         Domain::Polygon(polygon) => Domain::Polygon(polygon.clone()),
         Domain::Ball { .. } => {
             return Err(Error::Unsupported(
-                "Voronoi volumes need a polygonal domain (box or polygon), not a ball".into(),
+                "this volume function needs a polygonal domain (box or polygon), not a ball".into(),
             ))
         }
     };
     let planar: Vec<Point<2>> = points.iter().map(plane).collect();
-    let ops = volume_operators(&VoronoiVolumes::new(&domain)?, &planar)?;
+    let ops = build(&domain, &planar)?;
     let lift = |a: &VecCsr<2>| {
         let values = a.values().iter().map(|v| Point::<D>::from_fn(|k, _| v[k])).collect();
         VecCsr::new(a.graph().clone(), values)

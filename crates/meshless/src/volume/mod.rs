@@ -16,12 +16,14 @@ pub mod construction;
 pub mod determinant;
 pub mod placement;
 pub mod rkhs;
+pub mod rkhs_domain;
 pub mod sph;
 pub mod voronoi;
 
 pub use construction::{build_volume_operators, VolumeKind, RKHS_MAX_NODES};
 pub use determinant::{DeterminantBasis, DeterminantVolumes};
 pub use rkhs::{implicit_sph_sweep, RkhsVolumes};
+pub use rkhs_domain::RkhsDomainVolumes;
 pub use sph::SphVolumes;
 pub use voronoi::{VoronoiCell, VoronoiVolumes};
 
