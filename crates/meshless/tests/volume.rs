@@ -655,6 +655,9 @@ fn blue_noise_reaches_the_fig_3_4_targets_inside_the_layers() {
         result.interior.separation_distance().unwrap() > 1.5 * halton_separation,
         "blue noise spreads the nodes"
     );
+    let report = result.report(&domain).unwrap();
+    assert_eq!((report.n, report.iterations), (n, info.iterations));
+    assert!(report.separation > 1.5 * halton_separation && report.fill > report.separation);
     // Continue to the second target from the first cloud.
     let sph = SphVolumes::new(result.h, params.kernel).unwrap();
     let mut points = result.interior.points.clone();

@@ -211,6 +211,40 @@ pub struct BlueNoiseCloud<const D: usize> {
     pub info: PlacementInfo,
 }
 
+/// The summary the CLI prints for a blue-noise cloud (stable snake_case keys).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BlueNoiseReport {
+    /// Number of optimised nodes.
+    pub n: usize,
+    /// Accepted ascent steps.
+    pub iterations: usize,
+    /// Stokes error of the Halton start.
+    pub stokes_initial: f64,
+    /// Stokes error at the end.
+    pub stokes_final: f64,
+    /// Separation distance of the optimised nodes (Def. 2.2).
+    pub separation: f64,
+    /// Fill distance of the optimised nodes in `Ω` (Def. 2.2, estimated on a lattice).
+    pub fill: f64,
+}
+
+impl<const D: usize> BlueNoiseCloud<D> {
+    /// The report of this cloud in `domain`.
+    ///
+    /// # Errors
+    /// As [`PointCloud::separation_distance`] and [`PointCloud::fill_distance`].
+    pub fn report(&self, domain: &Domain<D>) -> Result<BlueNoiseReport> {
+        Ok(BlueNoiseReport {
+            n: self.interior.n_nodes(),
+            iterations: self.info.iterations,
+            stokes_initial: self.info.stokes_initial,
+            stokes_final: self.info.stokes_final,
+            separation: self.interior.separation_distance()?,
+            fill: self.interior.fill_distance(domain)?,
+        })
+    }
+}
+
 /// `n` Halton nodes in `domain` inside `params.layers` motionless layers, moved by
 /// [`optimise_placement`] (thesis §3.6, Fig. 3.4).
 ///
