@@ -36,6 +36,11 @@
 //! assert!(report.stokes_error > 1.0); // ...but not compatible
 //! # Ok::<(), meshless::Error>(())
 //! ```
+//!
+//! The volume method ([`volume`], thesis Ch. 3) replaces the middle of that pipeline: a
+//! [`volume::VolumeFunction`] (SPH, determinant, Voronoi, RKHS volumes) yields the whole triple
+//! by differentiation ([`volume::volume_operators`]), Sibson shape functions by node insertion,
+//! and blue-noise clouds of small Stokes error ([`volume::placement`]).
 
 pub mod cloud;
 pub mod error;
@@ -47,6 +52,7 @@ pub mod neighbors;
 pub mod ops;
 pub mod sparse;
 pub mod study;
+pub mod volume;
 
 pub use error::{Error, Result};
 
