@@ -15,6 +15,9 @@ pub struct CloudCommand {
     /// Append a row of N evenly spaced boundary nodes (0: automatic size).
     #[arg(long, value_name = "N")]
     pub boundary_row: Option<usize>,
+    /// Blue noise: stop the placement once the Stokes error is at most this.
+    #[arg(long, default_value_t = 1.0)]
+    pub stokes_target: f64,
     /// Write the nodes to this CSV file.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -32,7 +35,7 @@ pub fn run(command: &CloudCommand) -> Result<()> {
 }
 
 fn run_in<const D: usize>(command: &CloudCommand, domain: &Domain<D>) -> Result<()> {
-    let mut cloud = command.cloud.interior(domain, command.cloud.n)?;
+    let (mut cloud, placement) = command.cloud.interior(domain, command.cloud.n, command.stokes_target)?;
     let n_interior = cloud.n_nodes();
     if let Some(requested) = command.boundary_row {
         let count = if requested == 0 {
@@ -47,7 +50,8 @@ fn run_in<const D: usize>(command: &CloudCommand, domain: &Domain<D>) -> Result<
     if let Some(path) = &command.out {
         meshless::io::csv::write(&cloud, path)?;
     }
-    let report = json!({
+    let mut report = json!({
+        "n": cloud.n_nodes(),
         "n_nodes": cloud.n_nodes(),
         "n_boundary": cloud.boundary.indices.len(),
         "dim": D,
@@ -56,10 +60,21 @@ fn run_in<const D: usize>(command: &CloudCommand, domain: &Domain<D>) -> Result<
         "quasi_uniformity": fill / separation,
         "out": command.out.as_ref().map(|p| p.display().to_string()),
     });
+    if let Some(info) = &placement {
+        report["iterations"] = json!(info.iterations);
+        report["stokes_initial"] = json!(info.stokes_initial);
+        report["stokes_final"] = json!(info.stokes_final);
+    }
     if command.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!("nodes              {}", cloud.n_nodes());
+        if let Some(info) = &placement {
+            println!(
+                "blue noise         Stokes error {:.4e} -> {:.4e} in {} steps",
+                info.stokes_initial, info.stokes_final, info.iterations
+            );
+        }
         println!("  boundary row     {}", cloud.boundary.indices.len());
         println!("separation d_s     {separation:.6e}");
         println!("fill distance d_f  {fill:.6e}");

@@ -4,6 +4,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use meshless::cloud::{CloudKind, PointCloud};
 use meshless::geometry::Domain;
+use meshless::volume::placement::{blue_noise, BlueNoiseParams, PlacementInfo};
 use meshless::Point;
 use std::path::PathBuf;
 
@@ -83,6 +84,8 @@ pub enum KindArg {
     Hammersley,
     Random,
     Jittered,
+    /// Halton nodes moved by volume maximisation inside motionless layers (thesis §3.6).
+    BlueNoise,
 }
 
 /// How to obtain the nodes: generated in a domain, or read from a CSV file.
@@ -103,6 +106,9 @@ pub struct CloudArgs {
     /// Jitter amplitude in half-spacings (jittered clouds).
     #[arg(long, default_value_t = 0.5)]
     pub jitter: f64,
+    /// Motionless confinement layers around the domain (blue noise).
+    #[arg(long, default_value_t = 2)]
+    pub layers: usize,
     /// Space dimension (2 or 3); inferred from the domain or the cloud file when omitted.
     #[arg(long)]
     pub dim: Option<usize>,
@@ -138,11 +144,11 @@ impl CloudArgs {
         Ok((spec, dimension))
     }
 
-    /// The kind of generated cloud.
+    /// The kind of generated cloud (blue noise starts from Halton).
     pub fn kind(&self) -> CloudKind {
         match self.kind {
             KindArg::Cartesian => CloudKind::Cartesian,
-            KindArg::Halton => CloudKind::Halton { skip: self.seed },
+            KindArg::Halton | KindArg::BlueNoise => CloudKind::Halton { skip: self.seed },
             KindArg::Hammersley => CloudKind::Hammersley,
             KindArg::Random => CloudKind::Random { seed: self.seed },
             KindArg::Jittered => CloudKind::Jittered {
@@ -152,14 +158,35 @@ impl CloudArgs {
         }
     }
 
-    /// The interior nodes, `n` of them generated (or read from the file).
-    pub fn interior<const D: usize>(&self, domain: &Domain<D>, n: usize) -> Result<PointCloud<D>> {
-        let cloud = match &self.cloud {
-            Some(path) => meshless::io::csv::read(path)?,
-            None => PointCloud::generate(domain, self.kind(), n)?,
+    /// The interior nodes, `n` of them generated (or read from the file). Blue-noise nodes
+    /// are optimised down to the Stokes error `placement_target`; the placement report comes
+    /// with them.
+    pub fn interior<const D: usize>(
+        &self,
+        domain: &Domain<D>,
+        n: usize,
+        placement_target: f64,
+    ) -> Result<(PointCloud<D>, Option<PlacementInfo>)> {
+        let (cloud, placement) = match (&self.cloud, self.kind) {
+            (Some(path), _) => (meshless::io::csv::read(path)?, None),
+            (None, KindArg::BlueNoise) => {
+                let mut params = BlueNoiseParams::default();
+                params.layers = self.layers;
+                params.placement.stokes_target = placement_target;
+                let blue = blue_noise(domain, n, &params)?;
+                if !blue.info.converged {
+                    bail!(
+                        "blue-noise placement stopped at Stokes error {:.3e} after {} steps, above the target {placement_target:e}",
+                        blue.info.stokes_final,
+                        blue.info.iterations
+                    );
+                }
+                (blue.interior, Some(blue.info))
+            }
+            (None, _) => (PointCloud::generate(domain, self.kind(), n)?, None),
         };
         cloud.validate()?;
-        Ok(cloud)
+        Ok((cloud, placement))
     }
 }
 

@@ -11,7 +11,10 @@ use meshless::ops::construction::{build_gradient, GradientKind};
 use meshless::ops::diagnostics::diagnose;
 use meshless::ops::{boundary, volumes, Operators};
 use meshless::sparse::VecCsr;
+use meshless::kernel::Weight;
+use meshless::ops::correction::{correct, CorrectionParams, CorrectionSolver};
 use meshless::study::log_log_slope;
+use meshless::volume::construction::{build_volume_operators, VolumeKind};
 use serde_json::{json, Value};
 use std::sync::Arc;
 use std::time::Instant;
@@ -23,6 +26,8 @@ pub enum GradientArg {
     Rsph1,
     Dmls,
     Fmls,
+    /// The volume-based gradient `A_ij = ∂V_i/∂x_j` of a volume function (`--volumes`).
+    Volume,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -42,6 +47,38 @@ pub enum KernelArg {
 pub enum VolumesArg {
     Uniform,
     Sph,
+    /// Determinant volumes D.14 (with `--gradient volume` only).
+    Det,
+    /// Determinant volumes D.15 (with `--gradient volume` only).
+    DetAffine,
+    /// Voronoi cells clipped to a 2-D box (with `--gradient volume` only).
+    Voronoi,
+    /// RKHS volumes of order 1 on a 2-D box (with `--gradient volume` only).
+    Rkhs,
+    /// RKHS volumes of order 0, "implicit SPH" (with `--gradient volume` only).
+    RkhsImplicit,
+}
+
+impl VolumesArg {
+    fn volume_kind(self) -> Option<VolumeKind> {
+        match self {
+            VolumesArg::Uniform => None,
+            VolumesArg::Sph => Some(VolumeKind::Sph),
+            VolumesArg::Det => Some(VolumeKind::Determinant),
+            VolumesArg::DetAffine => Some(VolumeKind::DeterminantAffine),
+            VolumesArg::Voronoi => Some(VolumeKind::Voronoi),
+            VolumesArg::Rkhs => Some(VolumeKind::Rkhs),
+            VolumesArg::RkhsImplicit => Some(VolumeKind::RkhsImplicitSph),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SolverArg {
+    /// Sparse Cholesky of the correction system.
+    Direct,
+    /// Jacobi-preconditioned conjugate gradients.
+    Cg,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -56,6 +93,30 @@ pub enum BoundaryArg {
 pub enum SearchArg {
     CellList,
     KdTree,
+}
+
+/// What builds the gradient: a construction of Ch. 2 / App. D, or a volume function (Ch. 3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Construction {
+    Gradient(GradientKind),
+    Volume(VolumeKind),
+}
+
+impl Construction {
+    fn name(self) -> String {
+        match self {
+            Construction::Gradient(kind) => format!("{kind:?}"),
+            Construction::Volume(kind) => format!("Volume {{ volumes: {} }}", kind.name()),
+        }
+    }
+
+    /// The polynomial order whose consistency residual is worth reporting.
+    fn order(self) -> usize {
+        match self {
+            Construction::Gradient(kind) => kind.order(),
+            Construction::Volume(_) => 1,
+        }
+    }
 }
 
 /// Arguments of `meshless operators`.
@@ -94,6 +155,19 @@ pub struct OperatorsCommand {
     /// Neighbour search back end.
     #[arg(long, value_enum, default_value = "cell-list")]
     pub search: SearchArg,
+    /// Correct the gradient for compatibility by the least-norm global correction
+    /// (Defs. 2.21–2.22), with the gradient's own weight.
+    #[arg(long)]
+    pub correct: bool,
+    /// Partial correction: stop once the Stokes error is at most this (with --correct).
+    #[arg(long, value_name = "X")]
+    pub stokes_target: Option<f64>,
+    /// Solver of the correction system.
+    #[arg(long, value_enum, default_value = "direct")]
+    pub solver: SolverArg,
+    /// Blue-noise clouds (--kind blue-noise): Stokes error at which the placement stops.
+    #[arg(long, default_value_t = 1.0)]
+    pub placement_target: f64,
     /// Comma-separated interior node counts of a refinement sweep.
     #[arg(long, value_delimiter = ',', value_name = "N,N,…")]
     pub sweep: Option<Vec<usize>>,
@@ -103,7 +177,7 @@ pub struct OperatorsCommand {
 }
 
 impl OperatorsCommand {
-    fn gradient_kind(&self) -> Result<GradientKind> {
+    fn construction(&self) -> Result<Construction> {
         if !(1..=2).contains(&self.order) {
             bail!("--order must be 1 or 2, got {}", self.order);
         }
@@ -114,6 +188,16 @@ impl OperatorsCommand {
         if self.weight == WeightArg::Singular && self.gradient != GradientArg::Dmls {
             bail!("--weight singular applies to dmls only");
         }
+        let volume_function = !matches!(self.volumes, VolumesArg::Uniform | VolumesArg::Sph);
+        if self.gradient == GradientArg::Volume && self.volumes == VolumesArg::Uniform {
+            bail!("--gradient volume needs a volume function: --volumes sph, det, det-affine, voronoi, rkhs or rkhs-implicit");
+        }
+        if volume_function && self.gradient != GradientArg::Volume {
+            bail!("--volumes {:?} defines its own gradient: use it with --gradient volume", self.volumes);
+        }
+        if self.stokes_target.is_some() && !self.correct {
+            bail!("--stokes-target applies to --correct");
+        }
         Ok(match self.gradient {
             GradientArg::Sph => GradientKind::Sph,
             GradientArg::Rsph0 => GradientKind::Rsph0,
@@ -123,7 +207,12 @@ impl OperatorsCommand {
                 singular: self.weight == WeightArg::Singular,
             },
             GradientArg::Fmls => GradientKind::Fmls { order: self.order },
+            GradientArg::Volume => {
+                let kind = self.volumes.volume_kind().expect("checked above: a volume function");
+                return Ok(Construction::Volume(kind));
+            }
         })
+        .map(Construction::Gradient)
     }
 
     fn kernel(&self) -> Kernel {
@@ -207,7 +296,7 @@ fn build_and_diagnose<const D: usize>(
     domain: &Domain<D>,
     n: usize,
 ) -> Result<Value> {
-    let kind = command.gradient_kind()?;
+    let construction = command.construction()?;
     let kernel = command.kernel();
     let start = Instant::now();
     let mut timings = serde_json::Map::new();
@@ -219,7 +308,7 @@ fn build_and_diagnose<const D: usize>(
         }
     };
 
-    let mut cloud = command.cloud.interior(domain, n)?;
+    let (mut cloud, placement) = command.cloud.interior(domain, n, command.placement_target)?;
     let n_interior = cloud.n_nodes();
     if command.boundary == BoundaryArg::Row {
         let count = command
@@ -243,33 +332,60 @@ fn build_and_diagnose<const D: usize>(
     let graph = Arc::new(neighbor_graph(&cloud.points, h, search)?);
     lap("neighbours", &mut timings);
 
-    let v = match command.volumes {
-        VolumesArg::Uniform => volumes::uniform(n_nodes, domain.measure()),
-        VolumesArg::Sph => volumes::sph(&cloud.points, &graph, h, kernel, None),
+    let mut operators = match construction {
+        Construction::Volume(kind) => {
+            // Volumes, gradient and boundary all follow from the volume function (Ch. 3).
+            let operators = build_volume_operators(kind, &cloud.points, domain, h, kernel)?;
+            lap("gradient", &mut timings);
+            operators
+        }
+        Construction::Gradient(kind) => {
+            let v = match command.volumes {
+                VolumesArg::Sph => volumes::sph(&cloud.points, &graph, h, kernel, None),
+                _ => volumes::uniform(n_nodes, domain.measure()),
+            };
+            lap("volumes", &mut timings);
+            let mut gamma = match command.boundary {
+                BoundaryArg::Row => boundary::boundary_row(&cloud),
+                BoundaryArg::None => VecCsr::zeros(n_nodes),
+            };
+            if command.project_boundary {
+                boundary::project_onto_prop_2_3(&mut gamma, &cloud.points, v.iter().sum())?;
+            }
+            lap("boundary", &mut timings);
+            let gradient = build_gradient(kind, kernel, &cloud.points, &graph, &v, h)?;
+            lap("gradient", &mut timings);
+            Operators::new(v, gradient, gamma)
+        }
     };
-    lap("volumes", &mut timings);
 
-    let mut gamma = match command.boundary {
-        BoundaryArg::Row => boundary::boundary_row(&cloud),
-        BoundaryArg::None => VecCsr::zeros(n_nodes),
+    let correction = if command.correct {
+        let weight = match construction {
+            Construction::Gradient(GradientKind::Dmls { singular: true, .. }) => Weight::Singular,
+            _ => Weight::Regular(kernel),
+        };
+        let solver = match command.solver {
+            SolverArg::Direct => CorrectionSolver::Direct,
+            SolverArg::Cg => CorrectionSolver::ConjugateGradient,
+        };
+        let params = CorrectionParams::default()
+            .with_solver(solver)
+            .with_stokes_target(command.stokes_target);
+        let info = correct(&mut operators, &cloud.points, h, weight, &params)?;
+        lap("correction", &mut timings);
+        Some(info)
+    } else {
+        None
     };
-    if command.project_boundary {
-        boundary::project_onto_prop_2_3(&mut gamma, &cloud.points, v.iter().sum())?;
-    }
-    lap("boundary", &mut timings);
 
-    let gradient = build_gradient(kind, kernel, &cloud.points, &graph, &v, h)?;
-    lap("gradient", &mut timings);
-
-    let nnz = gradient.nnz();
-    let operators = Operators::new(v, gradient, gamma);
+    let nnz = operators.gradient.nnz();
     let diagnostics = diagnose(&operators, &cloud.points, h);
     lap("diagnostics", &mut timings);
     timings.insert("total".into(), json!(start.elapsed().as_secs_f64()));
 
     let consistency = |c: meshless::ops::diagnostics::Consistency| {
         let mut object = json!({ "order0": c.order0, "order1": c.order1 });
-        if kind.order() >= 2 {
+        if construction.order() >= 2 {
             object["order2"] = json!(c.order2);
         }
         object
@@ -280,7 +396,9 @@ fn build_and_diagnose<const D: usize>(
         "dim": D,
         "h": h,
         "nnz": nnz,
-        "gradient": format!("{kind:?}"),
+        "gradient": construction.name(),
+        "correction": correction,
+        "placement": placement,
         "consistency": consistency(diagnostics.consistency),
         "dual_consistency": diagnostics.dual_consistency,
         "stokes_error": diagnostics.stokes_error,
