@@ -158,7 +158,8 @@ fn recursion_vertex_derivative<const N: usize>(
 /// Closed forms for a polygon `x_1 … x_m` (digest §2.6), with `a × b = a_x b_y − a_y b_x`:
 /// `∂V/∂x_k = ½ (y_{k+1} − y_{k−1}, x_{k−1} − x_{k+1})` and, with `S = V x_C`,
 /// `∂S/∂x_k = ⅙ [(x_{k−1} + x_k) ⊗ (−y_{k−1}, x_{k−1}) + (x_k + x_{k+1}) ⊗ (y_{k+1}, −x_{k+1})
-/// + (x_{k−1} × x_k + x_k × x_{k+1}) I]`, `∂x_C/∂x_k = (∂S/∂x_k − x_C ⊗ ∂V/∂x_k)/V`.
+/// \+ (x_{k−1} × x_k + x_k × x_{k+1}) I]`, `∂x_C/∂x_k = (∂S/∂x_k − x_C ⊗ ∂V/∂x_k)/V`.
+///
 /// Coordinates are taken relative to the cell's centroid (a constant) to limit cancellation;
 /// the signs follow the mesh orientation of the cell.
 fn polygon_vertex_derivative<const N: usize>(

@@ -91,13 +91,9 @@ impl<T: Real, const N: usize> FacetSum<T, N> {
             o,
             &exterior::wedge(self.p - 1, &y, &facet.volume),
         );
-        for i in 0..N {
-            let shifted = exterior::combine(
-                T::constant(1.0),
-                &facet.first_moment[i],
-                -c[i],
-                &facet.volume,
-            );
+        for (i, &ci) in c.iter().enumerate() {
+            let shifted =
+                exterior::combine(T::constant(1.0), &facet.first_moment[i], -ci, &facet.volume);
             exterior::add_scaled(&mut self.moment_sum[i], o, &shifted);
             exterior::add_scaled(
                 &mut self.wedge_sum[i],
