@@ -1,10 +1,11 @@
 //! Mesh benchmarks (issue 4): constrained Delaunay triangulation of the unit disk at 10⁵ and
 //! 10⁶ triangles (topology and geometry included), and the geometry with vertex derivatives
-//! of a 10⁶-triangle mesh. Run with `cargo bench -p meshless-bench --bench mesh`.
+//! of a 10⁶-triangle mesh and of 10⁵ jittered hexahedra. Run with `cargo bench -p meshless-bench --bench mesh`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use meshless::mesh::delaunay::{triangulate, PlanarDomain, TriangulationParams};
 use meshless::mesh::derivatives::cell_vertex_derivatives;
+use meshless::mesh::structured::{self, Jitter};
 use meshless::mesh::Geometry;
 use meshless::Point;
 use std::hint::black_box;
@@ -56,5 +57,34 @@ fn geometry_with_derivatives(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, triangulation, geometry_with_derivatives);
+fn hexahedral_geometry_with_derivatives(c: &mut Criterion) {
+    // 46³ ≈ 10⁵ jittered hexahedra: non-planar faces, so the derivatives take the dual-number route.
+    let jitter = Some(Jitter {
+        amplitude: 0.2,
+        seed: 1,
+    });
+    let mesh = structured::hexahedra(
+        Point::<3>::zeros(),
+        Point::<3>::new(1.0, 1.0, 1.0),
+        [46; 3],
+        jitter,
+    )
+    .unwrap();
+    let mut group = c.benchmark_group("geometry_1e5_hexahedra");
+    group.sample_size(10).measurement_time(Duration::from_secs(20));
+    group.bench_function("moments", |b| {
+        b.iter(|| Geometry::compute(mesh.topology(), black_box(mesh.vertices())).unwrap())
+    });
+    group.bench_function("vertex_derivatives", |b| {
+        b.iter(|| cell_vertex_derivatives(black_box(&mesh)))
+    });
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    triangulation,
+    geometry_with_derivatives,
+    hexahedral_geometry_with_derivatives
+);
 criterion_main!(benches);

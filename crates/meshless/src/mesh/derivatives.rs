@@ -4,51 +4,66 @@
 
 use super::geometry::{CellMoments, FacetSum};
 use super::scalar::{Dual, Real};
-use super::topology::Topology;
 use super::Mesh;
 use crate::Point;
 use nalgebra::SMatrix;
 use rayon::prelude::*;
 
-/// The moments of every cell in the closure of p-cell `cell`, memoised in `memo` as
-/// `((dimension, cell), moments)`; vertex positions come from `position`.
-pub(crate) fn closure_moments<T: Real, const N: usize>(
-    topology: &Topology,
+/// Memoised dual moments of the cells in a closure, with whether each depends on the seed.
+pub(crate) type SeededMemo<const N: usize> = Vec<((usize, usize), CellMoments<Dual<N>, N>, bool)>;
+
+/// The moments of p-cell `cell` as dual numbers whose gradients are the derivatives with
+/// respect to the position of vertex `seed`, and whether the cell depends on it. Sub-cells that
+/// do not contain the seed are lifted from the mesh's geometry instead of being recomputed;
+/// every cell of the closure is memoised in `memo`.
+pub(crate) fn seeded_moments<const N: usize>(
+    mesh: &Mesh<N>,
     p: usize,
     cell: usize,
-    position: &impl Fn(usize) -> [T; N],
-    memo: &mut Vec<((usize, usize), CellMoments<T, N>)>,
-) -> CellMoments<T, N> {
-    if let Some((_, m)) = memo.iter().find(|(key, _)| *key == (p, cell)) {
-        return *m;
+    seed: usize,
+    memo: &mut SeededMemo<N>,
+) -> (CellMoments<Dual<N>, N>, bool) {
+    if let Some((_, m, depends)) = memo.iter().find(|(key, _, _)| *key == (p, cell)) {
+        return (*m, *depends);
     }
-    let moments = if p == 0 {
-        CellMoments::vertex(position(cell))
+    let (moments, depends) = if p == 0 {
+        let x = mesh.vertices()[cell];
+        let position = std::array::from_fn(|j| {
+            if cell == seed {
+                Dual::variable(x[j], j)
+            } else {
+                Dual::constant(x[j])
+            }
+        });
+        (CellMoments::vertex(position), cell == seed)
     } else {
-        let mut sum = FacetSum::new(p);
-        for (f, o) in topology.facets(p, cell) {
-            sum.add(o, &closure_moments(topology, p - 1, f, position, memo));
+        let topology = mesh.topology();
+        let mut depends = false;
+        for (f, _) in topology.facets(p, cell) {
+            depends |= seeded_moments(mesh, p - 1, f, seed, memo).1;
         }
-        sum.finish().expect("Mesh::new checked that no cell has zero volume")
+        if depends {
+            let mut sum = FacetSum::new(p);
+            for (f, o) in topology.facets(p, cell) {
+                sum.add(o, &seeded_moments(mesh, p - 1, f, seed, memo).0);
+            }
+            (
+                sum.finish().expect("Mesh::new checked that no cell has zero volume"),
+                true,
+            )
+        } else {
+            (lift(mesh.geometry().moments(p, cell)), false)
+        }
     };
-    memo.push(((p, cell), moments));
-    moments
+    memo.push(((p, cell), moments, depends));
+    (moments, depends)
 }
 
-/// Positions of a mesh as dual numbers seeded at vertex `seed` (gradient `e_j` on its
-/// coordinate `j`, zero elsewhere).
-pub(crate) fn seeded_positions<const N: usize>(
-    vertices: &[Point<N>],
-    seed: usize,
-) -> impl Fn(usize) -> [Dual<N>; N] + '_ {
-    move |v| {
-        std::array::from_fn(|j| {
-            if v == seed {
-                Dual::variable(vertices[v][j], j)
-            } else {
-                Dual::constant(vertices[v][j])
-            }
-        })
+fn lift<const N: usize>(m: &CellMoments<f64, N>) -> CellMoments<Dual<N>, N> {
+    CellMoments {
+        volume: m.volume.map(Dual::constant),
+        centroid: m.centroid.map(Dual::constant),
+        first_moment: m.first_moment.map(|form| form.map(Dual::constant)),
     }
 }
 
@@ -137,18 +152,12 @@ fn recursion_vertex_derivative<const N: usize>(
     mesh: &Mesh<N>,
     cell: usize,
     slot: usize,
-    memo: &mut Vec<((usize, usize), CellMoments<Dual<N>, N>)>,
+    memo: &mut SeededMemo<N>,
 ) -> (Point<N>, SMatrix<f64, N, N>) {
     memo.clear();
     let topology = mesh.topology();
     let k = topology.cell_vertices(cell)[slot];
-    let m = closure_moments(
-        topology,
-        N,
-        cell,
-        &seeded_positions(mesh.vertices(), k),
-        memo,
-    );
+    let (m, _) = seeded_moments(mesh, N, cell, k, memo);
     (
         Point::from(m.volume[0].gradient),
         SMatrix::from_fn(|i, j| m.centroid[i].gradient[j]),

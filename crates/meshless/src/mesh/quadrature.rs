@@ -4,10 +4,9 @@
 //! to a boundary vertex (Prop. 1.18, eq. 1.42). Sums over cells are evaluated in parallel and
 //! added in cell order, so results do not depend on the thread count.
 
-use super::derivatives::{closure_moments, seeded_positions};
+use super::derivatives::{seeded_moments, SeededMemo};
 use super::error::MeshError;
 use super::exterior;
-use super::geometry::CellMoments;
 use super::scalar::{Dual, Real};
 use super::Mesh;
 use crate::Point;
@@ -137,36 +136,20 @@ pub fn boundary_vertex_integral_derivatives<const N: usize>(
         .par_iter()
         .map(|&face| {
             let (_, o_face) = topology.face_cells(face).next().expect("a face has a cell");
-            let mut memo: Vec<((usize, usize), CellMoments<f64, N>)> = Vec::new();
-            closure_moments(
-                topology,
-                d - 1,
-                face,
-                &|v| mesh.vertices()[v].into(),
-                &mut memo,
-            );
             let mut tuples = Vec::new();
             face_tuples(mesh, d - 1, face, [0; 4], 1, &mut tuples);
-            let face_vertices: Vec<usize> = memo
-                .iter()
-                .filter(|((p, _), _)| *p == 0)
-                .map(|((_, v), _)| *v)
-                .collect();
+            let mut face_vertices: Vec<usize> = tuples.iter().map(|(chain, _)| chain[0]).collect();
+            face_vertices.sort_unstable();
+            face_vertices.dedup();
             face_vertices
                 .into_iter()
                 .map(|k| {
-                    let mut dual_memo: Vec<((usize, usize), CellMoments<Dual<N>, N>)> = Vec::new();
-                    closure_moments(
-                        topology,
-                        d - 1,
-                        face,
-                        &seeded_positions(mesh.vertices(), k),
-                        &mut dual_memo,
-                    );
+                    let mut dual_memo = SeededMemo::new();
+                    seeded_moments(mesh, d - 1, face, k, &mut dual_memo);
                     let lookup = |p: usize, c: usize| {
                         dual_memo
                             .iter()
-                            .find(|(key, _)| *key == (p, c))
+                            .find(|(key, _, _)| *key == (p, c))
                             .expect("closure")
                             .1
                             .centroid
