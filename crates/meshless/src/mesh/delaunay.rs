@@ -178,7 +178,8 @@ pub fn triangulate(
         .filter(|f| !excluded.contains(&f.fix()))
         .map(|f| f.vertices().map(|v| v.fix().index()))
         .collect();
-    // Drop vertices that only outer faces used (none for closed loops, kept for safety of indices).
+    // Renumber vertices by first use: this drops any vertex that only excluded (outer or hole)
+    // faces touch, and keeps neighbouring triangles close in memory.
     let mut used = vec![usize::MAX; vertices.len()];
     let mut kept = Vec::with_capacity(vertices.len());
     let triangles: Vec<[usize; 3]> = triangles

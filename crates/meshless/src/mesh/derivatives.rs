@@ -42,7 +42,19 @@ pub(crate) fn seeded_moments<const N: usize>(
         for (f, _) in topology.facets(p, cell) {
             depends |= seeded_moments(mesh, p - 1, f, seed, memo).1;
         }
-        if depends {
+        if depends && p == 1 {
+            let mut ends = topology
+                .facets(1, cell)
+                .map(|(v, o)| (o, seeded_moments(mesh, 0, v, seed, memo).0.centroid));
+            let ends = [
+                ends.next().expect("two ends"),
+                ends.next().expect("two ends"),
+            ];
+            (
+                CellMoments::edge(ends).expect("Mesh::new checked that no edge has zero length"),
+                true,
+            )
+        } else if depends {
             let mut sum = FacetSum::new(p);
             for (f, o) in topology.facets(p, cell) {
                 sum.add(o, &seeded_moments(mesh, p - 1, f, seed, memo).0);

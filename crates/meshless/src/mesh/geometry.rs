@@ -46,6 +46,30 @@ impl<T: Real, const N: usize> CellMoments<T, N> {
         }
     }
 
+    /// An edge from its two signed end points: `V = Σ o x_v`, `x` the midpoint and
+    /// `m₁ = V ⊗ x` (1-cells are always planar, so this is the recursion's fixed point), or `None`
+    /// for a zero-length edge.
+    pub fn edge(ends: [(i8, [T; N]); 2]) -> Option<Self> {
+        let [(o_a, a), (o_b, b)] = ends;
+        let (o_a, o_b) = (T::constant(f64::from(o_a)), T::constant(f64::from(o_b)));
+        let half = T::constant(0.5);
+        let mut volume = exterior::zero();
+        for j in 0..N {
+            volume[j] = o_a * a[j] + o_b * b[j];
+        }
+        let norm2 = exterior::inner(&volume, &volume);
+        if !(norm2.value() > 0.0 && norm2.value().is_finite()) {
+            return None;
+        }
+        let centroid: [T; N] = std::array::from_fn(|j| (a[j] + b[j]) * half);
+        let first_moment = std::array::from_fn(|j| volume.map(|v| v * centroid[j]));
+        Some(Self {
+            volume,
+            centroid,
+            first_moment,
+        })
+    }
+
     /// The p-cell bounded by `facets` (signed by `o(F, C)`), or `None` when `V(C) = 0`.
     pub fn from_facets(
         p: usize,
@@ -215,11 +239,20 @@ impl<const N: usize> Geometry<N> {
             let level = (0..topology.n_cells_of_dimension(p))
                 .into_par_iter()
                 .map(|cell| {
-                    CellMoments::from_facets(
-                        p,
-                        topology.facets(p, cell).map(|(f, o)| (o, lower[f])),
-                    )
-                    .ok_or(MeshError::DegenerateCell {
+                    let moments = if p == 1 {
+                        let mut ends =
+                            topology.facets(1, cell).map(|(v, o)| (o, lower[v].centroid));
+                        CellMoments::edge([
+                            ends.next().expect("two ends"),
+                            ends.next().expect("two ends"),
+                        ])
+                    } else {
+                        CellMoments::from_facets(
+                            p,
+                            topology.facets(p, cell).map(|(f, o)| (o, lower[f])),
+                        )
+                    };
+                    moments.ok_or(MeshError::DegenerateCell {
                         dimension: p,
                         cell,
                         measure: 0.0,

@@ -86,6 +86,19 @@ fn triangles_and_physical_groups_are_imported() {
 }
 
 #[test]
+fn quadrilaterals_are_imported() {
+    let quad = SQUARE.replace(
+        "2 3 1 3\n2 1 2 2\n1 1 2 3\n2 1 3 4",
+        "2 2 1 3\n2 1 3 1\n1 1 2 3 4",
+    );
+    let mesh = GmshMesh::parse(quad.as_bytes()).unwrap().into_mesh::<2>().unwrap();
+    assert_eq!(mesh.n_cells(), 1);
+    assert_eq!(mesh.topology().cell_vertices(0).len(), 4);
+    assert!((mesh.volume() - 1.0).abs() < 1e-15);
+    assert_eq!(mesh.boundary_tags().len(), 1);
+}
+
+#[test]
 fn hexahedra_and_tetrahedra_are_imported() {
     let mesh = GmshMesh::parse(CUBE_AND_TET.as_bytes())
         .unwrap()
