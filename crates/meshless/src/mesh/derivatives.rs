@@ -80,7 +80,7 @@ fn lift<const N: usize>(m: &CellMoments<f64, N>) -> CellMoments<Dual<N>, N> {
 }
 
 /// `∂V(C)/∂x_k` (a vector) and `∂x(C)/∂x_k` (entry `(i, j) = ∂x_i(C)/∂(x_k)_j`) for every top
-/// cell `C` and every vertex `k` of `C`, in the order of [`Topology::cell_vertices`].
+/// cell `C` and every vertex `k` of `C`, in the order of [`Topology::cell_vertices`](super::Topology::cell_vertices).
 #[derive(Clone, Debug)]
 pub struct VertexDerivatives<const N: usize> {
     offsets: Vec<usize>,

@@ -88,7 +88,7 @@ pub fn gauss_divergence<const N: usize>(
 /// The one-point Gauss divergence corrected by the face first moment,
 /// `Σ_F o(F, C) [Γ(F) · u(x_F) + (M_F − Γ(F) x_Fᵀ) : ∇u(x_F)]`, with `(∇u)_ij = ∂u_i/∂x_j`.
 /// It equals `V(C) ∇·u` for affine `u` even with non-planar faces, because
-/// `Σ_F o M_F = V I` (digest §3.4 [FLAG]).
+/// `Σ_F o M_F = V I` (digest §3.4, flagged there).
 ///
 /// # Panics
 /// If the mesh is not full-dimensional.
