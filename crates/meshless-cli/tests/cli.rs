@@ -200,3 +200,127 @@ fn bad_input_exits_with_code_2_and_says_why() {
         "the point cloud is empty",
     );
 }
+
+#[test]
+fn correction_makes_the_triple_compatible() {
+    let r = json(&[
+        "operators",
+        "--n",
+        "900",
+        "--gradient",
+        "dmls",
+        "--correct",
+        "--json",
+    ]);
+    let c = &r["correction"];
+    assert!(c["stokes_before"].as_f64().unwrap() > 10.0);
+    assert!(r["stokes_error"].as_f64().unwrap() < 1e-9, "{r}");
+    assert!(r["consistency"]["order1"].as_f64().unwrap() < 1e-10);
+    for key in [
+        "iterations",
+        "residual",
+        "stokes_before",
+        "stokes_after",
+        "seconds",
+    ] {
+        assert!(c.get(key).is_some(), "missing correction.{key}");
+    }
+}
+
+#[test]
+fn partial_correction_sweep_holds_the_target() {
+    let r = json(&[
+        "operators",
+        "--gradient",
+        "rsph1",
+        "--correct",
+        "--stokes-target",
+        "0.5",
+        "--solver",
+        "cg",
+        "--sweep",
+        "400,900,1600",
+        "--json",
+    ]);
+    for run in r["runs"].as_array().unwrap() {
+        let stokes = run["stokes_error"].as_f64().unwrap();
+        assert!(stokes <= 0.5 && stokes > 0.25, "{stokes}");
+    }
+}
+
+#[test]
+fn blue_noise_cloud_reaches_its_target() {
+    let r = json(&[
+        "cloud",
+        "--kind",
+        "blue-noise",
+        "--n",
+        "400",
+        "--stokes-target",
+        "1",
+        "--json",
+    ]);
+    for key in [
+        "n",
+        "iterations",
+        "stokes_initial",
+        "stokes_final",
+        "separation",
+        "fill",
+    ] {
+        assert!(r.get(key).is_some(), "missing {key}");
+    }
+    assert!(r["stokes_final"].as_f64().unwrap() <= 1.0);
+    assert!(r["stokes_initial"].as_f64().unwrap() > r["stokes_final"].as_f64().unwrap());
+}
+
+#[test]
+fn voronoi_volume_gradient_is_compatible() {
+    let r = json(&[
+        "operators",
+        "--n",
+        "600",
+        "--gradient",
+        "volume",
+        "--volumes",
+        "voronoi",
+        "--json",
+    ]);
+    assert!(r["stokes_error"].as_f64().unwrap() < 1e-10, "{r}");
+    assert!(r["consistency"]["order0"].as_f64().unwrap() < 1e-10);
+}
+
+#[test]
+fn inconsistent_options_exit_with_code_2() {
+    fails_with(
+        &["operators", "--stokes-target", "1"],
+        "--stokes-target applies to --correct",
+    );
+    fails_with(
+        &["operators", "--gradient", "volume"],
+        "--gradient volume needs a volume function",
+    );
+    fails_with(
+        &["operators", "--volumes", "voronoi"],
+        "use it with --gradient volume",
+    );
+    fails_with(
+        &[
+            "operators",
+            "--dim",
+            "3",
+            "--n",
+            "500",
+            "--gradient",
+            "volume",
+            "--volumes",
+            "voronoi",
+        ],
+        "2-D only",
+    );
+    // SPH volumes do not sum to |Ω|, so the boundary row violates Prop. 2.3 unless projected.
+    fails_with(
+        &["operators", "--n", "400", "--volumes", "sph", "--correct"],
+        "Prop. 2.3",
+    );
+}

@@ -35,7 +35,10 @@ pub fn run(command: &CloudCommand) -> Result<()> {
 }
 
 fn run_in<const D: usize>(command: &CloudCommand, domain: &Domain<D>) -> Result<()> {
-    let (mut cloud, placement) = command.cloud.interior(domain, command.cloud.n, command.stokes_target)?;
+    let (mut cloud, placement) =
+        command
+            .cloud
+            .interior(domain, command.cloud.n, command.stokes_target)?;
     let n_interior = cloud.n_nodes();
     if let Some(requested) = command.boundary_row {
         let count = if requested == 0 {

@@ -6,13 +6,13 @@ use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use meshless::geometry::Domain;
 use meshless::kernel::Kernel;
+use meshless::kernel::Weight;
 use meshless::neighbors::{neighbor_graph, NeighborSearch};
 use meshless::ops::construction::{build_gradient, GradientKind};
+use meshless::ops::correction::{correct, CorrectionParams, CorrectionSolver};
 use meshless::ops::diagnostics::diagnose;
 use meshless::ops::{boundary, volumes, Operators};
 use meshless::sparse::VecCsr;
-use meshless::kernel::Weight;
-use meshless::ops::correction::{correct, CorrectionParams, CorrectionSolver};
 use meshless::study::log_log_slope;
 use meshless::volume::construction::{build_volume_operators, VolumeKind};
 use serde_json::{json, Value};
@@ -193,7 +193,10 @@ impl OperatorsCommand {
             bail!("--gradient volume needs a volume function: --volumes sph, det, det-affine, voronoi, rkhs or rkhs-implicit");
         }
         if volume_function && self.gradient != GradientArg::Volume {
-            bail!("--volumes {:?} defines its own gradient: use it with --gradient volume", self.volumes);
+            bail!(
+                "--volumes {:?} defines its own gradient: use it with --gradient volume",
+                self.volumes
+            );
         }
         if self.stokes_target.is_some() && !self.correct {
             bail!("--stokes-target applies to --correct");
