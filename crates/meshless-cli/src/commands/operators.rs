@@ -201,21 +201,20 @@ impl OperatorsCommand {
         if self.stokes_target.is_some() && !self.correct {
             bail!("--stokes-target applies to --correct");
         }
+        let gradient = |kind| Construction::Gradient(kind);
         Ok(match self.gradient {
-            GradientArg::Sph => GradientKind::Sph,
-            GradientArg::Rsph0 => GradientKind::Rsph0,
-            GradientArg::Rsph1 => GradientKind::Rsph1,
-            GradientArg::Dmls => GradientKind::Dmls {
+            GradientArg::Sph => gradient(GradientKind::Sph),
+            GradientArg::Rsph0 => gradient(GradientKind::Rsph0),
+            GradientArg::Rsph1 => gradient(GradientKind::Rsph1),
+            GradientArg::Dmls => gradient(GradientKind::Dmls {
                 order: self.order,
                 singular: self.weight == WeightArg::Singular,
-            },
-            GradientArg::Fmls => GradientKind::Fmls { order: self.order },
-            GradientArg::Volume => {
-                let kind = self.volumes.volume_kind().expect("checked above: a volume function");
-                return Ok(Construction::Volume(kind));
-            }
+            }),
+            GradientArg::Fmls => gradient(GradientKind::Fmls { order: self.order }),
+            GradientArg::Volume => Construction::Volume(
+                self.volumes.volume_kind().expect("checked above: a volume function"),
+            ),
         })
-        .map(Construction::Gradient)
     }
 
     fn kernel(&self) -> Kernel {
