@@ -16,7 +16,7 @@ fn correction(c: &mut Criterion) {
     let mut group = c.benchmark_group("correction");
     group.sample_size(10).warm_up_time(Duration::from_secs(1));
     for n in [10_000, 100_000] {
-        group.measurement_time(Duration::from_secs(if n > 10_000 { 60 } else { 10 }));
+        group.measurement_time(Duration::from_secs(if n > 10_000 { 120 } else { 10 }));
         group.bench_with_input(BenchmarkId::new("build_gradient", n), &n, |b, &n| {
             b.iter(|| black_box(HaltonSquare::new(n, weight)))
         });

@@ -9,9 +9,11 @@
 //! `r_j = t_j − Σ_i A_ij`; then `λ = D Cᵀ μ`. The system is solvable exactly when Prop. 2.3
 //! holds, which is checked first.
 //!
-//! Two solvers ([`CorrectionSolver`]): sparse Cholesky of the assembled `S` (default: measured
-//! faster at every size up to `10⁵` nodes, `BENCHMARKS.md`, "Correction") and Jacobi-
-//! preconditioned conjugate gradients with matrix-free `S`. Partial correction stops once the
+//! Two solvers ([`CorrectionSolver`]): sparse Cholesky of the assembled `S` (the default:
+//! `S` conditions like a fourth-order operator, so Jacobi CG needs `O(n)` iterations in 2-D
+//! and was measured 77× slower for a full correction at `10⁴` nodes and 16× slower for a
+//! partial one, `BENCHMARKS.md`, "Correction") and Jacobi-preconditioned conjugate gradients
+//! with matrix-free `S`, which needs a third of the memory. Partial correction stops once the
 //! defect norm (the Stokes error, for compatibility) reaches a target: CG stops its iteration
 //! there; the direct solver scales the full least-norm correction down to the target, which is
 //! the least-norm correction that removes that fraction of the defect.
@@ -70,9 +72,9 @@ impl Default for CorrectionParams {
     fn default() -> Self {
         CorrectionParams {
             solver: CorrectionSolver::default(),
-            // The round-off floor of the defect `r − S μ` (a sum over 2-ring stencils of
-            // O(n) nodes) measured 5e-13 at 2e3 nodes and 1e-12 at 3e4 nodes; 1e-10 leaves a
-            // margin at 1e6 nodes.
+            // The round-off floor of the refined defect `r − S μ` grows with n: measured
+            // 5e-13 at 2e3 nodes, 1e-12 at 3e4 and 2e-11 to 5e-11 at 1e5 to 1e6 (one or two
+            // solves); 1e-10 is reached at every size measured.
             tolerance: 1e-10,
             max_iterations: 100_000,
             stokes_target: None,
