@@ -53,6 +53,9 @@ pub enum Error {
     /// A mesh that cannot be built, oriented, measured or imported.
     #[error(transparent)]
     Mesh(#[from] crate::mesh::MeshError),
+    /// A linear solve that failed or did not converge.
+    #[error(transparent)]
+    Solve(#[from] crate::solve::SolveError),
 }
 
 /// Result alias of the library.

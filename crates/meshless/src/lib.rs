@@ -45,6 +45,8 @@ pub mod kernel;
 pub mod mesh;
 pub mod neighbors;
 pub mod ops;
+pub mod pde;
+pub mod solve;
 pub mod sparse;
 pub mod study;
 

@@ -11,6 +11,7 @@ pub mod boundary;
 pub mod construction;
 pub mod diagnostics;
 pub mod mls;
+pub mod sfem;
 pub mod sph;
 pub mod volumes;
 

@@ -2,8 +2,10 @@
 //! boundary operator `Γ_ij ∈ R^D` (thesis Defs. 2.7, 2.9; matrix form: `D` CSR matrices sharing
 //! a pattern).
 
+mod csr;
 mod graph;
 
+pub use csr::CsrMatrix;
 pub use graph::Graph;
 
 use crate::{Point, Result};

@@ -1,0 +1,329 @@
+//! Mesh-integrated SFEM operators (thesis Def. 2.27, eqs. 2.77–2.82) and the cell gradients of
+//! meshless Galerkin (EFG, eqs. 4.20–4.21), built from MLS shape functions sampled at the
+//! centroids of an integration mesh that is independent of the cloud.
+//!
+//! With cells `c` (volume `V(c)`, centroid `x_c`), faces `F` (vector area `Γ(F)`, centroid
+//! `x_F`, orientation `o(F, c)` outward from `c`) and boundary faces oriented outward:
+//! - volumes (2.77): `V_i = Σ_c V(c) φ_i(x_c)`;
+//! - Gauss-MLS cell gradient (4.20): `A_{c,j} = Σ_{F∈∂c} o(F, c) Γ(F) φ_j(x_F)`;
+//! - nodal gradient (2.80–2.81): `A_ij = Σ_c φ_i(x_c) A_{c,j}` (identity 4.23);
+//! - boundary (2.79): `Γ_ij = Σ_{F∈∂M} Γ(F) φ_i(x_F) φ_j(x_F)`, symmetric.
+//!
+//! Interior faces cancel in `Σ_c A_{c,j}` and the shape functions sum to one, so
+//! `Σ_i A_ij = Σ_i Γ_ij` holds to round-off (Prop. 2.10) whatever the cloud and mesh.
+
+use super::mls::{shape_functions, ShapeFunctions};
+use super::Operators;
+use crate::kernel::Weight;
+use crate::mesh::Mesh;
+use crate::neighbors::CellList;
+use crate::sparse::{CsrMatrix, Graph, VecCsr};
+use crate::{Error, Point, Result};
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// A boundary face of the integration mesh.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundaryFace<const D: usize> {
+    /// The face centroid `x_F`.
+    pub centroid: Point<D>,
+    /// The outward vector area `Γ(F)`.
+    pub vector_area: Point<D>,
+    /// The cell that owns the face.
+    pub cell: usize,
+}
+
+/// The cell-based gradients `A_{c,i} ∈ R^D` of meshless Galerkin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum CellGradientKind {
+    /// Gauss MLS (4.20): `A_{c,i} = Σ_{F∈∂c} o(F, c) Γ(F) φ_i(x_F)`; satisfies the mixed
+    /// Stokes condition (4.25) exactly.
+    GaussMls,
+    /// One-point FMLS (4.21): `A_{c,i} = V(c) ∇φ_i(x_c)`; satisfies (4.25) only asymptotically.
+    OnePointFmls,
+}
+
+/// MLS shape functions sampled on an integration mesh, with everything the SFEM operators and
+/// EFG assembly need.
+#[derive(Debug, Clone)]
+pub struct MeshSampling<const D: usize> {
+    /// `V(c)` for every cell.
+    pub cell_volumes: Vec<f64>,
+    /// `x_c` for every cell.
+    pub cell_centroids: Vec<Point<D>>,
+    /// The boundary faces, oriented outward.
+    pub boundary_faces: Vec<BoundaryFace<D>>,
+    /// `φ_j(x_c)`, one row per cell.
+    pub cell_values: CsrMatrix,
+    /// `∂_a φ_j(x_c)`, one matrix per component `a`, one row per cell.
+    pub cell_gradients: [CsrMatrix; D],
+    /// `φ_j(x_F)`, one row per boundary face (in the order of `boundary_faces`).
+    pub boundary_values: CsrMatrix,
+    /// Gauss-MLS cell gradient (4.20), one matrix per component, one row per cell.
+    pub gauss_gradient: [CsrMatrix; D],
+    /// `φ_j(x_i)` at the nodes themselves (the reconstruction of the stabilisation 4.15).
+    pub node_values: CsrMatrix,
+}
+
+impl<const D: usize> MeshSampling<D> {
+    /// Samples the MLS shape functions of order `order` with support radius `h` at the cell and
+    /// face centroids of `mesh` and at the nodes.
+    ///
+    /// # Errors
+    /// [`Error::SingularMomentMatrix`] if a centroid sees too few nodes to support the basis
+    /// (its message names the cell, face or node); [`Error::Unsupported`] for an order above 2.
+    ///
+    /// # Panics
+    /// If the mesh is not full-dimensional (`d ≠ D`) or `points` is empty.
+    pub fn new(
+        mesh: &Mesh<D>,
+        points: &[Point<D>],
+        h: f64,
+        order: usize,
+        weight: Weight,
+    ) -> Result<Self> {
+        assert_eq!(mesh.dimension(), D, "SFEM needs a full-dimensional mesh");
+        let n = points.len();
+        let cells = CellList::new(points, h);
+        let geometry = mesh.geometry();
+        let topology = mesh.topology();
+        let n_cells = mesh.n_cells();
+        let sample = |x: &Point<D>, what: &str, index: usize| {
+            shape_functions(&cells, points, x, h, order, weight).map_err(|e| match e {
+                Error::SingularMomentMatrix { neighbours, .. } => Error::Unsupported(format!(
+                    "the centroid of {what} {index} at {:?} sees {neighbours} node(s) within \
+                     h = {h}: too few for an order-{order} MLS basis; increase h or the cloud size",
+                    x.as_slice()
+                )),
+                other => other,
+            })
+        };
+        let cell_volumes: Vec<f64> = (0..n_cells).map(|c| mesh.cell_volume(c)).collect();
+        let cell_centroids: Vec<Point<D>> = (0..n_cells).map(|c| geometry.centroid(D, c)).collect();
+        let cell_shapes: Vec<ShapeFunctions<D>> = cell_centroids
+            .par_iter()
+            .enumerate()
+            .map(|(c, x)| sample(x, "cell", c))
+            .collect::<Result<_>>()?;
+        let n_faces = topology.n_faces();
+        let face_shapes: Vec<ShapeFunctions<D>> = (0..n_faces)
+            .into_par_iter()
+            .map(|f| sample(&geometry.centroid(D - 1, f), "face", f))
+            .collect::<Result<_>>()?;
+        let cell_values = values_matrix(n, &cell_shapes);
+        let node_shapes: Vec<ShapeFunctions<D>> = points
+            .par_iter()
+            .enumerate()
+            .map(|(i, x)| sample(x, "node", i))
+            .collect::<Result<_>>()?;
+        let node_values = values_matrix(n, &node_shapes);
+        let cell_gradients = std::array::from_fn(|a| {
+            let rows = cell_shapes
+                .iter()
+                .map(|s| {
+                    s.nodes
+                        .iter()
+                        .zip(&s.gradients)
+                        .map(|(&j, g)| (j as u32, g[a]))
+                        .collect()
+                })
+                .collect();
+            CsrMatrix::from_rows(n, rows)
+        });
+        let boundary_faces: Vec<BoundaryFace<D>> = mesh
+            .outward_boundary_faces()
+            .into_iter()
+            .map(|(f, vector_area)| BoundaryFace {
+                centroid: geometry.centroid(D - 1, f),
+                vector_area,
+                cell: topology.face_cells(f).next().expect("a face has a cell").0,
+            })
+            .collect();
+        let boundary_ids: Vec<usize> = topology.boundary_faces().collect();
+        let boundary_values = CsrMatrix::from_rows(
+            n,
+            boundary_ids.iter().map(|&f| shape_row(&face_shapes[f])).collect(),
+        );
+        let gauss_rows: Vec<Vec<(u32, Point<D>)>> = (0..n_cells)
+            .into_par_iter()
+            .map(|c| {
+                let mut row = Vec::new();
+                for (f, o) in topology.facets(D, c) {
+                    let oriented = geometry.vector_area(f) * f64::from(o);
+                    let s = &face_shapes[f];
+                    row.extend(
+                        s.nodes.iter().zip(&s.values).map(|(&j, &v)| (j as u32, oriented * v)),
+                    );
+                }
+                row
+            })
+            .collect();
+        let gauss_gradient = std::array::from_fn(|a| {
+            let rows = gauss_rows
+                .iter()
+                .map(|row| row.iter().map(|(j, g)| (*j, g[a])).collect())
+                .collect();
+            CsrMatrix::from_rows(n, rows)
+        });
+        Ok(MeshSampling {
+            cell_volumes,
+            cell_centroids,
+            boundary_faces,
+            cell_values,
+            cell_gradients,
+            boundary_values,
+            gauss_gradient,
+            node_values,
+        })
+    }
+
+    /// Number of nodes.
+    pub fn n_nodes(&self) -> usize {
+        self.cell_values.n_cols()
+    }
+
+    /// Number of integration cells.
+    pub fn n_cells(&self) -> usize {
+        self.cell_volumes.len()
+    }
+
+    /// The SFEM volumes (2.77): `V_i = Σ_c V(c) φ_i(x_c)`.
+    pub fn volumes(&self) -> Vec<f64> {
+        self.cell_values.transpose_mul_vec(&self.cell_volumes)
+    }
+
+    /// The cell gradient `A_{c,j}` of `kind`, one matrix per component.
+    pub fn cell_gradient(&self, kind: CellGradientKind) -> [CsrMatrix; D] {
+        match kind {
+            CellGradientKind::GaussMls => self.gauss_gradient.clone(),
+            CellGradientKind::OnePointFmls => std::array::from_fn(|a| {
+                let g = &self.cell_gradients[a];
+                CsrMatrix::from_rows(
+                    g.n_cols(),
+                    (0..g.n_rows())
+                        .map(|c| {
+                            let (columns, v) = g.row(c);
+                            columns
+                                .iter()
+                                .zip(v)
+                                .map(|(&j, v)| (j, v * self.cell_volumes[c]))
+                                .collect()
+                        })
+                        .collect(),
+                )
+            }),
+        }
+    }
+
+    /// The nodal SFEM gradient (2.80–2.81), one matrix per component:
+    /// `A_ij = Σ_c φ_i(x_c) A^{Gauss}_{c,j}`.
+    pub fn nodal_gradient_components(&self) -> [CsrMatrix; D] {
+        let ones = vec![1.0; self.n_cells()];
+        std::array::from_fn(|a| {
+            CsrMatrix::weighted_gram(&self.cell_values, &ones, &self.gauss_gradient[a])
+        })
+    }
+
+    /// The symmetric boundary operator (2.79) restricted to the boundary faces with
+    /// `keep[F]` (all faces if `None`), one matrix per component:
+    /// `Γ_ij = Σ_F Γ(F) φ_i(x_F) φ_j(x_F)`.
+    ///
+    /// # Panics
+    /// If `keep` does not have one entry per boundary face.
+    #[track_caller]
+    pub fn boundary_components(&self, keep: Option<&[bool]>) -> [CsrMatrix; D] {
+        if let Some(keep) = keep {
+            assert_eq!(
+                keep.len(),
+                self.boundary_faces.len(),
+                "one flag per boundary face"
+            );
+        }
+        std::array::from_fn(|a| {
+            let w: Vec<f64> = self
+                .boundary_faces
+                .iter()
+                .enumerate()
+                .map(|(k, f)| {
+                    if keep.is_none_or(|m| m[k]) {
+                        f.vector_area[a]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            CsrMatrix::weighted_gram(&self.boundary_values, &w, &self.boundary_values)
+        })
+    }
+
+    /// The classical mesh-integrated SFEM triple `(V, A, Γ)` (Def. 2.27).
+    pub fn operators(&self) -> Operators<D> {
+        Operators::new(
+            self.volumes(),
+            vector_operator(&self.nodal_gradient_components()),
+            vector_operator(&self.boundary_components(None)),
+        )
+    }
+}
+
+fn shape_row<const D: usize>(s: &ShapeFunctions<D>) -> Vec<(u32, f64)> {
+    s.nodes.iter().zip(&s.values).map(|(&j, &v)| (j as u32, v)).collect()
+}
+
+fn values_matrix<const D: usize>(n: usize, shapes: &[ShapeFunctions<D>]) -> CsrMatrix {
+    CsrMatrix::from_rows(n, shapes.iter().map(shape_row).collect())
+}
+
+/// Joins `D` square component matrices into one [`VecCsr`] on the union of their patterns.
+///
+/// # Panics
+/// If the components are not square of one size.
+#[track_caller]
+pub fn vector_operator<const D: usize>(components: &[CsrMatrix; D]) -> VecCsr<D> {
+    let n = components[0].n_rows();
+    for m in components {
+        assert!(
+            m.n_rows() == n && m.n_cols() == n,
+            "square components of one size"
+        );
+    }
+    let rows: Vec<Vec<u32>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let mut row: Vec<u32> =
+                components.iter().flat_map(|m| m.row(i).0.iter().copied()).collect();
+            row.sort_unstable();
+            row.dedup();
+            row
+        })
+        .collect();
+    let graph = Arc::new(Graph::from_rows(rows));
+    VecCsr::try_from_rows(graph, |i, columns, out| {
+        for (a, m) in components.iter().enumerate() {
+            let (c, v) = m.row(i);
+            for (&j, &value) in c.iter().zip(v) {
+                let k = columns.binary_search(&j).expect("column in the union");
+                out[k][a] = value;
+            }
+        }
+        Ok::<(), std::convert::Infallible>(())
+    })
+    .unwrap_or_else(|never| match never {})
+}
+
+/// The components `(M_ij)_a` of a vector operator as `D` scalar matrices.
+pub fn components<const D: usize>(m: &VecCsr<D>) -> [CsrMatrix; D] {
+    let n = m.n_rows();
+    std::array::from_fn(|a| {
+        CsrMatrix::from_rows(
+            n,
+            (0..n)
+                .map(|i| {
+                    let (c, v) = m.row(i);
+                    c.iter().zip(v).map(|(&j, g)| (j, g[a])).collect()
+                })
+                .collect(),
+        )
+    })
+}

@@ -1,0 +1,289 @@
+//! Manufactured solutions: a field with its gradient and Laplacian, from which the source
+//! `s = −κ Δu`, the Dirichlet data `u_D = u` and the Neumann flux `g = κ ∇u · n` follow.
+
+use crate::{Error, Point, Result};
+use exmex::{Differentiate, Express, FlatEx};
+
+/// An exact solution `u` of a scalar problem.
+pub trait ExactSolution<const D: usize>: Sync {
+    /// `u(x)`.
+    fn value(&self, x: &Point<D>) -> f64;
+    /// `∇u(x)`.
+    fn gradient(&self, x: &Point<D>) -> Point<D>;
+    /// `Δu(x)`.
+    fn laplacian(&self, x: &Point<D>) -> f64;
+}
+
+/// The affine field `u(x) = a · x + b`, reproduced exactly by a scheme that passes the patch
+/// test (Prop. 4.1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Affine<const D: usize> {
+    /// The gradient `a`.
+    pub slope: Point<D>,
+    /// The value at the origin `b`.
+    pub offset: f64,
+}
+
+impl<const D: usize> ExactSolution<D> for Affine<D> {
+    fn value(&self, x: &Point<D>) -> f64 {
+        self.slope.dot(x) + self.offset
+    }
+    fn gradient(&self, _: &Point<D>) -> Point<D> {
+        self.slope
+    }
+    fn laplacian(&self, _: &Point<D>) -> f64 {
+        0.0
+    }
+}
+
+/// The thesis's test field (4.10): `u(x) = Π_a sin(k_a x_a)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SineProduct<const D: usize> {
+    /// The wave numbers `k_a` (thesis: `k = 2π (2, 4)`).
+    pub wave_numbers: Point<D>,
+}
+
+impl<const D: usize> ExactSolution<D> for SineProduct<D> {
+    fn value(&self, x: &Point<D>) -> f64 {
+        (0..D).map(|a| (self.wave_numbers[a] * x[a]).sin()).product()
+    }
+    fn gradient(&self, x: &Point<D>) -> Point<D> {
+        let k = &self.wave_numbers;
+        Point::from_fn(|a, _| {
+            (0..D)
+                .map(|b| {
+                    if a == b {
+                        k[b] * (k[b] * x[b]).cos()
+                    } else {
+                        (k[b] * x[b]).sin()
+                    }
+                })
+                .product()
+        })
+    }
+    fn laplacian(&self, x: &Point<D>) -> f64 {
+        -self.wave_numbers.norm_squared() * self.value(x)
+    }
+}
+
+/// A scalar expression in the coordinates `x, y, z` (the first `D` of them), parsed by exmex.
+#[derive(Debug, Clone)]
+pub struct CoordinateExpression<const D: usize> {
+    text: String,
+    expression: FlatEx<f64>,
+    /// For each variable of `expression` (in exmex's order), its coordinate index.
+    coordinates: Vec<usize>,
+}
+
+const COORDINATE_NAMES: [&str; 3] = ["x", "y", "z"];
+
+impl<const D: usize> CoordinateExpression<D> {
+    /// Parses `text`, whose variables must be among the first `D` of `x, y, z`; `PI`, `π` and
+    /// `E` are constants.
+    ///
+    /// # Errors
+    /// [`Error::Unsupported`] naming the expression and the problem.
+    pub fn parse(text: &str) -> Result<Self> {
+        let expression = exmex::parse::<f64>(text)
+            .map_err(|e| Error::Unsupported(format!("cannot parse expression `{text}`: {e}")))?;
+        Self::from_flat(text, expression)
+    }
+
+    fn from_flat(text: &str, expression: FlatEx<f64>) -> Result<Self> {
+        let coordinates = expression
+            .var_names()
+            .iter()
+            .map(|name| {
+                COORDINATE_NAMES[..D].iter().position(|c| c == name).ok_or_else(|| {
+                    Error::Unsupported(format!(
+                        "expression `{text}` uses the unknown variable `{name}` (allowed: {})",
+                        COORDINATE_NAMES[..D].join(", ")
+                    ))
+                })
+            })
+            .collect::<Result<_>>()?;
+        Ok(CoordinateExpression {
+            text: text.to_string(),
+            expression,
+            coordinates,
+        })
+    }
+
+    /// The source text.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// The value at `x`.
+    pub fn evaluate(&self, x: &Point<D>) -> f64 {
+        let args: Vec<f64> = self.coordinates.iter().map(|&a| x[a]).collect();
+        self.expression
+            .eval(&args)
+            .expect("the variables were checked at parse time")
+    }
+
+    /// The symbolic partial derivative `∂_a`, or `None` if the expression does not depend on
+    /// coordinate `a`.
+    ///
+    /// # Errors
+    /// [`Error::Unsupported`] if exmex cannot differentiate an operator of the expression.
+    pub fn partial(&self, a: usize) -> Result<Option<Self>> {
+        let Some(index) = self.coordinates.iter().position(|&c| c == a) else {
+            return Ok(None);
+        };
+        let derivative = self.expression.clone().partial(index).map_err(|e| {
+            Error::Unsupported(format!(
+                "cannot differentiate `{}` in {}: {e}",
+                self.text, COORDINATE_NAMES[a]
+            ))
+        })?;
+        let text = format!("d{}({})", COORDINATE_NAMES[a], self.text);
+        Self::from_flat(&text, derivative).map(Some)
+    }
+}
+
+/// An exact solution given as an expression, with its gradient and Laplacian derived
+/// symbolically.
+#[derive(Debug, Clone)]
+pub struct ExpressionSolution<const D: usize> {
+    value: CoordinateExpression<D>,
+    gradient: [Option<CoordinateExpression<D>>; D],
+    second: [Option<CoordinateExpression<D>>; D],
+}
+
+impl<const D: usize> ExpressionSolution<D> {
+    /// Parses `text` and differentiates it twice.
+    ///
+    /// # Errors
+    /// As [`CoordinateExpression::parse`] and [`CoordinateExpression::partial`].
+    pub fn parse(text: &str) -> Result<Self> {
+        let value = CoordinateExpression::parse(text)?;
+        let mut gradient: [Option<CoordinateExpression<D>>; D] = std::array::from_fn(|_| None);
+        let mut second: [Option<CoordinateExpression<D>>; D] = std::array::from_fn(|_| None);
+        for a in 0..D {
+            gradient[a] = value.partial(a)?;
+            if let Some(g) = &gradient[a] {
+                second[a] = g.partial(a)?;
+            }
+        }
+        Ok(ExpressionSolution {
+            value,
+            gradient,
+            second,
+        })
+    }
+
+    /// The source text.
+    pub fn text(&self) -> &str {
+        self.value.text()
+    }
+}
+
+impl<const D: usize> ExactSolution<D> for ExpressionSolution<D> {
+    fn value(&self, x: &Point<D>) -> f64 {
+        self.value.evaluate(x)
+    }
+    fn gradient(&self, x: &Point<D>) -> Point<D> {
+        Point::from_fn(|a, _| self.gradient[a].as_ref().map_or(0.0, |g| g.evaluate(x)))
+    }
+    fn laplacian(&self, x: &Point<D>) -> f64 {
+        self.second.iter().flatten().map(|g| g.evaluate(x)).sum()
+    }
+}
+
+/// A half-space predicate `expression OP threshold` with `OP ∈ {<, <=, >, >=}`, e.g. `y >= 0.5`:
+/// how case files name a part of the boundary.
+#[derive(Debug, Clone)]
+pub struct Predicate<const D: usize> {
+    left: CoordinateExpression<D>,
+    comparison: Comparison,
+    right: CoordinateExpression<D>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Comparison {
+    Less,
+    LessOrEqual,
+    Greater,
+    GreaterOrEqual,
+}
+
+impl<const D: usize> Predicate<D> {
+    /// Parses `left OP right` where both sides are coordinate expressions.
+    ///
+    /// # Errors
+    /// [`Error::Unsupported`] if there is no single comparison or a side does not parse.
+    pub fn parse(text: &str) -> Result<Self> {
+        let operators = [
+            ("<=", Comparison::LessOrEqual),
+            (">=", Comparison::GreaterOrEqual),
+            ("<", Comparison::Less),
+            (">", Comparison::Greater),
+        ];
+        let (position, symbol, comparison) = operators
+            .iter()
+            .find_map(|(symbol, c)| text.find(symbol).map(|p| (p, *symbol, *c)))
+            .ok_or_else(|| {
+                Error::Unsupported(format!(
+                    "predicate `{text}` has no comparison (<, <=, >, >=)"
+                ))
+            })?;
+        let (left, right) = (&text[..position], &text[position + symbol.len()..]);
+        if right.contains(['<', '>']) {
+            return Err(Error::Unsupported(format!(
+                "predicate `{text}` has more than one comparison"
+            )));
+        }
+        Ok(Predicate {
+            left: CoordinateExpression::parse(left.trim())?,
+            comparison,
+            right: CoordinateExpression::parse(right.trim())?,
+        })
+    }
+
+    /// Whether `x` satisfies the predicate.
+    pub fn holds(&self, x: &Point<D>) -> bool {
+        let (l, r) = (self.left.evaluate(x), self.right.evaluate(x));
+        match self.comparison {
+            Comparison::Less => l < r,
+            Comparison::LessOrEqual => l <= r,
+            Comparison::Greater => l > r,
+            Comparison::GreaterOrEqual => l >= r,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn symbolic_derivatives_match_the_closed_form() {
+        let parsed = ExpressionSolution::<2>::parse("sin(4*PI*x)*sin(8*PI*y)").unwrap();
+        let tau = std::f64::consts::TAU;
+        let exact = SineProduct {
+            wave_numbers: Point::<2>::new(2.0 * tau, 4.0 * tau),
+        };
+        for x in [Point::<2>::new(0.1, 0.7), Point::<2>::new(0.33, 0.05)] {
+            assert!((parsed.value(&x) - exact.value(&x)).abs() < 1e-12);
+            assert!((parsed.gradient(&x) - exact.gradient(&x)).norm() < 1e-10);
+            assert!((parsed.laplacian(&x) - exact.laplacian(&x)).abs() < 1e-8);
+        }
+        let only_y = ExpressionSolution::<2>::parse("y^2").unwrap();
+        assert_eq!(
+            only_y.gradient(&Point::<2>::new(3.0, 2.0)),
+            Point::<2>::new(0.0, 4.0)
+        );
+        assert_eq!(only_y.laplacian(&Point::<2>::new(3.0, 2.0)), 2.0);
+    }
+
+    #[test]
+    fn bad_expressions_and_predicates_are_errors() {
+        assert!(ExpressionSolution::<2>::parse("sin(x").is_err());
+        let unknown = ExpressionSolution::<2>::parse("x + z").unwrap_err().to_string();
+        assert!(unknown.contains("`z`"), "{unknown}");
+        assert!(Predicate::<2>::parse("y = 0.5").is_err());
+        let p = Predicate::<2>::parse("y >= 0.5").unwrap();
+        assert!(p.holds(&Point::<2>::new(0.0, 0.5)) && !p.holds(&Point::<2>::new(0.0, 0.4)));
+    }
+}

@@ -1,0 +1,48 @@
+//! Elliptic problems on point clouds: the Poisson problem `−∇·(κ∇u) = s` with Dirichlet and
+//! Neumann parts of the boundary (thesis §4.1–4.2), its nodal and Galerkin Nitsche
+//! discretisations ([`nitsche`]), manufactured solutions ([`exact`]) and error norms
+//! ([`norms`]).
+
+pub mod exact;
+pub mod nitsche;
+pub mod norms;
+
+pub use exact::{
+    Affine, CoordinateExpression, ExactSolution, ExpressionSolution, Predicate, SineProduct,
+};
+pub use nitsche::{assemble, Formulation, LinearSystem, NitscheParams};
+pub use norms::{error_norms, ErrorNorms};
+
+use crate::Point;
+
+/// Data of `−∇·(κ∇u) = s` in `Ω`, `u = u_D` on `∂Ω_D`, `κ∇u·n = g` on `∂Ω_N` (4.1), with a
+/// constant scalar diffusivity `κ`.
+pub struct PoissonProblem<'a, const D: usize> {
+    /// The diffusivity `κ > 0`.
+    pub diffusivity: f64,
+    /// The source `s(x)`.
+    pub source: Box<dyn Fn(&Point<D>) -> f64 + Sync + 'a>,
+    /// The Dirichlet value `u_D(x)`.
+    pub dirichlet: Box<dyn Fn(&Point<D>) -> f64 + Sync + 'a>,
+    /// The Neumann flux `g(x, n)` at `x` with outward unit normal `n`.
+    pub neumann: Box<dyn Fn(&Point<D>, &Point<D>) -> f64 + Sync + 'a>,
+    /// Whether a boundary point (a face centroid) belongs to `∂Ω_N`; the rest is `∂Ω_D`.
+    pub is_neumann: Box<dyn Fn(&Point<D>) -> bool + Sync + 'a>,
+}
+
+impl<'a, const D: usize> PoissonProblem<'a, D> {
+    /// The problem whose solution is `exact`: `s = −κ Δu`, `u_D = u`, `g = κ ∇u · n`.
+    pub fn manufactured(
+        exact: &'a dyn ExactSolution<D>,
+        diffusivity: f64,
+        is_neumann: impl Fn(&Point<D>) -> bool + Sync + 'a,
+    ) -> Self {
+        PoissonProblem {
+            diffusivity,
+            source: Box::new(move |x| -diffusivity * exact.laplacian(x)),
+            dirichlet: Box::new(move |x| exact.value(x)),
+            neumann: Box::new(move |x, n| diffusivity * exact.gradient(x).dot(n)),
+            is_neumann: Box::new(is_neumann),
+        }
+    }
+}

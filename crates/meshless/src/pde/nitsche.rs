@@ -1,0 +1,234 @@
+//! The symmetric Nitsche discretisations of the Poisson problem on a mesh-sampled MLS
+//! reconstruction: the nodal operator form (Def. 4.1, assembly §3.2 of the digest) with the
+//! classical mesh-integrated SFEM triple, and meshless Galerkin (EFG, §4.2.2) with a cell
+//! gradient ([`CellGradientKind`]).
+//!
+//! Both forms share one boundary representation, the boundary faces `F` of the integration
+//! mesh, each assigned to `∂Ω_N` or `∂Ω_D` by its centroid, and one flux operator `F_{F,k}`
+//! with `(F u)_F ≈ κ ∇u(x_F) · Γ(F)`:
+//! - nodal: `(F u)_F = Σ_i φ_i(x_F) Γ(F) · κ ∇_i u`, `V_i ∇_i u = Σ_k A_ik u_k`, which makes
+//!   `Σ_F [F∈D] (F u)_F ⟨v⟩(x_F)` the bilinear form `∮_{∂C_D} (κ∇u) v` of the SFEM operator (2.79)
+//!   with the flux in the left slot;
+//! - Galerkin: the gradient of the cell `c(F)` owning the face,
+//!   `(F u)_F = κ Γ(F) · Σ_k A_{c(F),k} u_k / V(c(F))` (digest §4, option (a): a constant
+//!   left field reduces the bilinear form to the linear one, keeping the patch test).
+//!
+//! The system `K u = b` is, with `Φ_{F,j} = φ_j(x_F)`, `γ = c/h` and `[D]`, `[N]` the face
+//! indicators,
+//! - `K = K_bulk − Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ + S`,
+//! - nodal bulk (4.27): `K_jk = Σ_i κ A_ij · A_ik / V_i`; Galerkin bulk (4.19):
+//!   `K_jk = Σ_c κ A_{c,j} · A_{c,k} / V(c)`;
+//! - stabilisation (4.15): `S = (I − Φ_C)ᵀ diag(δ V_i / h²) (I − Φ_C)` with
+//!   `(Φ_C)_ij = φ_j(x_i)`; it vanishes on reproduced (affine) fields;
+//! - `b = b_s + Φᵀ[N]|Γ| g + γ Φᵀ[D]|Γ| u_D − Fᵀ[D] u_D` (4.24), with the scalar face area
+//!   `|Γ(F)|` in the linear forms and `g` evaluated at `x_F` with `n = Γ(F)/|Γ(F)|`;
+//! - source: nodal `b_j = V_j s(x_j)`; Galerkin one-point rule `b_j = Σ_c V(c) s(x_c) φ_j(x_c)`.
+
+use super::PoissonProblem;
+use crate::ops::sfem::{CellGradientKind, MeshSampling};
+use crate::sparse::CsrMatrix;
+use crate::{Error, Point, Result};
+use rayon::prelude::*;
+
+/// Which discretisation of the Nitsche form to assemble.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Formulation {
+    /// The nodal operator form (Def. 4.1) with classical mesh-integrated SFEM operators.
+    NodalSfem,
+    /// Meshless Galerkin with the given cell gradient (§4.2.2).
+    Galerkin(CellGradientKind),
+}
+
+/// Parameters of the Nitsche discretisation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct NitscheParams {
+    /// The formulation.
+    pub formulation: Formulation,
+    /// `c` in the penalty `γ = c/h` (thesis: 10).
+    pub penalty: f64,
+    /// `δ` in the bulk stabilisation weights `w_i = δ V_i / h²` (4.15); 0 disables it.
+    pub stabilisation: f64,
+}
+
+impl NitscheParams {
+    /// `formulation` with `c = 10` and no stabilisation.
+    pub fn new(formulation: Formulation) -> Self {
+        NitscheParams {
+            formulation,
+            penalty: 10.0,
+            stabilisation: 0.0,
+        }
+    }
+
+    /// The same with stabilisation coefficient `δ`.
+    pub fn with_stabilisation(mut self, delta: f64) -> Self {
+        self.stabilisation = delta;
+        self
+    }
+}
+
+/// An assembled linear system with the nodal volumes used.
+#[derive(Debug, Clone)]
+pub struct LinearSystem<const D: usize> {
+    /// `K`, symmetric.
+    pub matrix: CsrMatrix,
+    /// `b`.
+    pub rhs: Vec<f64>,
+    /// The SFEM nodal volumes `V_i` (2.77).
+    pub volumes: Vec<f64>,
+    /// The nodal SFEM gradient components `A_ij` (also used by the discrete H¹ norm).
+    pub nodal_gradient: [CsrMatrix; D],
+}
+
+/// Assembles the Nitsche system of `problem` on the cloud `points` sampled on `sampling`.
+///
+/// # Errors
+/// [`Error::Unsupported`] if a nodal SFEM volume is not positive or the parameters are not positive finite numbers.
+///
+/// # Panics
+/// If `points.len()` differs from the number of nodes of `sampling`.
+#[track_caller]
+pub fn assemble<const D: usize>(
+    sampling: &MeshSampling<D>,
+    points: &[Point<D>],
+    h: f64,
+    problem: &PoissonProblem<'_, D>,
+    params: &NitscheParams,
+) -> Result<LinearSystem<D>> {
+    assert_eq!(
+        points.len(),
+        sampling.n_nodes(),
+        "one point per sampled node"
+    );
+    for (name, value) in [
+        ("h", h),
+        ("the penalty coefficient", params.penalty),
+        ("the diffusivity", problem.diffusivity),
+    ] {
+        if !(value > 0.0 && value.is_finite()) {
+            return Err(Error::Unsupported(format!(
+                "{name} must be positive and finite, got {value}"
+            )));
+        }
+    }
+    if !(params.stabilisation >= 0.0 && params.stabilisation.is_finite()) {
+        return Err(Error::Unsupported(format!(
+            "the stabilisation δ must be non-negative, got {}",
+            params.stabilisation
+        )));
+    }
+    let kappa = problem.diffusivity;
+    let volumes = sampling.volumes();
+    if let Some(i) = volumes.iter().position(|v| !(*v > 0.0)) {
+        return Err(Error::Unsupported(format!(
+            "node {i} at {:?} has SFEM volume {:.3e} ≤ 0: its linear MLS shape function is \
+             mostly negative on the integration cells (typically a node in a corner); add a \
+             boundary row of nodes, or increase h",
+            points[i].as_slice(),
+            volumes[i]
+        )));
+    }
+    let nodal_gradient = sampling.nodal_gradient_components();
+    let faces = &sampling.boundary_faces;
+    let neumann: Vec<bool> = faces.iter().map(|f| (problem.is_neumann)(&f.centroid)).collect();
+    let areas: Vec<f64> = faces.iter().map(|f| f.vector_area.norm()).collect();
+    let phi_faces = &sampling.boundary_values;
+
+    let (bulk, flux, mut rhs) = match params.formulation {
+        Formulation::NodalSfem => {
+            let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
+            let bulk = sum(nodal_gradient
+                .iter()
+                .map(|a| CsrMatrix::weighted_gram(a, &weights, a)));
+            let phi_faces_t = phi_faces.transpose();
+            let flux = sum(nodal_gradient.iter().enumerate().map(|(a, grad)| {
+                let along: Vec<f64> = faces.iter().map(|f| f.vector_area[a]).collect();
+                CsrMatrix::weighted_gram(&phi_faces_t, &weights, grad).scale_rows(&along)
+            }));
+            let rhs: Vec<f64> = points
+                .iter()
+                .zip(&volumes)
+                .map(|(x, v)| v * (problem.source)(x))
+                .collect();
+            (bulk, flux, rhs)
+        }
+        Formulation::Galerkin(kind) => {
+            let gradient = sampling.cell_gradient(kind);
+            let weights: Vec<f64> = sampling.cell_volumes.iter().map(|v| kappa / v).collect();
+            let bulk = sum(gradient.iter().map(|a| CsrMatrix::weighted_gram(a, &weights, a)));
+            let rows = faces
+                .par_iter()
+                .map(|f| {
+                    let mut row = Vec::new();
+                    for (a, grad) in gradient.iter().enumerate() {
+                        let scale = kappa * f.vector_area[a] / sampling.cell_volumes[f.cell];
+                        let (columns, values) = grad.row(f.cell);
+                        row.extend(columns.iter().zip(values).map(|(&k, v)| (k, scale * v)));
+                    }
+                    row
+                })
+                .collect();
+            let flux = CsrMatrix::from_rows(points.len(), rows);
+            let source: Vec<f64> = sampling
+                .cell_centroids
+                .iter()
+                .zip(&sampling.cell_volumes)
+                .map(|(x, v)| v * (problem.source)(x))
+                .collect();
+            (bulk, flux, sampling.cell_values.transpose_mul_vec(&source))
+        }
+    };
+
+    let gamma = params.penalty / h;
+    let dirichlet: Vec<f64> = neumann.iter().map(|&n| if n { 0.0 } else { 1.0 }).collect();
+    let consistency = CsrMatrix::weighted_gram(phi_faces, &dirichlet, &flux);
+    let penalty_weights: Vec<f64> =
+        dirichlet.iter().zip(&areas).map(|(d, s)| gamma * d * s).collect();
+    let penalty = CsrMatrix::weighted_gram(phi_faces, &penalty_weights, phi_faces);
+    let mut matrix = bulk
+        .linear_combination(1.0, &consistency, -1.0)
+        .linear_combination(1.0, &consistency.transpose(), -1.0)
+        .linear_combination(1.0, &penalty, 1.0);
+    if params.stabilisation > 0.0 {
+        let identity = CsrMatrix::diagonal(&vec![1.0; points.len()]);
+        let defect = identity.linear_combination(1.0, &sampling.node_values, -1.0);
+        let weights: Vec<f64> =
+            volumes.iter().map(|v| params.stabilisation * v / (h * h)).collect();
+        matrix = matrix.linear_combination(
+            1.0,
+            &CsrMatrix::weighted_gram(&defect, &weights, &defect),
+            1.0,
+        );
+    }
+
+    let mut face_data = vec![0.0; faces.len()];
+    let mut dirichlet_values = vec![0.0; faces.len()];
+    for (k, f) in faces.iter().enumerate() {
+        if neumann[k] {
+            let normal = f.vector_area / areas[k];
+            face_data[k] = areas[k] * (problem.neumann)(&f.centroid, &normal);
+        } else {
+            let u_d = (problem.dirichlet)(&f.centroid);
+            face_data[k] = gamma * areas[k] * u_d;
+            dirichlet_values[k] = u_d;
+        }
+    }
+    let boundary = phi_faces.transpose_mul_vec(&face_data);
+    let transposed = flux.transpose_mul_vec(&dirichlet_values);
+    for ((b, g), t) in rhs.iter_mut().zip(&boundary).zip(&transposed) {
+        *b += g - t;
+    }
+    Ok(LinearSystem {
+        matrix,
+        rhs,
+        volumes,
+        nodal_gradient,
+    })
+}
+
+fn sum(mut terms: impl Iterator<Item = CsrMatrix>) -> CsrMatrix {
+    let first = terms.next().expect("at least one term");
+    terms.fold(first, |total, m| total.linear_combination(1.0, &m, 1.0))
+}

@@ -1,0 +1,85 @@
+//! Relative error norms of a nodal solution against an exact one.
+
+use super::ExactSolution;
+use crate::ops::sfem::MeshSampling;
+use crate::sparse::CsrMatrix;
+use crate::Point;
+use rayon::prelude::*;
+
+/// Relative errors of a discrete solution.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ErrorNorms {
+    /// Cloud-integrated relative L² error (4.11):
+    /// `(Σ_i V_i (u(x_i) − u_i)² / Σ_i V_i u(x_i)²)^{1/2}`.
+    pub l2_cloud: f64,
+    /// Mesh-integrated relative L² error of the MLS reconstruction (4.16) with the one-point
+    /// centroid rule: `(Σ_c V(c) (u(x_c) − ⟨u⟩(x_c))² / Σ_c V(c) u(x_c)²)^{1/2}`.
+    pub l2_mesh: f64,
+    /// Relative discrete H¹ semi-norm with the nodal SFEM gradient `∇_i u = V_i⁻¹ Σ_j A_ij u_j`:
+    /// `(Σ_i V_i ‖∇u(x_i) − ∇_i u‖² / Σ_i V_i ‖∇u(x_i)‖²)^{1/2}`.
+    pub h1_cloud: f64,
+}
+
+/// The error norms of the nodal values `u` on `points` against `exact`.
+///
+/// # Panics
+/// If the lengths of `points`, `u`, `volumes` and the gradient rows disagree.
+#[track_caller]
+pub fn error_norms<const D: usize>(
+    sampling: &MeshSampling<D>,
+    volumes: &[f64],
+    nodal_gradient: &[CsrMatrix; D],
+    points: &[Point<D>],
+    u: &[f64],
+    exact: &dyn ExactSolution<D>,
+) -> ErrorNorms {
+    assert_eq!(points.len(), u.len(), "one value per node");
+    assert_eq!(volumes.len(), u.len(), "one volume per node");
+    let ratio = |(error, norm): (f64, f64)| {
+        if norm > 0.0 {
+            (error / norm).sqrt()
+        } else {
+            error.sqrt()
+        }
+    };
+    let add = |a: (f64, f64), b: (f64, f64)| (a.0 + b.0, a.1 + b.1);
+    let l2_cloud = ratio(
+        (0..u.len())
+            .into_par_iter()
+            .map(|i| {
+                let e = exact.value(&points[i]);
+                (volumes[i] * (e - u[i]).powi(2), volumes[i] * e * e)
+            })
+            .reduce(|| (0.0, 0.0), add),
+    );
+    let reconstruction = sampling.cell_values.mul_vec(u);
+    let l2_mesh = ratio(
+        (0..sampling.n_cells())
+            .into_par_iter()
+            .map(|c| {
+                let e = exact.value(&sampling.cell_centroids[c]);
+                let v = sampling.cell_volumes[c];
+                (v * (e - reconstruction[c]).powi(2), v * e * e)
+            })
+            .reduce(|| (0.0, 0.0), add),
+    );
+    let components: Vec<Vec<f64>> = nodal_gradient.iter().map(|a| a.mul_vec(u)).collect();
+    let h1_cloud = ratio(
+        (0..u.len())
+            .into_par_iter()
+            .map(|i| {
+                let g = exact.gradient(&points[i]);
+                let discrete = Point::<D>::from_fn(|a, _| components[a][i] / volumes[i]);
+                (
+                    volumes[i] * (g - discrete).norm_squared(),
+                    volumes[i] * g.norm_squared(),
+                )
+            })
+            .reduce(|| (0.0, 0.0), add),
+    );
+    ErrorNorms {
+        l2_cloud,
+        l2_mesh,
+        h1_cloud,
+    }
+}

@@ -1,0 +1,283 @@
+//! Rectangular scalar CSR matrices: sampled shape functions `Φ_rj = φ_j(x_r)`, stacked
+//! vector operators, and the assembled stiffness matrices of `pde`.
+
+use rayon::prelude::*;
+
+/// A sparse `n_rows × n_cols` real matrix in CSR form, columns sorted within each row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CsrMatrix {
+    n_cols: usize,
+    offsets: Vec<usize>,
+    indices: Vec<u32>,
+    values: Vec<f64>,
+}
+
+impl CsrMatrix {
+    /// Builds the matrix from per-row `(column, value)` lists (any order; repeated columns are
+    /// summed).
+    ///
+    /// # Panics
+    /// If a column is `≥ n_cols`.
+    #[track_caller]
+    pub fn from_rows(n_cols: usize, rows: Vec<Vec<(u32, f64)>>) -> Self {
+        let mut offsets = Vec::with_capacity(rows.len() + 1);
+        offsets.push(0);
+        let mut indices = Vec::with_capacity(rows.iter().map(Vec::len).sum());
+        let mut values = Vec::with_capacity(indices.capacity());
+        for mut row in rows {
+            row.sort_unstable_by_key(|e| e.0);
+            let start = indices.len();
+            for (j, v) in row {
+                assert!((j as usize) < n_cols, "column {j} out of {n_cols}");
+                if indices.len() > start && *indices.last().expect("non-empty") == j {
+                    *values.last_mut().expect("non-empty") += v;
+                } else {
+                    indices.push(j);
+                    values.push(v);
+                }
+            }
+            offsets.push(indices.len());
+        }
+        CsrMatrix {
+            n_cols,
+            offsets,
+            indices,
+            values,
+        }
+    }
+
+    /// The `n × n` diagonal matrix `diag(d)`.
+    pub fn diagonal(d: &[f64]) -> Self {
+        CsrMatrix {
+            n_cols: d.len(),
+            offsets: (0..=d.len()).collect(),
+            indices: (0..d.len() as u32).collect(),
+            values: d.to_vec(),
+        }
+    }
+
+    /// Number of rows.
+    pub fn n_rows(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Number of columns.
+    pub fn n_cols(&self) -> usize {
+        self.n_cols
+    }
+
+    /// Number of stored entries.
+    pub fn nnz(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Row offsets (length `n_rows + 1`).
+    pub fn offsets(&self) -> &[usize] {
+        &self.offsets
+    }
+
+    /// Column indices, concatenated over rows.
+    pub fn indices(&self) -> &[u32] {
+        &self.indices
+    }
+
+    /// Stored values, concatenated over rows.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// Row `r`: its columns and values.
+    pub fn row(&self, r: usize) -> (&[u32], &[f64]) {
+        let range = self.offsets[r]..self.offsets[r + 1];
+        (&self.indices[range.clone()], &self.values[range])
+    }
+
+    /// The entry `(r, j)` (zero if not stored).
+    pub fn get(&self, r: usize, j: usize) -> f64 {
+        let (columns, values) = self.row(r);
+        columns.binary_search(&(j as u32)).map_or(0.0, |k| values[k])
+    }
+
+    /// `y = M x`.
+    ///
+    /// # Panics
+    /// If `x.len() != n_cols`.
+    #[track_caller]
+    pub fn mul_vec(&self, x: &[f64]) -> Vec<f64> {
+        assert_eq!(x.len(), self.n_cols, "vector length");
+        (0..self.n_rows())
+            .into_par_iter()
+            .map(|r| {
+                let (columns, values) = self.row(r);
+                columns.iter().zip(values).map(|(&j, v)| v * x[j as usize]).sum()
+            })
+            .collect()
+    }
+
+    /// `y = Mᵀ x`.
+    ///
+    /// # Panics
+    /// If `x.len() != n_rows`.
+    #[track_caller]
+    pub fn transpose_mul_vec(&self, x: &[f64]) -> Vec<f64> {
+        assert_eq!(x.len(), self.n_rows(), "vector length");
+        let mut y = vec![0.0; self.n_cols];
+        for (r, &x_r) in x.iter().enumerate() {
+            let (columns, values) = self.row(r);
+            for (&j, v) in columns.iter().zip(values) {
+                y[j as usize] += v * x_r;
+            }
+        }
+        y
+    }
+
+    /// The transpose.
+    pub fn transpose(&self) -> Self {
+        let mut counts = vec![0usize; self.n_cols + 1];
+        for &j in &self.indices {
+            counts[j as usize + 1] += 1;
+        }
+        for j in 0..self.n_cols {
+            counts[j + 1] += counts[j];
+        }
+        let offsets = counts.clone();
+        let mut next = counts;
+        let mut indices = vec![0u32; self.nnz()];
+        let mut values = vec![0.0; self.nnz()];
+        for r in 0..self.n_rows() {
+            let (columns, row_values) = self.row(r);
+            for (&j, &v) in columns.iter().zip(row_values) {
+                let k = next[j as usize];
+                indices[k] = r as u32;
+                values[k] = v;
+                next[j as usize] += 1;
+            }
+        }
+        CsrMatrix {
+            n_cols: self.n_rows(),
+            offsets,
+            indices,
+            values,
+        }
+    }
+
+    /// `a · self + b · other`.
+    ///
+    /// # Panics
+    /// If the shapes differ.
+    #[track_caller]
+    pub fn linear_combination(&self, a: f64, other: &Self, b: f64) -> Self {
+        assert_eq!(
+            (self.n_rows(), self.n_cols),
+            (other.n_rows(), other.n_cols),
+            "matrix shapes"
+        );
+        let rows = (0..self.n_rows())
+            .into_par_iter()
+            .map(|r| {
+                let (c1, v1) = self.row(r);
+                let (c2, v2) = other.row(r);
+                let mut row: Vec<(u32, f64)> =
+                    c1.iter().zip(v1).map(|(&j, v)| (j, a * v)).collect();
+                row.extend(c2.iter().zip(v2).map(|(&j, v)| (j, b * v)));
+                row
+            })
+            .collect();
+        Self::from_rows(self.n_cols, rows)
+    }
+
+    /// `diag(s) M`: row `r` scaled by `s[r]`.
+    ///
+    /// # Panics
+    /// If `s.len() != n_rows`.
+    #[track_caller]
+    pub fn scale_rows(&self, s: &[f64]) -> Self {
+        assert_eq!(s.len(), self.n_rows(), "one scale per row");
+        let mut scaled = self.clone();
+        for (r, &s_r) in s.iter().enumerate() {
+            for v in &mut scaled.values[self.offsets[r]..self.offsets[r + 1]] {
+                *v *= s_r;
+            }
+        }
+        scaled
+    }
+
+    /// The weighted Gram product `Xᵀ diag(w) Y`, `(Xᵀ W Y)_jk = Σ_r X_rj w_r Y_rk`
+    /// (row-by-row Gustavson product, parallel over the rows of the result).
+    ///
+    /// # Panics
+    /// If `x`, `w` and `y` disagree in their number of rows.
+    #[track_caller]
+    pub fn weighted_gram(x: &Self, w: &[f64], y: &Self) -> Self {
+        assert_eq!(x.n_rows(), y.n_rows(), "row counts of X and Y");
+        assert_eq!(w.len(), x.n_rows(), "one weight per row");
+        let xt = x.transpose();
+        let n_cols = y.n_cols;
+        let rows = (0..xt.n_rows())
+            .into_par_iter()
+            .map_init(
+                || (vec![0.0; n_cols], vec![false; n_cols], Vec::new()),
+                |(accumulator, seen, pattern), j| {
+                    let (samples, x_values) = xt.row(j);
+                    for (&r, &x_rj) in samples.iter().zip(x_values) {
+                        let scale = x_rj * w[r as usize];
+                        let (columns, y_values) = y.row(r as usize);
+                        for (&k, &y_rk) in columns.iter().zip(y_values) {
+                            if !seen[k as usize] {
+                                seen[k as usize] = true;
+                                pattern.push(k);
+                            }
+                            accumulator[k as usize] += scale * y_rk;
+                        }
+                    }
+                    let row: Vec<(u32, f64)> = pattern
+                        .iter()
+                        .map(|&k| {
+                            let v = accumulator[k as usize];
+                            accumulator[k as usize] = 0.0;
+                            seen[k as usize] = false;
+                            (k, v)
+                        })
+                        .collect();
+                    pattern.clear();
+                    row
+                },
+            )
+            .collect();
+        Self::from_rows(n_cols, rows)
+    }
+
+    /// Whether `|M_jk − M_kj| ≤ tolerance · max|M|` for every entry.
+    pub fn is_symmetric(&self, tolerance: f64) -> bool {
+        if self.n_rows() != self.n_cols {
+            return false;
+        }
+        let scale = self.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let difference = self.linear_combination(1.0, &self.transpose(), -1.0);
+        difference.values.iter().all(|v| v.abs() <= tolerance * scale)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gram_transpose_and_combination_match_dense_algebra() {
+        let x = CsrMatrix::from_rows(3, vec![vec![(0, 1.0), (2, 2.0)], vec![(1, 3.0)]]);
+        let y = CsrMatrix::from_rows(2, vec![vec![(1, 4.0)], vec![(0, 5.0), (1, 6.0)]]);
+        let g = CsrMatrix::weighted_gram(&x, &[2.0, 1.0], &y);
+        assert_eq!((g.n_rows(), g.n_cols()), (3, 2));
+        assert_eq!(g.get(0, 1), 8.0);
+        assert_eq!(g.get(2, 1), 16.0);
+        assert_eq!(g.get(1, 0), 15.0);
+        assert_eq!(g.get(1, 1), 18.0);
+        assert_eq!(x.transpose().transpose(), x);
+        let s = CsrMatrix::weighted_gram(&x, &[1.0, 1.0], &x);
+        assert!(s.is_symmetric(0.0));
+        let d = s.linear_combination(1.0, &CsrMatrix::diagonal(&[1.0, 1.0, 1.0]), -1.0);
+        assert_eq!(d.get(0, 0), 0.0);
+        assert_eq!(x.mul_vec(&[1.0, 1.0, 1.0]), vec![3.0, 3.0]);
+        assert_eq!(x.transpose_mul_vec(&[1.0, 2.0]), vec![1.0, 6.0, 2.0]);
+    }
+}

@@ -1,0 +1,167 @@
+//! Poisson with Nitsche boundary conditions (thesis §4.2): mesh-integrated SFEM operators,
+//! the patch test (Prop. 4.1) and convergence on Halton clouds (Figs 4.2 and 4.5).
+
+use meshless::cloud::{CloudKind, PointCloud};
+use meshless::geometry::Domain;
+use meshless::kernel::Weight;
+use meshless::mesh::structured;
+use meshless::ops::diagnostics;
+use meshless::ops::sfem::{CellGradientKind, MeshSampling};
+use meshless::pde::{
+    assemble, error_norms, Affine, ErrorNorms, ExactSolution, Formulation, NitscheParams,
+    PoissonProblem, SineProduct,
+};
+use meshless::solve::{solve, SolverParams};
+use meshless::study::log_log_slope;
+use meshless::Point;
+
+/// A Halton cloud of `n` nodes in the unit square plus a boundary row of `4 √n` nodes (without
+/// it, linear MLS gives some corner nodes a negative SFEM volume), the thesis's
+/// `h = 4 sqrt(|Ω|/(π n))` with `n` all nodes, and the MLS shape functions sampled on an
+/// `m × m × 2` triangle mesh.
+fn setup(n: usize, m: usize) -> (Vec<Point<2>>, f64, MeshSampling<2>) {
+    let domain = Domain::<2>::unit_box();
+    let cloud = PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, n)
+        .and_then(|c| c.with_boundary_row(&domain, 4 * (n as f64).sqrt() as usize))
+        .expect("cloud");
+    let h = 4.0 * (1.0 / (std::f64::consts::PI * cloud.n_nodes() as f64)).sqrt();
+    let mesh = structured::triangles(Point::<2>::zeros(), Point::<2>::new(1.0, 1.0), [m, m], None)
+        .expect("mesh");
+    let sampling = MeshSampling::new(&mesh, &cloud.points, h, 1, Weight::default()).expect("MLS");
+    (cloud.points, h, sampling)
+}
+
+/// Neumann on the top half, Dirichlet on the bottom half (Figs 4.2–4.5).
+fn top_half(x: &Point<2>) -> bool {
+    x.y >= 0.5
+}
+
+fn solve_case(
+    points: &[Point<2>],
+    h: f64,
+    sampling: &MeshSampling<2>,
+    exact: &dyn ExactSolution<2>,
+    params: &NitscheParams,
+) -> ErrorNorms {
+    let problem = PoissonProblem::manufactured(exact, 1.0, top_half);
+    let system = assemble(sampling, points, h, &problem, params).expect("assembly");
+    assert!(
+        system.matrix.is_symmetric(1e-12),
+        "the Nitsche matrix is symmetric"
+    );
+    let (u, _) = solve(&system.matrix, &system.rhs, &SolverParams::default()).expect("solve");
+    error_norms(
+        sampling,
+        &system.volumes,
+        &system.nodal_gradient,
+        points,
+        &u,
+        exact,
+    )
+}
+
+#[test]
+fn mesh_integrated_sfem_is_compatible_and_linearly_consistent() {
+    let (points, h, sampling) = setup(400, 16);
+    let operators = sampling.operators();
+    let volume: f64 = operators.volumes.iter().sum();
+    assert!((volume - 1.0).abs() < 1e-12, "Σ V_i = |Ω| ({volume})");
+    // Prop. 2.10: Σ_i A_ij = Σ_i Γ_ij to round-off (absolute, entries are O(h)).
+    let defect = diagnostics::column_sum_defect(&operators);
+    assert!(defect < 1e-14, "compatibility defect {defect:.3e}");
+    let consistency = diagnostics::consistency(&operators.gradient, &points, &operators.volumes, h);
+    assert!(consistency.order0 < 1e-11, "{consistency:?}");
+    assert!(consistency.order1 < 1e-11, "{consistency:?}");
+    // Mixed Stokes condition (4.25) of the Gauss-MLS cell gradient: Σ_c A_cj = Σ_F Γ(F) φ_j(x_F).
+    for a in 0..2 {
+        let cells = sampling.gauss_gradient[a].transpose_mul_vec(&vec![1.0; sampling.n_cells()]);
+        let along: Vec<f64> = sampling.boundary_faces.iter().map(|f| f.vector_area[a]).collect();
+        let faces = sampling.boundary_values.transpose_mul_vec(&along);
+        let worst = cells
+            .iter()
+            .zip(&faces)
+            .map(|(c, f)| (c - f).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-14, "mixed Stokes defect {worst:.3e}");
+    }
+}
+
+#[test]
+fn patch_test_prop_4_1_reproduces_affine_fields() {
+    let (points, h, sampling) = setup(300, 12);
+    let exact = Affine {
+        slope: Point::<2>::new(0.7, -1.3),
+        offset: 0.4,
+    };
+    for formulation in [
+        Formulation::NodalSfem,
+        Formulation::Galerkin(CellGradientKind::GaussMls),
+    ] {
+        for delta in [0.0, 2.0] {
+            let params = NitscheParams::new(formulation).with_stabilisation(delta);
+            let errors = solve_case(&points, h, &sampling, &exact, &params);
+            assert!(
+                errors.l2_cloud < 1e-10 && errors.l2_mesh < 1e-10,
+                "{formulation:?}, δ = {delta}: {errors:?}"
+            );
+        }
+    }
+    // One-point FMLS violates the mixed Stokes condition (4.25) on a fixed mesh, so it does
+    // not reproduce affine fields exactly.
+    let fmls = NitscheParams::new(Formulation::Galerkin(CellGradientKind::OnePointFmls));
+    let errors = solve_case(&points, h, &sampling, &exact, &fmls);
+    assert!(errors.l2_cloud > 1e-8, "FMLS: {errors:?}");
+}
+
+/// Errors of the thesis's test (4.10) on Halton clouds of `sizes`, with an integration mesh
+/// of about `cells_per_node` cells per node; returns `(h, L² cloud errors, L² mesh errors)`.
+fn sweep(sizes: &[usize], params: &NitscheParams) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let tau = std::f64::consts::TAU;
+    let exact = SineProduct {
+        wave_numbers: Point::<2>::new(2.0 * tau, 4.0 * tau),
+    };
+    let mut result = (vec![], vec![], vec![]);
+    for &n in sizes {
+        // m × m × 2 triangles, about 2.5 cells per node (the over-integrated regime), m even
+        // so the Dirichlet/Neumann split y = 1/2 lies on mesh faces.
+        let m = 2 * ((1.25 * n as f64).sqrt() / 2.0).ceil() as usize;
+        let (points, h, sampling) = setup(n, m);
+        let errors = solve_case(&points, h, &sampling, &exact, params);
+        result.0.push(h);
+        result.1.push(errors.l2_cloud);
+        result.2.push(errors.l2_mesh);
+    }
+    result
+}
+
+#[test]
+fn fig_4_2_stabilised_sfem_converges_at_second_order() {
+    let params = NitscheParams::new(Formulation::NodalSfem).with_stabilisation(2.0);
+    let (h, cloud, mesh) = sweep(&[900, 1600, 2500, 3600], &params);
+    let rate = log_log_slope(&h, &cloud).unwrap();
+    let mesh_rate = log_log_slope(&h, &mesh).unwrap();
+    assert!(
+        rate >= 1.7,
+        "Fig. 4.2 SFEM δ = 2: L² cloud rate {rate:.2} ({cloud:?})"
+    );
+    assert!(
+        mesh_rate >= 1.7,
+        "Fig. 4.2 SFEM δ = 2: L² mesh rate {mesh_rate:.2} ({mesh:?})"
+    );
+    // Classical SFEM is far less accurate than Galerkin at equal size (pre-asymptotic here:
+    // about 7 nodes per wavelength of sin(8πy) at 3600 nodes).
+    assert!(*cloud.last().unwrap() < 0.25, "finest error {cloud:?}");
+}
+
+#[test]
+fn fig_4_5_gauss_mls_galerkin_converges_at_second_order() {
+    let params = NitscheParams::new(Formulation::Galerkin(CellGradientKind::GaussMls))
+        .with_stabilisation(10.0);
+    let (h, cloud, _) = sweep(&[900, 1600, 2500, 3600], &params);
+    let rate = log_log_slope(&h, &cloud).unwrap();
+    assert!(
+        rate >= 1.7,
+        "Fig. 4.5 Gauss-MLS δ = 10: L² cloud rate {rate:.2} ({cloud:?})"
+    );
+    assert!(*cloud.last().unwrap() < 0.05, "finest error {cloud:?}");
+}
