@@ -25,6 +25,10 @@ enum Command {
     Operators(commands::operators::OperatorsCommand),
     /// Build a mesh of a named domain or import a gmsh file; report its size and quality.
     Mesh(commands::mesh::MeshArgs),
+    /// Solve the Poisson case of a TOML file; report errors, solver and timings; write solution.vtu.
+    Solve(commands::solve::SolveArgs),
+    /// Run a case over a list of cloud sizes; report the table and rates; write convergence.png.
+    Study(commands::study::StudyArgs),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +37,8 @@ fn main() -> ExitCode {
         Command::Cloud(command) => commands::cloud::run(&command),
         Command::Operators(command) => commands::operators::run(&command),
         Command::Mesh(args) => commands::mesh::run(args),
+        Command::Solve(args) => commands::solve::run_solve(&args),
+        Command::Study(args) => commands::study::run_study(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

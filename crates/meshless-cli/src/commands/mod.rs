@@ -1,6 +1,10 @@
 //! One module per subcommand.
 
+pub mod case;
 pub mod cloud;
 pub mod common;
 pub mod mesh;
 pub mod operators;
+pub mod plot;
+pub mod solve;
+pub mod study;
