@@ -15,19 +15,26 @@ pub use norms::{error_norms, ErrorNorms};
 
 use crate::Point;
 
+/// A scalar field `f(x)` of problem data.
+pub type ScalarField<'a, const D: usize> = Box<dyn Fn(&Point<D>) -> f64 + Sync + 'a>;
+/// A boundary flux `g(x, n)` given the outward unit normal `n`.
+pub type BoundaryFlux<'a, const D: usize> = Box<dyn Fn(&Point<D>, &Point<D>) -> f64 + Sync + 'a>;
+/// A predicate on points.
+pub type PointPredicate<'a, const D: usize> = Box<dyn Fn(&Point<D>) -> bool + Sync + 'a>;
+
 /// Data of `−∇·(κ∇u) = s` in `Ω`, `u = u_D` on `∂Ω_D`, `κ∇u·n = g` on `∂Ω_N` (4.1), with a
 /// constant scalar diffusivity `κ`.
 pub struct PoissonProblem<'a, const D: usize> {
     /// The diffusivity `κ > 0`.
     pub diffusivity: f64,
     /// The source `s(x)`.
-    pub source: Box<dyn Fn(&Point<D>) -> f64 + Sync + 'a>,
+    pub source: ScalarField<'a, D>,
     /// The Dirichlet value `u_D(x)`.
-    pub dirichlet: Box<dyn Fn(&Point<D>) -> f64 + Sync + 'a>,
+    pub dirichlet: ScalarField<'a, D>,
     /// The Neumann flux `g(x, n)` at `x` with outward unit normal `n`.
-    pub neumann: Box<dyn Fn(&Point<D>, &Point<D>) -> f64 + Sync + 'a>,
+    pub neumann: BoundaryFlux<'a, D>,
     /// Whether a boundary point (a face centroid) belongs to `∂Ω_N`; the rest is `∂Ω_D`.
-    pub is_neumann: Box<dyn Fn(&Point<D>) -> bool + Sync + 'a>,
+    pub is_neumann: PointPredicate<'a, D>,
 }
 
 impl<'a, const D: usize> PoissonProblem<'a, D> {

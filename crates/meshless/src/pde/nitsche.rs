@@ -121,7 +121,7 @@ pub fn assemble<const D: usize>(
     }
     let kappa = problem.diffusivity;
     let volumes = sampling.volumes();
-    if let Some(i) = volumes.iter().position(|v| !(*v > 0.0)) {
+    if let Some(i) = volumes.iter().position(|v| v.is_nan() || *v <= 0.0) {
         return Err(Error::Unsupported(format!(
             "node {i} at {:?} has SFEM volume {:.3e} ≤ 0: its linear MLS shape function is \
              mostly negative on the integration cells (typically a node in a corner); add a \

@@ -135,7 +135,7 @@ pub fn solve(
         }
     };
     let residual = relative_residual(k, &x, b);
-    if !(residual <= params.tolerance.max(1e-8)) {
+    if residual.is_nan() || residual > params.tolerance.max(1e-8) {
         return Err(SolveError::Inaccurate { kind, residual });
     }
     Ok((
@@ -251,7 +251,7 @@ fn conjugate_gradient(
     for iteration in 1..=params.max_iterations {
         let kp = k.mul_vec(&p);
         let pkp = dot(&p, &kp);
-        if !(pkp > 0.0) {
+        if pkp.is_nan() || pkp <= 0.0 {
             return Err(SolveError::Breakdown {
                 kind: "cg",
                 iteration,
