@@ -111,6 +111,13 @@ fn patch_test_prop_4_1_reproduces_affine_fields() {
     let fmls = NitscheParams::new(Formulation::Galerkin(CellGradientKind::OnePointFmls));
     let errors = solve_case(&points, h, &sampling, &exact, &fmls);
     assert!(errors.l2_cloud > 1e-8, "FMLS: {errors:?}");
+    // One-point DMLS violates it neither exactly nor asymptotically (digest §4): no patch test.
+    for delta in [0.0, 10.0] {
+        let dmls = NitscheParams::new(Formulation::Galerkin(CellGradientKind::OnePointDmls))
+            .with_stabilisation(delta);
+        let errors = solve_case(&points, h, &sampling, &exact, &dmls);
+        assert!(errors.l2_cloud > 1e-6, "DMLS, δ = {delta}: {errors:?}");
+    }
 }
 
 /// Errors of the thesis's test (4.10) on Halton clouds of `sizes`, with an integration mesh
@@ -164,4 +171,16 @@ fn fig_4_5_gauss_mls_galerkin_converges_at_second_order() {
         "Fig. 4.5 Gauss-MLS δ = 10: L² cloud rate {rate:.2} ({cloud:?})"
     );
     assert!(*cloud.last().unwrap() < 0.05, "finest error {cloud:?}");
+}
+
+#[test]
+fn fig_4_5_one_point_dmls_galerkin_converges_slowly() {
+    let params = NitscheParams::new(Formulation::Galerkin(CellGradientKind::OnePointDmls))
+        .with_stabilisation(10.0);
+    let (h, cloud, _) = sweep(&[900, 1600, 2500, 3600], &params);
+    let rate = log_log_slope(&h, &cloud).unwrap();
+    assert!(
+        rate <= 1.5,
+        "Fig. 4.5 one-point DMLS δ = 10: L² cloud rate {rate:.2} ({cloud:?})"
+    );
 }

@@ -157,6 +157,8 @@ pub enum FormulationName {
     EfgGauss,
     /// EFG with one-point FMLS cell gradients (4.21).
     EfgFmls,
+    /// EFG with one-point DMLS cell gradients (4.22); fails the patch test.
+    EfgDmls,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -420,6 +422,7 @@ pub fn run(case: &Case, n: usize) -> Result<Solution> {
         FormulationName::NodalSfem => Formulation::NodalSfem,
         FormulationName::EfgGauss => Formulation::Galerkin(CellGradientKind::GaussMls),
         FormulationName::EfgFmls => Formulation::Galerkin(CellGradientKind::OnePointFmls),
+        FormulationName::EfgDmls => Formulation::Galerkin(CellGradientKind::OnePointDmls),
     };
     let mut params =
         NitscheParams::new(formulation).with_stabilisation(case.discretisation.stabilisation);

@@ -173,7 +173,16 @@ pub fn fmls<const D: usize>(
             })
             .collect();
         let mut values = vec![0.0; columns.len()];
-        mls_fit(&neighbours, h, basis, weight, i, &mut values, Some(out))?;
+        let mut diffuse = vec![Point::zeros(); columns.len()];
+        mls_fit(
+            &neighbours,
+            h,
+            basis,
+            weight,
+            i,
+            &mut values,
+            Some((out, &mut diffuse)),
+        )?;
         for a_ij in out.iter_mut() {
             *a_ij *= volumes[i];
         }
@@ -182,12 +191,15 @@ pub fn fmls<const D: usize>(
 }
 
 /// MLS shape functions and their gradients at `x`: the nodes `j` with `‖x_j − x‖ < h`, the
-/// values `φ_j(x)` and the gradients `∇φ_j(x)` (Def. D.4; gradients as in FMLS).
+/// values `φ_j(x)`, the gradients `∇φ_j(x)` (Def. D.4; gradients as in FMLS) and the diffuse
+/// (DMLS) derivatives `ψ_j(x) = w_j (M(x)⁻¹ b_j)_{1..D} / h` (D.13), the gradient of the
+/// local fit with its weights frozen at `x`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShapeFunctions<const D: usize> {
     pub nodes: Vec<usize>,
     pub values: Vec<f64>,
     pub gradients: Vec<Point<D>>,
+    pub diffuse_gradients: Vec<Point<D>>,
 }
 
 /// Evaluates the MLS reconstruction of order `order` (0 = Shepard, 1, 2) at any point `x`.
@@ -219,6 +231,7 @@ pub fn shape_functions<const D: usize>(
             values[k] = 1.0;
             return Ok(ShapeFunctions {
                 gradients: vec![Point::zeros(); nodes.len()],
+                diffuse_gradients: vec![Point::zeros(); nodes.len()],
                 nodes,
                 values,
             });
@@ -226,6 +239,7 @@ pub fn shape_functions<const D: usize>(
     }
     let mut values = vec![0.0; nodes.len()];
     let mut gradients = vec![Point::zeros(); nodes.len()];
+    let mut diffuse_gradients = vec![Point::zeros(); nodes.len()];
     mls_fit(
         &neighbours,
         h,
@@ -233,17 +247,18 @@ pub fn shape_functions<const D: usize>(
         weight,
         usize::MAX,
         &mut values,
-        Some(&mut gradients),
+        Some((&mut gradients, &mut diffuse_gradients)),
     )?;
     Ok(ShapeFunctions {
         nodes,
         values,
         gradients,
+        diffuse_gradients,
     })
 }
 
 /// The MLS fit at a centre `c` with neighbours `(j, (x_j − c)/h)`: writes `φ_j(c)` and, if
-/// asked, `∇φ_j(c)`. `node` names the centre in errors.
+/// asked, `∇φ_j(c)` and the diffuse derivatives `ψ_j(c)`. `node` names the centre in errors.
 fn mls_fit<const D: usize>(
     neighbours: &[(usize, [f64; D])],
     h: f64,
@@ -251,7 +266,7 @@ fn mls_fit<const D: usize>(
     weight: Weight,
     node: usize,
     values: &mut [f64],
-    gradients: Option<&mut [Point<D>]>,
+    gradients: Option<(&mut [Point<D>], &mut [Point<D>])>,
 ) -> Result<()> {
     let m = basis.len();
     let mut b = [0.0; MAX_BASIS];
@@ -266,7 +281,7 @@ fn mls_fit<const D: usize>(
         basis.evaluate(y, &mut b);
         *value = weight.value(norm(y)) * dot(&u, &b, m);
     }
-    let Some(gradients) = gradients else {
+    let Some((gradients, diffuse)) = gradients else {
         return Ok(());
     };
     // ∂_α w_k at the centre: w(‖x_k − x‖/h) differentiated in x gives −w'(q) y_k/(q h).
@@ -294,14 +309,15 @@ fn mls_fit<const D: usize>(
     }
     let linear: [[f64; MAX_BASIS]; D] =
         std::array::from_fn(|a| cholesky.inverse_column(basis.linear_start() + a));
-    for ((_, y), gradient) in neighbours.iter().zip(gradients.iter_mut()) {
+    for (((_, y), gradient), psi) in
+        neighbours.iter().zip(gradients.iter_mut()).zip(diffuse.iter_mut())
+    {
         basis.evaluate(y, &mut b);
         let w = weight.value(norm(y));
         let bu = dot(&u, &b, m);
         let dw = weight_gradient(y);
-        *gradient = Point::from_fn(|a, _| {
-            dw[a] * bu + w * dot(&linear[a], &b, m) / h - w * dot(&g[a], &b, m)
-        });
+        *psi = Point::from_fn(|a, _| w * dot(&linear[a], &b, m) / h);
+        *gradient = Point::from_fn(|a, _| dw[a] * bu + psi[a] - w * dot(&g[a], &b, m));
     }
     Ok(())
 }

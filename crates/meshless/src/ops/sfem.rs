@@ -42,6 +42,9 @@ pub enum CellGradientKind {
     GaussMls,
     /// One-point FMLS (4.21): `A_{c,i} = V(c) ∇φ_i(x_c)`; satisfies (4.25) only asymptotically.
     OnePointFmls,
+    /// One-point DMLS (4.22): `A_{c,i} = V(c) ψ_i(x_c)`; satisfies (4.25) neither exactly nor
+    /// asymptotically, so it fails the patch test.
+    OnePointDmls,
 }
 
 /// MLS shape functions sampled on an integration mesh, with everything the SFEM operators and
@@ -58,6 +61,8 @@ pub struct MeshSampling<const D: usize> {
     pub cell_values: CsrMatrix,
     /// `∂_a φ_j(x_c)`, one matrix per component `a`, one row per cell.
     pub cell_gradients: [CsrMatrix; D],
+    /// The DMLS derivatives `(ψ_j(x_c))_a` (D.13), one matrix per component, one row per cell.
+    pub cell_diffuse_gradients: [CsrMatrix; D],
     /// `φ_j(x_F)`, one row per boundary face (in the order of `boundary_faces`).
     pub boundary_values: CsrMatrix,
     /// Gauss-MLS cell gradient (4.20), one matrix per component, one row per cell.
@@ -118,19 +123,16 @@ impl<const D: usize> MeshSampling<D> {
             .map(|(i, x)| sample(x, "node", i))
             .collect::<Result<_>>()?;
         let node_values = values_matrix(n, &node_shapes);
-        let cell_gradients = std::array::from_fn(|a| {
+        let component = |a: usize, pick: fn(&ShapeFunctions<D>) -> &[Point<D>]| {
             let rows = cell_shapes
                 .iter()
-                .map(|s| {
-                    s.nodes
-                        .iter()
-                        .zip(&s.gradients)
-                        .map(|(&j, g)| (j as u32, g[a]))
-                        .collect()
-                })
+                .map(|s| s.nodes.iter().zip(pick(s)).map(|(&j, g)| (j as u32, g[a])).collect())
                 .collect();
             CsrMatrix::from_rows(n, rows)
-        });
+        };
+        let cell_gradients = std::array::from_fn(|a| component(a, |s| &s.gradients));
+        let cell_diffuse_gradients =
+            std::array::from_fn(|a| component(a, |s| &s.diffuse_gradients));
         let boundary_faces: Vec<BoundaryFace<D>> = mesh
             .outward_boundary_faces()
             .into_iter()
@@ -172,6 +174,7 @@ impl<const D: usize> MeshSampling<D> {
             boundary_faces,
             cell_values,
             cell_gradients,
+            cell_diffuse_gradients,
             boundary_values,
             gauss_gradient,
             node_values,
@@ -197,23 +200,15 @@ impl<const D: usize> MeshSampling<D> {
     pub fn cell_gradient(&self, kind: CellGradientKind) -> [CsrMatrix; D] {
         match kind {
             CellGradientKind::GaussMls => self.gauss_gradient.clone(),
-            CellGradientKind::OnePointFmls => std::array::from_fn(|a| {
-                let g = &self.cell_gradients[a];
-                CsrMatrix::from_rows(
-                    g.n_cols(),
-                    (0..g.n_rows())
-                        .map(|c| {
-                            let (columns, v) = g.row(c);
-                            columns
-                                .iter()
-                                .zip(v)
-                                .map(|(&j, v)| (j, v * self.cell_volumes[c]))
-                                .collect()
-                        })
-                        .collect(),
-                )
-            }),
+            CellGradientKind::OnePointFmls => self.scaled_by_cell_volume(&self.cell_gradients),
+            CellGradientKind::OnePointDmls => {
+                self.scaled_by_cell_volume(&self.cell_diffuse_gradients)
+            }
         }
+    }
+
+    fn scaled_by_cell_volume(&self, gradient: &[CsrMatrix; D]) -> [CsrMatrix; D] {
+        std::array::from_fn(|a| gradient[a].scale_rows(&self.cell_volumes))
     }
 
     /// The nodal SFEM gradient (2.80–2.81), one matrix per component:
