@@ -64,6 +64,9 @@ pub enum Error {
     /// A sparse factorisation failed (the matrix is not positive definite or memory ran out).
     #[error("sparse factorisation failed: {0}")]
     Factorization(String),
+    /// A linear solve that failed or did not converge.
+    #[error(transparent)]
+    Solve(#[from] crate::solve::SolveError),
 }
 
 /// Result alias of the library.
