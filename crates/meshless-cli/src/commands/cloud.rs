@@ -1,7 +1,7 @@
 //! `meshless cloud`: generate a point cloud, report its quality, write it as CSV.
 
 use super::common::{default_boundary_nodes, CloudArgs};
-use anyhow::Result;
+use anyhow::{bail, Result};
 use clap::Args;
 use meshless::geometry::Domain;
 use serde_json::json;
@@ -21,6 +21,9 @@ pub struct CloudCommand {
     /// Write the nodes to this CSV file.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Write a picture of the cloud (2-D only) to this PNG file.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
     /// Print a JSON report instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -52,6 +55,29 @@ fn run_in<const D: usize>(command: &CloudCommand, domain: &Domain<D>) -> Result<
     let fill = cloud.fill_distance(domain)?;
     if let Some(path) = &command.out {
         meshless::io::csv::write(&cloud, path)?;
+    }
+    if let Some(path) = &command.png {
+        if D != 2 {
+            bail!("--png draws 2-D clouds only");
+        }
+        let is_boundary: std::collections::HashSet<usize> =
+            cloud.boundary.indices.iter().copied().collect();
+        let (mut inner, mut outer) = (vec![], vec![]);
+        for (k, p) in cloud.points.iter().enumerate() {
+            if is_boundary.contains(&k) {
+                outer.push((p[0], p[1]))
+            } else {
+                inner.push((p[0], p[1]))
+            }
+        }
+        let (lower, upper) = domain.bounding_box();
+        super::plot::cloud_plot(
+            path,
+            &inner,
+            &outer,
+            (lower[0], lower[1]),
+            (upper[0], upper[1]),
+        )?;
     }
     let mut report = json!({
         "n": cloud.n_nodes(),

@@ -127,3 +127,34 @@ pub fn convergence_plot(path: &Path, title: &str, runs: &[RunReport], rates: &Ra
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }
+
+/// Writes a picture of a 2-D cloud: `points` as black dots and `highlighted` (boundary nodes) as
+/// red ones, in the square bounding box `[lower, upper]` (no text, so no font is needed).
+pub fn cloud_plot(
+    path: &Path,
+    points: &[(f64, f64)],
+    highlighted: &[(f64, f64)],
+    lower: (f64, f64),
+    upper: (f64, f64),
+) -> Result<()> {
+    let side = (upper.0 - lower.0).max(upper.1 - lower.1);
+    let margin = 0.02 * side;
+    let root = BitMapBackend::new(path, (900, 900)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let mut chart = ChartBuilder::on(&root)
+        .margin(10)
+        .build_cartesian_2d(
+            lower.0 - margin..lower.0 + side + margin,
+            lower.1 - margin..lower.1 + side + margin,
+        )
+        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let radius =
+        ((2.0e5 / (points.len() + highlighted.len()).max(1) as f64).sqrt() as u32).clamp(1, 4);
+    for (set, colour) in [(points, BLACK), (highlighted, RED)] {
+        chart
+            .draw_series(set.iter().map(|&p| Circle::new(p, radius, colour.filled())))
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    }
+    root.present().map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    Ok(())
+}
