@@ -1,25 +1,9 @@
 //! The `meshless` binary end to end: reports, and exit code 2 with a clear message on bad input.
 
-use serde_json::Value;
+mod common;
+
+use common::{json, meshless};
 use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn meshless(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_meshless"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = meshless(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("valid JSON on stdout")
-}
 
 /// Runs and expects exit code 2 with `needle` in the message.
 fn fails_with(args: &[&str], needle: &str) {

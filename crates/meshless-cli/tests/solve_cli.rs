@@ -2,26 +2,10 @@
 //! size, reports are valid JSON with the documented keys, outputs are written, and malformed
 //! case files exit with code 2 naming the key.
 
-use serde_json::Value;
+mod common;
+
+use common::{json, meshless};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn meshless(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_meshless"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = meshless(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("valid JSON on stdout")
-}
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("meshless-solve-{}-{name}", std::process::id()));

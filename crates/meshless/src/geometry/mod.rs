@@ -213,6 +213,29 @@ impl Domain<2> {
     }
 }
 
+impl Domain<2> {
+    /// The boundary loops of a polygonal domain (a box gives its four corners counter-clockwise;
+    /// a polygon its outer loop counter-clockwise and its holes clockwise); `None` for a ball.
+    pub fn polygon_loops(&self) -> Option<Vec<Vec<Point<2>>>> {
+        match self {
+            Domain::Box { lower, upper } => Some(vec![vec![
+                *lower,
+                Point::<2>::new(upper[0], lower[1]),
+                *upper,
+                Point::<2>::new(lower[0], upper[1]),
+            ]]),
+            Domain::Polygon(polygon) => Some(
+                polygon
+                    .loops()
+                    .iter()
+                    .map(|ring| ring.iter().map(|p| Point::<2>::new(p[0], p[1])).collect())
+                    .collect(),
+            ),
+            Domain::Ball { .. } => None,
+        }
+    }
+}
+
 /// Volume of the unit ball of `R^d`: `π^{d/2} / Γ(d/2 + 1)`.
 pub fn unit_ball_volume(d: usize) -> f64 {
     unit_sphere_area(d) / d as f64

@@ -82,25 +82,11 @@ impl RkhsDomainVolumes {
                 value: h,
             });
         }
-        let loops: Vec<Vec<Point<2>>> = match domain {
-            Domain::Box { lower, upper } => vec![vec![
-                *lower,
-                Point::<2>::new(upper[0], lower[1]),
-                *upper,
-                Point::<2>::new(lower[0], upper[1]),
-            ]],
-            Domain::Polygon(polygon) => polygon
-                .loops()
-                .iter()
-                .map(|ring| ring.iter().map(|p| Point::<2>::new(p[0], p[1])).collect())
-                .collect(),
-            Domain::Ball { .. } => {
-                return Err(Error::Unsupported(
-                    "RKHS domain volumes need a polygonal domain (box or polygon), not a ball"
-                        .into(),
-                ))
-            }
-        };
+        let loops = domain.polygon_loops().ok_or_else(|| {
+            Error::Unsupported(
+                "RKHS domain volumes need a polygonal domain (box or polygon), not a ball".into(),
+            )
+        })?;
         let edges = loops
             .iter()
             .flat_map(|ring| (0..ring.len()).map(move |k| (ring[k], ring[(k + 1) % ring.len()])))

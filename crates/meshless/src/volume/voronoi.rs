@@ -61,24 +61,11 @@ impl VoronoiVolumes {
     /// # Errors
     /// [`Error::Unsupported`] for a ball (its boundary is not polygonal).
     pub fn new(domain: &Domain<2>) -> Result<Self> {
-        let loops = match domain {
-            Domain::Box { lower, upper } => vec![vec![
-                *lower,
-                Point::<2>::new(upper[0], lower[1]),
-                *upper,
-                Point::<2>::new(lower[0], upper[1]),
-            ]],
-            Domain::Polygon(polygon) => polygon
-                .loops()
-                .iter()
-                .map(|ring| ring.iter().map(|p| Point::<2>::new(p[0], p[1])).collect())
-                .collect(),
-            Domain::Ball { .. } => {
-                return Err(Error::Unsupported(
-                    "Voronoi volumes need a polygonal domain (box or polygon), not a ball".into(),
-                ))
-            }
-        };
+        let loops = domain.polygon_loops().ok_or_else(|| {
+            Error::Unsupported(
+                "Voronoi volumes need a polygonal domain (box or polygon), not a ball".into(),
+            )
+        })?;
         Ok(VoronoiVolumes {
             domain: domain.clone(),
             loops,
