@@ -67,20 +67,20 @@ pub fn neighbor_graph<const D: usize>(
 }
 
 fn check_duplicates<const D: usize>(graph: &Graph, points: &[Point<D>]) -> Result<()> {
-    (0..graph.n_rows()).into_par_iter().try_for_each(|i| {
-        match graph
-            .row(i)
-            .iter()
-            .map(|&j| j as usize)
-            .find(|&j| j != i && points[j] == points[i])
-        {
-            Some(j) => Err(Error::DuplicateNode {
-                first: i.min(j),
-                second: i.max(j),
-            }),
-            None => Ok(()),
-        }
-    })
+    // `find_map_first` reports the lowest node with a duplicate, whatever the thread schedule.
+    let duplicate = (0..graph.n_rows()).into_par_iter().find_map_first(|i| {
+        let row = graph.row(i).iter().map(|&j| j as usize);
+        row.filter(|&j| j != i && points[j] == points[i])
+            .min()
+            .map(|j| (i, j))
+    });
+    match duplicate {
+        Some((i, j)) => Err(Error::DuplicateNode {
+            first: i.min(j),
+            second: i.max(j),
+        }),
+        None => Ok(()),
+    }
 }
 
 fn check_inputs<const D: usize>(points: &[Point<D>], h: f64) -> Result<()> {

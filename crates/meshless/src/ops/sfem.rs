@@ -106,21 +106,29 @@ impl<const D: usize> MeshSampling<D> {
         };
         let cell_volumes: Vec<f64> = (0..n_cells).map(|c| mesh.cell_volume(c)).collect();
         let cell_centroids: Vec<Point<D>> = (0..n_cells).map(|c| geometry.centroid(D, c)).collect();
+        // Parallel results are collected before the first error is taken, so errors name the
+        // lowest failing cell, face or node whatever the thread schedule.
         let cell_shapes: Vec<ShapeFunctions<D>> = cell_centroids
             .par_iter()
             .enumerate()
             .map(|(c, x)| sample(x, "cell", c))
+            .collect::<Vec<_>>()
+            .into_iter()
             .collect::<Result<_>>()?;
         let n_faces = topology.n_faces();
         let face_shapes: Vec<ShapeFunctions<D>> = (0..n_faces)
             .into_par_iter()
             .map(|f| sample(&geometry.centroid(D - 1, f), "face", f))
+            .collect::<Vec<_>>()
+            .into_iter()
             .collect::<Result<_>>()?;
         let cell_values = values_matrix(n, &cell_shapes);
         let node_shapes: Vec<ShapeFunctions<D>> = points
             .par_iter()
             .enumerate()
             .map(|(i, x)| sample(x, "node", i))
+            .collect::<Vec<_>>()
+            .into_iter()
             .collect::<Result<_>>()?;
         let node_values = values_matrix(n, &node_shapes);
         let component = |a: usize, pick: fn(&ShapeFunctions<D>) -> &[Point<D>]| {

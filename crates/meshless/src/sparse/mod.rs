@@ -55,7 +55,8 @@ impl<const D: usize> VecCsr<D> {
     /// coefficients of row `i`, whose columns are `columns`, into `out`.
     ///
     /// # Errors
-    /// The first error returned by `fill` (in row order of the failing block).
+    /// The error `fill` returns for the lowest failing row (deterministic whatever the thread
+    /// schedule: each block stops at its first failure, and the first failing block is kept).
     pub fn try_from_rows<E: Send>(
         graph: Arc<Graph>,
         fill: impl Fn(usize, &[u32], &mut [Point<D>]) -> Result<(), E> + Sync,
@@ -72,14 +73,18 @@ impl<const D: usize> VecCsr<D> {
             blocks.push((start, end, head));
             rest = tail;
         }
-        blocks.into_par_iter().try_for_each(|(start, end, block)| {
-            let base = offsets[start];
-            for i in start..end {
-                let out = &mut block[offsets[i] - base..offsets[i + 1] - base];
-                fill(i, graph.row(i), out)?;
-            }
-            Ok(())
-        })?;
+        let outcomes: Vec<Result<(), E>> = blocks
+            .into_par_iter()
+            .map(|(start, end, block)| {
+                let base = offsets[start];
+                for i in start..end {
+                    let out = &mut block[offsets[i] - base..offsets[i + 1] - base];
+                    fill(i, graph.row(i), out)?;
+                }
+                Ok(())
+            })
+            .collect();
+        outcomes.into_iter().collect::<Result<(), E>>()?;
         Ok(VecCsr { graph, values })
     }
 
@@ -244,6 +249,27 @@ mod tests {
         let graph = Arc::new(Graph::from_rows(vec![vec![0, 2], vec![1], vec![0, 1, 2]]));
         let values = (1..=6).map(|k| Point::<2>::new(k as f64, -(k as f64))).collect();
         VecCsr::new(graph, values)
+    }
+
+    #[test]
+    fn row_fill_reports_the_lowest_failing_row() {
+        // Rows from 1500 on fail, across several parallel blocks: the error must always name
+        // row 1500, not whichever block a thread reached first.
+        let graph = Arc::new(Graph::from_rows((0..10_000u32).map(|i| vec![i]).collect()));
+        for _ in 0..20 {
+            let result =
+                VecCsr::<2>::try_from_rows(
+                    graph.clone(),
+                    |i, _, _| {
+                        if i >= 1500 {
+                            Err(i)
+                        } else {
+                            Ok(())
+                        }
+                    },
+                );
+            assert_eq!(result.unwrap_err(), 1500);
+        }
     }
 
     #[test]

@@ -147,10 +147,12 @@ impl<const D: usize> VolumeFunction<D> for DeterminantVolumes {
     /// If `points` does not have one node per graph row.
     fn volumes(&self, points: &[Point<D>]) -> Result<Vec<f64>> {
         self.check_len(points);
-        (0..points.len())
+        // Collected before the first error is kept, so the error names the lowest failing node.
+        let rows: Vec<Result<f64>> = (0..points.len())
             .into_par_iter()
             .map(|i| self.moment_row(points, i).map(|r| r.0))
-            .collect()
+            .collect();
+        rows.into_iter().collect()
     }
 
     /// # Errors

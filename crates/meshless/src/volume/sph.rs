@@ -153,6 +153,8 @@ impl SphVolumes {
                     None => Ok(g * self.mass(i)),
                 }
             })
+            .collect::<Vec<_>>()
+            .into_iter()
             .collect::<Result<Vec<_>>>()?;
         let volumes = rho.iter().enumerate().map(|(i, r)| self.mass(i) / r).collect();
         Ok(TotalVolumeGradient { volumes, gradient })
