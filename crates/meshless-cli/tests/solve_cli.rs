@@ -132,3 +132,199 @@ fn malformed_case_files_name_the_key() {
         "an unknown key is reported with its line: {stderr}"
     );
 }
+
+/// A small 2-D case around `problem`: u = x² + y on the unit square, Neumann on the top half.
+fn small_case(problem: &str) -> String {
+    format!(
+        "[cloud]\nn = 400\n[mesh]\ncells_per_node = 2.0\n[discretisation]\nformulation = \"efg-gauss\"\n[problem]\n{problem}\n"
+    )
+}
+
+#[test]
+fn explicit_problem_data_give_the_derived_solution() {
+    let dir = scratch("explicit");
+    let derived = small_case("exact = \"x^2 + y\"\nneumann = \"y >= 0.5\"");
+    // s = −Δu = −2, u_D = u, g = ∇u·n = 2x nx + ny.
+    let explicit = small_case(
+        "exact = \"x^2 + y\"\nneumann = \"y >= 0.5\"\nsource = \"-2\"\ndirichlet_data = \"x^2 + y\"\nneumann_data = \"2*x*nx + ny\"",
+    );
+    let without_exact = small_case(
+        "neumann = \"y >= 0.5\"\nsource = \"-2\"\ndirichlet_data = \"x^2 + y\"\nneumann_data = \"2*x*nx + ny\"",
+    );
+    let report = |text: &str, name: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        json(&[
+            "solve",
+            s(&path),
+            "--json",
+            "--out",
+            s(&dir.join(name.trim_end_matches(".toml"))),
+        ])
+    };
+    let (a, b) = (
+        report(&derived, "derived.toml"),
+        report(&explicit, "explicit.toml"),
+    );
+    for norm in ["l2_cloud", "l2_mesh", "h1_cloud"] {
+        let (x, y) = (
+            a["errors"][norm].as_f64().unwrap(),
+            b["errors"][norm].as_f64().unwrap(),
+        );
+        assert!(
+            x < 5e-2 && (x - y).abs() <= 1e-12 * x.max(1e-300),
+            "{norm}: {x} vs {y}"
+        );
+    }
+    let c = report(&without_exact, "no-exact.toml");
+    assert!(c["errors"].is_null(), "no exact solution, no errors: {c}");
+    let summary =
+        meshless::io::vtk::read_summary(dir.join("no-exact").join("solution.vtu")).unwrap();
+    assert_eq!(summary.point_fields, vec!["solution".to_string()]);
+}
+
+#[test]
+fn incomplete_problem_data_are_errors_naming_the_key() {
+    let dir = scratch("incomplete");
+    for (problem, needle) in [
+        ("dirichlet_data = \"0\"", "problem.source"),
+        ("source = \"1\"", "problem.dirichlet_data"),
+        (
+            "source = \"1\"\ndirichlet_data = \"0\"\nneumann = \"y >= 0.5\"",
+            "problem.neumann_data",
+        ),
+        ("exact = \"x\"\nneumann_data = \"nx\"", "no Neumann part"),
+        (
+            "exact = \"x\"\nneumann = \"y > 0.5\"\nneumann_data = \"nz\"",
+            "`nz`",
+        ),
+        ("exact = \"x\"\ndiffusivity = -1.0", "problem.diffusivity"),
+    ] {
+        let path = dir.join("case.toml");
+        std::fs::write(&path, small_case(problem)).unwrap();
+        let out = meshless(&["solve", s(&path)]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{problem}: {stderr}");
+        assert!(stderr.contains(needle), "expected {needle:?} in {stderr}");
+    }
+    // A study measures errors, so it needs an exact solution.
+    std::fs::write(
+        dir.join("study.toml"),
+        small_case("source = \"1\"\ndirichlet_data = \"0\"\n[study]\nsizes = [100, 200]"),
+    )
+    .unwrap();
+    let out = meshless(&["study", s(&dir.join("study.toml"))]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("problem.exact"));
+}
+
+const CUBE: &str = "[domain]\nbox = [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]\n[cloud]\nn = 600\n[mesh]\ncells_per_node = 1.0\n[discretisation]\nformulation = \"efg-gauss\"\n";
+
+#[test]
+fn a_3d_case_solves_and_reproduces_an_affine_field() {
+    let dir = scratch("cube");
+    let path = dir.join("cube.toml");
+    // The patch test (Prop. 4.1) through the whole pipeline: an affine field is exact.
+    std::fs::write(
+        &path,
+        format!("{CUBE}[problem]\nexact = \"1 + x - 2*y + 3*z\"\nneumann = \"z >= 0.5\"\n"),
+    )
+    .unwrap();
+    let report = json(&["solve", s(&path), "--json", "--out", s(&dir)]);
+    assert_eq!(report["dimension"], 3);
+    for norm in ["l2_cloud", "l2_mesh", "h1_cloud"] {
+        let e = report["errors"][norm].as_f64().unwrap();
+        assert!(e < 1e-10, "{norm} = {e}: {report}");
+    }
+    let summary = meshless::io::vtk::read_summary(dir.join("solution.vtu")).unwrap();
+    assert_eq!(
+        summary.n_points,
+        report["n_nodes"].as_u64().unwrap() as usize
+    );
+}
+
+#[test]
+fn bad_3d_cases_are_errors() {
+    let dir = scratch("bad-cube");
+    let path = dir.join("case.toml");
+    for (text, needle) in [
+        (
+            CUBE.replace(
+                "cells_per_node = 1.0",
+                "cells_per_node = 1.0\nbuilder = \"delaunay\"",
+            ),
+            "2-D meshes only",
+        ),
+        (CUBE.replace("1.0, 1.0, 1.0]", "1.0, 1.0]"), "domain.box"),
+        (
+            CUBE.replace("[0.0, 0.0, 0.0, 1.0", "[0.0, 2.0, 0.0, 1.0"),
+            "domain.box",
+        ),
+    ] {
+        std::fs::write(&path, format!("{text}[problem]\nexact = \"x*y*z\"\n")).unwrap();
+        let out = meshless(&["solve", s(&path)]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains(needle), "expected {needle:?} in {stderr}");
+    }
+    // A 2-D cloud file in a 3-D domain.
+    let cloud = dir.join("square.csv");
+    std::fs::write(&cloud, "x,y\n0.1,0.2\n0.3,0.4\n").unwrap();
+    std::fs::write(
+        &path,
+        CUBE.replace("n = 600", &format!("file = {:?}", s(&cloud))) + "[problem]\nexact = \"x\"\n",
+    )
+    .unwrap();
+    let out = meshless(&["solve", s(&path)]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("2-D nodes"), "{stderr}");
+}
+
+#[test]
+fn a_study_sweeps_a_list_of_stabilisation_coefficients() {
+    let dir = scratch("deltas");
+    let path = dir.join("deltas.toml");
+    std::fs::write(
+        &path,
+        small_case("exact = \"sin(2*PI*x) * sin(2*PI*y)\"\n[study]\nsizes = [400, 900]\nstabilisations = [0.0, 10.0]"),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let report = json(&["study", s(&path), "--json", "--out", s(&out)]);
+    let runs = report["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 4);
+    let deltas: Vec<f64> = runs.iter().map(|r| r["stabilisation"].as_f64().unwrap()).collect();
+    assert_eq!(deltas, [0.0, 0.0, 10.0, 10.0]);
+    let series = report["series"].as_array().unwrap();
+    assert_eq!(series.len(), 2);
+    assert_eq!(series[1]["stabilisation"], 10.0);
+    for s in series {
+        assert!(s["rates"]["l2_cloud"].as_f64().unwrap() > 0.5, "{s}");
+    }
+    assert_eq!(report["rates"], series[0]["rates"]);
+    assert!(out.join("convergence.png").metadata().unwrap().len() > 0);
+    // The command line overrides the list.
+    let one = json(&["study", s(&path), "--json", "--stabilisations", "2"]);
+    assert_eq!(one["series"].as_array().unwrap().len(), 1);
+    assert_eq!(one["runs"][0]["stabilisation"], 2.0);
+}
+
+#[test]
+fn the_3d_example_solves_and_converges_at_reduced_size() {
+    let out = scratch("cube-example");
+    let case = examples().join("poisson-cube.toml");
+    let report = json(&["solve", s(&case), "--n", "500", "--json", "--out", s(&out)]);
+    assert_eq!(report["dimension"], 3);
+    assert!(
+        report["errors"]["l2_cloud"].as_f64().unwrap() < 0.2,
+        "{report}"
+    );
+    assert!(out.join("solution.vtu").exists());
+    let study = json(&["study", s(&case), "--sizes", "500,1500", "--json"]);
+    let rate = study["rates"]["l2_cloud"].as_f64().unwrap();
+    assert!(
+        rate > 1.0,
+        "second order in 3-D (measured 2.05 over 1000–8000 nodes): {rate}"
+    );
+}

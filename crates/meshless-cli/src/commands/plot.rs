@@ -4,9 +4,8 @@
 //! Text needs a TrueType font; the first of a few usual system fonts is loaded once. Without
 //! one the plot is still written, with curves and markers but no labels or legend.
 
-use super::case::RunReport;
-use super::study::Rates;
 use anyhow::{anyhow, Result};
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::OnceLock;
@@ -31,36 +30,39 @@ fn font_available() -> bool {
     })
 }
 
-/// Writes the log–log plot of the three error norms of `runs` against `h`.
-pub fn convergence_plot(path: &Path, title: &str, runs: &[RunReport], rates: &Rates) -> Result<()> {
+/// One curve of a convergence plot: errors against `h`, with the fitted slope.
+pub struct Curve {
+    pub label: String,
+    pub h: Vec<f64>,
+    pub errors: Vec<f64>,
+    pub rate: Option<f64>,
+    /// Index into the palette: curves of one series share a colour.
+    pub colour: usize,
+    /// Dashed rather than solid line.
+    pub dashed: bool,
+}
+
+const PALETTE: [RGBColor; 8] = [
+    BLUE,
+    RED,
+    GREEN,
+    MAGENTA,
+    CYAN,
+    RGBColor(230, 140, 0),
+    BLACK,
+    RGBColor(120, 60, 160),
+];
+
+/// Writes the log–log plot of `curves`, each labelled with its slope.
+pub fn convergence_plot(path: &Path, title: &str, curves: &[Curve]) -> Result<()> {
     let text = font_available();
-    let h: Vec<f64> = runs.iter().map(|r| r.h).collect();
-    let series: [(&str, Vec<f64>, Option<f64>, RGBColor); 3] = [
-        (
-            "L² cloud",
-            runs.iter().map(|r| r.errors.l2_cloud).collect(),
-            rates.l2_cloud,
-            BLUE,
-        ),
-        (
-            "L² mesh",
-            runs.iter().map(|r| r.errors.l2_mesh).collect(),
-            rates.l2_mesh,
-            RED,
-        ),
-        (
-            "H¹ cloud",
-            runs.iter().map(|r| r.errors.h1_cloud).collect(),
-            rates.h1_cloud,
-            GREEN,
-        ),
-    ];
     let positive = |v: &f64| *v > 0.0 && v.is_finite();
-    let values: Vec<f64> = series
+    let values: Vec<f64> = curves
         .iter()
-        .flat_map(|s| s.1.iter().copied())
+        .flat_map(|c| c.errors.iter().copied())
         .filter(positive)
         .collect();
+    let h: Vec<f64> = curves.iter().flat_map(|c| c.h.iter().copied()).collect();
     if values.is_empty() || !h.iter().all(positive) {
         return Err(anyhow!("no positive errors to plot"));
     }
@@ -80,7 +82,8 @@ pub fn convergence_plot(path: &Path, title: &str, runs: &[RunReport], rates: &Ra
     }
     let mut chart = builder
         .build_cartesian_2d(
-            (h_min / 1.2..h_max * 1.2).log_scale(),
+            // x is log10 h: plotters' log axis draws no labels over less than a decade.
+            (h_min / 1.2).log10()..(h_max * 1.2).log10(),
             (e_min / 2.0..e_max * 2.0).log_scale(),
         )
         .map_err(|e| anyhow!("{e}"))?;
@@ -89,30 +92,41 @@ pub fn convergence_plot(path: &Path, title: &str, runs: &[RunReport], rates: &Ra
             .configure_mesh()
             .x_desc("h (support radius)")
             .y_desc("relative error")
+            .x_labels(8)
+            .x_label_formatter(&|log_h| format!("{:.3}", 10f64.powf(*log_h)))
+            .y_label_formatter(&|e| format!("{e:.0e}"))
             .draw()
             .map_err(|e| anyhow!("{e}"))?;
     }
-    for (name, errors, rate, color) in &series {
-        let points: Vec<(f64, f64)> = h
+    for curve in curves {
+        let points: Vec<(f64, f64)> = curve
+            .h
             .iter()
-            .copied()
-            .zip(errors.iter().copied())
+            .map(|h| h.log10())
+            .zip(curve.errors.iter().copied())
             .filter(|p| positive(&p.1))
             .collect();
-        let label = match rate {
-            Some(r) => format!("{name}: h^{r:.2}"),
-            None => name.to_string(),
+        let label = match curve.rate {
+            Some(r) => format!("{}: h^{r:.2}", curve.label),
+            None => curve.label.clone(),
         };
-        let color = *color;
+        let style = PALETTE[curve.colour % PALETTE.len()].stroke_width(2);
+        let drawn = if curve.dashed {
+            chart.draw_series(DashedLineSeries::new(points.clone(), 8, 5, style))
+        } else {
+            chart.draw_series(LineSeries::new(points.clone(), style))
+        };
+        let dashed = curve.dashed;
+        drawn.map_err(|e| anyhow!("{e}"))?.label(label).legend(move |(x, y)| {
+            let ends = vec![(x, y), (x + 24, y)];
+            if dashed {
+                DashedPathElement::new(ends, 8, 5, style).into_dyn()
+            } else {
+                PathElement::new(ends, style).into_dyn()
+            }
+        });
         chart
-            .draw_series(LineSeries::new(points.clone(), color.stroke_width(2)))
-            .map_err(|e| anyhow!("{e}"))?
-            .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
-        chart
-            .draw_series(points.iter().map(|&p| Circle::new(p, 4, color.filled())))
+            .draw_series(points.iter().map(|&p| Circle::new(p, 4, style.color.filled())))
             .map_err(|e| anyhow!("{e}"))?;
     }
     if text {

@@ -90,18 +90,7 @@ impl<const D: usize> CoordinateExpression<D> {
     }
 
     fn from_flat(text: &str, expression: FlatEx<f64>) -> Result<Self> {
-        let coordinates = expression
-            .var_names()
-            .iter()
-            .map(|name| {
-                COORDINATE_NAMES[..D].iter().position(|c| c == name).ok_or_else(|| {
-                    Error::Unsupported(format!(
-                        "expression `{text}` uses the unknown variable `{name}` (allowed: {})",
-                        COORDINATE_NAMES[..D].join(", ")
-                    ))
-                })
-            })
-            .collect::<Result<_>>()?;
+        let coordinates = bind_variables(text, &expression, &COORDINATE_NAMES[..D])?;
         Ok(CoordinateExpression {
             text: text.to_string(),
             expression,
@@ -139,6 +128,75 @@ impl<const D: usize> CoordinateExpression<D> {
         })?;
         let text = format!("d{}({})", COORDINATE_NAMES[a], self.text);
         Self::from_flat(&text, derivative).map(Some)
+    }
+}
+
+/// For each variable of `expression` (in exmex's order), its index in `allowed`.
+fn bind_variables(text: &str, expression: &FlatEx<f64>, allowed: &[&str]) -> Result<Vec<usize>> {
+    expression
+        .var_names()
+        .iter()
+        .map(|name| {
+            allowed.iter().position(|c| c == name).ok_or_else(|| {
+                Error::Unsupported(format!(
+                    "expression `{text}` uses the unknown variable `{name}` (allowed: {})",
+                    allowed.join(", ")
+                ))
+            })
+        })
+        .collect()
+}
+
+/// Boundary data `g(x, n)`: an expression in the coordinates `x, y, z` and the components
+/// `nx, ny, nz` of the outward unit normal (the first `D` of each), e.g. a Neumann flux
+/// `κ ∇u · n` written out as `nx*cos(x) + ny`.
+#[derive(Debug, Clone)]
+pub struct BoundaryExpression<const D: usize> {
+    text: String,
+    expression: FlatEx<f64>,
+    /// For each variable of `expression`, its slot in `[x_0..x_D, n_0..n_D]`.
+    slots: Vec<usize>,
+}
+
+const NORMAL_NAMES: [&str; 3] = ["nx", "ny", "nz"];
+
+impl<const D: usize> BoundaryExpression<D> {
+    /// Parses `text`, whose variables must be among the first `D` of `x, y, z` and of
+    /// `nx, ny, nz`.
+    ///
+    /// # Errors
+    /// [`Error::Unsupported`] naming the expression and the problem.
+    pub fn parse(text: &str) -> Result<Self> {
+        let expression = exmex::parse::<f64>(text)
+            .map_err(|e| Error::Unsupported(format!("cannot parse expression `{text}`: {e}")))?;
+        let allowed: Vec<&str> = COORDINATE_NAMES[..D]
+            .iter()
+            .chain(&NORMAL_NAMES[..D])
+            .copied()
+            .collect();
+        let slots = bind_variables(text, &expression, &allowed)?;
+        Ok(BoundaryExpression {
+            text: text.to_string(),
+            expression,
+            slots,
+        })
+    }
+
+    /// The source text.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// The value at `x` with outward unit normal `n`.
+    pub fn evaluate(&self, x: &Point<D>, n: &Point<D>) -> f64 {
+        let args: Vec<f64> = self
+            .slots
+            .iter()
+            .map(|&s| if s < D { x[s] } else { n[s - D] })
+            .collect();
+        self.expression
+            .eval(&args)
+            .expect("the variables were checked at parse time")
     }
 }
 
@@ -283,6 +341,11 @@ mod tests {
         let unknown = ExpressionSolution::<2>::parse("x + z").unwrap_err().to_string();
         assert!(unknown.contains("`z`"), "{unknown}");
         assert!(Predicate::<2>::parse("y = 0.5").is_err());
+        let flux = BoundaryExpression::<2>::parse("nx*x + 2*ny").unwrap();
+        let (x, n) = (Point::<2>::new(3.0, 0.0), Point::<2>::new(0.6, 0.8));
+        assert!((flux.evaluate(&x, &n) - (1.8 + 1.6)).abs() < 1e-14);
+        let no_z = BoundaryExpression::<2>::parse("nz").unwrap_err().to_string();
+        assert!(no_z.contains("`nz`") && no_z.contains("nx, ny"), "{no_z}");
         let p = Predicate::<2>::parse("y >= 0.5").unwrap();
         assert!(p.holds(&Point::<2>::new(0.0, 0.5)) && !p.holds(&Point::<2>::new(0.0, 0.4)));
     }

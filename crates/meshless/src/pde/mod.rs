@@ -8,7 +8,8 @@ pub mod nitsche;
 pub mod norms;
 
 pub use exact::{
-    Affine, CoordinateExpression, ExactSolution, ExpressionSolution, Predicate, SineProduct,
+    Affine, BoundaryExpression, CoordinateExpression, ExactSolution, ExpressionSolution, Predicate,
+    SineProduct,
 };
 pub use nitsche::{assemble, Formulation, LinearSystem, NitscheParams};
 pub use norms::{error_norms, ErrorNorms};
