@@ -122,16 +122,19 @@ fn patch_test_prop_4_1_reproduces_affine_fields() {
 
 /// Errors of the thesis's test (4.10) on Halton clouds of `sizes`, with an integration mesh
 /// of about `cells_per_node` cells per node; returns `(h, L² cloud errors, L² mesh errors)`.
-fn sweep(sizes: &[usize], params: &NitscheParams) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+fn sweep(
+    sizes: &[usize],
+    cells_per_node: f64,
+    params: &NitscheParams,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let tau = std::f64::consts::TAU;
     let exact = SineProduct {
         wave_numbers: Point::<2>::new(2.0 * tau, 4.0 * tau),
     };
     let mut result = (vec![], vec![], vec![]);
     for &n in sizes {
-        // m × m × 2 triangles, about 2.5 cells per node (the over-integrated regime), m even
-        // so the Dirichlet/Neumann split y = 1/2 lies on mesh faces.
-        let m = 2 * ((1.25 * n as f64).sqrt() / 2.0).ceil() as usize;
+        // m × m × 2 triangles, m even so the Dirichlet/Neumann split y = 1/2 lies on faces.
+        let m = 2 * ((cells_per_node / 2.0 * n as f64).sqrt() / 2.0).ceil() as usize;
         let (points, h, sampling) = setup(n, m);
         let errors = solve_case(&points, h, &sampling, &exact, params);
         result.0.push(h);
@@ -144,7 +147,7 @@ fn sweep(sizes: &[usize], params: &NitscheParams) -> (Vec<f64>, Vec<f64>, Vec<f6
 #[test]
 fn fig_4_2_stabilised_sfem_converges_at_second_order() {
     let params = NitscheParams::new(Formulation::NodalSfem).with_stabilisation(2.0);
-    let (h, cloud, mesh) = sweep(&[900, 1600, 2500, 3600], &params);
+    let (h, cloud, mesh) = sweep(&[900, 1600, 2500, 3600], 2.5, &params);
     let rate = log_log_slope(&h, &cloud).unwrap();
     let mesh_rate = log_log_slope(&h, &mesh).unwrap();
     assert!(
@@ -164,7 +167,7 @@ fn fig_4_2_stabilised_sfem_converges_at_second_order() {
 fn fig_4_5_gauss_mls_galerkin_converges_at_second_order() {
     let params = NitscheParams::new(Formulation::Galerkin(CellGradientKind::GaussMls))
         .with_stabilisation(10.0);
-    let (h, cloud, _) = sweep(&[900, 1600, 2500, 3600], &params);
+    let (h, cloud, _) = sweep(&[900, 1600, 2500, 3600], 2.5, &params);
     let rate = log_log_slope(&h, &cloud).unwrap();
     assert!(
         rate >= 1.7,
@@ -177,10 +180,100 @@ fn fig_4_5_gauss_mls_galerkin_converges_at_second_order() {
 fn fig_4_5_one_point_dmls_galerkin_converges_slowly() {
     let params = NitscheParams::new(Formulation::Galerkin(CellGradientKind::OnePointDmls))
         .with_stabilisation(10.0);
-    let (h, cloud, _) = sweep(&[900, 1600, 2500, 3600], &params);
+    let (h, cloud, _) = sweep(&[900, 1600, 2500, 3600], 2.5, &params);
     let rate = log_log_slope(&h, &cloud).unwrap();
     assert!(
         rate <= 1.5,
         "Fig. 4.5 one-point DMLS δ = 10: L² cloud rate {rate:.2} ({cloud:?})"
     );
+}
+
+/// `max_j |Σ_c A_cj − Σ_F Γ(F) φ_j(x_F)|` over the components, relative to `max_j Σ_c |A_cj|`:
+/// the defect of the mixed Stokes condition (4.25) of a cell gradient.
+fn mixed_stokes_defect(sampling: &MeshSampling<2>, kind: CellGradientKind) -> f64 {
+    let (mut defect, mut scale) = (0.0f64, 0.0f64);
+    for (a, component) in sampling.cell_gradient(kind).iter().enumerate() {
+        let cells = component.transpose_mul_vec(&vec![1.0; sampling.n_cells()]);
+        let along: Vec<f64> = sampling.boundary_faces.iter().map(|f| f.vector_area[a]).collect();
+        let faces = sampling.boundary_values.transpose_mul_vec(&along);
+        let mut absolute = vec![0.0; sampling.n_nodes()];
+        for c in 0..component.n_rows() {
+            let (columns, values) = component.row(c);
+            for (&j, v) in columns.iter().zip(values) {
+                absolute[j as usize] += v.abs();
+            }
+        }
+        defect = cells
+            .iter()
+            .zip(&faces)
+            .map(|(c, f)| (c - f).abs())
+            .fold(defect, f64::max);
+        scale = absolute.into_iter().fold(scale, f64::max);
+    }
+    defect / scale
+}
+
+/// §4.2.2: one-point FMLS is *asymptotically* compatible, its (4.25) defect is the one-point
+/// quadrature error of `∫ ∇φ_j`, `O((s/h)²)` for cells of size `s`; one-point DMLS is not,
+/// its defect `∫ (ψ_j − ∇φ_j)` does not depend on the mesh. This is why, on the fixed
+/// 125 000-cell mesh of `examples/study-efg-fmls.toml`, FMLS leaves Gauss-MLS once the cloud
+/// passes ≈ 0.3 nodes per cell (thesis: "as long as the number of nodes remains lower than
+/// ≈ 30% of the number of cells"), while DMLS stagnates on every mesh.
+#[test]
+fn fig_4_5_one_point_fmls_is_asymptotically_compatible_and_dmls_is_not() {
+    let (mut fmls, mut dmls) = (vec![], vec![]);
+    for m in [16, 32, 64] {
+        let (_, _, sampling) = setup(300, m);
+        assert!(mixed_stokes_defect(&sampling, CellGradientKind::GaussMls) < 1e-13);
+        fmls.push(mixed_stokes_defect(
+            &sampling,
+            CellGradientKind::OnePointFmls,
+        ));
+        dmls.push(mixed_stokes_defect(
+            &sampling,
+            CellGradientKind::OnePointDmls,
+        ));
+    }
+    println!("(4.25) defects on 16², 32², 64² × 2 cells: FMLS {fmls:?}, DMLS {dmls:?}");
+    for k in 1..3 {
+        assert!(
+            fmls[k] < fmls[k - 1] / 3.0,
+            "FMLS defect must fall like s² as the mesh is refined: {fmls:?}"
+        );
+        assert!(
+            dmls[k] > 0.5 * dmls[k - 1] && dmls[k] > 10.0 * fmls[k],
+            "DMLS defect must not vanish with the mesh: {dmls:?} (FMLS {fmls:?})"
+        );
+    }
+}
+
+/// Fig. 4.5, right column: well integrated (8 cells per node here), one-point FMLS converges
+/// at second order with the errors of Gauss MLS ("the Gauss and one point FMLS behaviors are
+/// almost identical"). The thesis plots the mesh error (4.16).
+#[test]
+fn fig_4_5_one_point_fmls_galerkin_matches_gauss_when_well_integrated() {
+    let sizes = [900, 1600, 2500, 3600];
+    let run = |kind| {
+        let params = NitscheParams::new(Formulation::Galerkin(kind)).with_stabilisation(10.0);
+        sweep(&sizes, 8.0, &params)
+    };
+    let (h, fmls_cloud, fmls_mesh) = run(CellGradientKind::OnePointFmls);
+    let (_, gauss_cloud, gauss_mesh) = run(CellGradientKind::GaussMls);
+    println!("FMLS cloud {fmls_cloud:?} mesh {fmls_mesh:?}\nGauss cloud {gauss_cloud:?} mesh {gauss_mesh:?}");
+    let rate = log_log_slope(&h, &fmls_mesh).unwrap();
+    assert!(
+        rate >= 1.7,
+        "Fig. 4.5 one-point FMLS δ = 10: L² mesh rate {rate:.2} ({fmls_mesh:?})"
+    );
+    for (f, g) in fmls_mesh
+        .iter()
+        .zip(&gauss_mesh)
+        .chain(fmls_cloud.iter().zip(&gauss_cloud))
+    {
+        assert!(
+            (f - g).abs() < 0.1 * g,
+            "well integrated, FMLS ({fmls_mesh:?}, {fmls_cloud:?}) must match Gauss \
+             ({gauss_mesh:?}, {gauss_cloud:?})"
+        );
+    }
 }
