@@ -20,8 +20,13 @@ use meshless::Point;
 /// `h = 4 sqrt(|Ω|/(π n))` with `n` all nodes, and the MLS shape functions sampled on an
 /// `m × m × 2` triangle mesh.
 fn setup(n: usize, m: usize) -> (Vec<Point<2>>, f64, MeshSampling<2>) {
+    setup_cloud(CloudKind::Halton { skip: 0 }, n, m)
+}
+
+/// [`setup`] with another node placement.
+fn setup_cloud(kind: CloudKind, n: usize, m: usize) -> (Vec<Point<2>>, f64, MeshSampling<2>) {
     let domain = Domain::<2>::unit_box();
-    let cloud = PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, n)
+    let cloud = PointCloud::generate(&domain, kind, n)
         .and_then(|c| c.with_boundary_row(&domain, 4 * (n as f64).sqrt() as usize))
         .expect("cloud");
     let h = 4.0 * (1.0 / (std::f64::consts::PI * cloud.n_nodes() as f64)).sqrt();
@@ -127,6 +132,16 @@ fn sweep(
     cells_per_node: f64,
     params: &NitscheParams,
 ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    sweep_cloud(CloudKind::Halton { skip: 0 }, sizes, cells_per_node, params)
+}
+
+/// [`sweep`] with another node placement.
+fn sweep_cloud(
+    kind: CloudKind,
+    sizes: &[usize],
+    cells_per_node: f64,
+    params: &NitscheParams,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let tau = std::f64::consts::TAU;
     let exact = SineProduct {
         wave_numbers: Point::<2>::new(2.0 * tau, 4.0 * tau),
@@ -135,7 +150,7 @@ fn sweep(
     for &n in sizes {
         // m × m × 2 triangles, m even so the Dirichlet/Neumann split y = 1/2 lies on faces.
         let m = 2 * ((cells_per_node / 2.0 * n as f64).sqrt() / 2.0).ceil() as usize;
-        let (points, h, sampling) = setup(n, m);
+        let (points, h, sampling) = setup_cloud(kind, n, m);
         let errors = solve_case(&points, h, &sampling, &exact, params);
         result.0.push(h);
         result.1.push(errors.l2_cloud);
@@ -276,4 +291,28 @@ fn fig_4_5_one_point_fmls_galerkin_matches_gauss_when_well_integrated() {
              ({gauss_mesh:?}, {gauss_cloud:?})"
         );
     }
+}
+
+/// Why one-point DMLS stagnates on Halton clouds (Fig. 4.5, bottom row): its mixed Stokes
+/// defect (4.25) `∫ (ψ_j − ∇φ_j)` comes from the irregularity of the cloud and does not shrink
+/// under refinement. On a Cartesian lattice it cancels by symmetry away from the boundary, and
+/// the same formulation converges at second order in the mesh error (4.16).
+#[test]
+fn fig_4_5_one_point_dmls_converges_on_a_lattice_but_not_on_halton() {
+    let params = NitscheParams::new(Formulation::Galerkin(CellGradientKind::OnePointDmls))
+        .with_stabilisation(10.0);
+    let sizes = [900, 1600, 2500, 3600];
+    let (h, cloud, mesh) = sweep_cloud(CloudKind::Cartesian, &sizes, 2.5, &params);
+    let (h_halton, _, mesh_halton) = sweep(&sizes, 2.5, &params);
+    println!("DMLS lattice cloud {cloud:?} mesh {mesh:?}; Halton mesh {mesh_halton:?}");
+    let lattice = log_log_slope(&h, &mesh).unwrap();
+    let halton = log_log_slope(&h_halton, &mesh_halton).unwrap();
+    assert!(
+        lattice >= 1.7,
+        "DMLS on a lattice: L² mesh rate {lattice:.2} ({mesh:?})"
+    );
+    assert!(
+        halton <= 1.5,
+        "DMLS on Halton: L² mesh rate {halton:.2} ({mesh_halton:?})"
+    );
 }
