@@ -12,7 +12,7 @@
 //! ```text
 //! cargo run --release -p meshless --example efg_rates -- --formulation fmls --delta 10
 //!     [--kernel wendland-c2|wendland-c4|cubic-spline] [--mesh 500 | --cells-per-node 6]
-//!     [--sizes 900,2500,4900] [--penalty 10]
+//!     [--sizes 900,2500,4900] [--penalty 10] [--flux owner-cell|nodal]
 //! ```
 
 use meshless::cloud::{CloudKind, PointCloud};
@@ -21,7 +21,7 @@ use meshless::kernel::{Kernel, Weight};
 use meshless::mesh::structured;
 use meshless::ops::sfem::{CellGradientKind, MeshSampling};
 use meshless::pde::{
-    assemble, error_norms, Formulation, NitscheParams, PoissonProblem, SineProduct,
+    assemble, error_norms, Formulation, GalerkinFlux, NitscheParams, PoissonProblem, SineProduct,
 };
 use meshless::solve::{solve, SolverParams};
 use meshless::study::log_log_slope;
@@ -37,6 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut kernel = Kernel::WendlandC2;
     let mut delta = 10.0;
     let mut penalty = 10.0;
+    let mut flux = GalerkinFlux::OwnerCell;
     let mut rule = MeshRule::Fixed(250);
     let mut sizes = vec![900, 2500, 4900, 10000];
     let mut args = std::env::args().skip(1);
@@ -61,6 +62,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             "--delta" => delta = value()?.parse()?,
             "--penalty" => penalty = value()?.parse()?,
+            "--flux" => {
+                flux = match value()?.as_str() {
+                    "owner-cell" => GalerkinFlux::OwnerCell,
+                    "nodal" => GalerkinFlux::NodalReconstruction,
+                    other => return Err(format!("unknown flux {other}").into()),
+                }
+            }
             "--mesh" => rule = MeshRule::Fixed(value()?.parse()?),
             "--cells-per-node" => rule = MeshRule::CellsPerNode(value()?.parse()?),
             "--sizes" => {
@@ -77,7 +85,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let domain = Domain::<2>::unit_box();
     let mut params = NitscheParams::new(Formulation::Galerkin(kind)).with_stabilisation(delta);
     params.penalty = penalty;
-    println!("{kind:?}, {kernel:?}, δ = {delta}, γ = {penalty}/h");
+    params.galerkin_flux = flux;
+    println!("{kind:?}, {kernel:?}, δ = {delta}, γ = {penalty}/h, flux {flux:?}");
     println!(
         "{:>8} {:>9} {:>8} {:>10} {:>10} {:>12}",
         "n_nodes", "h", "n_cells", "l2_cloud", "l2_mesh", "stokes_4.25"

@@ -8,8 +8,8 @@ use meshless::mesh::structured;
 use meshless::ops::diagnostics;
 use meshless::ops::sfem::{CellGradientKind, MeshSampling};
 use meshless::pde::{
-    assemble, error_norms, Affine, ErrorNorms, ExactSolution, Formulation, NitscheParams,
-    PoissonProblem, SineProduct,
+    assemble, error_norms, Affine, ErrorNorms, ExactSolution, Formulation, GalerkinFlux,
+    NitscheParams, PoissonProblem, SineProduct,
 };
 use meshless::solve::{solve, SolverParams};
 use meshless::study::log_log_slope;
@@ -111,6 +111,14 @@ fn patch_test_prop_4_1_reproduces_affine_fields() {
             );
         }
     }
+    // Either reading of the Galerkin Nitsche flux (digest §4 [FLAG]) keeps the patch test.
+    let mut nodal_flux = NitscheParams::new(Formulation::Galerkin(CellGradientKind::GaussMls));
+    nodal_flux.galerkin_flux = GalerkinFlux::NodalReconstruction;
+    let errors = solve_case(&points, h, &sampling, &exact, &nodal_flux);
+    assert!(
+        errors.l2_cloud < 1e-10 && errors.l2_mesh < 1e-10,
+        "Gauss MLS, nodal flux: {errors:?}"
+    );
     // One-point FMLS violates the mixed Stokes condition (4.25) on a fixed mesh, so it does
     // not reproduce affine fields exactly.
     let fmls = NitscheParams::new(Formulation::Galerkin(CellGradientKind::OnePointFmls));

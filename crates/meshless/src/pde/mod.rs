@@ -10,7 +10,7 @@ pub mod norms;
 pub use exact::{
     Affine, CoordinateExpression, ExactSolution, ExpressionSolution, Predicate, SineProduct,
 };
-pub use nitsche::{assemble, Formulation, LinearSystem, NitscheParams};
+pub use nitsche::{assemble, Formulation, GalerkinFlux, LinearSystem, NitscheParams};
 pub use norms::{error_norms, ErrorNorms};
 
 use crate::Point;

@@ -40,6 +40,24 @@ pub enum Formulation {
     Galerkin(CellGradientKind),
 }
 
+/// How the Galerkin formulations evaluate the Nitsche flux `κ ∇u · Γ(F)` on a boundary face
+/// (the thesis only says that the bilinear boundary uses take the SFEM operator (2.79), which
+/// acts on nodal fields; digest §4 \[FLAG\]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum GalerkinFlux {
+    /// The gradient of the cell owning the face, `Σ_k A_{c(F),k} u_k / V(c(F))` (digest §4,
+    /// option (a)).
+    #[default]
+    OwnerCell,
+    /// The nodal field of identity (4.23), `V_i ∇_i u = Σ_c φ_i(x_c) Σ_k A_{c,k} u_k`,
+    /// reconstructed at the face, `Σ_i φ_i(x_F) ∇_i u`: the SFEM boundary operator (2.79) with
+    /// this nodal flux in the left slot (option (b)). For Gauss MLS, `∇_i` is the nodal SFEM
+    /// gradient. Both options reduce to the linear form on a constant flux, keeping the patch
+    /// test.
+    NodalReconstruction,
+}
+
 /// Parameters of the Nitsche discretisation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -50,6 +68,8 @@ pub struct NitscheParams {
     pub penalty: f64,
     /// `δ` in the bulk stabilisation weights `w_i = δ V_i / h²` (4.15); 0 disables it.
     pub stabilisation: f64,
+    /// The Nitsche flux of the Galerkin formulations (ignored by [`Formulation::NodalSfem`]).
+    pub galerkin_flux: GalerkinFlux,
 }
 
 impl NitscheParams {
@@ -59,6 +79,7 @@ impl NitscheParams {
             formulation,
             penalty: 10.0,
             stabilisation: 0.0,
+            galerkin_flux: GalerkinFlux::OwnerCell,
         }
     }
 
@@ -158,19 +179,36 @@ pub fn assemble<const D: usize>(
             let gradient = sampling.cell_gradient(kind);
             let weights: Vec<f64> = sampling.cell_volumes.iter().map(|v| kappa / v).collect();
             let bulk = sum(gradient.iter().map(|a| CsrMatrix::weighted_gram(a, &weights, a)));
-            let rows = faces
-                .par_iter()
-                .map(|f| {
-                    let mut row = Vec::new();
-                    for (a, grad) in gradient.iter().enumerate() {
-                        let scale = kappa * f.vector_area[a] / sampling.cell_volumes[f.cell];
-                        let (columns, values) = grad.row(f.cell);
-                        row.extend(columns.iter().zip(values).map(|(&k, v)| (k, scale * v)));
-                    }
-                    row
-                })
-                .collect();
-            let flux = CsrMatrix::from_rows(points.len(), rows);
+            let flux = match params.galerkin_flux {
+                GalerkinFlux::OwnerCell => {
+                    let rows = faces
+                        .par_iter()
+                        .map(|f| {
+                            let mut row = Vec::new();
+                            for (a, grad) in gradient.iter().enumerate() {
+                                let scale =
+                                    kappa * f.vector_area[a] / sampling.cell_volumes[f.cell];
+                                let (columns, values) = grad.row(f.cell);
+                                row.extend(
+                                    columns.iter().zip(values).map(|(&k, v)| (k, scale * v)),
+                                );
+                            }
+                            row
+                        })
+                        .collect();
+                    CsrMatrix::from_rows(points.len(), rows)
+                }
+                GalerkinFlux::NodalReconstruction => {
+                    let ones = vec![1.0; sampling.n_cells()];
+                    let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
+                    let phi_faces_t = phi_faces.transpose();
+                    sum(gradient.iter().enumerate().map(|(a, grad)| {
+                        let nodal = CsrMatrix::weighted_gram(&sampling.cell_values, &ones, grad);
+                        let along: Vec<f64> = faces.iter().map(|f| f.vector_area[a]).collect();
+                        CsrMatrix::weighted_gram(&phi_faces_t, &weights, &nodal).scale_rows(&along)
+                    }))
+                }
+            };
             let source: Vec<f64> = sampling
                 .cell_centroids
                 .iter()
