@@ -11,7 +11,9 @@
 //!   with the flux in the left slot;
 //! - Galerkin: the gradient of the cell `c(F)` owning the face,
 //!   `(F u)_F = κ Γ(F) · Σ_k A_{c(F),k} u_k / V(c(F))` (digest §4, option (a): a constant
-//!   left field reduces the bilinear form to the linear one, keeping the patch test).
+//!   left field reduces the bilinear form to the linear one, keeping the patch test); or, with
+//!   [`GalerkinFlux::NodalReconstruction`], the nodal field of identity (4.23) reconstructed at
+//!   `x_F` (same errors to < 1% on the Fig. 4.5 test).
 //!
 //! The system `K u = b` is, with `Φ_{F,j} = φ_j(x_F)`, `γ = c/h` and `[D]`, `[N]` the face
 //! indicators,
