@@ -11,7 +11,7 @@ pub use exact::{
     Affine, BoundaryExpression, CoordinateExpression, ExactSolution, ExpressionSolution, Predicate,
     SineProduct,
 };
-pub use nitsche::{assemble, Formulation, LinearSystem, NitscheParams};
+pub use nitsche::{assemble, Formulation, GalerkinFlux, LinearSystem, NitscheParams};
 pub use norms::{error_norms, ErrorNorms};
 
 use crate::Point;
