@@ -46,39 +46,46 @@ fn setup<const D: usize>(n: usize, factor: f64, skip: u64) -> Setup<D> {
 }
 
 /// All linearly consistent constructions on one setup.
-fn first_order_gradients<const D: usize>(s: &Setup<D>) -> Vec<(&'static str, VecCsr<D>)> {
+/// Every first-order gradient construction (some of order 2), or the error it reports.
+fn try_first_order_gradients<const D: usize>(
+    s: &Setup<D>,
+) -> Vec<(&'static str, Result<VecCsr<D>, Error>)> {
     let points = &s.cloud.points;
     let sph = sph_gradient(points, &s.graph, &s.volumes, s.h, Kernel::WendlandC2);
     vec![
-        (
-            "rsph1",
-            renormalise_order1(&sph, points, &s.volumes).unwrap(),
-        ),
+        ("rsph1", renormalise_order1(&sph, points, &s.volumes)),
         (
             "dmls1",
-            dmls(points, &s.graph, &s.volumes, s.h, 1, Weight::default()).unwrap(),
+            dmls(points, &s.graph, &s.volumes, s.h, 1, Weight::default()),
         ),
         (
             "dmls1-singular",
-            dmls(points, &s.graph, &s.volumes, s.h, 1, Weight::Singular).unwrap(),
+            dmls(points, &s.graph, &s.volumes, s.h, 1, Weight::Singular),
         ),
         (
             "fmls1",
-            fmls(points, &s.graph, &s.volumes, s.h, 1, Kernel::WendlandC2).unwrap(),
+            fmls(points, &s.graph, &s.volumes, s.h, 1, Kernel::WendlandC2),
         ),
         (
             "dmls2",
-            dmls(points, &s.graph, &s.volumes, s.h, 2, Weight::default()).unwrap(),
+            dmls(points, &s.graph, &s.volumes, s.h, 2, Weight::default()),
         ),
         (
             "dmls2-singular",
-            dmls(points, &s.graph, &s.volumes, s.h, 2, Weight::Singular).unwrap(),
+            dmls(points, &s.graph, &s.volumes, s.h, 2, Weight::Singular),
         ),
         (
             "fmls2",
-            fmls(points, &s.graph, &s.volumes, s.h, 2, Kernel::WendlandC2).unwrap(),
+            fmls(points, &s.graph, &s.volumes, s.h, 2, Kernel::WendlandC2),
         ),
     ]
+}
+
+fn first_order_gradients<const D: usize>(s: &Setup<D>) -> Vec<(&'static str, VecCsr<D>)> {
+    try_first_order_gradients(s)
+        .into_iter()
+        .map(|(name, a)| (name, a.unwrap_or_else(|e| panic!("{name}: {e}"))))
+        .collect()
 }
 
 fn check_first_order<const D: usize>(n: usize, factor: f64) {
@@ -413,7 +420,19 @@ proptest! {
         let v = volumes::uniform(cloud.n_nodes(), 1.0);
         let s = Setup { cloud, graph, volumes: v, h };
         let (f, u) = random_fields::<2>(s.cloud.n_nodes(), seed);
-        for (name, a) in first_order_gradients(&s) {
+        for (name, a) in try_first_order_gradients(&s) {
+            // A random cloud may leave a node too few (or degenerate) neighbours for the 6-term
+            // quadratic basis; the construction must then say so, with its neighbour count.
+            let a = match a {
+                Ok(a) => a,
+                Err(Error::SingularMomentMatrix { node, neighbours, basis_size: 6 })
+                    if name.contains('2') =>
+                {
+                    prop_assert_eq!(neighbours, s.graph.row(node).len());
+                    continue;
+                }
+                Err(e) => return Err(TestCaseError::fail(format!("{name}: {e}"))),
+            };
             let c = consistency(&a, &s.cloud.points, &s.volumes, s.h);
             // Random clouds have clumps; the scaled moment matrices stay below 1e8 in condition.
             prop_assert!(c.order1 < 1e-9, "{} {:?}", name, c);
@@ -443,4 +462,33 @@ fn lean_diagnostics_agree_with_the_materialised_dual() {
         "{expected}"
     );
     assert!(expected > 1e-3, "FMLS with a boundary row is not symmetric");
+}
+
+#[test]
+fn a_random_node_too_isolated_for_quadratics_is_named() {
+    // The random cloud that once broke `identities_hold_on_random_clouds`: one node's 7
+    // supports (itself included) leave the 6-term quadratic moment matrix singular. Order 2
+    // says so, naming the node and its neighbour count; order 1 is unaffected.
+    let domain = Domain::<2>::unit_box();
+    let cloud = PointCloud::generate(&domain, CloudKind::Random { seed: 2351 }, 86)
+        .unwrap()
+        .with_boundary_row(&domain, 40)
+        .unwrap();
+    let h = 3.0 * (1.0 / cloud.n_nodes() as f64).sqrt();
+    let graph = Arc::new(neighbor_graph(&cloud.points, h, NeighborSearch::CellList).unwrap());
+    let v = volumes::uniform(cloud.n_nodes(), 1.0);
+    match dmls(&cloud.points, &graph, &v, h, 2, Weight::default()) {
+        Err(Error::SingularMomentMatrix {
+            node,
+            neighbours,
+            basis_size,
+        }) => {
+            assert_eq!((neighbours, basis_size), (graph.row(node).len(), 6));
+        }
+        other => panic!(
+            "expected a singular moment matrix, got {:?}",
+            other.map(|_| ())
+        ),
+    }
+    assert!(dmls(&cloud.points, &graph, &v, h, 1, Weight::default()).is_ok());
 }
