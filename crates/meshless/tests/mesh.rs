@@ -9,6 +9,7 @@ mod mesh {
     mod geometry;
     mod gmsh;
     mod quadrature;
+    mod structured;
     mod topology;
     mod vtk;
 }

@@ -1,5 +1,5 @@
-//! Structured meshes of boxes: triangles and quadrilaterals in 2-D, hexahedra in 3-D, with an
-//! optional seeded jitter of the interior vertices (which makes hexahedral faces non-planar
+//! Structured meshes of boxes: triangles and quadrilaterals in 2-D, hexahedra and Kuhn
+//! tetrahedra in 3-D, with an optional seeded jitter of the interior vertices (which makes hexahedral faces non-planar
 //! while the meshed box stays exact).
 
 use super::error::MeshError;
@@ -171,5 +171,48 @@ pub fn hexahedra(
         }
     }
     let topology = Topology::from_hexahedra(vertices.len(), &cells)?;
+    Ok(Mesh::new(vertices, topology)?)
+}
+
+/// `nx × ny × nz` boxes of a 3-D box, each split into the six Kuhn (Freudenthal) tetrahedra
+/// around its main diagonal: one per path `000 → … → 111` that raises the three coordinates
+/// in some order. Neighbouring boxes split their shared square along the same diagonal, so the
+/// mesh is conforming; unjittered, every tetrahedron has volume `V(box)/6`.
+///
+/// # Errors
+/// As [`triangles`].
+pub fn tetrahedra(
+    lower: Point<3>,
+    upper: Point<3>,
+    [nx, ny, nz]: [usize; 3],
+    jitter: Option<Jitter>,
+) -> Result<Mesh<3>, crate::Error> {
+    let vertices = grid_vertices(&lower, &upper, &[nx, ny, nz], jitter)?;
+    let v = |i: usize, j: usize, k: usize| (k * (ny + 1) + j) * (nx + 1) + i;
+    const AXIS_ORDERS: [[usize; 3]; 6] = [
+        [0, 1, 2],
+        [0, 2, 1],
+        [1, 0, 2],
+        [1, 2, 0],
+        [2, 0, 1],
+        [2, 1, 0],
+    ];
+    let mut cells = Vec::with_capacity(6 * nx * ny * nz);
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                for axes in AXIS_ORDERS {
+                    let mut corner = [i, j, k];
+                    let mut tet = [v(i, j, k); 4];
+                    for (step, a) in axes.into_iter().enumerate() {
+                        corner[a] += 1;
+                        tet[step + 1] = v(corner[0], corner[1], corner[2]);
+                    }
+                    cells.push(tet);
+                }
+            }
+        }
+    }
+    let topology = Topology::from_tetrahedra(vertices.len(), &cells)?;
     Ok(Mesh::new(vertices, topology)?)
 }

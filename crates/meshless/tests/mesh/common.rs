@@ -2,7 +2,7 @@
 
 use meshless::mesh::delaunay::{triangulate, PlanarDomain, TriangulationParams};
 use meshless::mesh::structured::{self, Jitter};
-use meshless::mesh::{Mesh, Topology};
+use meshless::mesh::Mesh;
 use meshless::Point;
 
 pub fn p2(x: f64, y: f64) -> Point<2> {
@@ -79,9 +79,10 @@ pub fn perturbed<const N: usize>(mesh: &Mesh<N>, amplitude: f64, seed: u64) -> M
     Mesh::new(vertices, mesh.topology().clone()).expect("small perturbation keeps the mesh valid")
 }
 
-/// The Kuhn subdivision of each cube of an `n³` grid of the unit cube into six tetrahedra.
+/// The Kuhn subdivision of each cube of an `n³` grid of the unit cube into six tetrahedra,
+/// with interior vertices jittered by a tenth of the spacing.
 pub fn tetrahedra(n: usize, seed: u64) -> Mesh<3> {
-    let grid = structured::hexahedra(
+    structured::tetrahedra(
         p3(0.0, 0.0, 0.0),
         p3(1.0, 1.0, 1.0),
         [n, n, n],
@@ -90,35 +91,7 @@ pub fn tetrahedra(n: usize, seed: u64) -> Mesh<3> {
             seed,
         }),
     )
-    .expect("grid");
-    let v = |i: usize, j: usize, k: usize| (k * (n + 1) + j) * (n + 1) + i;
-    let mut tets = Vec::new();
-    for k in 0..n {
-        for j in 0..n {
-            for i in 0..n {
-                let corner = |bits: [usize; 3]| v(i + bits[0], j + bits[1], k + bits[2]);
-                for axes in [
-                    [0, 1, 2],
-                    [0, 2, 1],
-                    [1, 0, 2],
-                    [1, 2, 0],
-                    [2, 0, 1],
-                    [2, 1, 0],
-                ] {
-                    let mut bits = [0; 3];
-                    let mut path = vec![corner(bits)];
-                    for a in axes {
-                        bits[a] = 1;
-                        path.push(corner(bits));
-                    }
-                    tets.push([path[0], path[1], path[2], path[3]]);
-                }
-            }
-        }
-    }
-    let topology =
-        Topology::from_tetrahedra(grid.vertices().len(), &tets).expect("Kuhn tetrahedra");
-    Mesh::new(grid.vertices().to_vec(), topology).expect("tetrahedral mesh")
+    .expect("Kuhn tetrahedra")
 }
 
 /// Largest absolute entry.
