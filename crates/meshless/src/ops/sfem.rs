@@ -5,7 +5,16 @@
 //! With cells `c` (volume `V(c)`, centroid `x_c`), faces `F` (vector area `Γ(F)`, centroid
 //! `x_F`, orientation `o(F, c)` outward from `c`) and boundary faces oriented outward:
 //! - volumes (2.77): `V_i = Σ_c V(c) φ_i(x_c)`;
-//! - Gauss-MLS cell gradient (4.20): `A_{c,j} = Σ_{F∈∂c} o(F, c) Γ(F) φ_j(x_F)`;
+//! - Gauss-MLS cell gradient (4.20): `A_{c,j} = Σ_{F∈∂c} o(F, c) Γ(F) φ_j(x_F)`, plus, on
+//!   interior faces of a 3-D mesh, the first-moment term `o(F, c) (M_F − Γ(F) x_Fᵀ) ∇φ_j(x_F)`
+//!   (`M_F` the face first moment, [`crate::mesh::Geometry::face_first_moment`]). It vanishes on
+//!   planar faces; on non-planar faces (jittered hexahedra) it restores `Σ_j A_{c,j} u_j =
+//!   V(c) ∇u` for affine `u`, because `Σ_F o M_F = V(c) I` while `Σ_F o Γ(F) x_Fᵀ ≠ V(c) I`
+//!   (ch1 digest §3.4). Without it linear consistency and the patch test fail by a few percent
+//!   on such meshes. Boundary faces keep the one-point term so that the mixed Stokes condition
+//!   below stays exact whatever the mesh; a cell with a non-planar *boundary* face is therefore
+//!   not linearly exact (boxes meshed with interior jitter, simplices and 2-D meshes have
+//!   planar boundary faces);
 //! - nodal gradient (2.80–2.81): `A_ij = Σ_c φ_i(x_c) A_{c,j}` (identity 4.23);
 //! - boundary (2.79): `Γ_ij = Σ_{F∈∂M} Γ(F) φ_i(x_F) φ_j(x_F)`, symmetric.
 //!
@@ -19,6 +28,7 @@ use crate::mesh::Mesh;
 use crate::neighbors::CellList;
 use crate::sparse::{CsrMatrix, Graph, VecCsr};
 use crate::{Error, Point, Result};
+use nalgebra::SMatrix;
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -37,8 +47,9 @@ pub struct BoundaryFace<const D: usize> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum CellGradientKind {
-    /// Gauss MLS (4.20): `A_{c,i} = Σ_{F∈∂c} o(F, c) Γ(F) φ_i(x_F)`; satisfies the mixed
-    /// Stokes condition (4.25) exactly.
+    /// Gauss MLS (4.20): `A_{c,i} = Σ_{F∈∂c} o(F, c) Γ(F) φ_i(x_F)` (with the first-moment
+    /// term on non-planar interior faces, see the module doc); satisfies the mixed Stokes
+    /// condition (4.25) exactly.
     GaussMls,
     /// One-point FMLS (4.21): `A_{c,i} = V(c) ∇φ_i(x_c)`; satisfies (4.25) only asymptotically.
     OnePointFmls,
@@ -155,16 +166,37 @@ impl<const D: usize> MeshSampling<D> {
             n,
             boundary_ids.iter().map(|&f| shape_row(&face_shapes[f])).collect(),
         );
+        // The first-moment correction C_F = M_F − Γ(F) x_Fᵀ of the interior faces (zero to
+        // round-off unless the face is non-planar; always exactly zero in 2-D).
+        let corrections: Vec<Option<SMatrix<f64, D, D>>> = (0..n_faces)
+            .into_par_iter()
+            .map(|f| {
+                (D == 3 && !topology.is_boundary_face(f)).then(|| {
+                    geometry.face_first_moment(f)
+                        - geometry.vector_area(f) * geometry.centroid(D - 1, f).transpose()
+                })
+            })
+            .collect();
         let gauss_rows: Vec<Vec<(u32, Point<D>)>> = (0..n_cells)
             .into_par_iter()
             .map(|c| {
                 let mut row = Vec::new();
                 for (f, o) in topology.facets(D, c) {
-                    let oriented = geometry.vector_area(f) * f64::from(o);
+                    let o = f64::from(o);
+                    let oriented = geometry.vector_area(f) * o;
                     let s = &face_shapes[f];
-                    row.extend(
-                        s.nodes.iter().zip(&s.values).map(|(&j, &v)| (j as u32, oriented * v)),
-                    );
+                    match &corrections[f] {
+                        None => row.extend(
+                            s.nodes.iter().zip(&s.values).map(|(&j, &v)| (j as u32, oriented * v)),
+                        ),
+                        Some(correction) => {
+                            row.extend(
+                                s.nodes.iter().zip(&s.values).zip(&s.gradients).map(
+                                    |((&j, &v), g)| (j as u32, oriented * v + correction * g * o),
+                                ),
+                            )
+                        }
+                    }
                 }
                 row
             })

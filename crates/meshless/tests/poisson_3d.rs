@@ -1,0 +1,239 @@
+//! Poisson with Nitsche boundary conditions in 3-D (thesis §4.2, whose figures are 2-D): the
+//! compatibility of mesh-integrated SFEM (Prop. 2.10), the patch test (Prop. 4.1) and
+//! second-order convergence of EFG Gauss-MLS on Halton clouds of the unit cube, with
+//! hexahedral and Kuhn-tetrahedral integration meshes.
+//!
+//! Smoothing length in 3-D: `h = 2.2 (|Ω|/N)^{1/3}` with `N` all nodes, i.e. about
+//! `4π/3 · 2.2³ ≈ 45` nodes in an interior support. It plays the role of the 2-D rule
+//! `h = 4 sqrt(|Ω|/(π N))` (16 nodes): a linear MLS basis in 3-D has 4 functions instead of 3,
+//! and a corner of the cube holds 1/8 of a support instead of 1/4, so a corner centroid still
+//! sees enough nodes (with the boundary row) for a well-conditioned fit and every SFEM volume
+//! stays positive.
+
+use meshless::cloud::{CloudKind, PointCloud};
+use meshless::geometry::Domain;
+use meshless::kernel::Weight;
+use meshless::mesh::structured::{self, Jitter};
+use meshless::mesh::Mesh;
+use meshless::ops::diagnostics;
+use meshless::ops::sfem::{CellGradientKind, MeshSampling};
+use meshless::pde::{
+    assemble, error_norms, Affine, ErrorNorms, ExactSolution, Formulation, NitscheParams,
+    PoissonProblem, SineProduct,
+};
+use meshless::solve::{solve, SolverKind, SolverParams};
+use meshless::study::log_log_slope;
+use meshless::Point;
+
+/// The 3-D support-radius factor (module doc).
+const H_FACTOR: f64 = 2.2;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum MeshKind {
+    Hexahedra,
+    /// Hexahedra with interior vertices jittered by a fifth of the spacing: non-planar faces.
+    JitteredHexahedra,
+    /// Six Kuhn tetrahedra per box.
+    Tetrahedra,
+}
+
+fn unit_cube_mesh(kind: MeshKind, m: usize) -> Mesh<3> {
+    let (lower, upper) = (Point::<3>::zeros(), Point::<3>::repeat(1.0));
+    match kind {
+        MeshKind::Hexahedra => structured::hexahedra(lower, upper, [m, m, m], None),
+        MeshKind::JitteredHexahedra => structured::hexahedra(
+            lower,
+            upper,
+            [m, m, m],
+            Some(Jitter {
+                amplitude: 0.2,
+                seed: 5,
+            }),
+        ),
+        MeshKind::Tetrahedra => structured::tetrahedra(lower, upper, [m, m, m], None),
+    }
+    .expect("mesh")
+}
+
+/// A Halton cloud of `n` nodes in the unit cube plus a boundary row of `6 n^{2/3}` nodes (the
+/// interior spacing on the six faces), with the module's `h`.
+fn cloud(n: usize) -> (Vec<Point<3>>, f64) {
+    let domain = Domain::<3>::unit_box();
+    let n_boundary = (6.0 * (n as f64).powf(2.0 / 3.0)) as usize;
+    let cloud = PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, n)
+        .and_then(|c| c.with_boundary_row(&domain, n_boundary))
+        .expect("cloud");
+    let h = H_FACTOR * (1.0 / cloud.n_nodes() as f64).cbrt();
+    (cloud.points, h)
+}
+
+/// [`cloud`] with its MLS shape functions sampled on an `m³` mesh of `kind`.
+fn setup(n: usize, kind: MeshKind, m: usize) -> (Vec<Point<3>>, f64, MeshSampling<3>) {
+    let (points, h) = cloud(n);
+    let sampling =
+        MeshSampling::new(&unit_cube_mesh(kind, m), &points, h, 1, Weight::default()).expect("MLS");
+    (points, h, sampling)
+}
+
+/// Neumann on the top half, Dirichlet on the bottom half.
+fn top_half(x: &Point<3>) -> bool {
+    x.z >= 0.5
+}
+
+fn solve_case(
+    points: &[Point<3>],
+    h: f64,
+    sampling: &MeshSampling<3>,
+    exact: &dyn ExactSolution<3>,
+    params: &NitscheParams,
+) -> ErrorNorms {
+    let problem = PoissonProblem::manufactured(exact, 1.0, top_half);
+    let system = assemble(sampling, points, h, &problem, params).expect("assembly");
+    assert!(
+        system.matrix.is_symmetric(1e-12),
+        "the Nitsche matrix is symmetric"
+    );
+    let (u, _) = solve(&system.matrix, &system.rhs, &SolverParams::default()).expect("solve");
+    error_norms(
+        sampling,
+        &system.volumes,
+        &system.nodal_gradient,
+        points,
+        &u,
+        exact,
+    )
+}
+
+/// The largest `|Σ_c A_cj − Σ_F Γ(F) φ_j(x_F)|` over nodes and components: the mixed Stokes
+/// condition (4.25) of the Gauss-MLS cell gradient.
+fn mixed_stokes_defect(sampling: &MeshSampling<3>) -> f64 {
+    let mut worst: f64 = 0.0;
+    for a in 0..3 {
+        let cells = sampling.gauss_gradient[a].transpose_mul_vec(&vec![1.0; sampling.n_cells()]);
+        let along: Vec<f64> = sampling.boundary_faces.iter().map(|f| f.vector_area[a]).collect();
+        let faces = sampling.boundary_values.transpose_mul_vec(&along);
+        for (c, f) in cells.iter().zip(&faces) {
+            worst = worst.max((c - f).abs());
+        }
+    }
+    worst
+}
+
+#[test]
+fn mesh_integrated_sfem_is_compatible_and_linearly_consistent_in_3d() {
+    for kind in [
+        MeshKind::Hexahedra,
+        MeshKind::JitteredHexahedra,
+        MeshKind::Tetrahedra,
+    ] {
+        let m = if kind == MeshKind::Tetrahedra { 6 } else { 8 };
+        let (points, h, sampling) = setup(500, kind, m);
+        let operators = sampling.operators();
+        let volume: f64 = operators.volumes.iter().sum();
+        assert!((volume - 1.0).abs() < 1e-12, "{kind:?}: Σ V_i = {volume}");
+        assert!(
+            operators.volumes.iter().all(|&v| v > 0.0),
+            "{kind:?}: positive volumes"
+        );
+        // Prop. 2.10: Σ_i A_ij = Σ_i Γ_ij to round-off (absolute; entries are O(h²) in 3-D).
+        let defect = diagnostics::column_sum_defect(&operators);
+        assert!(
+            defect < 1e-14,
+            "{kind:?}: compatibility defect {defect:.3e}"
+        );
+        let consistency =
+            diagnostics::consistency(&operators.gradient, &points, &operators.volumes, h);
+        assert!(consistency.order0 < 1e-11, "{kind:?}: {consistency:?}");
+        assert!(consistency.order1 < 1e-11, "{kind:?}: {consistency:?}");
+        let stokes = mixed_stokes_defect(&sampling);
+        assert!(stokes < 1e-14, "{kind:?}: mixed Stokes defect {stokes:.3e}");
+    }
+}
+
+#[test]
+fn patch_test_prop_4_1_reproduces_affine_fields_in_3d() {
+    let exact = Affine {
+        slope: Point::<3>::new(0.7, -1.3, 0.4),
+        offset: 0.4,
+    };
+    // The unknowns enter K only through the face-centroid values ⟨u⟩(x_F) (and, with δ > 0, the
+    // nodal reconstruction), so without stabilisation K is singular when the mesh has fewer
+    // faces than the cloud has nodes: 4³ Kuhn boxes have 864 faces for 884 nodes and the
+    // unstabilised solve returns exact + a null mode (L² error ≈ 6). 8³ hexahedra have 1728
+    // faces, 6³ Kuhn boxes 2808.
+    for (kind, m) in [
+        (MeshKind::Hexahedra, 8),
+        (MeshKind::JitteredHexahedra, 8),
+        (MeshKind::Tetrahedra, 6),
+    ] {
+        let (points, h, sampling) = setup(500, kind, m);
+        for formulation in [
+            Formulation::NodalSfem,
+            Formulation::Galerkin(CellGradientKind::GaussMls),
+        ] {
+            for delta in [0.0, 2.0] {
+                let params = NitscheParams::new(formulation).with_stabilisation(delta);
+                let errors = solve_case(&points, h, &sampling, &exact, &params);
+                assert!(
+                    errors.l2_cloud < 1e-10 && errors.l2_mesh < 1e-10 && errors.h1_cloud < 1e-10,
+                    "{kind:?}, {formulation:?}, δ = {delta}: {errors:?}"
+                );
+            }
+        }
+        // One-point FMLS violates the mixed Stokes condition (4.25) on a fixed mesh.
+        let fmls = NitscheParams::new(Formulation::Galerkin(CellGradientKind::OnePointFmls));
+        let errors = solve_case(&points, h, &sampling, &exact, &fmls);
+        assert!(errors.l2_cloud > 1e-8, "{kind:?}, FMLS: {errors:?}");
+    }
+}
+
+/// EFG Gauss-MLS (δ = 10) on `u = sin(πx) sin(πy) sin(πz)`, Halton clouds of 1000 to 8000
+/// interior nodes (1600 to 10 400 with the boundary row), one hexahedron per node.
+/// Measured (2026-12-14): L² cloud errors 4.05e-2, 2.70e-2, 1.67e-2, 1.11e-2, rate 2.08 in h;
+/// L² mesh 1.40e-2 … 3.50e-3, rate 2.22 — second order, as in 2-D (Fig. 4.5).
+#[test]
+fn gauss_mls_galerkin_converges_at_second_order_in_3d() {
+    let exact = SineProduct {
+        wave_numbers: Point::<3>::repeat(std::f64::consts::PI),
+    };
+    let params = NitscheParams::new(Formulation::Galerkin(CellGradientKind::GaussMls))
+        .with_stabilisation(10.0);
+    let (mut hs, mut cloud_errors, mut mesh_errors) = (vec![], vec![], vec![]);
+    for n in [1000, 2000, 4000, 8000] {
+        let (points, h) = cloud(n);
+        // About one hexahedron per node, m even so that z = 1/2 lies on mesh faces.
+        let m = 2 * ((points.len() as f64).cbrt() / 2.0).round() as usize;
+        let mesh = unit_cube_mesh(MeshKind::Hexahedra, m);
+        let sampling = MeshSampling::new(&mesh, &points, h, 1, Weight::default()).expect("MLS");
+        let problem = PoissonProblem::manufactured(&exact, 1.0, top_half);
+        let system = assemble(&sampling, &points, h, &problem, &params).expect("assembly");
+        let (u, _) = solve(
+            &system.matrix,
+            &system.rhs,
+            &SolverParams::with_kind(SolverKind::Cg),
+        )
+        .expect("CG");
+        let errors = error_norms(
+            &sampling,
+            &system.volumes,
+            &system.nodal_gradient,
+            &points,
+            &u,
+            &exact,
+        );
+        hs.push(h);
+        cloud_errors.push(errors.l2_cloud);
+        mesh_errors.push(errors.l2_mesh);
+    }
+    let rate = log_log_slope(&hs, &cloud_errors).unwrap();
+    let mesh_rate = log_log_slope(&hs, &mesh_errors).unwrap();
+    assert!(rate >= 1.8, "L² cloud rate {rate:.2} ({cloud_errors:?})");
+    assert!(
+        mesh_rate >= 1.8,
+        "L² mesh rate {mesh_rate:.2} ({mesh_errors:?})"
+    );
+    assert!(
+        *cloud_errors.last().unwrap() < 0.02,
+        "finest error {cloud_errors:?}"
+    );
+}
