@@ -19,23 +19,30 @@ impl CsrMatrix {
     /// # Panics
     /// If a column is `≥ n_cols`.
     #[track_caller]
-    pub fn from_rows(n_cols: usize, rows: Vec<Vec<(u32, f64)>>) -> Self {
+    pub fn from_rows(n_cols: usize, mut rows: Vec<Vec<(u32, f64)>>) -> Self {
+        // Rows are sorted and merged in parallel (a serial sort dominated 3-D assembly), each
+        // in input order, so the sums of repeated columns do not depend on the thread count.
+        rows.par_iter_mut().for_each(|row| {
+            row.sort_unstable_by_key(|e| e.0);
+            row.dedup_by(|later, kept| {
+                let repeated = later.0 == kept.0;
+                if repeated {
+                    kept.1 += later.1;
+                }
+                repeated
+            });
+        });
+        if let Some(j) = rows.iter().filter_map(|row| row.last()).map(|e| e.0).max() {
+            assert!((j as usize) < n_cols, "column {j} out of {n_cols}");
+        }
         let mut offsets = Vec::with_capacity(rows.len() + 1);
         offsets.push(0);
-        let mut indices = Vec::with_capacity(rows.iter().map(Vec::len).sum());
-        let mut values = Vec::with_capacity(indices.capacity());
-        for mut row in rows {
-            row.sort_unstable_by_key(|e| e.0);
-            let start = indices.len();
-            for (j, v) in row {
-                assert!((j as usize) < n_cols, "column {j} out of {n_cols}");
-                if indices.len() > start && *indices.last().expect("non-empty") == j {
-                    *values.last_mut().expect("non-empty") += v;
-                } else {
-                    indices.push(j);
-                    values.push(v);
-                }
-            }
+        let nnz = rows.iter().map(Vec::len).sum();
+        let mut indices = Vec::with_capacity(nnz);
+        let mut values = Vec::with_capacity(nnz);
+        for row in rows {
+            indices.extend(row.iter().map(|e| e.0));
+            values.extend(row.iter().map(|e| e.1));
             offsets.push(indices.len());
         }
         CsrMatrix {
@@ -175,11 +182,30 @@ impl CsrMatrix {
         let rows = (0..self.n_rows())
             .into_par_iter()
             .map(|r| {
+                // Both rows are sorted: merge them.
                 let (c1, v1) = self.row(r);
                 let (c2, v2) = other.row(r);
-                let mut row: Vec<(u32, f64)> =
-                    c1.iter().zip(v1).map(|(&j, v)| (j, a * v)).collect();
-                row.extend(c2.iter().zip(v2).map(|(&j, v)| (j, b * v)));
+                let mut row: Vec<(u32, f64)> = Vec::with_capacity(c1.len() + c2.len());
+                let (mut p, mut q) = (0, 0);
+                while p < c1.len() && q < c2.len() {
+                    match c1[p].cmp(&c2[q]) {
+                        std::cmp::Ordering::Less => {
+                            row.push((c1[p], a * v1[p]));
+                            p += 1;
+                        }
+                        std::cmp::Ordering::Greater => {
+                            row.push((c2[q], b * v2[q]));
+                            q += 1;
+                        }
+                        std::cmp::Ordering::Equal => {
+                            row.push((c1[p], a * v1[p] + b * v2[q]));
+                            p += 1;
+                            q += 1;
+                        }
+                    }
+                }
+                row.extend(c1[p..].iter().zip(&v1[p..]).map(|(&j, v)| (j, a * v)));
+                row.extend(c2[q..].iter().zip(&v2[q..]).map(|(&j, v)| (j, b * v)));
                 row
             })
             .collect();
