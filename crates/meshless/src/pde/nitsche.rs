@@ -139,9 +139,9 @@ pub fn assemble<const D: usize>(
     let (bulk, flux, mut rhs) = match params.formulation {
         Formulation::NodalSfem => {
             let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
-            let bulk = sum(nodal_gradient
-                .iter()
-                .map(|a| CsrMatrix::weighted_gram(a, &weights, a)));
+            let pairs: Vec<(&CsrMatrix, &CsrMatrix)> =
+                nodal_gradient.iter().map(|a| (a, a)).collect();
+            let bulk = CsrMatrix::weighted_gram_sum(&pairs, &weights);
             let phi_faces_t = phi_faces.transpose();
             let flux = sum(nodal_gradient.iter().enumerate().map(|(a, grad)| {
                 let along: Vec<f64> = faces.iter().map(|f| f.vector_area[a]).collect();
@@ -157,7 +157,8 @@ pub fn assemble<const D: usize>(
         Formulation::Galerkin(kind) => {
             let gradient = sampling.cell_gradient(kind);
             let weights: Vec<f64> = sampling.cell_volumes.iter().map(|v| kappa / v).collect();
-            let bulk = sum(gradient.iter().map(|a| CsrMatrix::weighted_gram(a, &weights, a)));
+            let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = gradient.iter().map(|a| (a, a)).collect();
+            let bulk = CsrMatrix::weighted_gram_sum(&pairs, &weights);
             let rows = faces
                 .par_iter()
                 .map(|f| {

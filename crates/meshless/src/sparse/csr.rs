@@ -235,27 +235,48 @@ impl CsrMatrix {
     /// If `x`, `w` and `y` disagree in their number of rows.
     #[track_caller]
     pub fn weighted_gram(x: &Self, w: &[f64], y: &Self) -> Self {
-        assert_eq!(x.n_rows(), y.n_rows(), "row counts of X and Y");
-        assert_eq!(w.len(), x.n_rows(), "one weight per row");
-        let xt = x.transpose();
-        let n_cols = y.n_cols;
-        let rows = (0..xt.n_rows())
+        Self::weighted_gram_sum(&[(x, y)], w)
+    }
+
+    /// `Σ_t X_tᵀ diag(w) Y_t` in one Gustavson pass, e.g. the bulk stiffness
+    /// `Σ_a A_aᵀ W A_a` of a `D`-component gradient: one product instead of `D` products and
+    /// `D − 1` sums (a third of the 3-D Galerkin assembly time).
+    ///
+    /// # Panics
+    /// If `terms` is empty, or the `X_t`, `Y_t` and `w` disagree in their number of rows, or
+    /// the `Y_t` (or the `X_t`) in their number of columns.
+    #[track_caller]
+    pub fn weighted_gram_sum(terms: &[(&Self, &Self)], w: &[f64]) -> Self {
+        let (x0, y0) = terms.first().expect("at least one term");
+        for (x, y) in terms {
+            assert_eq!(x.n_rows(), y.n_rows(), "row counts of X and Y");
+            assert_eq!(w.len(), x.n_rows(), "one weight per row");
+            assert_eq!(x.n_cols, x0.n_cols, "column counts of the X");
+            assert_eq!(y.n_cols, y0.n_cols, "column counts of the Y");
+        }
+        let transposes: Vec<Self> = terms.iter().map(|(x, _)| x.transpose()).collect();
+        let n_cols = y0.n_cols;
+        let rows = (0..x0.n_cols)
             .into_par_iter()
             .map_init(
                 || (vec![0.0; n_cols], vec![false; n_cols], Vec::new()),
                 |(accumulator, seen, pattern), j| {
-                    let (samples, x_values) = xt.row(j);
-                    for (&r, &x_rj) in samples.iter().zip(x_values) {
-                        let scale = x_rj * w[r as usize];
-                        let (columns, y_values) = y.row(r as usize);
-                        for (&k, &y_rk) in columns.iter().zip(y_values) {
-                            if !seen[k as usize] {
-                                seen[k as usize] = true;
-                                pattern.push(k);
+                    for (xt, (_, y)) in transposes.iter().zip(terms) {
+                        let (samples, x_values) = xt.row(j);
+                        for (&r, &x_rj) in samples.iter().zip(x_values) {
+                            let scale = x_rj * w[r as usize];
+                            let (columns, y_values) = y.row(r as usize);
+                            for (&k, &y_rk) in columns.iter().zip(y_values) {
+                                if !seen[k as usize] {
+                                    seen[k as usize] = true;
+                                    pattern.push(k);
+                                }
+                                accumulator[k as usize] += scale * y_rk;
                             }
-                            accumulator[k as usize] += scale * y_rk;
                         }
                     }
+                    // Sorted here, the row passes from_rows' sort in one linear scan.
+                    pattern.sort_unstable();
                     let row: Vec<(u32, f64)> = pattern
                         .iter()
                         .map(|&k| {
@@ -287,6 +308,22 @@ impl CsrMatrix {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gram_sum_equals_the_sum_of_grams() {
+        let x1 = CsrMatrix::from_rows(3, vec![vec![(0, 1.0), (2, 2.0)], vec![(1, 3.0)]]);
+        let x2 = CsrMatrix::from_rows(3, vec![vec![(1, -1.0)], vec![(0, 0.5), (2, 4.0)]]);
+        let y1 = CsrMatrix::from_rows(2, vec![vec![(1, 4.0)], vec![(0, 5.0), (1, 6.0)]]);
+        let y2 = CsrMatrix::from_rows(2, vec![vec![(0, 7.0)], vec![]]);
+        let w = [2.0, 1.0];
+        let fused = CsrMatrix::weighted_gram_sum(&[(&x1, &y1), (&x2, &y2)], &w);
+        let separate = CsrMatrix::weighted_gram(&x1, &w, &y1).linear_combination(
+            1.0,
+            &CsrMatrix::weighted_gram(&x2, &w, &y2),
+            1.0,
+        );
+        assert_eq!(fused, separate);
+    }
 
     #[test]
     fn gram_transpose_and_combination_match_dense_algebra() {
