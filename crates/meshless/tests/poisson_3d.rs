@@ -147,6 +147,23 @@ fn mesh_integrated_sfem_is_compatible_and_linearly_consistent_in_3d() {
         assert!(consistency.order1 < 1e-11, "{kind:?}: {consistency:?}");
         let stokes = mixed_stokes_defect(&sampling);
         assert!(stokes < 1e-14, "{kind:?}: mixed Stokes defect {stokes:.3e}");
+        // Cell by cell, Σ_j A_cj u_j = V(c) ∇u for affine u (relative to V(c)|∇u|); on
+        // jittered hexahedra this needs the first-moment term of the non-planar faces.
+        let slope = Point::<3>::new(0.3, -1.1, 0.8);
+        let u: Vec<f64> = points.iter().map(|x| slope.dot(x) + 0.5).collect();
+        let gradient: Vec<Vec<f64>> =
+            sampling.gauss_gradient.iter().map(|a| a.mul_vec(&u)).collect();
+        let worst = (0..sampling.n_cells())
+            .map(|c| {
+                let v = sampling.cell_volumes[c];
+                let g = Point::<3>::new(gradient[0][c], gradient[1][c], gradient[2][c]);
+                (g - slope * v).norm() / (v * slope.norm())
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 1e-11,
+            "{kind:?}: Gauss-MLS cell gradient defect {worst:.3e}"
+        );
     }
 }
 

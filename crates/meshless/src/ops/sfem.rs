@@ -171,7 +171,7 @@ impl<const D: usize> MeshSampling<D> {
         let corrections: Vec<Option<SMatrix<f64, D, D>>> = (0..n_faces)
             .into_par_iter()
             .map(|f| {
-                (D == 3 && !topology.is_boundary_face(f)).then(|| {
+                (D >= 3 && !topology.is_boundary_face(f)).then(|| {
                     geometry.face_first_moment(f)
                         - geometry.vector_area(f) * geometry.centroid(D - 1, f).transpose()
                 })
