@@ -205,9 +205,14 @@ fn patch_test_prop_4_1_reproduces_affine_fields_in_3d() {
 }
 
 /// EFG Gauss-MLS (δ = 10) on `u = sin(πx) sin(πy) sin(πz)`, Halton clouds of 1000 to 8000
-/// interior nodes (1600 to 10 400 with the boundary row), one hexahedron per node.
-/// Measured (2026-12-14): L² cloud errors 4.05e-2, 2.70e-2, 1.67e-2, 1.11e-2, rate 2.08 in h;
-/// L² mesh 1.40e-2 … 3.50e-3, rate 2.22 — second order, as in 2-D (Fig. 4.5).
+/// interior nodes (1600 to 10 400 with the boundary row), about one hexahedron per node or one
+/// Kuhn box per six nodes. Measured (2026-12-14, least-squares slopes in h):
+/// - hexahedra: L² cloud 4.05e-2, 2.70e-2, 1.67e-2, 1.11e-2 (rate 2.11), L² mesh 1.40e-2 …
+///   3.50e-3 (rate 2.32);
+/// - tetrahedra: L² cloud 3.86e-2, 2.22e-2, 1.41e-2, 9.59e-3 (rate 2.23), L² mesh 1.37e-2 …
+///   3.53e-3 (rate 2.27);
+///
+/// second order, as in 2-D (Fig. 4.5).
 #[test]
 fn gauss_mls_galerkin_converges_at_second_order_in_3d() {
     let exact = SineProduct {
@@ -215,42 +220,47 @@ fn gauss_mls_galerkin_converges_at_second_order_in_3d() {
     };
     let params = NitscheParams::new(Formulation::Galerkin(CellGradientKind::GaussMls))
         .with_stabilisation(10.0);
-    let (mut hs, mut cloud_errors, mut mesh_errors) = (vec![], vec![], vec![]);
-    for n in [1000, 2000, 4000, 8000] {
-        let (points, h) = cloud(n);
-        // About one hexahedron per node, m even so that z = 1/2 lies on mesh faces.
-        let m = 2 * ((points.len() as f64).cbrt() / 2.0).round() as usize;
-        let mesh = unit_cube_mesh(MeshKind::Hexahedra, m);
-        let sampling = MeshSampling::new(&mesh, &points, h, 1, Weight::default()).expect("MLS");
-        let problem = PoissonProblem::manufactured(&exact, 1.0, top_half);
-        let system = assemble(&sampling, &points, h, &problem, &params).expect("assembly");
-        let (u, _) = solve(
-            &system.matrix,
-            &system.rhs,
-            &SolverParams::with_kind(SolverKind::Cg),
-        )
-        .expect("CG");
-        let errors = error_norms(
-            &sampling,
-            &system.volumes,
-            &system.nodal_gradient,
-            &points,
-            &u,
-            &exact,
+    for (kind, nodes_per_box) in [(MeshKind::Hexahedra, 1.0), (MeshKind::Tetrahedra, 6.0)] {
+        let (mut hs, mut cloud_errors, mut mesh_errors) = (vec![], vec![], vec![]);
+        for n in [1000, 2000, 4000, 8000] {
+            let (points, h) = cloud(n);
+            // m even so that z = 1/2 lies on mesh faces.
+            let m = 2 * ((points.len() as f64 / nodes_per_box).cbrt() / 2.0).round() as usize;
+            let mesh = unit_cube_mesh(kind, m);
+            let sampling = MeshSampling::new(&mesh, &points, h, 1, Weight::default()).expect("MLS");
+            let problem = PoissonProblem::manufactured(&exact, 1.0, top_half);
+            let system = assemble(&sampling, &points, h, &problem, &params).expect("assembly");
+            let (u, _) = solve(
+                &system.matrix,
+                &system.rhs,
+                &SolverParams::with_kind(SolverKind::Cg),
+            )
+            .expect("CG");
+            let errors = error_norms(
+                &sampling,
+                &system.volumes,
+                &system.nodal_gradient,
+                &points,
+                &u,
+                &exact,
+            );
+            hs.push(h);
+            cloud_errors.push(errors.l2_cloud);
+            mesh_errors.push(errors.l2_mesh);
+        }
+        let rate = log_log_slope(&hs, &cloud_errors).unwrap();
+        let mesh_rate = log_log_slope(&hs, &mesh_errors).unwrap();
+        assert!(
+            rate >= 1.9,
+            "{kind:?}: L² cloud rate {rate:.2} ({cloud_errors:?})"
         );
-        hs.push(h);
-        cloud_errors.push(errors.l2_cloud);
-        mesh_errors.push(errors.l2_mesh);
+        assert!(
+            mesh_rate >= 1.9,
+            "{kind:?}: L² mesh rate {mesh_rate:.2} ({mesh_errors:?})"
+        );
+        assert!(
+            *cloud_errors.last().unwrap() < 0.012,
+            "{kind:?}: finest error {cloud_errors:?}"
+        );
     }
-    let rate = log_log_slope(&hs, &cloud_errors).unwrap();
-    let mesh_rate = log_log_slope(&hs, &mesh_errors).unwrap();
-    assert!(rate >= 1.8, "L² cloud rate {rate:.2} ({cloud_errors:?})");
-    assert!(
-        mesh_rate >= 1.8,
-        "L² mesh rate {mesh_rate:.2} ({mesh_errors:?})"
-    );
-    assert!(
-        *cloud_errors.last().unwrap() < 0.02,
-        "finest error {cloud_errors:?}"
-    );
 }

@@ -167,7 +167,7 @@ impl<const D: usize> MeshSampling<D> {
             boundary_ids.iter().map(|&f| shape_row(&face_shapes[f])).collect(),
         );
         // The first-moment correction C_F = M_F − Γ(F) x_Fᵀ of the interior faces (zero to
-        // round-off unless the face is non-planar; always exactly zero in 2-D).
+        // round-off unless the face is non-planar). Skipped in 2-D: faces are segments, planar.
         let corrections: Vec<Option<SMatrix<f64, D, D>>> = (0..n_faces)
             .into_par_iter()
             .map(|f| {
