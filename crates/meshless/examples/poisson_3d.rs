@@ -4,7 +4,8 @@
 //! `z ≥ 1/2`; `n` Halton nodes plus a boundary row of `6 n^{2/3}` nodes (one node spacing
 //! apart, like the interior); support radius `h = 2.2 (|Ω|/N)^{1/3}` with `N` all nodes (about
 //! `4π/3 · 2.2³ ≈ 45` neighbours in the interior, the 3-D analogue of the 2-D
-//! `h = 4 (|Ω|/(π N))^{1/2}`, 16 neighbours); an `m³` hexahedral (or Kuhn tetrahedral) integration
+//! `h = 4 (|Ω|/(π N))^{1/2}`, 16 neighbours; 2.0 already leaves some boundary-row node with a
+//! negative SFEM volume, see `tests/poisson_3d.rs`); an `m³` hexahedral (or Kuhn tetrahedral) integration
 //! mesh with about `cells` cells per node, `m` even so that `z = 1/2` lies on mesh faces.
 //!
 //! ```text

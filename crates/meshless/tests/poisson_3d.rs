@@ -8,7 +8,9 @@
 //! `h = 4 sqrt(|Ω|/(π N))` (16 nodes): a linear MLS basis in 3-D has 4 functions instead of 3,
 //! and a corner of the cube holds 1/8 of a support instead of 1/4, so a corner centroid still
 //! sees enough nodes (with the boundary row) for a well-conditioned fit and every SFEM volume
-//! stays positive.
+//! stays positive. Measured on these clouds: factor 2.0 (34 neighbours) gives a boundary-row
+//! node a negative SFEM volume at 8000 nodes and 1.8 fails at 1000; 2.2 passes at every size
+//! tried, 300 to 5·10⁴ interior nodes; 2.6 is 2.3× slower to sample and 20 % less accurate.
 
 use meshless::cloud::{CloudKind, PointCloud};
 use meshless::geometry::Domain;
