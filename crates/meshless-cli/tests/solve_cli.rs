@@ -224,23 +224,30 @@ const CUBE: &str = "[domain]\nbox = [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]\n[cloud]\nn =
 fn a_3d_case_solves_and_reproduces_an_affine_field() {
     let dir = scratch("cube");
     let path = dir.join("cube.toml");
-    // The patch test (Prop. 4.1) through the whole pipeline: an affine field is exact.
-    std::fs::write(
-        &path,
-        format!("{CUBE}[problem]\nexact = \"1 + x - 2*y + 3*z\"\nneumann = \"z >= 0.5\"\n"),
-    )
-    .unwrap();
-    let report = json(&["solve", s(&path), "--json", "--out", s(&dir)]);
-    assert_eq!(report["dimension"], 3);
-    for norm in ["l2_cloud", "l2_mesh", "h1_cloud"] {
-        let e = report["errors"][norm].as_f64().unwrap();
-        assert!(e < 1e-10, "{norm} = {e}: {report}");
+    // The patch test (Prop. 4.1) through the whole pipeline, on hexahedra and on tetrahedra.
+    for (builder, cells) in [("structured", 1.0), ("tetrahedra", 6.0)] {
+        let case = CUBE.replace(
+            "cells_per_node = 1.0",
+            &format!("cells_per_node = {cells}\nbuilder = \"{builder}\""),
+        );
+        std::fs::write(
+            &path,
+            format!("{case}[problem]\nexact = \"1 + x - 2*y + 3*z\"\nneumann = \"z >= 0.5\"\n"),
+        )
+        .unwrap();
+        let report = json(&["solve", s(&path), "--json", "--out", s(&dir)]);
+        assert_eq!(report["dimension"], 3);
+        assert_eq!(report["solver"]["kind"], "cg", "CG is the 3-D default");
+        let n_cells = report["n_cells"].as_f64().unwrap();
+        let n_nodes = report["n_nodes"].as_f64().unwrap();
+        assert!(n_cells > 0.5 * cells * n_nodes, "{builder}: {report}");
+        for norm in ["l2_cloud", "l2_mesh", "h1_cloud"] {
+            let e = report["errors"][norm].as_f64().unwrap();
+            assert!(e < 1e-8, "{builder} {norm} = {e}: {report}");
+        }
+        let summary = meshless::io::vtk::read_summary(dir.join("solution.vtu")).unwrap();
+        assert_eq!(summary.n_points, n_nodes as usize);
     }
-    let summary = meshless::io::vtk::read_summary(dir.join("solution.vtu")).unwrap();
-    assert_eq!(
-        summary.n_points,
-        report["n_nodes"].as_u64().unwrap() as usize
-    );
 }
 
 #[test]
@@ -267,6 +274,18 @@ fn bad_3d_cases_are_errors() {
         assert_eq!(out.status.code(), Some(2), "{stderr}");
         assert!(stderr.contains(needle), "expected {needle:?} in {stderr}");
     }
+    // Tetrahedra in a 2-D case.
+    std::fs::write(
+        &path,
+        small_case("exact = \"x\"").replace(
+            "cells_per_node = 2.0",
+            "cells_per_node = 2.0\nbuilder = \"tetrahedra\"",
+        ),
+    )
+    .unwrap();
+    let out = meshless(&["solve", s(&path)]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("3-D meshes only"));
     // A 2-D cloud file in a 3-D domain.
     let cloud = dir.join("square.csv");
     std::fs::write(&cloud, "x,y\n0.1,0.2\n0.3,0.4\n").unwrap();

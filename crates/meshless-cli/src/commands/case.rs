@@ -133,7 +133,8 @@ pub struct SmoothingSection {
     pub h: Option<f64>,
     /// `h = factor · (|Ω| / (ω_D n))^{1/D}` with `ω_D` the volume of the unit ball, so that a
     /// support holds about `factor^D` nodes (default 4 in 2-D, the thesis's 16 neighbours, and
-    /// 3.3 in 3-D, about 36).
+    /// 3.55 in 3-D, about 45: smaller supports give boundary nodes negative SFEM volumes, see
+    /// `tests/poisson_3d.rs`).
     pub factor: Option<f64>,
 }
 
@@ -142,7 +143,7 @@ impl SmoothingSection {
     fn radius<const D: usize>(&self, measure: f64, n_nodes: usize) -> f64 {
         let (unit_ball, default_factor) = match D {
             2 => (std::f64::consts::PI, 4.0),
-            _ => (4.0 / 3.0 * std::f64::consts::PI, 3.3),
+            _ => (4.0 / 3.0 * std::f64::consts::PI, 3.55),
         };
         self.h.unwrap_or_else(|| {
             self.factor.unwrap_or(default_factor)
@@ -154,9 +155,11 @@ impl SmoothingSection {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MeshBuilder {
-    /// Right triangles of a uniform grid.
+    /// Right triangles (2-D) or hexahedra (3-D) of a uniform grid.
     Structured,
-    /// A constrained Delaunay triangulation with a target size.
+    /// The six Kuhn tetrahedra of each box of a uniform grid (3-D).
+    Tetrahedra,
+    /// A constrained Delaunay triangulation with a target size (2-D).
     Delaunay,
 }
 
@@ -250,8 +253,9 @@ fn one() -> f64 {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SolverSection {
-    #[serde(default = "direct")]
-    pub kind: SolverKind,
+    /// Default: `direct` in 2-D, `cg` in 3-D (where Cholesky fill makes it 12–28× slower at
+    /// 10⁴–5·10⁴ nodes, BENCHMARKS.md).
+    pub kind: Option<SolverKind>,
     #[serde(default = "default_tolerance")]
     pub tolerance: f64,
     #[serde(default = "default_iterations")]
@@ -261,15 +265,11 @@ pub struct SolverSection {
 impl Default for SolverSection {
     fn default() -> Self {
         SolverSection {
-            kind: direct(),
+            kind: None,
             tolerance: default_tolerance(),
             max_iterations: default_iterations(),
         }
     }
-}
-
-fn direct() -> SolverKind {
-    SolverKind::Direct
 }
 
 fn default_tolerance() -> f64 {
@@ -350,9 +350,12 @@ impl Case {
         {
             bail!("mesh: give exactly one of `size` and `cells_per_node` (or a `file`)");
         }
-        if dimension == 3 && self.mesh.file.is_none() && self.mesh.builder == MeshBuilder::Delaunay
-        {
-            bail!("mesh.builder: `delaunay` builds 2-D meshes only; use `structured` or a `file` in 3-D");
+        if self.mesh.file.is_none() {
+            match (dimension, self.mesh.builder) {
+                (3, MeshBuilder::Delaunay) => bail!("mesh.builder: `delaunay` builds 2-D meshes only; use `structured`, `tetrahedra` or a `file` in 3-D"),
+                (2, MeshBuilder::Tetrahedra) => bail!("mesh.builder: `tetrahedra` builds 3-D meshes only; use `structured`, `delaunay` or a `file` in 2-D"),
+                _ => {}
+            }
         }
         if let Some(study) = &self.study {
             if study.sizes.len() < 2 {
@@ -585,7 +588,12 @@ fn run_in<const D: usize>(
     let assembly_s = phase.elapsed().as_secs_f64();
 
     let phase = Instant::now();
-    let mut solver = SolverParams::with_kind(case.solver.kind);
+    let default_solver = if D == 2 {
+        SolverKind::Direct
+    } else {
+        SolverKind::Cg
+    };
+    let mut solver = SolverParams::with_kind(case.solver.kind.unwrap_or(default_solver));
     solver.tolerance = case.solver.tolerance;
     solver.max_iterations = case.solver.max_iterations;
     let (values, info) =
@@ -690,6 +698,7 @@ fn build_mesh_2d(
                 None,
             )?
         }
+        MeshBuilder::Tetrahedra => bail!("mesh.builder: `tetrahedra` builds 3-D meshes only"),
         MeshBuilder::Delaunay => triangulate(
             &PlanarDomain::Box { lower, upper },
             TriangulationParams::with_size(cell_size(
@@ -712,19 +721,21 @@ fn build_mesh_3d(
     if let Some(path) = &section.file {
         return read_mesh(path);
     }
-    match section.builder {
+    let volume = (upper - lower).product();
+    let extent = upper - lower;
+    let cells = |size: f64| [0, 1, 2].map(|a| cells_along(extent[a], size));
+    // A hexahedron has volume size³, each of its six Kuhn tetrahedra size³/6.
+    Ok(match section.builder {
         MeshBuilder::Structured => {
-            let size = cell_size(section, (upper - lower).product(), n_nodes, 1.0, 3)?;
-            let extent = upper - lower;
-            Ok(structured::hexahedra(
-                lower,
-                upper,
-                [0, 1, 2].map(|a| cells_along(extent[a], size)),
-                None,
-            )?)
+            let size = cell_size(section, volume, n_nodes, 1.0, 3)?;
+            structured::hexahedra(lower, upper, cells(size), None)?
+        }
+        MeshBuilder::Tetrahedra => {
+            let size = cell_size(section, volume, n_nodes, 1.0 / 6.0, 3)?;
+            structured::tetrahedra(lower, upper, cells(size), None)?
         }
         MeshBuilder::Delaunay => bail!("mesh.builder: `delaunay` builds 2-D meshes only"),
-    }
+    })
 }
 
 fn read_mesh<const D: usize>(path: &Path) -> Result<Mesh<D>> {
