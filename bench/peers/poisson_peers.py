@@ -1,0 +1,370 @@
+#!/usr/bin/env python3
+"""Poisson side by side: meshless vs scikit-fem (P1) and NGSolve (P1).
+
+The problem is the thesis's test with Dirichlet data on the whole boundary:
+
+    -Δu = s on (0,1)², u = sin(4πx) sin(8πy), s = 80π² u, u = exact on ∂Ω.
+
+For each tool a ladder of resolutions is run (fine steps, about 1.19x in dofs) until the
+relative L² error is below the finest target; each run is repeated and the fastest repetition
+kept. The table gives, for each tool and target, the smallest run that reaches it and its time
+with and without mesh (or cloud) generation. Every run goes to a JSON file.
+
+Timings:
+  * scikit-fem: `time.perf_counter` around mesh generation (`MeshTri.init_tensor`) and around
+    basis + assembly + Dirichlet condensation + sparse direct solve (`scipy.sparse.linalg.spsolve`,
+    SuperLU; single-threaded).
+  * NGSolve: `time.perf_counter` around `unit_square.GenerateMesh(maxh)` (netgen) or
+    `MakeStructured2DMesh` and around space + assembly + `Inverse(freedofs, "sparsecholesky")`;
+    run inside `TaskManager` with the thread count given by --ngsolve-threads.
+  * meshless: its own JSON timings (cloud, mesh, shape functions, assembly, solve; the error
+    evaluation is left out as for the peers) and the wall time of the whole process. Rayon uses
+    every core (RAYON_NUM_THREADS is passed through).
+The error evaluation is never timed, for any tool.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+TARGETS = (1e-3, 5e-4)
+EXACT = "sin(4*PI*x) * sin(8*PI*y)"
+
+
+def exact_np(x, y):
+    return np.sin(4 * np.pi * x) * np.sin(8 * np.pi * y)
+
+
+NORM_U = 0.5  # ||u||_L2 on the unit square: sqrt(1/2 · 1/2)
+
+
+# --------------------------------------------------------------------------------------------
+# scikit-fem
+# --------------------------------------------------------------------------------------------
+
+
+def run_skfem(cells: int) -> dict:
+    import skfem
+    from skfem.helpers import dot, grad
+    from scipy.sparse.linalg import spsolve
+
+    @skfem.BilinearForm
+    def laplace(u, v, _):
+        return dot(grad(u), grad(v))
+
+    @skfem.LinearForm
+    def load(v, w):
+        x, y = w.x
+        return 80 * np.pi**2 * exact_np(x, y) * v
+
+    t0 = time.perf_counter()
+    grid = np.linspace(0.0, 1.0, cells + 1)
+    mesh = skfem.MeshTri.init_tensor(grid, grid)
+    t1 = time.perf_counter()
+    basis = skfem.Basis(mesh, skfem.ElementTriP1())
+    a = laplace.assemble(basis)
+    b = load.assemble(basis)
+    boundary = basis.get_dofs()
+    x = np.zeros(basis.N)
+    x[boundary] = exact_np(*mesh.p[:, boundary.flatten()])
+    a_i, b_i, x_i, interior = skfem.condense(a, b, x=x, D=boundary)
+    # SuperLU with a symmetric ordering: 1.5x faster than the default COLAMD here.
+    x[interior] = spsolve(a_i, b_i, permc_spec="MMD_AT_PLUS_A")
+    t2 = time.perf_counter()
+
+    # Error with a 6th-order rule (not timed).
+    fine = skfem.Basis(mesh, skfem.ElementTriP1(), intorder=6)
+    uh = fine.interpolate(x)
+
+    @skfem.Functional
+    def err2(w):
+        return (w.uh - exact_np(*w.x)) ** 2
+
+    l2 = math.sqrt(err2.assemble(fine, uh=uh)) / NORM_U
+    return {
+        "tool": "scikit-fem",
+        "variant": "P1 tensor mesh, SuperLU",
+        "resolution": cells,
+        "dofs": int(basis.N),
+        "free_dofs": int(len(interior)),
+        "mesh_s": t1 - t0,
+        "solve_s": t2 - t1,
+        "total_s": t2 - t0,
+        "l2": l2,
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# NGSolve
+# --------------------------------------------------------------------------------------------
+
+
+def run_ngsolve(resolution, structured: bool) -> dict:
+    import ngsolve as ngs
+    from netgen.geom2d import unit_square
+
+    t0 = time.perf_counter()
+    if structured:
+        from ngsolve.meshes import MakeStructured2DMesh
+
+        mesh = MakeStructured2DMesh(quads=False, nx=resolution, ny=resolution)
+    else:
+        mesh = ngs.Mesh(unit_square.GenerateMesh(maxh=resolution))
+    t1 = time.perf_counter()
+    x, y = ngs.x, ngs.y
+    exact = ngs.sin(4 * math.pi * x) * ngs.sin(8 * math.pi * y)
+    fes = ngs.H1(mesh, order=1, dirichlet=".*")
+    u, v = fes.TnT()
+    a = ngs.BilinearForm(ngs.grad(u) * ngs.grad(v) * ngs.dx).Assemble()
+    f = ngs.LinearForm(80 * math.pi**2 * exact * v * ngs.dx).Assemble()
+    gfu = ngs.GridFunction(fes)
+    gfu.Set(exact, ngs.BND)
+    r = f.vec.CreateVector()
+    r.data = f.vec - a.mat * gfu.vec
+    inverse = a.mat.Inverse(fes.FreeDofs(), inverse="sparsecholesky")
+    gfu.vec.data += inverse * r
+    t2 = time.perf_counter()
+
+    l2 = math.sqrt(ngs.Integrate((gfu - exact) ** 2, mesh, order=6)) / NORM_U
+    return {
+        "tool": "NGSolve",
+        "variant": ("P1 structured mesh" if structured else "P1 netgen mesh")
+        + ", sparsecholesky",
+        "resolution": resolution,
+        "dofs": int(fes.ndof),
+        "free_dofs": int(sum(fes.FreeDofs())),
+        "mesh_s": t1 - t0,
+        "solve_s": t2 - t1,
+        "total_s": t2 - t0,
+        "l2": l2,
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# meshless
+# --------------------------------------------------------------------------------------------
+
+MESHLESS_CONFIGS = {
+    # name: (formulation, stabilisation δ, cells_per_node, solver)
+    "sfem-d2-r1-direct": ("nodal-sfem", 2.0, 1.0, "direct"),
+    "sfem-d2-r1-cg": ("nodal-sfem", 2.0, 1.0, "cg"),
+    "sfem-d2-r2-direct": ("nodal-sfem", 2.0, 2.0, "direct"),
+    "efg-d10-r1-direct": ("efg-gauss", 10.0, 1.0, "direct"),
+    "efg-d10-r1-cg": ("efg-gauss", 10.0, 1.0, "cg"),
+    "efg-d10-r1.5-direct": ("efg-gauss", 10.0, 1.5, "direct"),
+    "efg-d10-r2.5-direct": ("efg-gauss", 10.0, 2.5, "direct"),
+}
+
+
+def meshless_case(n: int, formulation: str, delta: float, ratio: float, solver: str) -> str:
+    return f"""[domain]
+box = [0.0, 0.0, 1.0, 1.0]
+
+[cloud]
+kind = "halton"
+n = {n}
+
+[smoothing]
+factor = 4.0
+
+[mesh]
+builder = "structured"
+cells_per_node = {ratio}
+
+[discretisation]
+formulation = "{formulation}"
+penalty = 10.0
+stabilisation = {delta}
+
+[problem]
+exact = "{EXACT}"
+
+[solver]
+kind = "{solver}"
+tolerance = 1e-10
+
+[output]
+files = false
+"""
+
+
+def run_meshless(binary: Path, config: str, n: int, workdir: Path) -> dict:
+    formulation, delta, ratio, solver = MESHLESS_CONFIGS[config]
+    path = workdir / f"{config}-{n}.toml"
+    path.write_text(meshless_case(n, formulation, delta, ratio, solver))
+    t0 = time.perf_counter()
+    out = subprocess.run(
+        [str(binary), "solve", str(path), "--json"], check=True, capture_output=True, text=True
+    )
+    wall = time.perf_counter() - t0
+    report = json.loads(out.stdout)
+    t = report["timings"]
+    generation = t["cloud_s"] + t["mesh_s"]
+    method = t["shape_functions_s"] + t["assembly_s"] + t["solve_s"]
+    return {
+        "tool": "meshless",
+        "variant": config,
+        "resolution": n,
+        "dofs": report["n_nodes"],
+        "free_dofs": report["n_nodes"],
+        "mesh_s": generation,
+        "solve_s": method,
+        "total_s": generation + method,
+        "wall_s": wall,
+        "l2": report["errors"]["l2_mesh"],
+        "l2_cloud": report["errors"]["l2_cloud"],
+        "report": report,
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# Ladders and the table
+# --------------------------------------------------------------------------------------------
+
+
+def best_of(repeat: int, fn, *args) -> dict:
+    runs = [fn(*args) for _ in range(repeat)]
+    return min(runs, key=lambda r: r["total_s"])
+
+
+def climb(label: str, ladder, fn, repeat: int, log) -> list[dict]:
+    """Runs `fn(step)` up the ladder until the finest target is reached."""
+    runs = []
+    for step in ladder:
+        run = best_of(repeat, fn, step)
+        runs.append(run)
+        log(
+            f"  {label:<28} res={step!s:<10} dofs={run['dofs']:>8} l2={run['l2']:.3e} "
+            f"gen={run['mesh_s']:.4f}s solve={run['solve_s']:.4f}s total={run['total_s']:.4f}s"
+        )
+        if run["l2"] <= min(TARGETS):
+            break
+    return runs
+
+
+def geometric(start: float, factor: float, count: int, integer: bool = True):
+    values = [start * factor**k for k in range(count)]
+    if integer:
+        out = []
+        for v in values:
+            i = int(round(v))
+            if not out or i > out[-1]:
+                out.append(i)
+        return out
+    return values
+
+
+def first_reaching(runs: list[dict], target: float) -> dict | None:
+    for run in runs:
+        if run["l2"] <= target:
+            return run
+    return None
+
+
+def table(groups: dict[str, list[dict]]) -> str:
+    lines = [
+        "| tool | target | smallest run reaching it (dofs) | time without mesh gen (s) "
+        "| time with mesh gen (s) |",
+        "| --- | --- | --- | ---: | ---: |",
+    ]
+    for target in TARGETS:
+        for label, runs in groups.items():
+            run = first_reaching(runs, target)
+            if run is None:
+                lines.append(f"| {label} | {target:.0e} | not reached | — | — |")
+                continue
+            lines.append(
+                f"| {label} | {target:.0e} | {run['dofs']} (res {run['resolution']}, "
+                f"L² {run['l2']:.2e}) | {run['solve_s']:.3f} | {run['total_s']:.3f} |"
+            )
+    return "\n".join(lines)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--meshless", type=Path, required=True, help="the meshless binary")
+    parser.add_argument("--json", type=Path, default=Path("poisson_peers.json"))
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument(
+        "--configs",
+        default="sfem-d2-r1-direct",
+        help="comma-separated meshless configurations, or 'all' "
+        f"({', '.join(MESHLESS_CONFIGS)})",
+    )
+    parser.add_argument("--ngsolve-threads", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--skip-peers", action="store_true")
+    args = parser.parse_args()
+    configs = list(MESHLESS_CONFIGS) if args.configs == "all" else args.configs.split(",")
+
+    def log(msg):
+        print(msg, file=sys.stderr, flush=True)
+
+    groups: dict[str, list[dict]] = {}
+    with tempfile.TemporaryDirectory(prefix="meshless-peers-") as tmp:
+        for config in configs:
+            log(f"meshless {config}")
+            # Warm the page cache and the binary.
+            run_meshless(args.meshless, config, 1000, Path(tmp))
+            groups[f"meshless {config}"] = climb(
+                config,
+                geometric(4000, 2 ** 0.25, 40),
+                lambda n: run_meshless(args.meshless, config, n, Path(tmp)),
+                args.repeat,
+                log,
+            )
+
+    if not args.skip_peers:
+        log("scikit-fem")
+        run_skfem(8)  # warm-up: imports, caches
+        groups["scikit-fem P1 (tensor)"] = climb(
+            "skfem", geometric(64, 2 ** 0.125, 60), run_skfem, args.repeat, log
+        )
+
+        import ngsolve as ngs
+
+        ngs.SetNumThreads(args.ngsolve_threads)
+        with ngs.TaskManager():
+            log(f"NGSolve ({args.ngsolve_threads} threads)")
+            run_ngsolve(0.2, False)
+            groups["NGSolve P1 (netgen)"] = climb(
+                "ngsolve netgen",
+                [round(v, 5) for v in geometric(1 / 64, 2 ** -0.125, 60, integer=False)],
+                lambda h: run_ngsolve(h, False),
+                args.repeat,
+                log,
+            )
+            groups["NGSolve P1 (structured)"] = climb(
+                "ngsolve structured",
+                geometric(64, 2 ** 0.125, 60),
+                lambda n: run_ngsolve(n, True),
+                args.repeat,
+                log,
+            )
+
+    versions = {"python": platform.python_version()}
+    for module in ("numpy", "scipy", "skfem", "ngsolve"):
+        try:
+            versions[module] = __import__(module).__version__
+        except Exception:  # noqa: BLE001 - report what is there
+            pass
+    versions["ngsolve_threads"] = args.ngsolve_threads
+    versions["rayon_threads"] = os.environ.get("RAYON_NUM_THREADS", f"all ({os.cpu_count()})")
+    args.json.write_text(json.dumps({"versions": versions, "runs": groups}, indent=1))
+    print(f"versions: {versions}")
+    print(table(groups))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
