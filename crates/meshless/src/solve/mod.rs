@@ -8,7 +8,7 @@
 
 use crate::sparse::CsrMatrix;
 use faer::prelude::Solve;
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::Side;
 use std::time::Instant;
 
@@ -161,27 +161,22 @@ pub fn relative_residual(k: &CsrMatrix, x: &[f64], b: &[f64]) -> f64 {
     }
 }
 
-fn to_faer(k: &CsrMatrix) -> Result<SparseColMat<usize, f64>, SolveError> {
-    let mut triplets = Vec::with_capacity(k.nnz());
-    for r in 0..k.n_rows() {
-        let (columns, values) = k.row(r);
-        triplets.extend(
-            columns
-                .iter()
-                .zip(values)
-                .map(|(&j, &v)| Triplet::new(r, j as usize, v)),
-        );
-    }
-    SparseColMat::try_new_from_triplets(k.n_rows(), k.n_cols(), &triplets).map_err(|e| {
-        SolveError::Factorisation {
-            kind: "matrix",
-            message: format!("{e:?}"),
-        }
-    })
+fn to_faer(k: &CsrMatrix) -> SparseColMat<usize, f64> {
+    // The columns of K are the rows of Kᵀ, already sorted and distinct: no triplet sort.
+    let kt = k.transpose();
+    let row_indices: Vec<usize> = kt.indices().iter().map(|&r| r as usize).collect();
+    let symbolic = SymbolicSparseColMat::new_checked(
+        k.n_rows(),
+        k.n_cols(),
+        kt.offsets().to_vec(),
+        None,
+        row_indices,
+    );
+    SparseColMat::new(symbolic, kt.values().to_vec())
 }
 
 fn cholesky(k: &CsrMatrix, b: &[f64]) -> Result<Vec<f64>, SolveError> {
-    let m = to_faer(k)?;
+    let m = to_faer(k);
     let llt = m.sp_cholesky(Side::Lower).map_err(|e| SolveError::Factorisation {
         kind: "cholesky",
         message: format!("{e:?}"),
@@ -192,7 +187,7 @@ fn cholesky(k: &CsrMatrix, b: &[f64]) -> Result<Vec<f64>, SolveError> {
 }
 
 fn lu(k: &CsrMatrix, b: &[f64]) -> Result<Vec<f64>, SolveError> {
-    let m = to_faer(k)?;
+    let m = to_faer(k);
     let lu = m.sp_lu().map_err(|e| SolveError::Factorisation {
         kind: "lu",
         message: format!("{e:?}"),

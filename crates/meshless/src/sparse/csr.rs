@@ -20,22 +20,31 @@ impl CsrMatrix {
     /// If a column is `≥ n_cols`.
     #[track_caller]
     pub fn from_rows(n_cols: usize, rows: Vec<Vec<(u32, f64)>>) -> Self {
+        // Sorting and merging the rows is most of the cost of an assembly (stiffness rows of
+        // EFG hold ~70 entries), so it runs in parallel; only the concatenation is serial.
+        let rows: Vec<Vec<(u32, f64)>> = rows
+            .into_par_iter()
+            .map(|mut row| {
+                row.sort_unstable_by_key(|e| e.0);
+                let mut merged: Vec<(u32, f64)> = Vec::with_capacity(row.len());
+                for (j, v) in row {
+                    assert!((j as usize) < n_cols, "column {j} out of {n_cols}");
+                    match merged.last_mut() {
+                        Some(last) if last.0 == j => last.1 += v,
+                        _ => merged.push((j, v)),
+                    }
+                }
+                merged
+            })
+            .collect();
         let mut offsets = Vec::with_capacity(rows.len() + 1);
         offsets.push(0);
-        let mut indices = Vec::with_capacity(rows.iter().map(Vec::len).sum());
-        let mut values = Vec::with_capacity(indices.capacity());
-        for mut row in rows {
-            row.sort_unstable_by_key(|e| e.0);
-            let start = indices.len();
-            for (j, v) in row {
-                assert!((j as usize) < n_cols, "column {j} out of {n_cols}");
-                if indices.len() > start && *indices.last().expect("non-empty") == j {
-                    *values.last_mut().expect("non-empty") += v;
-                } else {
-                    indices.push(j);
-                    values.push(v);
-                }
-            }
+        let nnz = rows.iter().map(Vec::len).sum();
+        let mut indices = Vec::with_capacity(nnz);
+        let mut values = Vec::with_capacity(nnz);
+        for row in rows {
+            indices.extend(row.iter().map(|e| e.0));
+            values.extend(row.iter().map(|e| e.1));
             offsets.push(indices.len());
         }
         CsrMatrix {
@@ -177,9 +186,22 @@ impl CsrMatrix {
             .map(|r| {
                 let (c1, v1) = self.row(r);
                 let (c2, v2) = other.row(r);
-                let mut row: Vec<(u32, f64)> =
-                    c1.iter().zip(v1).map(|(&j, v)| (j, a * v)).collect();
-                row.extend(c2.iter().zip(v2).map(|(&j, v)| (j, b * v)));
+                // Both rows are sorted: merge them, so that `from_rows` finds them in order.
+                let mut row: Vec<(u32, f64)> = Vec::with_capacity(c1.len() + c2.len());
+                let (mut p, mut q) = (0, 0);
+                while p < c1.len() || q < c2.len() {
+                    if q == c2.len() || (p < c1.len() && c1[p] < c2[q]) {
+                        row.push((c1[p], a * v1[p]));
+                        p += 1;
+                    } else if p == c1.len() || c2[q] < c1[p] {
+                        row.push((c2[q], b * v2[q]));
+                        q += 1;
+                    } else {
+                        row.push((c1[p], a * v1[p] + b * v2[q]));
+                        p += 1;
+                        q += 1;
+                    }
+                }
                 row
             })
             .collect();
@@ -253,8 +275,14 @@ impl CsrMatrix {
             return false;
         }
         let scale = self.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let difference = self.linear_combination(1.0, &self.transpose(), -1.0);
-        difference.values.iter().all(|v| v.abs() <= tolerance * scale)
+        // Every stored M_jk against M_kj (0 if absent) covers every pair that has an entry.
+        (0..self.n_rows()).into_par_iter().all(|j| {
+            let (columns, values) = self.row(j);
+            columns
+                .iter()
+                .zip(values)
+                .all(|(&k, &v)| (v - self.get(k as usize, j)).abs() <= tolerance * scale)
+        })
     }
 }
 
@@ -279,5 +307,20 @@ mod tests {
         assert_eq!(d.get(0, 0), 0.0);
         assert_eq!(x.mul_vec(&[1.0, 1.0, 1.0]), vec![3.0, 3.0]);
         assert_eq!(x.transpose_mul_vec(&[1.0, 2.0]), vec![1.0, 6.0, 2.0]);
+    }
+
+    #[test]
+    fn combination_merges_rows_and_symmetry_sees_missing_entries() {
+        // Overlapping, interleaved and one-sided columns; a repeated column in `from_rows`.
+        let p = CsrMatrix::from_rows(4, vec![vec![(3, 1.0), (0, 2.0), (3, 1.0)], vec![(1, 1.0)]]);
+        let q = CsrMatrix::from_rows(4, vec![vec![(1, 5.0), (3, 4.0)], vec![]]);
+        let c = p.linear_combination(2.0, &q, -1.0);
+        assert_eq!(c.row(0), (&[0u32, 1, 3][..], &[4.0, -5.0, 0.0][..]));
+        assert_eq!(c.row(1), (&[1u32][..], &[2.0][..]));
+        // An entry whose mirror is absent, and one whose mirror differs.
+        let upper = CsrMatrix::from_rows(2, vec![vec![(0, 1.0), (1, 1.0)], vec![(1, 1.0)]]);
+        assert!(!upper.is_symmetric(1e-12));
+        let skew = CsrMatrix::from_rows(2, vec![vec![(1, 1.0)], vec![(0, 1.0 + 1e-6)]]);
+        assert!(!skew.is_symmetric(1e-9) && skew.is_symmetric(1e-5));
     }
 }
