@@ -26,6 +26,7 @@ The error evaluation is never timed, for any tool.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -156,18 +157,21 @@ def run_ngsolve(resolution, structured: bool) -> dict:
 # --------------------------------------------------------------------------------------------
 
 MESHLESS_CONFIGS = {
-    # name: (formulation, stabilisation δ, cells_per_node, solver)
-    "sfem-d2-r1-direct": ("nodal-sfem", 2.0, 1.0, "direct"),
-    "sfem-d2-r1-cg": ("nodal-sfem", 2.0, 1.0, "cg"),
-    "sfem-d2-r2-direct": ("nodal-sfem", 2.0, 2.0, "direct"),
-    "efg-d10-r1-direct": ("efg-gauss", 10.0, 1.0, "direct"),
-    "efg-d10-r1-cg": ("efg-gauss", 10.0, 1.0, "cg"),
-    "efg-d10-r1.5-direct": ("efg-gauss", 10.0, 1.5, "direct"),
-    "efg-d10-r2.5-direct": ("efg-gauss", 10.0, 2.5, "direct"),
+    # name: (formulation, stabilisation δ, cells_per_node, solver, solver tolerance)
+    "sfem-d2-r1-direct": ("nodal-sfem", 2.0, 1.0, "direct", 1e-10),
+    "sfem-d2-r2.5-direct": ("nodal-sfem", 2.0, 2.5, "direct", 1e-10),
+    "efg-d10-r1-direct": ("efg-gauss", 10.0, 1.0, "direct", 1e-10),
+    "efg-d10-r1.5-direct": ("efg-gauss", 10.0, 1.5, "direct", 1e-10),
+    "efg-d10-r2.5-direct": ("efg-gauss", 10.0, 2.5, "direct", 1e-10),
+    "efg-d10-r1-cg": ("efg-gauss", 10.0, 1.0, "cg", 1e-10),
+    # A residual of 1e-7 is far below the discretisation error (≥ 1e-4) we are after.
+    "efg-d10-r1-cg7": ("efg-gauss", 10.0, 1.0, "cg", 1e-7),
 }
 
 
-def meshless_case(n: int, formulation: str, delta: float, ratio: float, solver: str) -> str:
+def meshless_case(
+    n: int, formulation: str, delta: float, ratio: float, solver: str, tolerance: float
+) -> str:
     return f"""[domain]
 box = [0.0, 0.0, 1.0, 1.0]
 
@@ -192,7 +196,7 @@ exact = "{EXACT}"
 
 [solver]
 kind = "{solver}"
-tolerance = 1e-10
+tolerance = {tolerance}
 
 [output]
 files = false
@@ -200,9 +204,8 @@ files = false
 
 
 def run_meshless(binary: Path, config: str, n: int, workdir: Path) -> dict:
-    formulation, delta, ratio, solver = MESHLESS_CONFIGS[config]
     path = workdir / f"{config}-{n}.toml"
-    path.write_text(meshless_case(n, formulation, delta, ratio, solver))
+    path.write_text(meshless_case(n, *MESHLESS_CONFIGS[config]))
     t0 = time.perf_counter()
     out = subprocess.run(
         [str(binary), "solve", str(path), "--json"], check=True, capture_output=True, text=True
@@ -238,17 +241,23 @@ def best_of(repeat: int, fn, *args) -> dict:
     return min(runs, key=lambda r: r["total_s"])
 
 
-def climb(label: str, ladder, fn, repeat: int, log) -> list[dict]:
-    """Runs `fn(step)` up the ladder until the finest target is reached."""
+def climb(label: str, ladder, fn, repeat: int, log, max_seconds: float) -> list[dict]:
+    """Runs `fn(step)` up the ladder until the finest target is reached (or a run takes longer
+    than `max_seconds`)."""
     runs = []
     for step in ladder:
         run = best_of(repeat, fn, step)
         runs.append(run)
+        if len(runs) == 1 and run["l2"] <= max(TARGETS):
+            log(f"  warning: {label} starts below {max(TARGETS):.0e}; start the ladder lower")
         log(
             f"  {label:<28} res={step!s:<10} dofs={run['dofs']:>8} l2={run['l2']:.3e} "
             f"gen={run['mesh_s']:.4f}s solve={run['solve_s']:.4f}s total={run['total_s']:.4f}s"
         )
         if run["l2"] <= min(TARGETS):
+            break
+        if run["total_s"] > max_seconds:
+            log(f"  {label}: stopped, a run took more than {max_seconds} s")
             break
     return runs
 
@@ -304,6 +313,12 @@ def main() -> int:
     )
     parser.add_argument("--ngsolve-threads", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--skip-peers", action="store_true")
+    # Every ladder steps by 2^(1/4) in dofs (19%); they start just short of 1e-3 so that a run
+    # stays within minutes. A ladder that starts below the target says so.
+    parser.add_argument("--meshless-start", type=int, default=32000, help="first cloud size n")
+    parser.add_argument("--grid-start", type=int, default=256, help="first cells per side")
+    parser.add_argument("--maxh-start", type=float, default=0.0055, help="first netgen maxh")
+    parser.add_argument("--max-seconds", type=float, default=120.0, help="stop a ladder after")
     args = parser.parse_args()
     configs = list(MESHLESS_CONFIGS) if args.configs == "all" else args.configs.split(",")
 
@@ -318,38 +333,48 @@ def main() -> int:
             run_meshless(args.meshless, config, 1000, Path(tmp))
             groups[f"meshless {config}"] = climb(
                 config,
-                geometric(4000, 2 ** 0.25, 40),
+                geometric(args.meshless_start, 2**0.25, 40),
                 lambda n: run_meshless(args.meshless, config, n, Path(tmp)),
                 args.repeat,
                 log,
+                args.max_seconds,
             )
 
     if not args.skip_peers:
         log("scikit-fem")
         run_skfem(8)  # warm-up: imports, caches
         groups["scikit-fem P1 (tensor)"] = climb(
-            "skfem", geometric(64, 2 ** 0.125, 60), run_skfem, args.repeat, log
+            "skfem",
+            geometric(args.grid_start, 2**0.125, 60),
+            run_skfem,
+            args.repeat,
+            log,
+            args.max_seconds,
         )
 
         import ngsolve as ngs
 
+        # One thread: no TaskManager at all (NGSolve's default); more: a TaskManager of that size.
         ngs.SetNumThreads(args.ngsolve_threads)
-        with ngs.TaskManager():
+        pool = ngs.TaskManager() if args.ngsolve_threads > 1 else contextlib.nullcontext()
+        with pool:
             log(f"NGSolve ({args.ngsolve_threads} threads)")
             run_ngsolve(0.2, False)
             groups["NGSolve P1 (netgen)"] = climb(
                 "ngsolve netgen",
-                [round(v, 5) for v in geometric(1 / 64, 2 ** -0.125, 60, integer=False)],
+                [round(v, 6) for v in geometric(args.maxh_start, 2**-0.125, 60, integer=False)],
                 lambda h: run_ngsolve(h, False),
                 args.repeat,
                 log,
+                args.max_seconds,
             )
             groups["NGSolve P1 (structured)"] = climb(
                 "ngsolve structured",
-                geometric(64, 2 ** 0.125, 60),
+                geometric(args.grid_start, 2**0.125, 60),
                 lambda n: run_ngsolve(n, True),
                 args.repeat,
                 log,
+                args.max_seconds,
             )
 
     versions = {"python": platform.python_version()}
