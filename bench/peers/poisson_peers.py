@@ -5,10 +5,11 @@ The problem is the thesis's test with Dirichlet data on the whole boundary:
 
     -Δu = s on (0,1)², u = sin(4πx) sin(8πy), s = 80π² u, u = exact on ∂Ω.
 
-For each tool a ladder of resolutions is run (fine steps, about 1.19x in dofs) until the
-relative L² error is below the finest target; each run is repeated and the fastest repetition
-kept. The table gives, for each tool and target, the smallest run that reaches it and its time
-with and without mesh (or cloud) generation. Every run goes to a JSON file.
+For each tool a ladder of resolutions is run (steps of 2^(1/4) = 1.19x in dofs) until the
+relative L² error is below the finest target. Then the smallest run of each tool that reaches
+each target is re-timed round-robin (every round runs every tool once, so that all tools see
+the same machine load; the fastest round is kept and the median shown). The table gives its
+time with and without mesh (or cloud) generation. Every run goes to a JSON file.
 
 Timings:
   * scikit-fem: `time.perf_counter` around mesh generation (`MeshTri.init_tensor`) and around
@@ -16,7 +17,8 @@ Timings:
     SuperLU; single-threaded).
   * NGSolve: `time.perf_counter` around `unit_square.GenerateMesh(maxh)` (netgen) or
     `MakeStructured2DMesh` and around space + assembly + `Inverse(freedofs, "sparsecholesky")`;
-    run inside `TaskManager` with the thread count given by --ngsolve-threads.
+    --ngsolve-threads 1 runs without a TaskManager (NGSolve's default, single-threaded), more
+    inside a TaskManager of that many threads.
   * meshless: its own JSON timings (cloud, mesh, shape functions, assembly, solve; the error
     evaluation is left out as for the peers) and the wall time of the whole process. Rayon uses
     every core (RAYON_NUM_THREADS is passed through).
@@ -111,7 +113,19 @@ def run_skfem(cells: int) -> dict:
 # --------------------------------------------------------------------------------------------
 
 
-def run_ngsolve(resolution, structured: bool) -> dict:
+def run_ngsolve(resolution, structured: bool, threads: int) -> dict:
+    import ngsolve as ngs
+
+    # One thread: no TaskManager (NGSolve's default); more: a TaskManager of that size, opened
+    # outside the timed region and closed after each run so that its threads do not spin
+    # while the other tools run.
+    ngs.SetNumThreads(threads)
+    pool = ngs.TaskManager() if threads > 1 else contextlib.nullcontext()
+    with pool:
+        return ngsolve_timed(resolution, structured)
+
+
+def ngsolve_timed(resolution, structured: bool) -> dict:
     import ngsolve as ngs
     from netgen.geom2d import unit_square
 
@@ -300,19 +314,70 @@ def table(groups: dict[str, list[dict]]) -> str:
     return "\n".join(lines)
 
 
+def retime(solvers, groups, rounds: int, log) -> dict[str, dict[str, dict]]:
+    """Re-runs each tool's smallest run reaching each target, round-robin over the tools for
+    `rounds` rounds, so that every tool sees the same machine load; keeps the fastest round."""
+    chosen = {}
+    for label, runs in groups.items():
+        for target in TARGETS:
+            run = first_reaching(runs, target)
+            if run is not None:
+                chosen.setdefault((label, run["resolution"]), []).append(target)
+    best: dict[tuple, dict] = {}
+    totals: dict[tuple, list] = {key: [] for key in chosen}
+    for round_ in range(rounds):
+        log(f"round {round_ + 1}/{rounds}")
+        for key in chosen:
+            label, resolution = key
+            run = solvers[label](resolution)
+            totals[key].append(run["total_s"])
+            if key not in best or run["total_s"] < best[key]["total_s"]:
+                best[key] = run
+    out: dict[str, dict[str, dict]] = {}
+    for key, targets in chosen.items():
+        run = dict(best[key], median_total_s=float(np.median(totals[key])), rounds=totals[key])
+        for target in targets:
+            out.setdefault(key[0], {})[f"{target:.0e}"] = run
+    return out
+
+
+def final_table(groups, retimed) -> str:
+    lines = [
+        "| tool | target | smallest run reaching it: dofs (resolution, L² error) "
+        "| time without mesh gen (s) | time with mesh gen (s) | median with (s) |",
+        "| --- | --- | --- | ---: | ---: | ---: |",
+    ]
+    for target in TARGETS:
+        for label in groups:
+            run = retimed.get(label, {}).get(f"{target:.0e}")
+            if run is None:
+                lines.append(f"| {label} | {target:.0e} | not reached | — | — | — |")
+                continue
+            lines.append(
+                f"| {label} | {target:.0e} | {run['dofs']} ({run['resolution']}, "
+                f"{run['l2']:.2e}) | {run['solve_s']:.2f} | {run['total_s']:.2f} "
+                f"| {run['median_total_s']:.2f} |"
+            )
+    return "\n".join(lines)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--meshless", type=Path, required=True, help="the meshless binary")
     parser.add_argument("--json", type=Path, default=Path("poisson_peers.json"))
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=2, help="repetitions per ladder rung")
+    parser.add_argument("--rounds", type=int, default=5, help="round-robin re-timings")
     parser.add_argument(
         "--configs",
-        default="sfem-d2-r1-direct",
+        default="efg-d10-r1-direct",
         help="comma-separated meshless configurations, or 'all' "
         f"({', '.join(MESHLESS_CONFIGS)})",
     )
     parser.add_argument("--ngsolve-threads", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--skip-peers", action="store_true")
+    parser.add_argument(
+        "--ladders-from", type=Path, help="reuse the ladders of an earlier JSON; only re-time"
+    )
     # Every ladder steps by 2^(1/4) in dofs (19%); they start just short of 1e-3 so that a run
     # stays within minutes. A ladder that starts below the target says so.
     parser.add_argument("--meshless-start", type=int, default=32000, help="first cloud size n")
@@ -321,61 +386,45 @@ def main() -> int:
     parser.add_argument("--max-seconds", type=float, default=120.0, help="stop a ladder after")
     args = parser.parse_args()
     configs = list(MESHLESS_CONFIGS) if args.configs == "all" else args.configs.split(",")
+    threads = args.ngsolve_threads
 
     def log(msg):
         print(msg, file=sys.stderr, flush=True)
 
-    groups: dict[str, list[dict]] = {}
     with tempfile.TemporaryDirectory(prefix="meshless-peers-") as tmp:
+        # label -> (ladder, run function of one rung)
+        solvers = {}
         for config in configs:
-            log(f"meshless {config}")
-            # Warm the page cache and the binary.
-            run_meshless(args.meshless, config, 1000, Path(tmp))
-            groups[f"meshless {config}"] = climb(
-                config,
+            solvers[f"meshless {config}"] = (
                 geometric(args.meshless_start, 2**0.25, 40),
-                lambda n: run_meshless(args.meshless, config, n, Path(tmp)),
-                args.repeat,
-                log,
-                args.max_seconds,
+                lambda n, c=config: run_meshless(args.meshless, c, n, Path(tmp)),
             )
-
-    if not args.skip_peers:
-        log("scikit-fem")
-        run_skfem(8)  # warm-up: imports, caches
-        groups["scikit-fem P1 (tensor)"] = climb(
-            "skfem",
-            geometric(args.grid_start, 2**0.125, 60),
-            run_skfem,
-            args.repeat,
-            log,
-            args.max_seconds,
-        )
-
-        import ngsolve as ngs
-
-        # One thread: no TaskManager at all (NGSolve's default); more: a TaskManager of that size.
-        ngs.SetNumThreads(args.ngsolve_threads)
-        pool = ngs.TaskManager() if args.ngsolve_threads > 1 else contextlib.nullcontext()
-        with pool:
-            log(f"NGSolve ({args.ngsolve_threads} threads)")
-            run_ngsolve(0.2, False)
-            groups["NGSolve P1 (netgen)"] = climb(
-                "ngsolve netgen",
-                [round(v, 6) for v in geometric(args.maxh_start, 2**-0.125, 60, integer=False)],
-                lambda h: run_ngsolve(h, False),
-                args.repeat,
-                log,
-                args.max_seconds,
+        if not args.skip_peers:
+            solvers["scikit-fem P1 (tensor)"] = (geometric(args.grid_start, 2**0.125, 60), run_skfem)
+            maxh = [round(v, 6) for v in geometric(args.maxh_start, 2**-0.125, 60, integer=False)]
+            solvers["NGSolve P1 (netgen)"] = (
+                maxh,
+                lambda h: run_ngsolve(h, False, threads),
             )
-            groups["NGSolve P1 (structured)"] = climb(
-                "ngsolve structured",
+            solvers["NGSolve P1 (structured)"] = (
                 geometric(args.grid_start, 2**0.125, 60),
-                lambda n: run_ngsolve(n, True),
-                args.repeat,
-                log,
-                args.max_seconds,
+                lambda n: run_ngsolve(n, True, threads),
             )
+        # Warm-ups: imports, page cache, first-call set-up.
+        run_meshless(args.meshless, configs[0], 1000, Path(tmp))
+        if not args.skip_peers:
+            run_skfem(8)
+            run_ngsolve(0.2, False, threads)
+
+        if args.ladders_from:
+            groups = json.loads(args.ladders_from.read_text())["runs"]
+            groups = {label: runs for label, runs in groups.items() if label in solvers}
+        else:
+            groups = {}
+            for label, (ladder, fn) in solvers.items():
+                log(label)
+                groups[label] = climb(label, ladder, fn, args.repeat, log, args.max_seconds)
+        retimed = retime({k: fn for k, (_, fn) in solvers.items()}, groups, args.rounds, log)
 
     versions = {"python": platform.python_version()}
     for module in ("numpy", "scipy", "skfem", "ngsolve"):
@@ -383,11 +432,16 @@ def main() -> int:
             versions[module] = __import__(module).__version__
         except Exception:  # noqa: BLE001 - report what is there
             pass
-    versions["ngsolve_threads"] = args.ngsolve_threads
+    versions["ngsolve_threads"] = threads
     versions["rayon_threads"] = os.environ.get("RAYON_NUM_THREADS", f"all ({os.cpu_count()})")
-    args.json.write_text(json.dumps({"versions": versions, "runs": groups}, indent=1))
+    args.json.write_text(
+        json.dumps({"versions": versions, "runs": groups, "retimed": retimed}, indent=1)
+    )
     print(f"versions: {versions}")
+    print("Ladders (fastest of --repeat per rung):")
     print(table(groups))
+    print(f"Round-robin re-timing ({args.rounds} rounds, fastest kept):")
+    print(final_table(groups, retimed))
     return 0
 
 
