@@ -300,8 +300,14 @@ impl CsrMatrix {
             return false;
         }
         let scale = self.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let difference = self.linear_combination(1.0, &self.transpose(), -1.0);
-        difference.values.iter().all(|v| v.abs() <= tolerance * scale)
+        // Every stored M_jk against M_kj (0 if absent) covers every pair that has an entry.
+        (0..self.n_rows()).into_par_iter().all(|j| {
+            let (columns, values) = self.row(j);
+            columns
+                .iter()
+                .zip(values)
+                .all(|(&k, &v)| (v - self.get(k as usize, j)).abs() <= tolerance * scale)
+        })
     }
 }
 
@@ -342,5 +348,20 @@ mod tests {
         assert_eq!(d.get(0, 0), 0.0);
         assert_eq!(x.mul_vec(&[1.0, 1.0, 1.0]), vec![3.0, 3.0]);
         assert_eq!(x.transpose_mul_vec(&[1.0, 2.0]), vec![1.0, 6.0, 2.0]);
+    }
+
+    #[test]
+    fn combination_merges_rows_and_symmetry_sees_missing_entries() {
+        // Overlapping, interleaved and one-sided columns; a repeated column in `from_rows`.
+        let p = CsrMatrix::from_rows(4, vec![vec![(3, 1.0), (0, 2.0), (3, 1.0)], vec![(1, 1.0)]]);
+        let q = CsrMatrix::from_rows(4, vec![vec![(1, 5.0), (3, 4.0)], vec![]]);
+        let c = p.linear_combination(2.0, &q, -1.0);
+        assert_eq!(c.row(0), (&[0u32, 1, 3][..], &[4.0, -5.0, 0.0][..]));
+        assert_eq!(c.row(1), (&[1u32][..], &[2.0][..]));
+        // An entry whose mirror is absent, and one whose mirror differs.
+        let upper = CsrMatrix::from_rows(2, vec![vec![(0, 1.0), (1, 1.0)], vec![(1, 1.0)]]);
+        assert!(!upper.is_symmetric(1e-12));
+        let skew = CsrMatrix::from_rows(2, vec![vec![(1, 1.0)], vec![(0, 1.0 + 1e-6)]]);
+        assert!(!skew.is_symmetric(1e-9) && skew.is_symmetric(1e-5));
     }
 }
