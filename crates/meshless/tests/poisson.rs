@@ -7,13 +7,12 @@ use meshless::kernel::Weight;
 use meshless::mesh::structured;
 use meshless::ops::diagnostics;
 use meshless::ops::sfem::{CellGradientKind, MeshSampling};
-use meshless::pde::{
-    assemble, error_norms, Affine, ErrorNorms, ExactSolution, Formulation, GalerkinFlux,
-    NitscheParams, PoissonProblem, SineProduct,
-};
-use meshless::solve::{solve, SolverParams};
+use meshless::pde::{Affine, Formulation, GalerkinFlux, NitscheParams, SineProduct};
 use meshless::study::log_log_slope;
 use meshless::Point;
+
+mod poisson_common;
+use poisson_common::solve_case;
 
 /// A Halton cloud of `n` nodes in the unit square plus a boundary row of `4 √n` nodes (without
 /// it, linear MLS gives some corner nodes a negative SFEM volume), the thesis's
@@ -34,35 +33,6 @@ fn setup_cloud(kind: CloudKind, n: usize, m: usize) -> (Vec<Point<2>>, f64, Mesh
         .expect("mesh");
     let sampling = MeshSampling::new(&mesh, &cloud.points, h, 1, Weight::default()).expect("MLS");
     (cloud.points, h, sampling)
-}
-
-/// Neumann on the top half, Dirichlet on the bottom half (Figs 4.2–4.5).
-fn top_half(x: &Point<2>) -> bool {
-    x.y >= 0.5
-}
-
-fn solve_case(
-    points: &[Point<2>],
-    h: f64,
-    sampling: &MeshSampling<2>,
-    exact: &dyn ExactSolution<2>,
-    params: &NitscheParams,
-) -> ErrorNorms {
-    let problem = PoissonProblem::manufactured(exact, 1.0, top_half);
-    let system = assemble(sampling, points, h, &problem, params).expect("assembly");
-    assert!(
-        system.matrix.is_symmetric(1e-12),
-        "the Nitsche matrix is symmetric"
-    );
-    let (u, _) = solve(&system.matrix, &system.rhs, &SolverParams::default()).expect("solve");
-    error_norms(
-        sampling,
-        &system.volumes,
-        &system.nodal_gradient,
-        points,
-        &u,
-        exact,
-    )
 }
 
 #[test]

@@ -20,12 +20,14 @@ use meshless::mesh::Mesh;
 use meshless::ops::diagnostics;
 use meshless::ops::sfem::{CellGradientKind, MeshSampling};
 use meshless::pde::{
-    assemble, error_norms, Affine, ErrorNorms, ExactSolution, Formulation, NitscheParams,
-    PoissonProblem, SineProduct,
+    assemble, error_norms, Affine, Formulation, NitscheParams, PoissonProblem, SineProduct,
 };
 use meshless::solve::{solve, SolverKind, SolverParams};
 use meshless::study::log_log_slope;
 use meshless::Point;
+
+mod poisson_common;
+use poisson_common::{solve_case, top_half};
 
 /// The 3-D support-radius factor (module doc).
 const H_FACTOR: f64 = 2.2;
@@ -75,35 +77,6 @@ fn setup(n: usize, kind: MeshKind, m: usize) -> (Vec<Point<3>>, f64, MeshSamplin
     let sampling =
         MeshSampling::new(&unit_cube_mesh(kind, m), &points, h, 1, Weight::default()).expect("MLS");
     (points, h, sampling)
-}
-
-/// Neumann on the top half, Dirichlet on the bottom half.
-fn top_half(x: &Point<3>) -> bool {
-    x.z >= 0.5
-}
-
-fn solve_case(
-    points: &[Point<3>],
-    h: f64,
-    sampling: &MeshSampling<3>,
-    exact: &dyn ExactSolution<3>,
-    params: &NitscheParams,
-) -> ErrorNorms {
-    let problem = PoissonProblem::manufactured(exact, 1.0, top_half);
-    let system = assemble(sampling, points, h, &problem, params).expect("assembly");
-    assert!(
-        system.matrix.is_symmetric(1e-12),
-        "the Nitsche matrix is symmetric"
-    );
-    let (u, _) = solve(&system.matrix, &system.rhs, &SolverParams::default()).expect("solve");
-    error_norms(
-        sampling,
-        &system.volumes,
-        &system.nodal_gradient,
-        points,
-        &u,
-        exact,
-    )
 }
 
 /// The largest `|Σ_c A_cj − Σ_F Γ(F) φ_j(x_F)|` over nodes and components: the mixed Stokes
