@@ -347,3 +347,22 @@ fn the_3d_example_solves_and_converges_at_reduced_size() {
         "second order in 3-D (measured 2.05 over 1000–8000 nodes): {rate}"
     );
 }
+
+#[test]
+fn an_unstabilised_case_on_too_coarse_a_mesh_is_refused() {
+    // 480 nodes, about 100 cells: K without δ would be singular, not a wrong answer.
+    let dir = scratch("coarse");
+    let path = dir.join("coarse.toml");
+    std::fs::write(
+        &path,
+        small_case("exact = \"x*y\"").replace("cells_per_node = 2.0", "cells_per_node = 0.2"),
+    )
+    .unwrap();
+    let out = meshless(&["solve", s(&path)]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("singular") && stderr.contains("δ > 0"),
+        "{stderr}"
+    );
+}

@@ -7,12 +7,14 @@ use meshless::kernel::Weight;
 use meshless::mesh::structured;
 use meshless::ops::diagnostics;
 use meshless::ops::sfem::{CellGradientKind, MeshSampling};
-use meshless::pde::{Affine, Formulation, GalerkinFlux, NitscheParams, SineProduct};
+use meshless::pde::{
+    assemble, Affine, Formulation, GalerkinFlux, NitscheParams, PoissonProblem, SineProduct,
+};
 use meshless::study::log_log_slope;
 use meshless::Point;
 
 mod poisson_common;
-use poisson_common::solve_case;
+use poisson_common::{solve_case, top_half};
 
 /// A Halton cloud of `n` nodes in the unit square plus a boundary row of `4 √n` nodes (without
 /// it, linear MLS gives some corner nodes a negative SFEM volume), the thesis's
@@ -293,4 +295,30 @@ fn fig_4_5_one_point_dmls_converges_on_a_lattice_but_not_on_halton() {
         halton <= 1.5,
         "DMLS on Halton: L² mesh rate {halton:.2} ({mesh_halton:?})"
     );
+}
+
+#[test]
+fn too_coarse_unstabilised_meshes_are_refused() {
+    // 480 nodes on 8 × 8 × 2 triangles: 208 faces, and 2 · 128 cells + 32 boundary faces.
+    let (points, h, sampling) = setup(400, 8);
+    assert_eq!(points.len(), 480);
+    assert_eq!(sampling.rank_bound(CellGradientKind::GaussMls), 208);
+    assert_eq!(sampling.rank_bound(CellGradientKind::OnePointFmls), 288);
+    let exact = Affine {
+        slope: Point::<2>::new(0.7, -1.3),
+        offset: 0.4,
+    };
+    let problem = PoissonProblem::manufactured(&exact, 1.0, top_half::<2>);
+    for formulation in [
+        Formulation::NodalSfem,
+        Formulation::Galerkin(CellGradientKind::GaussMls),
+        Formulation::Galerkin(CellGradientKind::OnePointFmls),
+    ] {
+        let params = NitscheParams::new(formulation);
+        let error = assemble(&sampling, &points, h, &problem, &params).unwrap_err();
+        assert!(
+            error.to_string().contains("singular"),
+            "{formulation:?}: {error}"
+        );
+    }
 }

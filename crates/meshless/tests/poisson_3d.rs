@@ -150,8 +150,9 @@ fn patch_test_prop_4_1_reproduces_affine_fields_in_3d() {
     };
     // The unknowns enter K only through the face-centroid values ⟨u⟩(x_F) (and, with δ > 0, the
     // nodal reconstruction), so without stabilisation K is singular when the mesh has fewer
-    // faces than the cloud has nodes: 4³ Kuhn boxes have 864 faces for 884 nodes and the
-    // unstabilised solve returns exact + a null mode (L² error ≈ 6). 8³ hexahedra have 1728
+    // faces than the cloud has nodes: 4³ Kuhn boxes have 864 faces for 884 nodes, and the
+    // unstabilised solve returned exact + a null mode (L² error ≈ 6) until `assemble` learnt to
+    // refuse it (`too_coarse_unstabilised_meshes_are_refused_in_3d`). 8³ hexahedra have 1728
     // faces, 6³ Kuhn boxes 2808.
     for (kind, m) in [
         (MeshKind::Hexahedra, 8),
@@ -238,4 +239,28 @@ fn gauss_mls_galerkin_converges_at_second_order_in_3d() {
             "{kind:?}: finest error {cloud_errors:?}"
         );
     }
+}
+
+#[test]
+fn too_coarse_unstabilised_meshes_are_refused_in_3d() {
+    // 884 nodes, 864 faces: K without stabilisation has a null space.
+    let (points, h, sampling) = setup(500, MeshKind::Tetrahedra, 4);
+    assert_eq!((points.len(), sampling.n_faces), (884, 864));
+    let exact = Affine {
+        slope: Point::<3>::new(0.7, -1.3, 0.4),
+        offset: 0.4,
+    };
+    let problem = PoissonProblem::manufactured(&exact, 1.0, top_half::<3>);
+    let gauss = NitscheParams::new(Formulation::Galerkin(CellGradientKind::GaussMls));
+    let error = assemble(&sampling, &points, h, &problem, &gauss).unwrap_err();
+    assert!(error.to_string().contains("singular"), "{error}");
+    // The stabilisation restores full rank: the patch test passes on the same mesh.
+    let errors = solve_case(
+        &points,
+        h,
+        &sampling,
+        &exact,
+        &gauss.with_stabilisation(2.0),
+    );
+    assert!(errors.l2_cloud < 1e-10, "{errors:?}");
 }

@@ -80,6 +80,10 @@ pub struct MeshSampling<const D: usize> {
     pub gauss_gradient: [CsrMatrix; D],
     /// `φ_j(x_i)` at the nodes themselves (the reconstruction of the stabilisation 4.15).
     pub node_values: CsrMatrix,
+    /// Faces of the integration mesh, all sampled.
+    pub n_faces: usize,
+    /// Interior faces whose first-moment term is non-zero (non-planar faces of a 3-D mesh).
+    pub n_curved_faces: usize,
 }
 
 impl<const D: usize> MeshSampling<D> {
@@ -177,6 +181,17 @@ impl<const D: usize> MeshSampling<D> {
                 })
             })
             .collect();
+        let n_curved_faces = corrections
+            .iter()
+            .zip(0..n_faces)
+            .filter(|(c, f)| {
+                // Planar faces have M_F = Γ(F) x_Fᵀ up to round-off in the face's own scale.
+                c.is_some_and(|c| {
+                    let area = geometry.vector_area(*f).norm();
+                    c.norm() > 1e-10 * area * area.sqrt()
+                })
+            })
+            .count();
         let gauss_rows: Vec<Vec<(u32, Point<D>)>> = (0..n_cells)
             .into_par_iter()
             .map(|c| {
@@ -218,7 +233,25 @@ impl<const D: usize> MeshSampling<D> {
             boundary_values,
             gauss_gradient,
             node_values,
+            n_faces,
+            n_curved_faces,
         })
+    }
+
+    /// An upper bound on the rank of every Nitsche bilinear form built on this sampling with
+    /// cell gradient `kind`, the stabilisation (4.15) left out: the number of sampled quantities
+    /// through which the unknowns enter. Gauss-MLS (and the nodal SFEM operators built on it)
+    /// sees `φ_j` at every face centroid and `∇φ_j` on curved faces, `n_faces + D n_curved`;
+    /// a one-point gradient sees `∇φ_j` or `ψ_j` at the cell centroids and `φ_j` on the boundary
+    /// faces, `D n_cells + n_boundary_faces`. Fewer than the nodes makes the unstabilised system
+    /// singular.
+    pub fn rank_bound(&self, kind: CellGradientKind) -> usize {
+        match kind {
+            CellGradientKind::GaussMls => self.n_faces + D * self.n_curved_faces,
+            CellGradientKind::OnePointFmls | CellGradientKind::OnePointDmls => {
+                D * self.n_cells() + self.boundary_faces.len()
+            }
+        }
     }
 
     /// Number of nodes.

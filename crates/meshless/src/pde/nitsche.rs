@@ -108,7 +108,9 @@ pub struct LinearSystem<const D: usize> {
 /// Assembles the Nitsche system of `problem` on the cloud `points` sampled on `sampling`.
 ///
 /// # Errors
-/// [`Error::Unsupported`] if a nodal SFEM volume is not positive or the parameters are not positive finite numbers.
+/// [`Error::Unsupported`] if a nodal SFEM volume is not positive, the parameters are not positive
+/// finite numbers, or `δ = 0` on a mesh too coarse for the cloud
+/// ([`MeshSampling::rank_bound`] below the number of nodes: the system would be singular).
 ///
 /// # Panics
 /// If `points.len()` differs from the number of nodes of `sampling`.
@@ -140,6 +142,19 @@ pub fn assemble<const D: usize>(
         return Err(Error::Unsupported(format!(
             "the stabilisation δ must be non-negative, got {}",
             params.stabilisation
+        )));
+    }
+    let kind = match params.formulation {
+        Formulation::NodalSfem => CellGradientKind::GaussMls,
+        Formulation::Galerkin(kind) => kind,
+    };
+    let bound = sampling.rank_bound(kind);
+    if params.stabilisation == 0.0 && bound < points.len() {
+        return Err(Error::Unsupported(format!(
+            "the unstabilised system is singular: its {} unknowns enter only through {bound} \
+             sampled values of the integration mesh; refine the mesh or set a stabilisation \
+             δ > 0",
+            points.len()
         )));
     }
     let kappa = problem.diffusivity;
