@@ -117,28 +117,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &u,
             &exact,
         );
-        let gradient = sampling.cell_gradient(kind);
-        let mut defect: f64 = 0.0;
-        let mut scale: f64 = 0.0;
-        for (a, component) in gradient.iter().enumerate() {
-            let cells = component.transpose_mul_vec(&vec![1.0; sampling.n_cells()]);
-            let along: Vec<f64> =
-                sampling.boundary_faces.iter().map(|f| f.vector_area[a]).collect();
-            let faces = sampling.boundary_values.transpose_mul_vec(&along);
-            let mut absolute = vec![0.0; points.len()];
-            for c in 0..component.n_rows() {
-                let (columns, values) = component.row(c);
-                for (&j, v) in columns.iter().zip(values) {
-                    absolute[j as usize] += v.abs();
-                }
-            }
-            defect = cells
-                .iter()
-                .zip(&faces)
-                .map(|(c, f)| (c - f).abs())
-                .fold(defect, f64::max);
-            scale = absolute.iter().copied().fold(scale, f64::max);
-        }
+        let defect = sampling.mixed_stokes_defect(kind);
         println!(
             "{:>8} {:>9.5} {:>8} {:>10.4e} {:>10.4e} {:>12.4e}",
             points.len(),
@@ -146,7 +125,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             sampling.n_cells(),
             errors.l2_cloud,
             errors.l2_mesh,
-            defect / scale
+            defect
         );
         hs.push(h);
         cloud.push(errors.l2_cloud);

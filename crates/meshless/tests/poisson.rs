@@ -50,17 +50,8 @@ fn mesh_integrated_sfem_is_compatible_and_linearly_consistent() {
     assert!(consistency.order0 < 1e-11, "{consistency:?}");
     assert!(consistency.order1 < 1e-11, "{consistency:?}");
     // Mixed Stokes condition (4.25) of the Gauss-MLS cell gradient: Σ_c A_cj = Σ_F Γ(F) φ_j(x_F).
-    for a in 0..2 {
-        let cells = sampling.gauss_gradient[a].transpose_mul_vec(&vec![1.0; sampling.n_cells()]);
-        let along: Vec<f64> = sampling.boundary_faces.iter().map(|f| f.vector_area[a]).collect();
-        let faces = sampling.boundary_values.transpose_mul_vec(&along);
-        let worst = cells
-            .iter()
-            .zip(&faces)
-            .map(|(c, f)| (c - f).abs())
-            .fold(0.0, f64::max);
-        assert!(worst < 1e-14, "mixed Stokes defect {worst:.3e}");
-    }
+    let defect = sampling.mixed_stokes_defect(CellGradientKind::GaussMls);
+    assert!(defect < 1e-13, "mixed Stokes defect {defect:.3e}");
 }
 
 #[test]
@@ -183,31 +174,6 @@ fn fig_4_5_one_point_dmls_galerkin_converges_slowly() {
     );
 }
 
-/// `max_j |Σ_c A_cj − Σ_F Γ(F) φ_j(x_F)|` over the components, relative to `max_j Σ_c |A_cj|`:
-/// the defect of the mixed Stokes condition (4.25) of a cell gradient.
-fn mixed_stokes_defect(sampling: &MeshSampling<2>, kind: CellGradientKind) -> f64 {
-    let (mut defect, mut scale) = (0.0f64, 0.0f64);
-    for (a, component) in sampling.cell_gradient(kind).iter().enumerate() {
-        let cells = component.transpose_mul_vec(&vec![1.0; sampling.n_cells()]);
-        let along: Vec<f64> = sampling.boundary_faces.iter().map(|f| f.vector_area[a]).collect();
-        let faces = sampling.boundary_values.transpose_mul_vec(&along);
-        let mut absolute = vec![0.0; sampling.n_nodes()];
-        for c in 0..component.n_rows() {
-            let (columns, values) = component.row(c);
-            for (&j, v) in columns.iter().zip(values) {
-                absolute[j as usize] += v.abs();
-            }
-        }
-        defect = cells
-            .iter()
-            .zip(&faces)
-            .map(|(c, f)| (c - f).abs())
-            .fold(defect, f64::max);
-        scale = absolute.into_iter().fold(scale, f64::max);
-    }
-    defect / scale
-}
-
 /// §4.2.2: one-point FMLS is *asymptotically* compatible, its (4.25) defect is the one-point
 /// quadrature error of `∫ ∇φ_j`, `O((s/h)²)` for cells of size `s`; one-point DMLS is not,
 /// its defect `∫ (ψ_j − ∇φ_j)` does not depend on the mesh. This is why, on the fixed
@@ -219,15 +185,9 @@ fn fig_4_5_one_point_fmls_is_asymptotically_compatible_and_dmls_is_not() {
     let (mut fmls, mut dmls) = (vec![], vec![]);
     for m in [16, 32, 64] {
         let (_, _, sampling) = setup(300, m);
-        assert!(mixed_stokes_defect(&sampling, CellGradientKind::GaussMls) < 1e-13);
-        fmls.push(mixed_stokes_defect(
-            &sampling,
-            CellGradientKind::OnePointFmls,
-        ));
-        dmls.push(mixed_stokes_defect(
-            &sampling,
-            CellGradientKind::OnePointDmls,
-        ));
+        assert!(sampling.mixed_stokes_defect(CellGradientKind::GaussMls) < 1e-13);
+        fmls.push(sampling.mixed_stokes_defect(CellGradientKind::OnePointFmls));
+        dmls.push(sampling.mixed_stokes_defect(CellGradientKind::OnePointDmls));
     }
     println!("(4.25) defects on 16², 32², 64² × 2 cells: FMLS {fmls:?}, DMLS {dmls:?}");
     for k in 1..3 {

@@ -79,21 +79,6 @@ fn setup(n: usize, kind: MeshKind, m: usize) -> (Vec<Point<3>>, f64, MeshSamplin
     (points, h, sampling)
 }
 
-/// The largest `|Σ_c A_cj − Σ_F Γ(F) φ_j(x_F)|` over nodes and components: the mixed Stokes
-/// condition (4.25) of the Gauss-MLS cell gradient.
-fn mixed_stokes_defect(sampling: &MeshSampling<3>) -> f64 {
-    let mut worst: f64 = 0.0;
-    for a in 0..3 {
-        let cells = sampling.gauss_gradient[a].transpose_mul_vec(&vec![1.0; sampling.n_cells()]);
-        let along: Vec<f64> = sampling.boundary_faces.iter().map(|f| f.vector_area[a]).collect();
-        let faces = sampling.boundary_values.transpose_mul_vec(&along);
-        for (c, f) in cells.iter().zip(&faces) {
-            worst = worst.max((c - f).abs());
-        }
-    }
-    worst
-}
-
 #[test]
 fn mesh_integrated_sfem_is_compatible_and_linearly_consistent_in_3d() {
     for kind in [
@@ -120,8 +105,8 @@ fn mesh_integrated_sfem_is_compatible_and_linearly_consistent_in_3d() {
             diagnostics::consistency(&operators.gradient, &points, &operators.volumes, h);
         assert!(consistency.order0 < 1e-11, "{kind:?}: {consistency:?}");
         assert!(consistency.order1 < 1e-11, "{kind:?}: {consistency:?}");
-        let stokes = mixed_stokes_defect(&sampling);
-        assert!(stokes < 1e-14, "{kind:?}: mixed Stokes defect {stokes:.3e}");
+        let stokes = sampling.mixed_stokes_defect(CellGradientKind::GaussMls);
+        assert!(stokes < 1e-13, "{kind:?}: mixed Stokes defect {stokes:.3e}");
         // Cell by cell, Σ_j A_cj u_j = V(c) ∇u for affine u (relative to V(c)|∇u|); on
         // jittered hexahedra this needs the first-moment term of the non-planar faces.
         let slope = Point::<3>::new(0.3, -1.1, 0.8);

@@ -238,6 +238,33 @@ impl<const D: usize> MeshSampling<D> {
         })
     }
 
+    /// The defect of the mixed Stokes condition (4.25) of the cell gradient `kind`,
+    /// `max_{j,a} |Σ_c A_{c,j} − Σ_{F∈∂M} Γ(F) φ_j(x_F)|_a`, relative to `max_{j,a} Σ_c |A_{c,j}|_a`:
+    /// round-off for Gauss-MLS on any mesh, `O((s/h)²)` in the cell size `s` for one-point FMLS,
+    /// and `O(1)` for one-point DMLS on irregular clouds.
+    pub fn mixed_stokes_defect(&self, kind: CellGradientKind) -> f64 {
+        let (mut defect, mut scale) = (0.0f64, 0.0f64);
+        for (a, component) in self.cell_gradient(kind).iter().enumerate() {
+            let cells = component.transpose_mul_vec(&vec![1.0; self.n_cells()]);
+            let along: Vec<f64> = self.boundary_faces.iter().map(|f| f.vector_area[a]).collect();
+            let faces = self.boundary_values.transpose_mul_vec(&along);
+            let mut absolute = vec![0.0; self.n_nodes()];
+            for c in 0..component.n_rows() {
+                let (columns, values) = component.row(c);
+                for (&j, v) in columns.iter().zip(values) {
+                    absolute[j as usize] += v.abs();
+                }
+            }
+            defect = cells
+                .iter()
+                .zip(&faces)
+                .map(|(c, f)| (c - f).abs())
+                .fold(defect, f64::max);
+            scale = absolute.into_iter().fold(scale, f64::max);
+        }
+        defect / scale
+    }
+
     /// An upper bound on the rank of every Nitsche bilinear form built on this sampling with
     /// cell gradient `kind`, the stabilisation (4.15) left out: the number of sampled quantities
     /// through which the unknowns enter. Gauss-MLS (and the nodal SFEM operators built on it)
