@@ -216,6 +216,9 @@ fn incomplete_problem_data_are_errors_naming_the_key() {
     let out = meshless(&["study", s(&dir.join("study.toml"))]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("problem.exact"));
+    // The same file still solves: only the study needs errors.
+    let report = json(&["solve", s(&dir.join("study.toml")), "--json"]);
+    assert!(report["errors"].is_null(), "{report}");
 }
 
 const CUBE: &str = "[domain]\nbox = [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]\n[cloud]\nn = 600\n[mesh]\ncells_per_node = 1.0\n[discretisation]\nformulation = \"efg-gauss\"\n";

@@ -364,9 +364,6 @@ impl Case {
             if study.stabilisations.as_ref().is_some_and(|d| d.is_empty()) {
                 bail!("study.stabilisations: give at least one δ (or leave the key out)");
             }
-            if self.problem.exact.is_none() {
-                bail!("study: a convergence study needs `problem.exact` to measure errors");
-            }
         }
         Ok(())
     }
