@@ -15,17 +15,13 @@
 //!     [--sizes 900,2500,4900] [--penalty 10] [--flux owner-cell|nodal]
 //! ```
 
-use meshless::cloud::{CloudKind, PointCloud};
-use meshless::geometry::Domain;
-use meshless::kernel::{Kernel, Weight};
-use meshless::mesh::structured;
-use meshless::ops::sfem::{CellGradientKind, MeshSampling};
-use meshless::pde::{
-    assemble, error_norms, Formulation, GalerkinFlux, NitscheParams, PoissonProblem, SineProduct,
-};
-use meshless::solve::{solve, SolverParams};
+use meshless::kernel::Kernel;
+use meshless::ops::sfem::CellGradientKind;
+use meshless::pde::run::Discretisation;
+use meshless::pde::setup::{FormulationName, MeshSetup, PoissonSetup};
+use meshless::pde::{solve_sampled, GalerkinFlux, Setup};
+use meshless::progress::Silent;
 use meshless::study::log_log_slope;
-use meshless::Point;
 
 enum MeshRule {
     Fixed(usize),
@@ -33,7 +29,7 @@ enum MeshRule {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut kind = CellGradientKind::OnePointFmls;
+    let mut formulation = FormulationName::EfgFmls;
     let mut kernel = Kernel::WendlandC2;
     let mut delta = 10.0;
     let mut penalty = 10.0;
@@ -45,10 +41,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut value = || args.next().ok_or(format!("{arg} needs a value"));
         match arg.as_str() {
             "--formulation" => {
-                kind = match value()?.as_str() {
-                    "gauss" => CellGradientKind::GaussMls,
-                    "fmls" => CellGradientKind::OnePointFmls,
-                    "dmls" => CellGradientKind::OnePointDmls,
+                formulation = match value()?.as_str() {
+                    "gauss" => FormulationName::EfgGauss,
+                    "fmls" => FormulationName::EfgFmls,
+                    "dmls" => FormulationName::EfgDmls,
                     other => return Err(format!("unknown formulation {other}").into()),
                 }
             }
@@ -77,15 +73,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
-    let tau = std::f64::consts::TAU;
-    let exact = SineProduct {
-        wave_numbers: Point::<2>::new(2.0 * tau, 4.0 * tau),
+    // The thesis's test (4.10) on a Halton cloud with a boundary row of 4 √n nodes (the
+    // default row) and h = 4 sqrt(|Ω|/(π n_all)) (the default smoothing rule).
+    let mesh = match rule {
+        MeshRule::Fixed(m) => MeshSetup::grid(&[m, m]),
+        MeshRule::CellsPerNode(r) => MeshSetup::cells_per_node(r),
     };
-    let problem = PoissonProblem::manufactured(&exact, 1.0, |x: &Point<2>| x.y >= 0.5);
-    let domain = Domain::<2>::unit_box();
-    let mut params = NitscheParams::new(Formulation::Galerkin(kind)).with_stabilisation(delta);
-    params.penalty = penalty;
-    params.galerkin_flux = flux;
+    let problem = PoissonSetup::exact("sin(4*PI*x) * sin(8*PI*y)").with_neumann("y >= 0.5");
+    let mut setup = Setup::new(mesh, problem);
+    setup.discretisation.formulation = formulation;
+    setup.discretisation.kernel = kernel;
+    setup.discretisation.stabilisation = delta;
+    setup.discretisation.penalty = penalty;
+    setup.discretisation.flux = flux;
+    let kind = match formulation {
+        FormulationName::EfgGauss => CellGradientKind::GaussMls,
+        FormulationName::EfgDmls => CellGradientKind::OnePointDmls,
+        _ => CellGradientKind::OnePointFmls,
+    };
     println!("{kind:?}, {kernel:?}, δ = {delta}, γ = {penalty}/h, flux {flux:?}");
     println!(
         "{:>8} {:>9} {:>8} {:>10} {:>10} {:>12}",
@@ -93,41 +98,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let (mut hs, mut cloud, mut mesh_errors) = (vec![], vec![], vec![]);
     for &n in &sizes {
-        let points = PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, n)?
-            .with_boundary_row(&domain, 4 * (n as f64).sqrt() as usize)?
-            .points;
-        let h = 4.0 * (1.0 / (std::f64::consts::PI * points.len() as f64)).sqrt();
-        let m = match rule {
-            MeshRule::Fixed(m) => m,
-            // m × m × 2 cells, m even so that y = 1/2 lies on faces.
-            MeshRule::CellsPerNode(r) => {
-                2 * ((r * points.len() as f64 / 2.0).sqrt() / 2.0).ceil() as usize
-            }
-        };
-        let mesh =
-            structured::triangles(Point::<2>::zeros(), Point::<2>::new(1.0, 1.0), [m, m], None)?;
-        let sampling = MeshSampling::new(&mesh, &points, h, 1, Weight::Regular(kernel))?;
-        let system = assemble(&sampling, &points, h, &problem, &params)?;
-        let (u, _) = solve(&system.matrix, &system.rhs, &SolverParams::default())?;
-        let errors = error_norms(
-            &sampling,
-            &system.volumes,
-            &system.nodal_gradient,
-            &points,
-            &u,
-            &exact,
-        );
-        let defect = sampling.mixed_stokes_defect(kind);
+        setup.cloud.n = Some(n);
+        setup.validate()?;
+        let disc = Discretisation::<2>::build(&setup, &Silent)?;
+        let (exact, problem) = setup.problem.parse::<2>()?;
+        let exact = exact.expect("the set-up has an exact solution");
+        let solved = solve_sampled(
+            &problem,
+            &disc.sampling,
+            &disc.points,
+            disc.h,
+            &setup.discretisation.nitsche(),
+            &setup.solver.params(2),
+            &Silent,
+        )?;
+        let errors = solved.errors(&disc.sampling, &disc.points, exact.as_ref());
+        let defect = disc.sampling.mixed_stokes_defect(kind);
         println!(
             "{:>8} {:>9.5} {:>8} {:>10.4e} {:>10.4e} {:>12.4e}",
-            points.len(),
-            h,
-            sampling.n_cells(),
+            disc.points.len(),
+            disc.h,
+            disc.sampling.n_cells(),
             errors.l2_cloud,
             errors.l2_mesh,
             defect
         );
-        hs.push(h);
+        hs.push(disc.h);
         cloud.push(errors.l2_cloud);
         mesh_errors.push(errors.l2_mesh);
     }

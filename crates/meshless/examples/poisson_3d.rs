@@ -14,26 +14,21 @@
 //!     [--delta DELTA] [--solver direct|cg]
 //! ```
 //!
-//! It prints one line per phase (wall seconds) and the relative errors.
+//! It runs the library pipeline ([`meshless::pde::run`]) and prints one line per phase (wall
+//! seconds) and the relative errors.
 
-use meshless::cloud::{CloudKind, PointCloud};
-use meshless::geometry::Domain;
-use meshless::kernel::Weight;
-use meshless::mesh::structured;
-use meshless::ops::sfem::{CellGradientKind, MeshSampling};
-use meshless::pde::{
-    assemble, error_norms, Formulation, NitscheParams, PoissonProblem, SineProduct,
-};
-use meshless::solve::{solve, SolverKind, SolverParams};
-use meshless::Point;
-use std::time::Instant;
+use meshless::pde::run::Timings;
+use meshless::pde::setup::{FormulationName, MeshBuilder, MeshSetup, PoissonSetup};
+use meshless::pde::{run, Setup};
+use meshless::progress::Silent;
+use meshless::solve::SolverKind;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut n = 10_000usize;
     let mut tetrahedral = false;
     let mut cells_per_node = 1.0f64;
     let mut factor = 2.2f64;
-    let mut formulation = Formulation::Galerkin(CellGradientKind::GaussMls);
+    let mut formulation = FormulationName::EfgGauss;
     let mut delta = 10.0f64;
     let mut solver = SolverKind::Cg;
     let mut args = std::env::args().skip(1);
@@ -53,10 +48,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--delta" => delta = value()?.parse()?,
             "--formulation" => {
                 formulation = match value()?.as_str() {
-                    "gauss" => Formulation::Galerkin(CellGradientKind::GaussMls),
-                    "fmls" => Formulation::Galerkin(CellGradientKind::OnePointFmls),
-                    "dmls" => Formulation::Galerkin(CellGradientKind::OnePointDmls),
-                    "sfem" => Formulation::NodalSfem,
+                    "gauss" => FormulationName::EfgGauss,
+                    "fmls" => FormulationName::EfgFmls,
+                    "dmls" => FormulationName::EfgDmls,
+                    "sfem" => FormulationName::NodalSfem,
                     other => return Err(format!("unknown formulation {other}").into()),
                 }
             }
@@ -70,88 +65,59 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
-    let total = Instant::now();
-    let mut clock = Instant::now();
-    let mut phase = |name: &str, detail: String| {
-        println!(
-            "{name:<10} {:>8.3} s   {detail}",
-            clock.elapsed().as_secs_f64()
-        );
-        clock = Instant::now();
-    };
 
-    let domain = Domain::<3>::unit_box();
+    // m³ boxes with about `cells_per_node` cells per node, m even.
     let n_boundary = (6.0 * (n as f64).powf(2.0 / 3.0)) as usize;
-    let cloud = PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, n)?
-        .with_boundary_row(&domain, n_boundary)?;
-    let h = factor * (1.0 / cloud.n_nodes() as f64).cbrt();
-    let points = cloud.points;
-    phase("cloud", format!("{} nodes, h = {h:.4}", points.len()));
-
-    let cells = cells_per_node * points.len() as f64 / if tetrahedral { 6.0 } else { 1.0 };
+    let cells = cells_per_node * (n + n_boundary) as f64 / if tetrahedral { 6.0 } else { 1.0 };
     let m = (2.0 * (cells.cbrt() / 2.0).round()).max(2.0) as usize;
-    let (lower, upper) = (Point::<3>::zeros(), Point::<3>::repeat(1.0));
-    let mesh = if tetrahedral {
-        structured::tetrahedra(lower, upper, [m, m, m], None)?
-    } else {
-        structured::hexahedra(lower, upper, [m, m, m], None)?
-    };
-    phase("mesh", format!("{m}³ boxes, {} cells", mesh.n_cells()));
+    let mut mesh = MeshSetup::grid(&[m, m, m]);
+    if tetrahedral {
+        mesh.builder = MeshBuilder::Tetrahedra;
+    }
+    let problem = PoissonSetup::exact("sin(PI*x) * sin(PI*y) * sin(PI*z)").with_neumann("z >= 0.5");
+    let mut setup = Setup::new(mesh, problem);
+    setup.domain.corners = vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+    setup.cloud.n = Some(n);
+    setup.cloud.boundary_nodes = Some(n_boundary);
+    setup.smoothing.spacing_factor = Some(factor);
+    setup.discretisation.formulation = formulation;
+    setup.discretisation.stabilisation = delta;
+    setup.solver.kind = Some(solver);
 
-    let sampling = MeshSampling::new(&mesh, &points, h, 1, Weight::default())?;
-    phase(
-        "sampling",
-        format!(
-            "{:.1} nodes per cell centroid",
-            sampling.cell_values.nnz() as f64 / sampling.n_cells() as f64
-        ),
+    let solution = run::<3>(&setup, &Silent)?;
+    let report = &solution.report;
+    let Timings {
+        cloud_s,
+        mesh_s,
+        shape_functions_s,
+        assembly_s,
+        solve_s,
+        errors_s,
+        total_s,
+    } = report.timings;
+    println!(
+        "cloud      {cloud_s:>8.3} s   {} nodes, h = {:.4}",
+        report.n_nodes, report.h
     );
-
-    let pi = std::f64::consts::PI;
-    let exact = SineProduct {
-        wave_numbers: Point::<3>::repeat(pi),
-    };
-    let problem = PoissonProblem::manufactured(&exact, 1.0, |x: &Point<3>| x.z >= 0.5);
-    let params = NitscheParams::new(formulation).with_stabilisation(delta);
-    let system = assemble(&sampling, &points, h, &problem, &params)?;
-    phase(
-        "assembly",
-        format!(
-            "{:?}, δ = {delta}: {} nonzeros ({:.0} per row)",
-            formulation,
-            system.matrix.nnz(),
-            system.matrix.nnz() as f64 / points.len() as f64
-        ),
+    println!(
+        "mesh       {mesh_s:>8.3} s   {m}³ boxes, {} cells",
+        report.n_cells
     );
-
-    let (u, info) = solve(
-        &system.matrix,
-        &system.rhs,
-        &SolverParams::with_kind(solver),
-    )?;
-    phase(
-        "solve",
-        format!(
-            "{} ({} iterations, residual {:.1e})",
-            info.kind, info.iterations, info.residual
-        ),
+    println!("sampling   {shape_functions_s:>8.3} s");
+    println!(
+        "assembly   {assembly_s:>8.3} s   {formulation:?}, δ = {delta}: {} nonzeros ({:.0} per row)",
+        report.nnz,
+        report.nnz as f64 / report.n_nodes as f64
     );
-
-    let errors = error_norms(
-        &sampling,
-        &system.volumes,
-        &system.nodal_gradient,
-        &points,
-        &u,
-        &exact,
+    println!(
+        "solve      {solve_s:>8.3} s   {} ({} iterations, residual {:.1e})",
+        report.solver.kind, report.solver.iterations, report.solver.residual
     );
-    phase(
-        "errors",
-        format!(
-            "L² cloud {:.3e}, L² mesh {:.3e}, H¹ cloud {:.3e}",
-            errors.l2_cloud, errors.l2_mesh, errors.h1_cloud
-        ),
+    let errors = report.errors.expect("the set-up has an exact solution");
+    println!(
+        "errors     {errors_s:>8.3} s   L² cloud {:.3e}, L² mesh {:.3e}, H¹ cloud {:.3e}",
+        errors.l2_cloud, errors.l2_mesh, errors.h1_cloud
     );
-    println!("total      {:>8.3} s", total.elapsed().as_secs_f64());
+    println!("total      {total_s:>8.3} s");
     Ok(())
 }

@@ -50,9 +50,6 @@ pub enum Error {
     /// The volume/boundary pair cannot admit a compatible, linearly consistent gradient.
     #[error("Prop. 2.3 fails: {condition} (residual {residual:.3e})")]
     IncompatibleIntegration { condition: String, residual: f64 },
-    /// A mesh that cannot be built, oriented, measured or imported.
-    #[error(transparent)]
-    Mesh(#[from] crate::mesh::MeshError),
     /// A gradient that a construction requires to be linearly consistent is not.
     #[error(
         "the gradient is not linearly consistent at node {node} (relative residual {residual:.3e})"
@@ -64,9 +61,20 @@ pub enum Error {
     /// A sparse factorisation failed (the matrix is not positive definite or memory ran out).
     #[error("sparse factorisation failed: {0}")]
     Factorization(String),
-    /// A linear solve that failed or did not converge.
-    #[error(transparent)]
-    Solve(#[from] crate::solve::SolveError),
+    /// A cell or face centroid (or a node) of an integration mesh that sees too few nodes for
+    /// the MLS basis.
+    #[error(
+        "the centroid of {what} {index} at {position:?} sees {neighbours} node(s) within \
+         h = {h}: too few for an order-{order} MLS basis; increase h or the cloud size"
+    )]
+    UnsupportedSample {
+        what: &'static str,
+        index: usize,
+        position: Vec<f64>,
+        neighbours: usize,
+        h: f64,
+        order: usize,
+    },
 }
 
 /// Result alias of the library.

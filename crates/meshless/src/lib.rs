@@ -7,6 +7,40 @@
 //! Conventions (exactly the thesis's): `V_i ∇_i f = Σ_j A_ij f_j`; dual gradient
 //! `A*_ij = −A_ji + Γ_ji`; the smoothing length `h` is the support radius of the kernel.
 //!
+//! ## A Poisson problem in a dozen lines
+//!
+//! A typed [`pde::Setup`] (the schema of a TOML case file) describes the run; [`pde::run`]
+//! builds the cloud, the support radius, the integration mesh and the MLS shape functions,
+//! assembles the Nitsche system, solves it and measures the errors:
+//!
+//! ```
+//! use meshless::pde::setup::{MeshSetup, PoissonSetup};
+//! use meshless::pde::{run, Setup};
+//! use meshless::progress::Silent;
+//!
+//! // −Δu = s on the unit square with u = sin(2πx) sin(2πy), Neumann data on y ≥ 1/2:
+//! // 900 Halton nodes and a boundary row, EFG with Gauss-MLS cell gradients, 2 cells per node.
+//! let problem = PoissonSetup::exact("sin(2*PI*x) * sin(2*PI*y)").with_neumann("y >= 0.5");
+//! let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), problem);
+//! setup.cloud.n = Some(900);
+//! setup.discretisation.stabilisation = 2.0;
+//! let square = run::<2>(&setup, &Silent)?;
+//! assert!(square.report.errors.unwrap().l2_cloud < 0.05);
+//!
+//! // The same in the unit cube.
+//! setup.domain.corners = vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+//! setup.problem = PoissonSetup::exact("x * y * z");
+//! setup.mesh = MeshSetup::cells_per_node(1.0);
+//! let cube = run::<3>(&setup, &Silent)?;
+//! assert!(cube.report.errors.unwrap().l2_cloud < 0.05);
+//! # Ok::<(), meshless::pde::PdeError>(())
+//! ```
+//!
+//! [`study::convergence`] sweeps a set-up over cloud sizes and stabilisations and fits the
+//! rates.
+//!
+//! ## The operators
+//!
 //! The pipeline: [`geometry::Domain`] → [`cloud::PointCloud`] →
 //! [`neighbors::neighbor_graph`] → volumes and boundary ([`ops::volumes`], [`ops::boundary`]) →
 //! a gradient construction ([`ops::sph`], [`ops::mls`]) → [`ops::Operators`] →
@@ -51,6 +85,8 @@ pub mod mesh;
 pub mod neighbors;
 pub mod ops;
 pub mod pde;
+pub mod progress;
+pub mod smoothing;
 pub mod solve;
 pub mod sparse;
 pub mod study;

@@ -1,5 +1,7 @@
 //! Arguments shared by the commands: domains by name, cloud generation, dimension dispatch.
 
+pub use meshless::cloud::default_boundary_nodes;
+
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use meshless::cloud::{CloudKind, PointCloud};
@@ -188,13 +190,4 @@ impl CloudArgs {
         cloud.validate()?;
         Ok((cloud, placement))
     }
-}
-
-/// The default size of a boundary row: the boundary measure over the node spacing `s^{D−1}`,
-/// `s = (|Ω|/n)^{1/D}` (`4√n` on the unit square, as in thesis §4.3.1).
-pub fn default_boundary_nodes<const D: usize>(domain: &Domain<D>, n_interior: usize) -> usize {
-    let spacing = (domain.measure() / n_interior as f64).powf(1.0 / D as f64);
-    (domain.boundary_measure() / spacing.powi(D as i32 - 1))
-        .round()
-        .max(1.0) as usize
 }

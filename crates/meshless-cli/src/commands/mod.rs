@@ -6,5 +6,6 @@ pub mod common;
 pub mod mesh;
 pub mod operators;
 pub mod plot;
+pub mod progress;
 pub mod solve;
 pub mod study;

@@ -1,11 +1,13 @@
 //! `meshless solve CASE.toml`: solve one Poisson case, print the error table (or JSON) and
-//! write `solution.vtu` with the solution point field (and the exact solution and the error when
-//! the case has an exact solution).
+//! write `solution.vtu` (the nodes) and `reconstruction.vtu` (the integration mesh) with the
+//! solution field, and the exact solution and the error when the case has an exact solution.
 
-use super::case::{run, Case, RunReport};
+use super::case;
+use super::progress::Bar;
 use anyhow::{Context, Result};
 use clap::Args;
-use meshless::io::vtk::{write_point_cloud, Field, FieldValues};
+use meshless::pde::run::{Builders, MeshBuilders};
+use meshless::pde::{run, RunReport, Setup};
 use std::path::PathBuf;
 
 /// Arguments of `meshless solve`.
@@ -16,12 +18,15 @@ pub struct SolveArgs {
     /// Print a JSON document instead of a table.
     #[arg(long)]
     json: bool,
-    /// Directory for solution.vtu (created if missing).
+    /// Directory for solution.vtu and reconstruction.vtu (created if missing).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Override the number of interior nodes of the case.
     #[arg(long)]
     n: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
 }
 
 /// Prints one run as a table.
@@ -39,7 +44,7 @@ pub fn print_run(report: &RunReport) {
         ("l2_cloud", error(report.errors.map(|e| e.l2_cloud))),
         ("l2_mesh", error(report.errors.map(|e| e.l2_mesh))),
         ("h1_cloud", error(report.errors.map(|e| e.h1_cloud))),
-        ("solver", report.solver.kind.clone()),
+        ("solver", report.solver.kind.to_string()),
         ("iterations", report.solver.iterations.to_string()),
         ("residual", format!("{:.2e}", report.solver.residual)),
         ("total_s", format!("{:.3}", report.timings.total_s)),
@@ -51,40 +56,33 @@ pub fn print_run(report: &RunReport) {
 
 /// Runs `meshless solve`.
 pub fn run_solve(args: &SolveArgs) -> Result<()> {
-    let case = Case::read(&args.case)?;
-    let solution = run(
-        &case,
-        args.n.unwrap_or(case.cloud.n),
-        case.discretisation.stabilisation,
-    )?;
-    if let (Some(dir), true) = (&args.out, case.output.files) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let error: Option<Vec<f64>> = solution
-            .exact
-            .as_ref()
-            .map(|exact| solution.values.iter().zip(exact).map(|(u, e)| u - e).collect());
-        let mut fields = vec![Field {
-            name: "solution",
-            values: FieldValues::Scalar(&solution.values),
-        }];
-        if let (Some(exact), Some(error)) = (&solution.exact, &error) {
-            fields.push(Field {
-                name: "exact",
-                values: FieldValues::Scalar(exact),
-            });
-            fields.push(Field {
-                name: "error",
-                values: FieldValues::Scalar(error),
-            });
-        }
-        let path = dir.join("solution.vtu");
-        write_point_cloud(&path, &solution.points, &fields)
-            .with_context(|| format!("writing {}", path.display()))?;
+    let mut setup = case::read(&args.case)?;
+    if let Some(n) = args.n {
+        setup.cloud.n = Some(n);
     }
+    let report = match setup.dimension() {
+        2 => solve_in::<2>(&setup, args)?,
+        _ => solve_in::<3>(&setup, args)?,
+    };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&solution.report)?);
+        println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print_run(&solution.report);
+        print_run(&report);
     }
     Ok(())
+}
+
+fn solve_in<const D: usize>(setup: &Setup, args: &SolveArgs) -> Result<RunReport>
+where
+    Builders: MeshBuilders<D>,
+{
+    let out = args.out.as_ref().filter(|_| setup.output.files);
+    if let Some(dir) = out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let solution = run::<D>(setup, &Bar::new(args.quiet))?;
+    if let Some(dir) = out {
+        solution.write_vtu(dir)?;
+    }
+    Ok(solution.report)
 }

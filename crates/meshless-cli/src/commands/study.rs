@@ -3,13 +3,13 @@
 //! least-squares rates in log–log scale against `h`, write the JSON report and (with `--out`)
 //! `convergence.png`.
 
-use super::case::{run, Case, RunReport};
+use super::case;
 use super::plot::{convergence_plot, Curve};
-use anyhow::{bail, Context, Result};
+use super::progress::Bar;
+use anyhow::{Context, Result};
 use clap::Args;
 use meshless::pde::ErrorNorms;
-use meshless::study::log_log_slope;
-use serde::Serialize;
+use meshless::study::{convergence, Rates, StudyReport};
 use std::path::PathBuf;
 
 /// Arguments of `meshless study`.
@@ -29,48 +29,9 @@ pub struct StudyArgs {
     /// Replace the stabilisation coefficients δ (comma-separated).
     #[arg(long, value_delimiter = ',')]
     stabilisations: Option<Vec<f64>>,
-}
-
-/// Convergence rates: slopes of log error against log h.
-#[derive(Debug, Clone, Serialize)]
-pub struct Rates {
-    pub l2_cloud: Option<f64>,
-    pub l2_mesh: Option<f64>,
-    pub h1_cloud: Option<f64>,
-}
-
-/// The runs of one stabilisation coefficient and their rates.
-#[derive(Debug, Clone, Serialize)]
-struct Series {
-    stabilisation: f64,
-    rates: Rates,
-}
-
-/// The JSON report: every run, the rates of the first `δ` (the only one unless
-/// `study.stabilisations` lists several) and the rates of each `δ`.
-#[derive(Serialize)]
-struct StudyReport {
-    runs: Vec<RunReport>,
-    rates: Rates,
-    series: Vec<Series>,
-}
-
-/// The error norms of a study run (a study requires an exact solution).
-fn errors(run: &RunReport) -> ErrorNorms {
-    run.errors
-        .expect("run_study checks that the case has an exact solution")
-}
-
-fn fit(runs: &[&RunReport]) -> Rates {
-    let h: Vec<f64> = runs.iter().map(|r| r.h).collect();
-    let rate = |f: fn(&ErrorNorms) -> f64| {
-        log_log_slope(&h, &runs.iter().map(|r| f(&errors(r))).collect::<Vec<_>>())
-    };
-    Rates {
-        l2_cloud: rate(|e| e.l2_cloud),
-        l2_mesh: rate(|e| e.l2_mesh),
-        h1_cloud: rate(|e| e.h1_cloud),
-    }
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
 }
 
 /// A norm's name, its value in a run and its rate.
@@ -81,20 +42,24 @@ type Norm = (
 );
 
 /// The plotted curves: the three norms for a single `δ`, the two L² norms of each `δ` otherwise.
-fn curves(runs: &[RunReport], series: &[Series]) -> Vec<Curve> {
+fn curves(report: &StudyReport) -> Vec<Curve> {
     let norms: [Norm; 3] = [
         ("L² cloud", |e| e.l2_cloud, |r| r.l2_cloud),
         ("L² mesh", |e| e.l2_mesh, |r| r.l2_mesh),
         ("H¹ cloud", |e| e.h1_cloud, |r| r.h1_cloud),
     ];
-    let several = series.len() > 1;
+    let several = report.series.len() > 1;
     let shown = if several { &norms[..2] } else { &norms[..] };
-    series
+    report
+        .series
         .iter()
         .enumerate()
         .flat_map(|(index, s)| {
-            let of_delta: Vec<&RunReport> =
-                runs.iter().filter(|r| r.stabilisation == s.stabilisation).collect();
+            let of_delta: Vec<ErrorNorms> = report
+                .runs_of(s.stabilisation)
+                .map(|r| r.errors.expect("a study measures errors"))
+                .collect();
+            let h: Vec<f64> = report.runs_of(s.stabilisation).map(|r| r.h).collect();
             shown
                 .iter()
                 .enumerate()
@@ -104,8 +69,8 @@ fn curves(runs: &[RunReport], series: &[Series]) -> Vec<Curve> {
                     } else {
                         name.to_string()
                     },
-                    h: of_delta.iter().map(|r| r.h).collect(),
-                    errors: of_delta.iter().map(|r| error(&errors(r))).collect(),
+                    h: h.clone(),
+                    errors: of_delta.iter().map(error).collect(),
                     rate: rate(&s.rates),
                     // One colour per δ (cloud solid, mesh dashed), or one per norm for a single δ.
                     colour: if several { index } else { norm },
@@ -117,58 +82,25 @@ fn curves(runs: &[RunReport], series: &[Series]) -> Vec<Curve> {
 
 /// Runs `meshless study`.
 pub fn run_study(args: &StudyArgs) -> Result<()> {
-    let case = Case::read(&args.case)?;
-    let study = case.study.as_ref();
-    let Some(sizes) = args.sizes.clone().or_else(|| study.map(|s| s.sizes.clone())) else {
-        bail!("{}: no [study] table with `sizes`", args.case.display());
-    };
-    if sizes.len() < 2 {
-        bail!("a study needs at least two cloud sizes");
+    let setup = case::read(&args.case)?;
+    let (sizes, deltas) = (args.sizes.as_deref(), args.stabilisations.as_deref());
+    let bar = Bar::new(args.quiet);
+    let report = match setup.dimension() {
+        2 => convergence::<2>(&setup, sizes, deltas, &bar),
+        _ => convergence::<3>(&setup, sizes, deltas, &bar),
     }
-    if case.problem.exact.is_none() {
-        bail!("a convergence study needs `problem.exact` to measure errors");
-    }
-    let deltas = args
-        .stabilisations
-        .clone()
-        .or_else(|| study.and_then(|s| s.stabilisations.clone()))
-        .unwrap_or_else(|| vec![case.discretisation.stabilisation]);
-    if deltas.is_empty() || deltas.iter().any(|d| !(*d >= 0.0 && d.is_finite())) {
-        bail!("stabilisation coefficients δ must be non-negative numbers, got {deltas:?}");
-    }
-    let mut runs = Vec::with_capacity(sizes.len() * deltas.len());
-    let mut series = Vec::with_capacity(deltas.len());
-    for &delta in &deltas {
-        let first = runs.len();
-        for &n in &sizes {
-            let solution =
-                run(&case, n, delta).with_context(|| format!("cloud size {n}, δ = {delta}"))?;
-            runs.push(solution.report);
-        }
-        let of_delta: Vec<&RunReport> = runs[first..].iter().collect();
-        series.push(Series {
-            stabilisation: delta,
-            rates: fit(&of_delta),
-        });
-    }
-    let report = StudyReport {
-        rates: series[0].rates.clone(),
-        runs,
-        series,
-    };
+    .with_context(|| format!("{}", args.case.display()))?;
+    drop(bar);
     let json = serde_json::to_string_pretty(&report)?;
-    if let (Some(dir), true) = (&args.out, case.output.files) {
+    if let (Some(dir), true) = (&args.out, setup.output.files) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         std::fs::write(dir.join("study.json"), &json)?;
-        let title = match deltas.as_slice() {
-            [delta] => format!("{:?}, δ = {delta}", case.discretisation.formulation),
-            _ => format!("{:?}", case.discretisation.formulation),
+        let formulation = setup.discretisation.formulation;
+        let title = match report.series.as_slice() {
+            [one] => format!("{formulation:?}, δ = {}", one.stabilisation),
+            _ => format!("{formulation:?}"),
         };
-        convergence_plot(
-            &dir.join("convergence.png"),
-            &title,
-            &curves(&report.runs, &report.series),
-        )?;
+        convergence_plot(&dir.join("convergence.png"), &title, &curves(&report))?;
     }
     if args.json {
         println!("{json}");
@@ -179,7 +111,7 @@ pub fn run_study(args: &StudyArgs) -> Result<()> {
         "δ", "n_nodes", "h", "n_cells", "l2_cloud", "l2_mesh", "h1_cloud", "solver", "total_s"
     );
     for r in &report.runs {
-        let e = errors(r);
+        let e = r.errors.expect("a study measures errors");
         println!(
             "{:>6} {:>9} {:>9.5} {:>9} {:>11.4e} {:>11.4e} {:>11.4e} {:>10} {:>9.3}",
             r.stabilisation,

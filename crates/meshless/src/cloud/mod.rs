@@ -1,8 +1,10 @@
 //! Point clouds (thesis Def. 2.1): generators, clipping to a domain, boundary rows and quality
 //! metrics (separation and fill distance, Def. 2.2).
 
+mod placement;
 mod sequences;
 
+pub use placement::{default_boundary_nodes, Placement};
 pub use sequences::{halton, hammersley, radical_inverse, SplitMix64};
 
 use crate::geometry::Domain;

@@ -8,8 +8,10 @@
 use crate::geometry::unit_sphere_area;
 use crate::Point;
 
-/// A compactly supported radial kernel profile on `[0, 1]`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// A compactly supported radial kernel profile on `[0, 1]` (names in case files and on the
+/// command line: `wendland-c2`, `wendland-c4`, `cubic-spline`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Kernel {
     /// Wendland C2: `(1 − q)^4 (4q + 1)`.
     #[default]

@@ -102,28 +102,26 @@ impl TriangulationParams {
 pub fn triangulate(
     domain: &PlanarDomain,
     params: TriangulationParams,
-) -> Result<Mesh<2>, crate::Error> {
+) -> Result<Mesh<2>, MeshError> {
     let size = params.size;
     if !(size > 0.0 && size.is_finite()) {
-        return Err(crate::Error::InvalidLength {
+        return Err(MeshError::InvalidParameter {
             name: "size",
-            value: size,
+            message: format!("must be a positive finite number, got {size}"),
         });
     }
     if !(0.0..=30.0).contains(&params.min_angle_degrees) {
         return Err(MeshError::InvalidParameter {
             name: "min_angle_degrees",
             message: format!("{} is outside [0, 30]", params.min_angle_degrees),
-        }
-        .into());
+        });
     }
     let area = domain.area();
     if area.is_nan() || area <= 0.0 {
         return Err(MeshError::InvalidParameter {
             name: "domain",
             message: format!("area {area} is not positive"),
-        }
-        .into());
+        });
     }
     let mut points = Vec::new();
     let mut edges = Vec::new();
@@ -150,8 +148,7 @@ pub fn triangulate(
     if let Some([a, b]) = conflict {
         return Err(MeshError::Triangulation(format!(
             "boundary segments {a}–{b} cross another segment"
-        ))
-        .into());
+        )));
     }
     let max_area = 3f64.sqrt() / 4.0 * size * size;
     let expected_vertices = (4.0 * area / max_area) as usize + 10 * cdt.num_vertices() + 1000;
@@ -165,8 +162,7 @@ pub fn triangulate(
     if !result.refinement_complete {
         return Err(MeshError::Triangulation(format!(
             "refinement stopped after {expected_vertices} added vertices; lower the angle bound"
-        ))
-        .into());
+        )));
     }
     let excluded: HashSet<_> = result.excluded_faces.into_iter().collect();
     let vertices: Vec<Point<2>> = cdt
@@ -195,5 +191,5 @@ pub fn triangulate(
         })
         .collect();
     let topology = Topology::from_polygons(kept.len(), &triangles)?;
-    Ok(Mesh::new(kept, topology)?)
+    Mesh::new(kept, topology)
 }

@@ -179,7 +179,7 @@ impl GmshMesh {
     ///
     /// # Panics
     /// If `N` is below the mesh dimension or above 3.
-    pub fn into_mesh<const N: usize>(self) -> Result<Mesh<N>, crate::Error> {
+    pub fn into_mesh<const N: usize>(self) -> Result<Mesh<N>, MeshError> {
         assert!(
             N >= self.dimension && N <= 3,
             "a {}-D gmsh mesh in R^{N}",
@@ -191,8 +191,7 @@ impl GmshMesh {
                 return Err(MeshError::InvalidParameter {
                     name: "embedding",
                     message: format!("node {vertex} has a nonzero coordinate beyond the first {N}"),
-                }
-                .into());
+                });
             }
             vertices.push(Point::<N>::from_fn(|k, _| x[k]));
         }

@@ -8,7 +8,7 @@
 //! use meshless::Point;
 //! let mesh = structured::triangles(Point::<2>::new(0.0, 0.0), Point::<2>::new(2.0, 1.0), [4, 2], None)?;
 //! assert!((mesh.volume() - 2.0).abs() < 1e-14);
-//! # Ok::<(), meshless::Error>(())
+//! # Ok::<(), meshless::mesh::MeshError>(())
 //! ```
 
 pub mod delaunay;

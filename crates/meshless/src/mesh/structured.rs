@@ -105,7 +105,7 @@ pub fn triangles(
     upper: Point<2>,
     [nx, ny]: [usize; 2],
     jitter: Option<Jitter>,
-) -> Result<Mesh<2>, crate::Error> {
+) -> Result<Mesh<2>, MeshError> {
     let vertices = grid_vertices(&lower, &upper, &[nx, ny], jitter)?;
     let v = |i: usize, j: usize| j * (nx + 1) + i;
     let mut cells = Vec::with_capacity(2 * nx * ny);
@@ -116,7 +116,7 @@ pub fn triangles(
         }
     }
     let topology = Topology::from_polygons(vertices.len(), &cells)?;
-    Ok(Mesh::new(vertices, topology)?)
+    Mesh::new(vertices, topology)
 }
 
 /// `nx × ny` counter-clockwise quadrilaterals of a box.
@@ -128,7 +128,7 @@ pub fn quadrilaterals(
     upper: Point<2>,
     [nx, ny]: [usize; 2],
     jitter: Option<Jitter>,
-) -> Result<Mesh<2>, crate::Error> {
+) -> Result<Mesh<2>, MeshError> {
     let vertices = grid_vertices(&lower, &upper, &[nx, ny], jitter)?;
     let v = |i: usize, j: usize| j * (nx + 1) + i;
     let mut cells = Vec::with_capacity(nx * ny);
@@ -138,7 +138,7 @@ pub fn quadrilaterals(
         }
     }
     let topology = Topology::from_polygons(vertices.len(), &cells)?;
-    Ok(Mesh::new(vertices, topology)?)
+    Mesh::new(vertices, topology)
 }
 
 /// `nx × ny × nz` hexahedra of a 3-D box (VTK node order).
@@ -150,7 +150,7 @@ pub fn hexahedra(
     upper: Point<3>,
     [nx, ny, nz]: [usize; 3],
     jitter: Option<Jitter>,
-) -> Result<Mesh<3>, crate::Error> {
+) -> Result<Mesh<3>, MeshError> {
     let vertices = grid_vertices(&lower, &upper, &[nx, ny, nz], jitter)?;
     let v = |i: usize, j: usize, k: usize| (k * (ny + 1) + j) * (nx + 1) + i;
     let mut cells = Vec::with_capacity(nx * ny * nz);
@@ -171,7 +171,7 @@ pub fn hexahedra(
         }
     }
     let topology = Topology::from_hexahedra(vertices.len(), &cells)?;
-    Ok(Mesh::new(vertices, topology)?)
+    Mesh::new(vertices, topology)
 }
 
 /// `nx × ny × nz` boxes of a 3-D box, each split into the six Kuhn (Freudenthal) tetrahedra
@@ -186,7 +186,7 @@ pub fn tetrahedra(
     upper: Point<3>,
     [nx, ny, nz]: [usize; 3],
     jitter: Option<Jitter>,
-) -> Result<Mesh<3>, crate::Error> {
+) -> Result<Mesh<3>, MeshError> {
     let vertices = grid_vertices(&lower, &upper, &[nx, ny, nz], jitter)?;
     let v = |i: usize, j: usize, k: usize| (k * (ny + 1) + j) * (nx + 1) + i;
     const AXIS_ORDERS: [[usize; 3]; 6] = [
@@ -214,5 +214,5 @@ pub fn tetrahedra(
         }
     }
     let topology = Topology::from_tetrahedra(vertices.len(), &cells)?;
-    Ok(Mesh::new(vertices, topology)?)
+    Mesh::new(vertices, topology)
 }

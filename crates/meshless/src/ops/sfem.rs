@@ -91,8 +91,8 @@ impl<const D: usize> MeshSampling<D> {
     /// face centroids of `mesh` and at the nodes.
     ///
     /// # Errors
-    /// [`Error::SingularMomentMatrix`] if a centroid sees too few nodes to support the basis
-    /// (its message names the cell, face or node); [`Error::Unsupported`] for an order above 2.
+    /// [`Error::UnsupportedSample`] if a centroid sees too few nodes to support the basis
+    /// (it names the cell, face or node); [`Error::Unsupported`] for an order above 2.
     ///
     /// # Panics
     /// If the mesh is not full-dimensional (`d ≠ D`) or `points` is empty.
@@ -109,13 +109,16 @@ impl<const D: usize> MeshSampling<D> {
         let geometry = mesh.geometry();
         let topology = mesh.topology();
         let n_cells = mesh.n_cells();
-        let sample = |x: &Point<D>, what: &str, index: usize| {
+        let sample = |x: &Point<D>, what: &'static str, index: usize| {
             shape_functions(&cells, points, x, h, order, weight).map_err(|e| match e {
-                Error::SingularMomentMatrix { neighbours, .. } => Error::Unsupported(format!(
-                    "the centroid of {what} {index} at {:?} sees {neighbours} node(s) within \
-                     h = {h}: too few for an order-{order} MLS basis; increase h or the cloud size",
-                    x.as_slice()
-                )),
+                Error::SingularMomentMatrix { neighbours, .. } => Error::UnsupportedSample {
+                    what,
+                    index,
+                    position: x.as_slice().to_vec(),
+                    neighbours,
+                    h,
+                    order,
+                },
                 other => other,
             })
         };

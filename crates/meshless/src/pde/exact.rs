@@ -1,7 +1,7 @@
 //! Manufactured solutions: a field with its gradient and Laplacian, from which the source
 //! `s = −κ Δu`, the Dirichlet data `u_D = u` and the Neumann flux `g = κ ∇u · n` follow.
 
-use crate::{Error, Point, Result};
+use crate::Point;
 use exmex::{Differentiate, Express, FlatEx};
 
 /// An exact solution `u` of a scalar problem.
@@ -82,14 +82,12 @@ impl<const D: usize> CoordinateExpression<D> {
     /// `E` are constants.
     ///
     /// # Errors
-    /// [`Error::Unsupported`] naming the expression and the problem.
-    pub fn parse(text: &str) -> Result<Self> {
-        let expression = exmex::parse::<f64>(text)
-            .map_err(|e| Error::Unsupported(format!("cannot parse expression `{text}`: {e}")))?;
-        Self::from_flat(text, expression)
+    /// [`ExpressionError`] naming the expression and the problem.
+    pub fn parse(text: &str) -> Result<Self, ExpressionError> {
+        Self::from_flat(text, syntax(text)?)
     }
 
-    fn from_flat(text: &str, expression: FlatEx<f64>) -> Result<Self> {
+    fn from_flat(text: &str, expression: FlatEx<f64>) -> Result<Self, ExpressionError> {
         let coordinates = bind_variables(text, &expression, &COORDINATE_NAMES[..D])?;
         Ok(CoordinateExpression {
             text: text.to_string(),
@@ -115,34 +113,79 @@ impl<const D: usize> CoordinateExpression<D> {
     /// coordinate `a`.
     ///
     /// # Errors
-    /// [`Error::Unsupported`] if exmex cannot differentiate an operator of the expression.
-    pub fn partial(&self, a: usize) -> Result<Option<Self>> {
+    /// [`ExpressionError::NotDifferentiable`] if exmex cannot differentiate an operator of the
+    /// expression.
+    pub fn partial(&self, a: usize) -> Result<Option<Self>, ExpressionError> {
         let Some(index) = self.coordinates.iter().position(|&c| c == a) else {
             return Ok(None);
         };
         let derivative = self.expression.clone().partial(index).map_err(|e| {
-            Error::Unsupported(format!(
-                "cannot differentiate `{}` in {}: {e}",
-                self.text, COORDINATE_NAMES[a]
-            ))
+            ExpressionError::NotDifferentiable {
+                text: self.text.clone(),
+                variable: COORDINATE_NAMES[a],
+                message: e.to_string(),
+            }
         })?;
         let text = format!("d{}({})", COORDINATE_NAMES[a], self.text);
         Self::from_flat(&text, derivative).map(Some)
     }
 }
 
+/// Why an expression of problem data cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ExpressionError {
+    /// The text is not an expression.
+    #[error("cannot parse expression `{text}`: {message}")]
+    Syntax { text: String, message: String },
+    /// A variable outside the allowed coordinates (and normal components).
+    #[error("expression `{text}` uses the unknown variable `{name}` (allowed: {allowed})")]
+    UnknownVariable {
+        text: String,
+        name: String,
+        allowed: String,
+    },
+    /// exmex cannot differentiate an operator of the expression.
+    #[error("cannot differentiate `{text}` in {variable}: {message}")]
+    NotDifferentiable {
+        text: String,
+        variable: &'static str,
+        message: String,
+    },
+    /// A predicate without a comparison operator.
+    #[error("predicate `{text}` has no comparison (<, <=, >, >=)")]
+    NoComparison { text: String },
+    /// A predicate with more than one comparison operator.
+    #[error("predicate `{text}` has more than one comparison")]
+    SeveralComparisons { text: String },
+}
+
+/// Parses `text` with exmex.
+fn syntax(text: &str) -> Result<FlatEx<f64>, ExpressionError> {
+    exmex::parse::<f64>(text).map_err(|e| ExpressionError::Syntax {
+        text: text.to_string(),
+        message: e.to_string(),
+    })
+}
+
 /// For each variable of `expression` (in exmex's order), its index in `allowed`.
-fn bind_variables(text: &str, expression: &FlatEx<f64>, allowed: &[&str]) -> Result<Vec<usize>> {
+fn bind_variables(
+    text: &str,
+    expression: &FlatEx<f64>,
+    allowed: &[&str],
+) -> Result<Vec<usize>, ExpressionError> {
     expression
         .var_names()
         .iter()
         .map(|name| {
-            allowed.iter().position(|c| c == name).ok_or_else(|| {
-                Error::Unsupported(format!(
-                    "expression `{text}` uses the unknown variable `{name}` (allowed: {})",
-                    allowed.join(", ")
-                ))
-            })
+            allowed
+                .iter()
+                .position(|c| c == name)
+                .ok_or_else(|| ExpressionError::UnknownVariable {
+                    text: text.to_string(),
+                    name: name.to_string(),
+                    allowed: allowed.join(", "),
+                })
         })
         .collect()
 }
@@ -165,10 +208,9 @@ impl<const D: usize> BoundaryExpression<D> {
     /// `nx, ny, nz`.
     ///
     /// # Errors
-    /// [`Error::Unsupported`] naming the expression and the problem.
-    pub fn parse(text: &str) -> Result<Self> {
-        let expression = exmex::parse::<f64>(text)
-            .map_err(|e| Error::Unsupported(format!("cannot parse expression `{text}`: {e}")))?;
+    /// [`ExpressionError`] naming the expression and the problem.
+    pub fn parse(text: &str) -> Result<Self, ExpressionError> {
+        let expression = syntax(text)?;
         let allowed: Vec<&str> = COORDINATE_NAMES[..D]
             .iter()
             .chain(&NORMAL_NAMES[..D])
@@ -214,7 +256,7 @@ impl<const D: usize> ExpressionSolution<D> {
     ///
     /// # Errors
     /// As [`CoordinateExpression::parse`] and [`CoordinateExpression::partial`].
-    pub fn parse(text: &str) -> Result<Self> {
+    pub fn parse(text: &str) -> Result<Self, ExpressionError> {
         let value = CoordinateExpression::parse(text)?;
         let mut gradient: [Option<CoordinateExpression<D>>; D] = std::array::from_fn(|_| None);
         let mut second: [Option<CoordinateExpression<D>>; D] = std::array::from_fn(|_| None);
@@ -270,8 +312,8 @@ impl<const D: usize> Predicate<D> {
     /// Parses `left OP right` where both sides are coordinate expressions.
     ///
     /// # Errors
-    /// [`Error::Unsupported`] if there is no single comparison or a side does not parse.
-    pub fn parse(text: &str) -> Result<Self> {
+    /// [`ExpressionError`] if there is no single comparison or a side does not parse.
+    pub fn parse(text: &str) -> Result<Self, ExpressionError> {
         let operators = [
             ("<=", Comparison::LessOrEqual),
             (">=", Comparison::GreaterOrEqual),
@@ -281,16 +323,14 @@ impl<const D: usize> Predicate<D> {
         let (position, symbol, comparison) = operators
             .iter()
             .find_map(|(symbol, c)| text.find(symbol).map(|p| (p, *symbol, *c)))
-            .ok_or_else(|| {
-                Error::Unsupported(format!(
-                    "predicate `{text}` has no comparison (<, <=, >, >=)"
-                ))
+            .ok_or_else(|| ExpressionError::NoComparison {
+                text: text.to_string(),
             })?;
         let (left, right) = (&text[..position], &text[position + symbol.len()..]);
         if right.contains(['<', '>']) {
-            return Err(Error::Unsupported(format!(
-                "predicate `{text}` has more than one comparison"
-            )));
+            return Err(ExpressionError::SeveralComparisons {
+                text: text.to_string(),
+            });
         }
         Ok(Predicate {
             left: CoordinateExpression::parse(left.trim())?,

@@ -1,18 +1,28 @@
 //! Elliptic problems on point clouds: the Poisson problem `−∇·(κ∇u) = s` with Dirichlet and
 //! Neumann parts of the boundary (thesis §4.1–4.2), its nodal and Galerkin Nitsche
-//! discretisations ([`nitsche`]), manufactured solutions ([`exact`]) and error norms
-//! ([`norms`]).
+//! discretisations ([`nitsche`]), manufactured solutions ([`exact`]), error norms
+//! ([`norms`]), and the pipeline every front end runs: a typed [`Setup`] ([`setup`]) and its
+//! [`run`] ([`mod@run`]).
 
+pub mod error;
 pub mod exact;
 pub mod nitsche;
 pub mod norms;
+pub mod run;
+pub mod setup;
 
+pub use error::{PdeError, PdeResult};
 pub use exact::{
-    Affine, BoundaryExpression, CoordinateExpression, ExactSolution, ExpressionSolution, Predicate,
-    SineProduct,
+    Affine, BoundaryExpression, CoordinateExpression, ExactSolution, ExpressionError,
+    ExpressionSolution, Predicate, SineProduct,
 };
 pub use nitsche::{assemble, Formulation, GalerkinFlux, LinearSystem, NitscheParams};
 pub use norms::{error_norms, ErrorNorms};
+pub use run::{
+    run, solve_sampled, Discretisation, EllipticProblem, RunReport, SampledSolution, Solution,
+    Timings,
+};
+pub use setup::{FormulationName, Setup};
 
 use crate::Point;
 

@@ -27,9 +27,10 @@
 //! - source: nodal `b_j = V_j s(x_j)`; Galerkin one-point rule `b_j = Σ_c V(c) s(x_c) φ_j(x_c)`.
 
 use super::PoissonProblem;
+use super::{PdeError, PdeResult};
 use crate::ops::sfem::{CellGradientKind, MeshSampling};
 use crate::sparse::CsrMatrix;
-use crate::{Error, Point, Result};
+use crate::Point;
 use rayon::prelude::*;
 
 /// Which discretisation of the Nitsche form to assemble.
@@ -45,7 +46,8 @@ pub enum Formulation {
 /// How the Galerkin formulations evaluate the Nitsche flux `κ ∇u · Γ(F)` on a boundary face
 /// (the thesis only says that the bilinear boundary uses take the SFEM operator (2.79), which
 /// acts on nodal fields; digest §4 \[FLAG\]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 #[non_exhaustive]
 pub enum GalerkinFlux {
     /// The gradient of the cell owning the face, `Σ_k A_{c(F),k} u_k / V(c(F))` (digest §4,
@@ -75,11 +77,14 @@ pub struct NitscheParams {
 }
 
 impl NitscheParams {
+    /// The thesis's penalty coefficient `c` of `γ = c/h`.
+    pub const DEFAULT_PENALTY: f64 = 10.0;
+
     /// `formulation` with `c = 10` and no stabilisation.
     pub fn new(formulation: Formulation) -> Self {
         NitscheParams {
             formulation,
-            penalty: 10.0,
+            penalty: Self::DEFAULT_PENALTY,
             stabilisation: 0.0,
             galerkin_flux: GalerkinFlux::OwnerCell,
         }
@@ -105,12 +110,14 @@ pub struct LinearSystem<const D: usize> {
     pub nodal_gradient: [CsrMatrix; D],
 }
 
-/// Assembles the Nitsche system of `problem` on the cloud `points` sampled on `sampling`.
+/// Assembles the Nitsche system of `problem` on the cloud `points` sampled on `sampling`:
+/// bulk, Nitsche boundary terms, stabilisation and right-hand side (module doc).
 ///
 /// # Errors
-/// [`Error::Unsupported`] if a nodal SFEM volume is not positive, the parameters are not positive
-/// finite numbers, or `δ = 0` on a mesh too coarse for the cloud
-/// ([`MeshSampling::rank_bound`] below the number of nodes: the system would be singular).
+/// [`PdeError::InvalidParameter`] if `h`, the penalty or the diffusivity is not a positive
+/// finite number or `δ < 0`; [`PdeError::SingularUnstabilisedSystem`] if `δ = 0` on a mesh too
+/// coarse for the cloud ([`MeshSampling::rank_bound`] below the number of nodes);
+/// [`PdeError::NonPositiveVolume`] if a nodal SFEM volume is not positive.
 ///
 /// # Panics
 /// If `points.len()` differs from the number of nodes of `sampling`.
@@ -121,160 +128,52 @@ pub fn assemble<const D: usize>(
     h: f64,
     problem: &PoissonProblem<'_, D>,
     params: &NitscheParams,
-) -> Result<LinearSystem<D>> {
+) -> PdeResult<LinearSystem<D>> {
     assert_eq!(
         points.len(),
         sampling.n_nodes(),
         "one point per sampled node"
     );
-    for (name, value) in [
-        ("h", h),
-        ("the penalty coefficient", params.penalty),
-        ("the diffusivity", problem.diffusivity),
-    ] {
-        if !(value > 0.0 && value.is_finite()) {
-            return Err(Error::Unsupported(format!(
-                "{name} must be positive and finite, got {value}"
-            )));
-        }
-    }
-    if !(params.stabilisation >= 0.0 && params.stabilisation.is_finite()) {
-        return Err(Error::Unsupported(format!(
-            "the stabilisation δ must be non-negative, got {}",
-            params.stabilisation
-        )));
-    }
-    let kind = match params.formulation {
-        Formulation::NodalSfem => CellGradientKind::GaussMls,
-        Formulation::Galerkin(kind) => kind,
-    };
-    let bound = sampling.rank_bound(kind);
-    if params.stabilisation == 0.0 && bound < points.len() {
-        return Err(Error::Unsupported(format!(
-            "the unstabilised system is singular: its {} unknowns enter only through {bound} \
-             sampled values of the integration mesh; refine the mesh or set a stabilisation \
-             δ > 0",
-            points.len()
-        )));
-    }
-    let kappa = problem.diffusivity;
+    check_parameters(sampling, h, problem.diffusivity, params)?;
     let volumes = sampling.volumes();
     if let Some(i) = volumes.iter().position(|v| v.is_nan() || *v <= 0.0) {
-        return Err(Error::Unsupported(format!(
-            "node {i} at {:?} has SFEM volume {:.3e} ≤ 0: its linear MLS shape function is \
-             mostly negative on the integration cells (typically a node in a corner); add a \
-             boundary row of nodes, or increase h",
-            points[i].as_slice(),
-            volumes[i]
-        )));
+        return Err(PdeError::NonPositiveVolume {
+            node: i,
+            position: points[i].as_slice().to_vec(),
+            volume: volumes[i],
+        });
     }
     let nodal_gradient = sampling.nodal_gradient_components();
-    let faces = &sampling.boundary_faces;
-    let neumann: Vec<bool> = faces.iter().map(|f| (problem.is_neumann)(&f.centroid)).collect();
-    let areas: Vec<f64> = faces.iter().map(|f| f.vector_area.norm()).collect();
-    let phi_faces = &sampling.boundary_values;
-
+    let faces = Faces::new(sampling, problem);
+    let kappa = problem.diffusivity;
     let (bulk, flux, mut rhs) = match params.formulation {
-        Formulation::NodalSfem => {
-            let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
-            let pairs: Vec<(&CsrMatrix, &CsrMatrix)> =
-                nodal_gradient.iter().map(|a| (a, a)).collect();
-            let bulk = CsrMatrix::weighted_gram_sum(&pairs, &weights);
-            let phi_faces_t = phi_faces.transpose();
-            let flux = sum(nodal_gradient.iter().enumerate().map(|(a, grad)| {
-                let along: Vec<f64> = faces.iter().map(|f| f.vector_area[a]).collect();
-                CsrMatrix::weighted_gram(&phi_faces_t, &weights, grad).scale_rows(&along)
-            }));
-            let rhs: Vec<f64> = points
+        Formulation::NodalSfem => (
+            nodal_bulk(&nodal_gradient, &volumes, kappa),
+            nodal_flux(sampling, &nodal_gradient, &volumes, kappa),
+            points
                 .iter()
                 .zip(&volumes)
                 .map(|(x, v)| v * (problem.source)(x))
-                .collect();
-            (bulk, flux, rhs)
-        }
+                .collect(),
+        ),
         Formulation::Galerkin(kind) => {
             let gradient = sampling.cell_gradient(kind);
-            let weights: Vec<f64> = sampling.cell_volumes.iter().map(|v| kappa / v).collect();
-            let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = gradient.iter().map(|a| (a, a)).collect();
-            let bulk = CsrMatrix::weighted_gram_sum(&pairs, &weights);
-            let flux = match params.galerkin_flux {
-                GalerkinFlux::OwnerCell => {
-                    let rows = faces
-                        .par_iter()
-                        .map(|f| {
-                            let mut row = Vec::new();
-                            for (a, grad) in gradient.iter().enumerate() {
-                                let scale =
-                                    kappa * f.vector_area[a] / sampling.cell_volumes[f.cell];
-                                let (columns, values) = grad.row(f.cell);
-                                row.extend(
-                                    columns.iter().zip(values).map(|(&k, v)| (k, scale * v)),
-                                );
-                            }
-                            row
-                        })
-                        .collect();
-                    CsrMatrix::from_rows(points.len(), rows)
-                }
-                GalerkinFlux::NodalReconstruction => {
-                    let ones = vec![1.0; sampling.n_cells()];
-                    let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
-                    let phi_faces_t = phi_faces.transpose();
-                    sum(gradient.iter().enumerate().map(|(a, grad)| {
-                        let nodal = CsrMatrix::weighted_gram(&sampling.cell_values, &ones, grad);
-                        let along: Vec<f64> = faces.iter().map(|f| f.vector_area[a]).collect();
-                        CsrMatrix::weighted_gram(&phi_faces_t, &weights, &nodal).scale_rows(&along)
-                    }))
-                }
-            };
-            let source: Vec<f64> = sampling
-                .cell_centroids
-                .iter()
-                .zip(&sampling.cell_volumes)
-                .map(|(x, v)| v * (problem.source)(x))
-                .collect();
-            (bulk, flux, sampling.cell_values.transpose_mul_vec(&source))
+            (
+                galerkin_bulk(sampling, &gradient, kappa),
+                galerkin_flux(sampling, &gradient, &volumes, kappa, params.galerkin_flux),
+                galerkin_source(sampling, problem),
+            )
         }
     };
-
     let gamma = params.penalty / h;
-    let dirichlet: Vec<f64> = neumann.iter().map(|&n| if n { 0.0 } else { 1.0 }).collect();
-    let consistency = CsrMatrix::weighted_gram(phi_faces, &dirichlet, &flux);
-    let penalty_weights: Vec<f64> =
-        dirichlet.iter().zip(&areas).map(|(d, s)| gamma * d * s).collect();
-    let penalty = CsrMatrix::weighted_gram(phi_faces, &penalty_weights, phi_faces);
-    let mut matrix = bulk
-        .linear_combination(1.0, &consistency, -1.0)
-        .linear_combination(1.0, &consistency.transpose(), -1.0)
-        .linear_combination(1.0, &penalty, 1.0);
+    let mut matrix = nitsche_terms(sampling, &faces, &bulk, &flux, gamma);
     if params.stabilisation > 0.0 {
-        let identity = CsrMatrix::diagonal(&vec![1.0; points.len()]);
-        let defect = identity.linear_combination(1.0, &sampling.node_values, -1.0);
-        let weights: Vec<f64> =
-            volumes.iter().map(|v| params.stabilisation * v / (h * h)).collect();
-        matrix = matrix.linear_combination(
-            1.0,
-            &CsrMatrix::weighted_gram(&defect, &weights, &defect),
-            1.0,
-        );
+        let stabilisation = stabilisation(sampling, &volumes, params.stabilisation, h);
+        matrix = matrix.linear_combination(1.0, &stabilisation, 1.0);
     }
-
-    let mut face_data = vec![0.0; faces.len()];
-    let mut dirichlet_values = vec![0.0; faces.len()];
-    for (k, f) in faces.iter().enumerate() {
-        if neumann[k] {
-            let normal = f.vector_area / areas[k];
-            face_data[k] = areas[k] * (problem.neumann)(&f.centroid, &normal);
-        } else {
-            let u_d = (problem.dirichlet)(&f.centroid);
-            face_data[k] = gamma * areas[k] * u_d;
-            dirichlet_values[k] = u_d;
-        }
-    }
-    let boundary = phi_faces.transpose_mul_vec(&face_data);
-    let transposed = flux.transpose_mul_vec(&dirichlet_values);
-    for ((b, g), t) in rhs.iter_mut().zip(&boundary).zip(&transposed) {
-        *b += g - t;
+    let boundary = boundary_rhs(sampling, &faces, &flux, problem, gamma);
+    for (b, g) in rhs.iter_mut().zip(&boundary) {
+        *b += g;
     }
     Ok(LinearSystem {
         matrix,
@@ -282,6 +181,224 @@ pub fn assemble<const D: usize>(
         volumes,
         nodal_gradient,
     })
+}
+
+/// Checks the positive parameters, `δ ≥ 0`, and that an unstabilised system can be regular.
+fn check_parameters<const D: usize>(
+    sampling: &MeshSampling<D>,
+    h: f64,
+    diffusivity: f64,
+    params: &NitscheParams,
+) -> PdeResult<()> {
+    for (name, value) in [
+        ("h", h),
+        ("the penalty coefficient", params.penalty),
+        ("the diffusivity", diffusivity),
+    ] {
+        if !(value > 0.0 && value.is_finite()) {
+            return Err(PdeError::InvalidParameter {
+                name,
+                range: "positive and finite",
+                value,
+            });
+        }
+    }
+    if !(params.stabilisation >= 0.0 && params.stabilisation.is_finite()) {
+        return Err(PdeError::InvalidParameter {
+            name: "the stabilisation δ",
+            range: "non-negative and finite",
+            value: params.stabilisation,
+        });
+    }
+    let kind = match params.formulation {
+        Formulation::NodalSfem => CellGradientKind::GaussMls,
+        Formulation::Galerkin(kind) => kind,
+    };
+    let samples = sampling.rank_bound(kind);
+    if params.stabilisation == 0.0 && samples < sampling.n_nodes() {
+        return Err(PdeError::SingularUnstabilisedSystem {
+            unknowns: sampling.n_nodes(),
+            samples,
+        });
+    }
+    Ok(())
+}
+
+/// The boundary faces split into `∂Ω_N` and `∂Ω_D`, with their scalar areas `|Γ(F)|`.
+struct Faces {
+    neumann: Vec<bool>,
+    areas: Vec<f64>,
+}
+
+impl Faces {
+    fn new<const D: usize>(sampling: &MeshSampling<D>, problem: &PoissonProblem<'_, D>) -> Self {
+        let faces = &sampling.boundary_faces;
+        Faces {
+            neumann: faces.iter().map(|f| (problem.is_neumann)(&f.centroid)).collect(),
+            areas: faces.iter().map(|f| f.vector_area.norm()).collect(),
+        }
+    }
+
+    /// `[D]`: 1 on Dirichlet faces, 0 on Neumann faces.
+    fn dirichlet(&self) -> Vec<f64> {
+        self.neumann.iter().map(|&n| if n { 0.0 } else { 1.0 }).collect()
+    }
+}
+
+/// Nodal bulk (4.27): `K_jk = Σ_i κ A_ij · A_ik / V_i`.
+fn nodal_bulk<const D: usize>(
+    nodal_gradient: &[CsrMatrix; D],
+    volumes: &[f64],
+    kappa: f64,
+) -> CsrMatrix {
+    let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
+    let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = nodal_gradient.iter().map(|a| (a, a)).collect();
+    CsrMatrix::weighted_gram_sum(&pairs, &weights)
+}
+
+/// Nodal flux: `(F u)_F = Σ_i φ_i(x_F) Γ(F) · κ ∇_i u`.
+fn nodal_flux<const D: usize>(
+    sampling: &MeshSampling<D>,
+    nodal_gradient: &[CsrMatrix; D],
+    volumes: &[f64],
+    kappa: f64,
+) -> CsrMatrix {
+    let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
+    let phi_faces_t = sampling.boundary_values.transpose();
+    sum(nodal_gradient.iter().enumerate().map(|(a, grad)| {
+        CsrMatrix::weighted_gram(&phi_faces_t, &weights, grad)
+            .scale_rows(&face_components(sampling, a))
+    }))
+}
+
+/// Galerkin bulk (4.19): `K_jk = Σ_c κ A_{c,j} · A_{c,k} / V(c)`.
+fn galerkin_bulk<const D: usize>(
+    sampling: &MeshSampling<D>,
+    gradient: &[CsrMatrix; D],
+    kappa: f64,
+) -> CsrMatrix {
+    let weights: Vec<f64> = sampling.cell_volumes.iter().map(|v| kappa / v).collect();
+    let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = gradient.iter().map(|a| (a, a)).collect();
+    CsrMatrix::weighted_gram_sum(&pairs, &weights)
+}
+
+/// The Galerkin Nitsche flux of [`GalerkinFlux`].
+fn galerkin_flux<const D: usize>(
+    sampling: &MeshSampling<D>,
+    gradient: &[CsrMatrix; D],
+    volumes: &[f64],
+    kappa: f64,
+    flux: GalerkinFlux,
+) -> CsrMatrix {
+    match flux {
+        GalerkinFlux::OwnerCell => {
+            let rows = sampling
+                .boundary_faces
+                .par_iter()
+                .map(|f| {
+                    let mut row = Vec::new();
+                    for (a, grad) in gradient.iter().enumerate() {
+                        let scale = kappa * f.vector_area[a] / sampling.cell_volumes[f.cell];
+                        let (columns, values) = grad.row(f.cell);
+                        row.extend(columns.iter().zip(values).map(|(&k, v)| (k, scale * v)));
+                    }
+                    row
+                })
+                .collect();
+            CsrMatrix::from_rows(sampling.n_nodes(), rows)
+        }
+        GalerkinFlux::NodalReconstruction => {
+            let ones = vec![1.0; sampling.n_cells()];
+            let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
+            let phi_faces_t = sampling.boundary_values.transpose();
+            sum(gradient.iter().enumerate().map(|(a, grad)| {
+                let nodal = CsrMatrix::weighted_gram(&sampling.cell_values, &ones, grad);
+                CsrMatrix::weighted_gram(&phi_faces_t, &weights, &nodal)
+                    .scale_rows(&face_components(sampling, a))
+            }))
+        }
+    }
+}
+
+/// Galerkin one-point source: `b_j = Σ_c V(c) s(x_c) φ_j(x_c)`.
+fn galerkin_source<const D: usize>(
+    sampling: &MeshSampling<D>,
+    problem: &PoissonProblem<'_, D>,
+) -> Vec<f64> {
+    let source: Vec<f64> = sampling
+        .cell_centroids
+        .iter()
+        .zip(&sampling.cell_volumes)
+        .map(|(x, v)| v * (problem.source)(x))
+        .collect();
+    sampling.cell_values.transpose_mul_vec(&source)
+}
+
+/// Component `a` of the boundary faces' vector areas `Γ(F)`.
+fn face_components<const D: usize>(sampling: &MeshSampling<D>, a: usize) -> Vec<f64> {
+    sampling.boundary_faces.iter().map(|f| f.vector_area[a]).collect()
+}
+
+/// `K_bulk − Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ`.
+fn nitsche_terms<const D: usize>(
+    sampling: &MeshSampling<D>,
+    faces: &Faces,
+    bulk: &CsrMatrix,
+    flux: &CsrMatrix,
+    gamma: f64,
+) -> CsrMatrix {
+    let phi_faces = &sampling.boundary_values;
+    let dirichlet = faces.dirichlet();
+    let consistency = CsrMatrix::weighted_gram(phi_faces, &dirichlet, flux);
+    let penalty_weights: Vec<f64> = dirichlet
+        .iter()
+        .zip(&faces.areas)
+        .map(|(d, s)| gamma * d * s)
+        .collect();
+    let penalty = CsrMatrix::weighted_gram(phi_faces, &penalty_weights, phi_faces);
+    bulk.linear_combination(1.0, &consistency, -1.0)
+        .linear_combination(1.0, &consistency.transpose(), -1.0)
+        .linear_combination(1.0, &penalty, 1.0)
+}
+
+/// Stabilisation (4.15) `S = (I − Φ_C)ᵀ diag(δ V_i / h²) (I − Φ_C)`.
+fn stabilisation<const D: usize>(
+    sampling: &MeshSampling<D>,
+    volumes: &[f64],
+    delta: f64,
+    h: f64,
+) -> CsrMatrix {
+    let identity = CsrMatrix::diagonal(&vec![1.0; sampling.n_nodes()]);
+    let defect = identity.linear_combination(1.0, &sampling.node_values, -1.0);
+    let weights: Vec<f64> = volumes.iter().map(|v| delta * v / (h * h)).collect();
+    CsrMatrix::weighted_gram(&defect, &weights, &defect)
+}
+
+/// The boundary part of `b`: `Φᵀ[N]|Γ| g + γ Φᵀ[D]|Γ| u_D − Fᵀ[D] u_D` (4.24).
+fn boundary_rhs<const D: usize>(
+    sampling: &MeshSampling<D>,
+    faces: &Faces,
+    flux: &CsrMatrix,
+    problem: &PoissonProblem<'_, D>,
+    gamma: f64,
+) -> Vec<f64> {
+    let n_faces = sampling.boundary_faces.len();
+    let mut face_data = vec![0.0; n_faces];
+    let mut dirichlet_values = vec![0.0; n_faces];
+    for (k, f) in sampling.boundary_faces.iter().enumerate() {
+        let area = faces.areas[k];
+        if faces.neumann[k] {
+            let normal = f.vector_area / area;
+            face_data[k] = area * (problem.neumann)(&f.centroid, &normal);
+        } else {
+            let u_d = (problem.dirichlet)(&f.centroid);
+            face_data[k] = gamma * area * u_d;
+            dirichlet_values[k] = u_d;
+        }
+    }
+    let boundary = sampling.boundary_values.transpose_mul_vec(&face_data);
+    let transposed = flux.transpose_mul_vec(&dirichlet_values);
+    boundary.iter().zip(&transposed).map(|(g, t)| g - t).collect()
 }
 
 fn sum(mut terms: impl Iterator<Item = CsrMatrix>) -> CsrMatrix {

@@ -1,4 +1,134 @@
-//! Refinement studies: least-squares rates in log–log scale.
+//! Refinement studies: sweeps of a set-up over cloud sizes and stabilisation coefficients, and
+//! least-squares rates in log–log scale.
+
+use crate::pde::run::{run, Builders, MeshBuilders};
+use crate::pde::setup::{check_deltas, check_sizes};
+use crate::pde::{ErrorNorms, PdeError, PdeResult, RunReport, Setup};
+use crate::progress::{Progress, ProgressSink};
+use serde::Serialize;
+
+/// Convergence rates: slopes of log error against log h (`None` where no slope can be fitted).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Rates {
+    pub l2_cloud: Option<f64>,
+    pub l2_mesh: Option<f64>,
+    pub h1_cloud: Option<f64>,
+}
+
+/// The runs of one stabilisation coefficient and their rates.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Series {
+    pub stabilisation: f64,
+    pub rates: Rates,
+}
+
+/// A convergence table: every run, the rates of the first `δ` (the only one unless several are
+/// swept) and the rates of each `δ` (JSON keys are stable).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StudyReport {
+    pub runs: Vec<RunReport>,
+    pub rates: Rates,
+    pub series: Vec<Series>,
+}
+
+impl StudyReport {
+    /// The runs of stabilisation coefficient `delta`.
+    pub fn runs_of(&self, delta: f64) -> impl Iterator<Item = &RunReport> {
+        self.runs.iter().filter(move |r| r.stabilisation == delta)
+    }
+}
+
+/// The errors of a run, which a study requires.
+fn errors(run: &RunReport) -> ErrorNorms {
+    run.errors
+        .expect("convergence() checks that the set-up has an exact solution")
+}
+
+/// The least-squares rates of `runs` against their support radii.
+pub fn fit_rates<'a>(runs: impl IntoIterator<Item = &'a RunReport>) -> Rates {
+    let (h, e): (Vec<f64>, Vec<ErrorNorms>) = runs.into_iter().map(|r| (r.h, errors(r))).unzip();
+    let rate = |f: fn(&ErrorNorms) -> f64| log_log_slope(&h, &e.iter().map(f).collect::<Vec<_>>());
+    Rates {
+        l2_cloud: rate(|e| e.l2_cloud),
+        l2_mesh: rate(|e| e.l2_mesh),
+        h1_cloud: rate(|e| e.h1_cloud),
+    }
+}
+
+/// Runs `setup` for every stabilisation coefficient in `deltas` and cloud size in `sizes`
+/// (the set-up's `[study]` values when `None`), and fits the rates of each `δ`.
+///
+/// # Errors
+/// [`PdeError::InvalidSetup`] without sizes, an exact solution, with repeated sizes or a bad
+/// `δ`; the first failing run's error otherwise.
+///
+/// # Panics
+/// If `setup.dimension() != D`.
+pub fn convergence<const D: usize>(
+    setup: &Setup,
+    sizes: Option<&[usize]>,
+    deltas: Option<&[f64]>,
+    progress: &dyn ProgressSink,
+) -> PdeResult<StudyReport>
+where
+    Builders: MeshBuilders<D>,
+{
+    let study = setup.study.as_ref();
+    let sizes = sizes.or_else(|| study.map(|s| s.sizes.as_slice())).ok_or_else(|| {
+        PdeError::InvalidSetup {
+            key: "study".into(),
+            message: "no [study] table with `sizes`".into(),
+        }
+    })?;
+    check_sizes(sizes)?;
+    if setup.problem.exact.is_none() {
+        return Err(PdeError::InvalidSetup {
+            key: "problem.exact".into(),
+            message: "a convergence study needs an exact solution to measure errors".into(),
+        });
+    }
+    let default_deltas = [setup.discretisation.stabilisation];
+    let deltas = deltas
+        .or_else(|| study.and_then(|s| s.stabilisations.as_deref()))
+        .unwrap_or(&default_deltas);
+    check_deltas(deltas)?;
+    let total = sizes.len() * deltas.len();
+    let mut runs = Vec::with_capacity(total);
+    let mut series = Vec::with_capacity(deltas.len());
+    for &delta in deltas {
+        let first = runs.len();
+        for &n in sizes {
+            progress.report(Progress::Step {
+                what: "run",
+                done: runs.len(),
+                total,
+            });
+            let mut one = setup.clone();
+            one.cloud.n = Some(n);
+            one.discretisation.stabilisation = delta;
+            let solved = run::<D>(&one, progress).map_err(|e| PdeError::StudyRun {
+                n,
+                stabilisation: delta,
+                source: Box::new(e),
+            })?;
+            runs.push(solved.report);
+        }
+        series.push(Series {
+            stabilisation: delta,
+            rates: fit_rates(&runs[first..]),
+        });
+    }
+    progress.report(Progress::Step {
+        what: "run",
+        done: total,
+        total,
+    });
+    Ok(StudyReport {
+        rates: series[0].rates,
+        runs,
+        series,
+    })
+}
 
 /// The least-squares slope of `log y` against `log x` (the convergence or growth rate).
 ///

@@ -1,12 +1,11 @@
 //! The Poisson solve shared by the 2-D and 3-D tests: Neumann on the top half of the unit box
-//! (the last coordinate ≥ 1/2, as in Figs 4.2–4.5), Dirichlet below, a symmetric Nitsche
-//! system, a direct solve and the error norms.
+//! (the last coordinate ≥ 1/2, as in Figs 4.2–4.5), Dirichlet below, through the library's
+//! assemble-and-solve step ([`solve_sampled`]) with a symmetry check.
 
 use meshless::ops::sfem::MeshSampling;
-use meshless::pde::{
-    assemble, error_norms, ErrorNorms, ExactSolution, NitscheParams, PoissonProblem,
-};
-use meshless::solve::{solve, SolverParams};
+use meshless::pde::{solve_sampled, ErrorNorms, ExactSolution, NitscheParams, PoissonProblem};
+use meshless::progress::Silent;
+use meshless::solve::SolverParams;
 use meshless::Point;
 
 /// Neumann on the top half, Dirichlet on the bottom half.
@@ -23,18 +22,12 @@ pub fn solve_case<const D: usize>(
     params: &NitscheParams,
 ) -> ErrorNorms {
     let problem = PoissonProblem::manufactured(exact, 1.0, top_half::<D>);
-    let system = assemble(sampling, points, h, &problem, params).expect("assembly");
+    let solver = SolverParams::default();
+    let solved =
+        solve_sampled(&problem, sampling, points, h, params, &solver, &Silent).expect("solve");
     assert!(
-        system.matrix.is_symmetric(1e-12),
+        solved.system.matrix.is_symmetric(1e-12),
         "the Nitsche matrix is symmetric"
     );
-    let (u, _) = solve(&system.matrix, &system.rhs, &SolverParams::default()).expect("solve");
-    error_norms(
-        sampling,
-        &system.volumes,
-        &system.nodal_gradient,
-        points,
-        &u,
-        exact,
-    )
+    solved.errors(sampling, points, exact)
 }

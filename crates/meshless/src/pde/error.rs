@@ -1,0 +1,69 @@
+//! Failures of a problem set-up, its assembly or its run. The pipeline sits on top of the
+//! library, so this type wraps the errors of the modules below it (data, mesh, solver); they
+//! never wrap it.
+
+use super::exact::ExpressionError;
+use crate::mesh::MeshError;
+use crate::solve::SolveError;
+use thiserror::Error;
+
+/// A failed set-up, assembly or run of an elliptic problem.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum PdeError {
+    /// Bad cloud, operator or geometry data.
+    #[error(transparent)]
+    Data(#[from] crate::Error),
+    /// A mesh that cannot be built, read or measured.
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    /// The linear solve failed or did not converge.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    /// A set-up value out of range or inconsistent with another (`key` names it as in a case
+    /// file, e.g. `mesh.size`).
+    #[error("{key}: {message}")]
+    InvalidSetup { key: String, message: String },
+    /// An expression of the problem data that cannot be used (`key` names the datum).
+    #[error("{key}: {source}")]
+    Expression {
+        key: String,
+        source: ExpressionError,
+    },
+    /// A numeric parameter of the discretisation that is not in its range.
+    #[error("{name} must be {range}, got {value}")]
+    InvalidParameter {
+        name: &'static str,
+        range: &'static str,
+        value: f64,
+    },
+    /// A node whose SFEM volume `V_i = Σ_c V(c) φ_i(x_c)` (2.77) is not positive.
+    #[error(
+        "node {node} at {position:?} has SFEM volume {volume:.3e} ≤ 0: its linear MLS shape \
+         function is mostly negative on the integration cells (typically a node in a corner); \
+         add a boundary row of nodes, or increase h"
+    )]
+    NonPositiveVolume {
+        node: usize,
+        position: Vec<f64>,
+        volume: f64,
+    },
+    /// Without stabilisation the unknowns enter only through the sampled values of the
+    /// integration mesh; fewer samples than unknowns make the system singular.
+    #[error(
+        "the unstabilised system is singular: its {unknowns} unknowns enter only through \
+         {samples} sampled values of the integration mesh; refine the mesh or set a \
+         stabilisation δ > 0"
+    )]
+    SingularUnstabilisedSystem { unknowns: usize, samples: usize },
+    /// A run of a refinement study failed.
+    #[error("cloud size {n}, δ = {stabilisation}: {source}")]
+    StudyRun {
+        n: usize,
+        stabilisation: f64,
+        source: Box<PdeError>,
+    },
+}
+
+/// Result alias of the elliptic pipeline.
+pub type PdeResult<T> = std::result::Result<T, PdeError>;

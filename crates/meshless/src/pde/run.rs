@@ -1,0 +1,516 @@
+//! The pipeline of an elliptic run, in the order of the thesis's experiments:
+//! cloud → support radius → integration mesh → MLS sampling → assembly → solve → errors.
+//!
+//! [`Discretisation::build`] makes the first four from a [`Setup`]; [`solve_sampled`] runs the
+//! algebra of any [`EllipticProblem`] on it; [`run`] does both for the Poisson problem of a
+//! set-up and returns a typed [`RunReport`] with the fields ([`Solution`]). Every front end
+//! (CLI, examples, tests, Python) calls these rather than re-writing the chain.
+
+use super::exact::ExactSolution;
+use super::setup::{MeshBuilder, MeshSetup, Setup};
+use super::{
+    assemble, error_norms, ErrorNorms, FormulationName, LinearSystem, NitscheParams, PdeError,
+    PdeResult, PoissonProblem,
+};
+use crate::cloud::{default_boundary_nodes, PointCloud};
+use crate::geometry::Domain;
+use crate::io::vtk::{write_mesh, write_point_cloud, Field, FieldValues};
+use crate::mesh::delaunay::{triangulate, PlanarDomain, TriangulationParams};
+use crate::mesh::gmsh::GmshMesh;
+use crate::mesh::{structured, Mesh, MeshError};
+use crate::ops::sfem::MeshSampling;
+use crate::progress::{Progress, ProgressSink};
+use crate::solve::{solve, SolveInfo, SolverParams};
+use crate::Point;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What a problem adds to the shared pipeline: its assembly on a sampled cloud and its error
+/// measures. A scalar problem has one unknown per node; a vector problem (elasticity) `D`,
+/// interleaved node by node, and brings its own assembly and norms — not another pipeline.
+pub trait EllipticProblem<const D: usize> {
+    /// Unknowns per node.
+    const COMPONENTS: usize;
+
+    /// The linear system on `sampling`.
+    ///
+    /// # Errors
+    /// The assembly's own ([`PdeError`]).
+    fn assemble(
+        &self,
+        sampling: &MeshSampling<D>,
+        points: &[Point<D>],
+        h: f64,
+        params: &NitscheParams,
+    ) -> PdeResult<LinearSystem<D>>;
+}
+
+impl<const D: usize> EllipticProblem<D> for PoissonProblem<'_, D> {
+    const COMPONENTS: usize = 1;
+
+    fn assemble(
+        &self,
+        sampling: &MeshSampling<D>,
+        points: &[Point<D>],
+        h: f64,
+        params: &NitscheParams,
+    ) -> PdeResult<LinearSystem<D>> {
+        assemble(sampling, points, h, self, params)
+    }
+}
+
+/// A cloud, its support radius, an integration mesh and the MLS shape functions sampled on it.
+#[derive(Debug, Clone)]
+pub struct Discretisation<const D: usize> {
+    /// The nodes (interior and boundary row).
+    pub points: Vec<Point<D>>,
+    /// The support radius.
+    pub h: f64,
+    /// The integration mesh.
+    pub mesh: Mesh<D>,
+    /// The shape functions sampled on the mesh.
+    pub sampling: MeshSampling<D>,
+    /// Wall seconds of the cloud, mesh and sampling phases.
+    pub seconds: [f64; 3],
+}
+
+/// The mesh builders of a space dimension (2 and 3 are the dimensions with builders).
+pub trait MeshBuilders<const D: usize> {
+    /// The mesh of `section` for the box `[lower, upper]` and `n_nodes` nodes.
+    ///
+    /// # Errors
+    /// [`PdeError::InvalidSetup`] for a builder of the other dimension, and the builders'.
+    fn build(
+        section: &MeshSetup,
+        lower: Point<D>,
+        upper: Point<D>,
+        n_nodes: usize,
+    ) -> PdeResult<Mesh<D>>;
+}
+
+/// The builders of [`MeshBuilders`], for `D` = 2 and 3.
+#[derive(Debug, Clone, Copy)]
+pub struct Builders;
+
+impl<const D: usize> Discretisation<D>
+where
+    Builders: MeshBuilders<D>,
+{
+    /// The discretisation of `setup` (which must be `D`-dimensional and valid), reporting each
+    /// phase to `progress`.
+    ///
+    /// # Errors
+    /// Bad cloud data, a cloud file of another dimension, a mesh that cannot be built, a
+    /// centroid too poorly supported for the MLS basis.
+    ///
+    /// # Panics
+    /// If `setup.dimension() != D`.
+    pub fn build(setup: &Setup, progress: &dyn ProgressSink) -> PdeResult<Self> {
+        assert_eq!(setup.dimension(), D, "a {D}-D set-up");
+        let start = Instant::now();
+        progress.report(Progress::Phase("cloud"));
+        let (lower, upper) = setup.domain.corners::<D>();
+        let domain = Domain::new_box(lower, upper)?;
+        let cloud = cloud(setup, &domain)?;
+        cloud.validate()?;
+        let points = cloud.points;
+        let rule = setup.smoothing.rule(D)?;
+        let h = rule.radius::<D>(domain.measure(), points.len());
+        let cloud_s = start.elapsed().as_secs_f64();
+
+        progress.report(Progress::Phase("mesh"));
+        let phase = Instant::now();
+        let mesh = Builders::build(&setup.mesh, lower, upper, points.len())?;
+        let mesh_s = phase.elapsed().as_secs_f64();
+
+        progress.report(Progress::Phase("shape functions"));
+        let phase = Instant::now();
+        let disc = &setup.discretisation;
+        let sampling = MeshSampling::new(&mesh, &points, h, disc.order, disc.weight())?;
+        Ok(Discretisation {
+            points,
+            h,
+            mesh,
+            sampling,
+            seconds: [cloud_s, mesh_s, phase.elapsed().as_secs_f64()],
+        })
+    }
+}
+
+/// The nodes of `setup`: read from its file, or generated with a boundary row.
+fn cloud<const D: usize>(setup: &Setup, domain: &Domain<D>) -> PdeResult<PointCloud<D>> {
+    let section = &setup.cloud;
+    if let Some(path) = &section.file {
+        let dimension = crate::io::csv::dimension(path)?;
+        if dimension != D {
+            return Err(PdeError::InvalidSetup {
+                key: "cloud.file".into(),
+                message: format!(
+                    "{} holds {dimension}-D nodes but the domain is {D}-D",
+                    path.display()
+                ),
+            });
+        }
+        return Ok(crate::io::csv::read::<D>(path)?);
+    }
+    let n = section.n();
+    let interior = PointCloud::generate(domain, section.kind().kind(section.seed, 0.5), n)?;
+    let row = section
+        .boundary_nodes
+        .unwrap_or_else(|| default_boundary_nodes(domain, n));
+    Ok(if row > 0 {
+        interior.with_boundary_row(domain, row)?
+    } else {
+        interior
+    })
+}
+
+/// The cell size of a builder: `size`, or the one giving `cells_per_node · n_nodes` cells of
+/// volume `measure / cells` each, a cell holding `fill` times `size^D`.
+fn cell_size(section: &MeshSetup, measure: f64, n_nodes: usize, fill: f64, d: i32) -> f64 {
+    match (section.size, section.cells_per_node) {
+        (Some(size), _) => size,
+        (None, Some(ratio)) => (measure / (ratio * n_nodes as f64) / fill).powf(1.0 / d as f64),
+        (None, None) => unreachable!("Setup::validate requires a mesh rule"),
+    }
+}
+
+/// Boxes along each axis: `cells`, or an even number per side of length `extent[a]` for the
+/// cell size (so that mid-planes such as `y = 1/2` lie on faces).
+fn boxes<const D: usize>(
+    section: &MeshSetup,
+    extent: Point<D>,
+    size: impl Fn() -> f64,
+) -> [usize; D] {
+    match &section.cells {
+        Some(cells) => std::array::from_fn(|a| cells[a]),
+        None => {
+            let size = size();
+            std::array::from_fn(|a| 2 * ((extent[a] / size / 2.0).ceil() as usize).max(1))
+        }
+    }
+}
+
+fn wrong_dimension(message: &str) -> PdeError {
+    PdeError::InvalidSetup {
+        key: "mesh.builder".into(),
+        message: message.into(),
+    }
+}
+
+fn read_mesh<const D: usize>(path: &Path) -> PdeResult<Mesh<D>> {
+    let in_file = |e: MeshError| PdeError::InvalidSetup {
+        key: "mesh.file".into(),
+        message: format!("{}: {e}", path.display()),
+    };
+    GmshMesh::read(path)
+        .and_then(GmshMesh::into_mesh::<D>)
+        .map_err(in_file)
+}
+
+impl MeshBuilders<2> for Builders {
+    fn build(
+        section: &MeshSetup,
+        lower: Point<2>,
+        upper: Point<2>,
+        n_nodes: usize,
+    ) -> PdeResult<Mesh<2>> {
+        if let Some(path) = &section.file {
+            return read_mesh(path);
+        }
+        let area = (upper - lower).product();
+        // Structured triangles have area size²/2, Delaunay ones about size²·√3/4.
+        Ok(match section.builder {
+            MeshBuilder::Structured => structured::triangles(
+                lower,
+                upper,
+                boxes(section, upper - lower, || {
+                    cell_size(section, area, n_nodes, 0.5, 2)
+                }),
+                None,
+            )?,
+            MeshBuilder::Tetrahedra => {
+                return Err(wrong_dimension("`tetrahedra` builds 3-D meshes only"))
+            }
+            MeshBuilder::Delaunay => triangulate(
+                &PlanarDomain::Box { lower, upper },
+                TriangulationParams::with_size(cell_size(
+                    section,
+                    area,
+                    n_nodes,
+                    3f64.sqrt() / 4.0,
+                    2,
+                )),
+            )?,
+        })
+    }
+}
+
+impl MeshBuilders<3> for Builders {
+    fn build(
+        section: &MeshSetup,
+        lower: Point<3>,
+        upper: Point<3>,
+        n_nodes: usize,
+    ) -> PdeResult<Mesh<3>> {
+        if let Some(path) = &section.file {
+            return read_mesh(path);
+        }
+        let volume = (upper - lower).product();
+        // A hexahedron has volume size³, each of its six Kuhn tetrahedra size³/6.
+        Ok(match section.builder {
+            MeshBuilder::Structured => structured::hexahedra(
+                lower,
+                upper,
+                boxes(section, upper - lower, || {
+                    cell_size(section, volume, n_nodes, 1.0, 3)
+                }),
+                None,
+            )?,
+            MeshBuilder::Tetrahedra => structured::tetrahedra(
+                lower,
+                upper,
+                boxes(section, upper - lower, || {
+                    cell_size(section, volume, n_nodes, 1.0 / 6.0, 3)
+                }),
+                None,
+            )?,
+            MeshBuilder::Delaunay => {
+                return Err(wrong_dimension("`delaunay` builds 2-D meshes only"))
+            }
+        })
+    }
+}
+
+/// The assembled system of a problem, its solution and what the solver did.
+#[derive(Debug, Clone)]
+pub struct SampledSolution<const D: usize> {
+    /// The assembled system.
+    pub system: LinearSystem<D>,
+    /// The nodal values (`COMPONENTS` per node).
+    pub values: Vec<f64>,
+    /// The solver's report.
+    pub solver: SolveInfo,
+    /// Wall seconds of the assembly and the solve.
+    pub seconds: [f64; 2],
+}
+
+impl<const D: usize> SampledSolution<D> {
+    /// The error norms against `exact` ([`error_norms`]).
+    pub fn errors(
+        &self,
+        sampling: &MeshSampling<D>,
+        points: &[Point<D>],
+        exact: &dyn ExactSolution<D>,
+    ) -> ErrorNorms {
+        error_norms(
+            sampling,
+            &self.system.volumes,
+            &self.system.nodal_gradient,
+            points,
+            &self.values,
+            exact,
+        )
+    }
+}
+
+/// Assembles and solves `problem` on a sampled cloud.
+///
+/// # Errors
+/// The assembly's ([`EllipticProblem::assemble`]) and the solver's ([`PdeError::Solve`]).
+pub fn solve_sampled<const D: usize, P: EllipticProblem<D>>(
+    problem: &P,
+    sampling: &MeshSampling<D>,
+    points: &[Point<D>],
+    h: f64,
+    params: &NitscheParams,
+    solver: &SolverParams,
+    progress: &dyn ProgressSink,
+) -> PdeResult<SampledSolution<D>> {
+    progress.report(Progress::Phase("assembly"));
+    let phase = Instant::now();
+    let system = problem.assemble(sampling, points, h, params)?;
+    let assembly_s = phase.elapsed().as_secs_f64();
+    progress.report(Progress::Phase("solve"));
+    let phase = Instant::now();
+    let (values, info) = solve(&system.matrix, &system.rhs, solver)?;
+    Ok(SampledSolution {
+        system,
+        values,
+        solver: info,
+        seconds: [assembly_s, phase.elapsed().as_secs_f64()],
+    })
+}
+
+/// Wall time of each phase, in seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Timings {
+    pub cloud_s: f64,
+    pub mesh_s: f64,
+    pub shape_functions_s: f64,
+    pub assembly_s: f64,
+    pub solve_s: f64,
+    pub errors_s: f64,
+    pub total_s: f64,
+}
+
+/// The report of one run (its JSON keys are stable: scripts read them).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunReport {
+    pub formulation: FormulationName,
+    pub dimension: usize,
+    pub n_nodes: usize,
+    pub h: f64,
+    pub n_cells: usize,
+    pub nnz: usize,
+    pub stabilisation: f64,
+    /// `null` when the set-up has no exact solution.
+    pub errors: Option<ErrorNorms>,
+    pub solver: SolveInfo,
+    pub timings: Timings,
+}
+
+/// A solved set-up: the report and the fields for output.
+#[derive(Debug, Clone)]
+pub struct Solution<const D: usize> {
+    /// The report.
+    pub report: RunReport,
+    /// The nodes.
+    pub points: Vec<Point<D>>,
+    /// The nodal values.
+    pub values: Vec<f64>,
+    /// The exact solution at the nodes, if the set-up has one.
+    pub exact: Option<Vec<f64>>,
+    /// The integration mesh.
+    pub mesh: Mesh<D>,
+    /// The MLS reconstruction `⟨u⟩(x_c)` at the cell centroids (what `l2_mesh` integrates).
+    pub reconstruction: Vec<f64>,
+    /// The exact solution at the cell centroids, if the set-up has one.
+    pub exact_cells: Option<Vec<f64>>,
+}
+
+/// Runs the Poisson problem of `setup` in `D` dimensions.
+///
+/// # Errors
+/// [`Setup::validate`]'s, [`Discretisation::build`]'s and [`solve_sampled`]'s.
+///
+/// # Panics
+/// If `setup.dimension() != D`.
+pub fn run<const D: usize>(setup: &Setup, progress: &dyn ProgressSink) -> PdeResult<Solution<D>>
+where
+    Builders: MeshBuilders<D>,
+{
+    let start = Instant::now();
+    setup.validate()?;
+    let disc = Discretisation::<D>::build(setup, progress)?;
+    let (exact, problem) = setup.problem.parse::<D>()?;
+    let params = setup.discretisation.nitsche();
+    let solved = solve_sampled(
+        &problem,
+        &disc.sampling,
+        &disc.points,
+        disc.h,
+        &params,
+        &setup.solver.params(D),
+        progress,
+    )?;
+
+    progress.report(Progress::Phase("errors"));
+    let phase = Instant::now();
+    let errors = exact
+        .as_deref()
+        .map(|u| solved.errors(&disc.sampling, &disc.points, u));
+    let exact_at =
+        |x: &[Point<D>]| exact.as_deref().map(|u| x.iter().map(|x| u.value(x)).collect());
+    let exact_values = exact_at(&disc.points);
+    let exact_cells = exact_at(&disc.sampling.cell_centroids);
+    let reconstruction = disc.sampling.cell_values.mul_vec(&solved.values);
+    let errors_s = phase.elapsed().as_secs_f64();
+
+    let [cloud_s, mesh_s, shape_functions_s] = disc.seconds;
+    let [assembly_s, solve_s] = solved.seconds;
+    let report = RunReport {
+        formulation: setup.discretisation.formulation,
+        dimension: D,
+        n_nodes: disc.points.len(),
+        h: disc.h,
+        n_cells: disc.mesh.n_cells(),
+        nnz: solved.system.matrix.nnz(),
+        stabilisation: params.stabilisation,
+        errors,
+        solver: solved.solver,
+        timings: Timings {
+            cloud_s,
+            mesh_s,
+            shape_functions_s,
+            assembly_s,
+            solve_s,
+            errors_s,
+            total_s: start.elapsed().as_secs_f64(),
+        },
+    };
+    Ok(Solution {
+        report,
+        points: disc.points,
+        values: solved.values,
+        exact: exact_values,
+        mesh: disc.mesh,
+        reconstruction,
+        exact_cells,
+    })
+}
+
+impl<const D: usize> Solution<D> {
+    /// Writes `solution.vtu` (the nodes with the `solution` field, and `exact` and `error`
+    /// when there is an exact solution) and `reconstruction.vtu` (the integration mesh with the
+    /// same fields as cell data, the reconstruction at the centroids) into `dir`, which must
+    /// exist. Returns the paths written.
+    ///
+    /// # Errors
+    /// [`PdeError::Data`] with the I/O failure.
+    pub fn write_vtu(&self, dir: &Path) -> PdeResult<Vec<PathBuf>> {
+        let nodes = dir.join("solution.vtu");
+        let error = difference(&self.values, self.exact.as_deref());
+        write_point_cloud(
+            &nodes,
+            &self.points,
+            &fields(&self.values, self.exact.as_deref(), &error),
+        )?;
+        let cells = dir.join("reconstruction.vtu");
+        let error = difference(&self.reconstruction, self.exact_cells.as_deref());
+        let cell_fields = fields(&self.reconstruction, self.exact_cells.as_deref(), &error);
+        write_mesh(&cells, &self.mesh, &[], &cell_fields)?;
+        Ok(vec![nodes, cells])
+    }
+}
+
+/// `values − exact`, empty without an exact solution.
+fn difference(values: &[f64], exact: Option<&[f64]>) -> Vec<f64> {
+    exact.map_or_else(Vec::new, |e| {
+        values.iter().zip(e).map(|(u, e)| u - e).collect()
+    })
+}
+
+/// The `solution` field, and `exact` and `error` when `exact` is known.
+fn fields<'a, const D: usize>(
+    values: &'a [f64],
+    exact: Option<&'a [f64]>,
+    error: &'a [f64],
+) -> Vec<Field<'a, D>> {
+    let mut fields = vec![Field {
+        name: "solution",
+        values: FieldValues::Scalar(values),
+    }];
+    if let Some(exact) = exact {
+        fields.push(Field {
+            name: "exact",
+            values: FieldValues::Scalar(exact),
+        });
+        fields.push(Field {
+            name: "error",
+            values: FieldValues::Scalar(error),
+        });
+    }
+    fields
+}

@@ -1,0 +1,909 @@
+//! The typed description of an elliptic run — domain, cloud, smoothing rule, integration mesh,
+//! discretisation, problem data, solver, outputs and an optional refinement study — as plain
+//! data that (de)serialises with serde. A TOML case file, a JSON document or a Python dict with
+//! the same schema all become a [`Setup`]; [`Setup::validate`] checks it and names the key of
+//! anything wrong; [`super::run`] runs it.
+//!
+//! Every table refuses unknown keys. Defaults are defined here once: a Halton cloud of 2 500
+//! nodes with a boundary row, the neighbour factor of [`crate::smoothing::default_solve_factor`],
+//! EFG with Gauss-MLS cell gradients, `γ = 10/h`, no stabilisation, linear MLS with the Wendland
+//! C2 weight, and the direct solver in 2-D, CG in 3-D.
+
+use super::exact::{
+    BoundaryExpression, CoordinateExpression, ExactSolution, ExpressionSolution, Predicate,
+};
+use super::nitsche::{Formulation, GalerkinFlux, NitscheParams};
+use super::{BoundaryFlux, PdeError, PdeResult, PoissonProblem, ScalarField};
+use crate::cloud::Placement;
+use crate::kernel::{Kernel, Weight};
+use crate::ops::sfem::CellGradientKind;
+use crate::smoothing::{default_solve_factor, SmoothingRule};
+use crate::solve::{SolverKind, SolverParams};
+use crate::Point;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// A whole run (the schema of a case file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Setup {
+    /// The domain, a box whose number of corner coordinates sets the dimension.
+    #[serde(default)]
+    pub domain: DomainSetup,
+    /// The nodes.
+    #[serde(default)]
+    pub cloud: CloudSetup,
+    /// The support-radius rule.
+    #[serde(default)]
+    pub smoothing: SmoothingSetup,
+    /// The integration mesh.
+    pub mesh: MeshSetup,
+    /// Formulation, penalty, stabilisation and shape functions.
+    #[serde(default)]
+    pub discretisation: DiscretisationSetup,
+    /// The PDE data.
+    pub problem: PoissonSetup,
+    /// The linear solver.
+    #[serde(default)]
+    pub solver: SolverSetup,
+    /// Output options.
+    #[serde(default)]
+    pub output: OutputSetup,
+    /// A refinement study (run by [`crate::study::convergence`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study: Option<StudySetup>,
+}
+
+/// The domain.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSetup {
+    /// Lower and upper corners, `[x0, y0, x1, y1]` in 2-D or `[x0, y0, z0, x1, y1, z1]` in
+    /// 3-D (default: the unit square).
+    #[serde(rename = "box", default = "unit_square")]
+    pub corners: Vec<f64>,
+}
+
+impl Default for DomainSetup {
+    fn default() -> Self {
+        DomainSetup {
+            corners: unit_square(),
+        }
+    }
+}
+
+fn unit_square() -> Vec<f64> {
+    vec![0.0, 0.0, 1.0, 1.0]
+}
+
+impl DomainSetup {
+    /// The space dimension: half the number of corner coordinates.
+    pub fn dimension(&self) -> usize {
+        self.corners.len() / 2
+    }
+
+    /// The lower and upper corners.
+    ///
+    /// # Panics
+    /// If the box does not have `2 D` coordinates (checked by [`Setup::validate`]).
+    pub fn corners<const D: usize>(&self) -> (Point<D>, Point<D>) {
+        assert_eq!(self.corners.len(), 2 * D, "a {D}-D box");
+        (
+            Point::from_fn(|a, _| self.corners[a]),
+            Point::from_fn(|a, _| self.corners[D + a]),
+        )
+    }
+}
+
+/// The nodes: generated (`kind`, `n`, `seed`, `boundary_nodes`) or read from a CSV `file`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CloudSetup {
+    /// Node placement (default `halton`).
+    pub kind: Option<Placement>,
+    /// Number of interior nodes (default 2 500).
+    pub n: Option<usize>,
+    /// Seed (random/jittered) or number of skipped points (Halton).
+    #[serde(default)]
+    pub seed: u64,
+    /// Nodes on the boundary row; default `|∂Ω| / s^{D−1}` with `s = (|Ω|/n)^{1/D}`
+    /// (`4 √n` on the unit square); 0 for none.
+    pub boundary_nodes: Option<usize>,
+    /// A CSV file of nodes (header `x,y[,z]`) instead of a generated cloud.
+    pub file: Option<PathBuf>,
+}
+
+/// The default number of interior nodes.
+pub const DEFAULT_NODES: usize = 2500;
+
+impl CloudSetup {
+    /// The number of interior nodes to generate.
+    pub fn n(&self) -> usize {
+        self.n.unwrap_or(DEFAULT_NODES)
+    }
+
+    /// The placement to generate.
+    pub fn kind(&self) -> Placement {
+        self.kind.unwrap_or(Placement::Halton)
+    }
+}
+
+/// The support radius: at most one of `h`, `factor` and `spacing_factor`
+/// ([`crate::smoothing`]); by default `factor` = [`default_solve_factor`].
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SmoothingSetup {
+    /// A fixed support radius `h`.
+    pub h: Option<f64>,
+    /// `h = factor · (|Ω| / (ω_D n))^{1/D}`: about `factor^D` nodes per support.
+    pub factor: Option<f64>,
+    /// `h = spacing_factor · (|Ω| / n)^{1/D}`.
+    pub spacing_factor: Option<f64>,
+}
+
+impl SmoothingSetup {
+    /// The rule in `d` dimensions.
+    ///
+    /// # Errors
+    /// [`PdeError::InvalidSetup`] if more than one key is given or the value is not a positive
+    /// finite number.
+    pub fn rule(&self, d: usize) -> PdeResult<SmoothingRule> {
+        let given: Vec<(&str, SmoothingRule)> = [
+            ("h", self.h.map(SmoothingRule::Radius)),
+            ("factor", self.factor.map(SmoothingRule::Neighbours)),
+            (
+                "spacing_factor",
+                self.spacing_factor.map(SmoothingRule::Spacing),
+            ),
+        ]
+        .into_iter()
+        .filter_map(|(key, rule)| rule.map(|r| (key, r)))
+        .collect();
+        match given.as_slice() {
+            [] => Ok(SmoothingRule::Neighbours(default_solve_factor(d))),
+            [(key, rule)] => rule.validated().map_err(|e| invalid(format!("smoothing.{key}"), e)),
+            _ => Err(invalid(
+                "smoothing",
+                format!(
+                    "give at most one of `h`, `factor` and `spacing_factor`, got {}",
+                    given
+                        .iter()
+                        .map(|(k, _)| format!("`{k}`"))
+                        .collect::<Vec<_>>()
+                        .join(" and ")
+                ),
+            )),
+        }
+    }
+}
+
+/// How the integration mesh is built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum MeshBuilder {
+    /// Right triangles (2-D) or hexahedra (3-D) of a uniform grid.
+    Structured,
+    /// The six Kuhn tetrahedra of each box of a uniform grid (3-D).
+    Tetrahedra,
+    /// A constrained Delaunay triangulation with a target size (2-D).
+    Delaunay,
+}
+
+/// The integration mesh: a builder with exactly one of `size`, `cells_per_node` and `cells`,
+/// or a gmsh `file`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshSetup {
+    /// The builder (default `structured`).
+    #[serde(default = "structured")]
+    pub builder: MeshBuilder,
+    /// Target cell size.
+    pub size: Option<f64>,
+    /// Cells per node, for studies whose mesh follows the cloud (`size` from `n`).
+    pub cells_per_node: Option<f64>,
+    /// Grid boxes along each axis (structured builders), e.g. `[250, 250]` for the fixed
+    /// mesh of Fig. 4.5.
+    pub cells: Option<Vec<usize>>,
+    /// A gmsh `.msh` file instead of a builder.
+    pub file: Option<PathBuf>,
+}
+
+fn structured() -> MeshBuilder {
+    MeshBuilder::Structured
+}
+
+impl MeshSetup {
+    /// A structured mesh with about `ratio` cells per node.
+    pub fn cells_per_node(ratio: f64) -> Self {
+        MeshSetup {
+            builder: MeshBuilder::Structured,
+            size: None,
+            cells_per_node: Some(ratio),
+            cells: None,
+            file: None,
+        }
+    }
+
+    /// A structured mesh with `cells[a]` grid boxes along axis `a`.
+    pub fn grid(cells: &[usize]) -> Self {
+        MeshSetup {
+            cells_per_node: None,
+            cells: Some(cells.to_vec()),
+            ..Self::cells_per_node(1.0)
+        }
+    }
+}
+
+/// The formulation, by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum FormulationName {
+    /// Nodal Nitsche with classical mesh-integrated SFEM operators (Def. 4.1, Fig. 4.2).
+    NodalSfem,
+    /// EFG with Gauss-MLS cell gradients (4.20).
+    EfgGauss,
+    /// EFG with one-point FMLS cell gradients (4.21).
+    EfgFmls,
+    /// EFG with one-point DMLS cell gradients (4.22); fails the patch test.
+    EfgDmls,
+}
+
+impl FormulationName {
+    /// The formulation it names.
+    pub fn formulation(self) -> Formulation {
+        match self {
+            FormulationName::NodalSfem => Formulation::NodalSfem,
+            FormulationName::EfgGauss => Formulation::Galerkin(CellGradientKind::GaussMls),
+            FormulationName::EfgFmls => Formulation::Galerkin(CellGradientKind::OnePointFmls),
+            FormulationName::EfgDmls => Formulation::Galerkin(CellGradientKind::OnePointDmls),
+        }
+    }
+}
+
+/// The least-squares weight of the MLS shape functions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum WeightName {
+    /// The kernel profile.
+    #[default]
+    Regular,
+    /// The singular weight `(1 − q)²/q²`.
+    Singular,
+}
+
+/// Formulation, Nitsche penalty, stabilisation and shape functions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiscretisationSetup {
+    /// The formulation (default `efg-gauss`).
+    #[serde(default = "efg_gauss")]
+    pub formulation: FormulationName,
+    /// `c` in `γ = c/h` (default 10, the thesis's).
+    #[serde(default = "default_penalty")]
+    pub penalty: f64,
+    /// `δ` of the bulk stabilisation (4.15).
+    #[serde(default)]
+    pub stabilisation: f64,
+    /// The kernel profile of the MLS weight (default `wendland-c2`).
+    #[serde(default)]
+    pub kernel: Kernel,
+    /// Regular (the kernel) or singular weight.
+    #[serde(default)]
+    pub weight: WeightName,
+    /// The MLS order (1 or 2).
+    #[serde(default = "one_usize")]
+    pub order: usize,
+    /// The Nitsche flux of the EFG formulations (`owner-cell` or `nodal-reconstruction`).
+    #[serde(default)]
+    pub flux: GalerkinFlux,
+}
+
+impl Default for DiscretisationSetup {
+    fn default() -> Self {
+        DiscretisationSetup {
+            formulation: efg_gauss(),
+            penalty: default_penalty(),
+            stabilisation: 0.0,
+            kernel: Kernel::default(),
+            weight: WeightName::default(),
+            order: 1,
+            flux: GalerkinFlux::default(),
+        }
+    }
+}
+
+fn efg_gauss() -> FormulationName {
+    FormulationName::EfgGauss
+}
+
+fn default_penalty() -> f64 {
+    NitscheParams::DEFAULT_PENALTY
+}
+
+fn one_usize() -> usize {
+    1
+}
+
+impl DiscretisationSetup {
+    /// The MLS weight.
+    pub fn weight(&self) -> Weight {
+        match self.weight {
+            WeightName::Regular => Weight::Regular(self.kernel),
+            WeightName::Singular => Weight::Singular,
+        }
+    }
+
+    /// The Nitsche parameters.
+    pub fn nitsche(&self) -> NitscheParams {
+        let mut params = NitscheParams::new(self.formulation.formulation())
+            .with_stabilisation(self.stabilisation);
+        params.penalty = self.penalty;
+        params.galerkin_flux = self.flux;
+        params
+    }
+}
+
+/// The PDE `−∇·(κ∇u) = s`, `u = u_D` on `∂Ω_D`, `κ∇u·n = g` on `∂Ω_N`: either an exact
+/// solution from which `s`, `u_D` and `g` are derived symbolically, or the data given
+/// explicitly (each explicit key overrides the derived one; without `exact` no error can be
+/// measured).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoissonSetup {
+    /// The constant diffusivity `κ` (default 1).
+    #[serde(default = "one")]
+    pub diffusivity: f64,
+    /// The exact solution in `x, y[, z]`.
+    pub exact: Option<String>,
+    /// The source `s` in `x, y[, z]`.
+    pub source: Option<String>,
+    /// The Dirichlet value `u_D` in `x, y[, z]`.
+    pub dirichlet_data: Option<String>,
+    /// The Neumann flux `g` in `x, y[, z]` and the outward normal `nx, ny[, nz]`.
+    pub neumann_data: Option<String>,
+    /// The Neumann part of the boundary, e.g. `y >= 0.5` (default: none, all Dirichlet).
+    pub neumann: Option<String>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl PoissonSetup {
+    /// The problem whose exact solution is `exact`, Dirichlet everywhere, `κ = 1`.
+    pub fn exact(exact: &str) -> Self {
+        PoissonSetup {
+            diffusivity: 1.0,
+            exact: Some(exact.to_string()),
+            source: None,
+            dirichlet_data: None,
+            neumann_data: None,
+            neumann: None,
+        }
+    }
+
+    /// The same with the Neumann part `predicate` (e.g. `y >= 0.5`).
+    pub fn with_neumann(mut self, predicate: &str) -> Self {
+        self.neumann = Some(predicate.to_string());
+        self
+    }
+}
+
+/// The linear solver.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSetup {
+    /// Default: `direct` in 2-D, `cg` in 3-D (where Cholesky fill makes it 12–28× slower at
+    /// 10⁴–5·10⁴ nodes, BENCHMARKS.md).
+    pub kind: Option<SolverKind>,
+    /// The relative residual to reach.
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+    /// The Krylov iteration limit.
+    #[serde(default = "default_iterations")]
+    pub max_iterations: usize,
+}
+
+impl Default for SolverSetup {
+    fn default() -> Self {
+        SolverSetup {
+            kind: None,
+            tolerance: default_tolerance(),
+            max_iterations: default_iterations(),
+        }
+    }
+}
+
+fn default_tolerance() -> f64 {
+    SolverParams::default().tolerance
+}
+
+fn default_iterations() -> usize {
+    SolverParams::default().max_iterations
+}
+
+impl SolverSetup {
+    /// The solver parameters in `d` dimensions.
+    pub fn params(&self, d: usize) -> SolverParams {
+        let default = if d == 2 {
+            SolverKind::Direct
+        } else {
+            SolverKind::Cg
+        };
+        let mut params = SolverParams::with_kind(self.kind.unwrap_or(default));
+        params.tolerance = self.tolerance;
+        params.max_iterations = self.max_iterations;
+        params
+    }
+}
+
+/// Output options.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSetup {
+    /// Write the `.vtu` files (solve) and `convergence.png` (study) into the output directory.
+    #[serde(default = "yes")]
+    pub files: bool,
+}
+
+impl Default for OutputSetup {
+    fn default() -> Self {
+        OutputSetup { files: true }
+    }
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A refinement study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudySetup {
+    /// The interior cloud sizes of the sweep.
+    pub sizes: Vec<usize>,
+    /// Stabilisation coefficients `δ` to sweep (default: `discretisation.stabilisation` only).
+    pub stabilisations: Option<Vec<f64>>,
+}
+
+fn invalid(key: impl Into<String>, message: impl ToString) -> PdeError {
+    PdeError::InvalidSetup {
+        key: key.into(),
+        message: message.to_string(),
+    }
+}
+
+impl Setup {
+    /// A set-up with the given mesh and problem and every other table at its default (the unit
+    /// square; change `domain.corners` for a 3-D box).
+    pub fn new(mesh: MeshSetup, problem: PoissonSetup) -> Self {
+        Setup {
+            domain: DomainSetup::default(),
+            cloud: CloudSetup::default(),
+            smoothing: SmoothingSetup::default(),
+            mesh,
+            discretisation: DiscretisationSetup::default(),
+            problem,
+            solver: SolverSetup::default(),
+            output: OutputSetup::default(),
+            study: None,
+        }
+    }
+
+    /// The space dimension.
+    pub fn dimension(&self) -> usize {
+        self.domain.dimension()
+    }
+
+    /// Makes relative file paths (`cloud.file`, `mesh.file`) relative to `base`, the directory
+    /// of the case file.
+    pub fn resolve_paths(&mut self, base: &Path) {
+        for file in [&mut self.cloud.file, &mut self.mesh.file].into_iter().flatten() {
+            if file.is_relative() {
+                *file = base.join(&*file);
+            }
+        }
+    }
+
+    /// Checks every value that does not need the data: the box, conflicting keys, ranges,
+    /// the expressions.
+    ///
+    /// # Errors
+    /// [`PdeError::InvalidSetup`] or [`PdeError::Expression`] naming the key.
+    pub fn validate(&self) -> PdeResult<()> {
+        let corners = &self.domain.corners;
+        let d = self.dimension();
+        if corners.len() != 4 && corners.len() != 6 {
+            return Err(invalid(
+                "domain.box",
+                format!(
+                    "give [x0, y0, x1, y1] or [x0, y0, z0, x1, y1, z1], got {} numbers",
+                    corners.len()
+                ),
+            ));
+        }
+        let ordered = |a: usize| {
+            corners[a] < corners[d + a] && corners[a].is_finite() && corners[d + a].is_finite()
+        };
+        if !(0..d).all(ordered) {
+            return Err(invalid(
+                "domain.box",
+                format!(
+                    "each lower corner coordinate must be below the upper one, got {corners:?}"
+                ),
+            ));
+        }
+        self.validate_cloud()?;
+        self.smoothing.rule(d)?;
+        self.validate_mesh()?;
+        self.validate_discretisation()?;
+        match d {
+            2 => self.problem.parse::<2>().map(drop)?,
+            _ => self.problem.parse::<3>().map(drop)?,
+        }
+        self.validate_solver()?;
+        if let Some(study) = &self.study {
+            study.validate()?;
+        }
+        Ok(())
+    }
+
+    fn validate_cloud(&self) -> PdeResult<()> {
+        let cloud = &self.cloud;
+        if cloud.file.is_some() {
+            for (key, given) in [
+                ("kind", cloud.kind.is_some()),
+                ("n", cloud.n.is_some()),
+                ("boundary_nodes", cloud.boundary_nodes.is_some()),
+            ] {
+                if given {
+                    return Err(invalid(
+                        format!("cloud.{key}"),
+                        "a cloud `file` gives the nodes; remove `kind`, `n` and `boundary_nodes`",
+                    ));
+                }
+            }
+        }
+        if cloud.kind == Some(Placement::BlueNoise) {
+            return Err(invalid(
+                "cloud.kind",
+                "blue-noise clouds are placed by `meshless cloud --kind blue-noise --out FILE.csv`; \
+                 give that file as `cloud.file`",
+            ));
+        }
+        if cloud.n == Some(0) {
+            return Err(invalid("cloud.n", "a cloud needs at least one node"));
+        }
+        Ok(())
+    }
+
+    fn validate_mesh(&self) -> PdeResult<()> {
+        let mesh = &self.mesh;
+        if mesh.file.is_some() {
+            return Ok(());
+        }
+        let rules = [
+            mesh.size.is_some(),
+            mesh.cells_per_node.is_some(),
+            mesh.cells.is_some(),
+        ];
+        if rules.iter().filter(|&&given| given).count() != 1 {
+            return Err(invalid(
+                "mesh",
+                "give exactly one of `size`, `cells_per_node` and `cells` (or a `file`)",
+            ));
+        }
+        for (key, value) in [("size", mesh.size), ("cells_per_node", mesh.cells_per_node)] {
+            if let Some(v) = value {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(invalid(
+                        format!("mesh.{key}"),
+                        format!("must be a positive number, got {v}"),
+                    ));
+                }
+            }
+        }
+        let d = self.dimension();
+        if let Some(cells) = &mesh.cells {
+            if cells.len() != d || cells.contains(&0) {
+                return Err(invalid(
+                    "mesh.cells",
+                    format!("give {d} positive numbers of boxes, one per axis, got {cells:?}"),
+                ));
+            }
+            if mesh.builder == MeshBuilder::Delaunay {
+                return Err(invalid(
+                    "mesh.cells",
+                    "the Delaunay builder takes a `size` or `cells_per_node`, not `cells`",
+                ));
+            }
+        }
+        match (d, mesh.builder) {
+            (3, MeshBuilder::Delaunay) => Err(invalid(
+                "mesh.builder",
+                "`delaunay` builds 2-D meshes only; use `structured`, `tetrahedra` or a `file` in 3-D",
+            )),
+            (2, MeshBuilder::Tetrahedra) => Err(invalid(
+                "mesh.builder",
+                "`tetrahedra` builds 3-D meshes only; use `structured`, `delaunay` or a `file` in 2-D",
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    fn validate_discretisation(&self) -> PdeResult<()> {
+        let disc = &self.discretisation;
+        if !(disc.penalty > 0.0 && disc.penalty.is_finite()) {
+            return Err(invalid(
+                "discretisation.penalty",
+                format!("must be a positive number, got {}", disc.penalty),
+            ));
+        }
+        check_delta("discretisation.stabilisation", disc.stabilisation)?;
+        if !(1..=2).contains(&disc.order) {
+            return Err(invalid(
+                "discretisation.order",
+                format!("the MLS order must be 1 or 2, got {}", disc.order),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_solver(&self) -> PdeResult<()> {
+        let solver = &self.solver;
+        if !(solver.tolerance > 0.0 && solver.tolerance < 1.0) {
+            return Err(invalid(
+                "solver.tolerance",
+                format!("must be in (0, 1), got {}", solver.tolerance),
+            ));
+        }
+        if solver.max_iterations == 0 {
+            return Err(invalid("solver.max_iterations", "must be at least 1"));
+        }
+        Ok(())
+    }
+}
+
+fn check_delta(key: &str, delta: f64) -> PdeResult<()> {
+    if delta >= 0.0 && delta.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(
+            key,
+            format!("the stabilisation δ must be a non-negative number, got {delta}"),
+        ))
+    }
+}
+
+impl StudySetup {
+    /// At least two distinct sizes, at least one valid `δ`.
+    ///
+    /// # Errors
+    /// [`PdeError::InvalidSetup`] naming `study.sizes` or `study.stabilisations`.
+    pub fn validate(&self) -> PdeResult<()> {
+        check_sizes(&self.sizes)?;
+        if let Some(deltas) = &self.stabilisations {
+            check_deltas(deltas)?;
+        }
+        Ok(())
+    }
+}
+
+/// Checks the cloud sizes of a study: at least two, all positive and distinct.
+///
+/// # Errors
+/// [`PdeError::InvalidSetup`] naming `study.sizes`.
+pub fn check_sizes(sizes: &[usize]) -> PdeResult<()> {
+    if sizes.len() < 2 {
+        return Err(invalid(
+            "study.sizes",
+            "a study needs at least two cloud sizes",
+        ));
+    }
+    if sizes.contains(&0) {
+        return Err(invalid("study.sizes", "cloud sizes must be positive"));
+    }
+    let mut sorted = sizes.to_vec();
+    sorted.sort_unstable();
+    if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+        return Err(invalid(
+            "study.sizes",
+            format!(
+                "the size {} appears twice: a rate is fitted over distinct clouds",
+                w[0]
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks the stabilisation coefficients of a study: at least one, each `δ ≥ 0`.
+///
+/// # Errors
+/// [`PdeError::InvalidSetup`] naming `study.stabilisations`.
+pub fn check_deltas(deltas: &[f64]) -> PdeResult<()> {
+    if deltas.is_empty() {
+        return Err(invalid(
+            "study.stabilisations",
+            "give at least one δ (or leave the key out)",
+        ));
+    }
+    deltas
+        .iter()
+        .try_for_each(|&d| check_delta("study.stabilisations", d))
+}
+
+/// The exact solution (if any) of a set-up and its problem data.
+pub type ParsedPoisson<const D: usize> = (
+    Option<Arc<ExpressionSolution<D>>>,
+    PoissonProblem<'static, D>,
+);
+
+impl PoissonSetup {
+    /// Parses the expressions and checks that every datum is given or derivable.
+    ///
+    /// # Errors
+    /// [`PdeError::Expression`] for an expression that does not parse, and
+    /// [`PdeError::InvalidSetup`] for a missing datum or a bad diffusivity.
+    pub fn parse<const D: usize>(&self) -> PdeResult<ParsedPoisson<D>> {
+        let kappa = self.diffusivity;
+        if !(kappa > 0.0 && kappa.is_finite()) {
+            return Err(invalid(
+                "problem.diffusivity",
+                format!("must be a positive number, got {kappa}"),
+            ));
+        }
+        let expression = |key: &'static str| {
+            move |source| PdeError::Expression {
+                key: format!("problem.{key}"),
+                source,
+            }
+        };
+        let exact = self
+            .exact
+            .as_deref()
+            .map(ExpressionSolution::<D>::parse)
+            .transpose()
+            .map_err(expression("exact"))?
+            .map(Arc::new);
+        let coordinate = |key: &'static str, text: &Option<String>| {
+            text.as_deref()
+                .map(CoordinateExpression::<D>::parse)
+                .transpose()
+                .map_err(expression(key))
+        };
+        let source = coordinate("source", &self.source)?;
+        let dirichlet = coordinate("dirichlet_data", &self.dirichlet_data)?;
+        let flux = self
+            .neumann_data
+            .as_deref()
+            .map(BoundaryExpression::<D>::parse)
+            .transpose()
+            .map_err(expression("neumann_data"))?;
+        let part = self
+            .neumann
+            .as_deref()
+            .map(Predicate::<D>::parse)
+            .transpose()
+            .map_err(expression("neumann"))?;
+        if flux.is_some() && part.is_none() {
+            return Err(invalid(
+                "problem.neumann_data",
+                "given but no Neumann part: add `neumann = \"<predicate>\"`",
+            ));
+        }
+
+        let missing = |key: &str| {
+            invalid(
+                format!("problem.{key}"),
+                "needed when there is no `exact` solution to derive it from",
+            )
+        };
+        let source: ScalarField<'static, D> = match (source, &exact) {
+            (Some(s), _) => Box::new(move |x| s.evaluate(x)),
+            (None, Some(u)) => {
+                let u = Arc::clone(u);
+                Box::new(move |x| -kappa * u.laplacian(x))
+            }
+            (None, None) => return Err(missing("source")),
+        };
+        let dirichlet: ScalarField<'static, D> = match (dirichlet, &exact) {
+            (Some(g), _) => Box::new(move |x| g.evaluate(x)),
+            (None, Some(u)) => {
+                let u = Arc::clone(u);
+                Box::new(move |x| u.value(x))
+            }
+            (None, None) => return Err(missing("dirichlet_data")),
+        };
+        let neumann: BoundaryFlux<'static, D> = match (flux, &exact) {
+            (Some(g), _) => Box::new(move |x, n| g.evaluate(x, n)),
+            (None, Some(u)) => {
+                let u = Arc::clone(u);
+                Box::new(move |x, n| kappa * u.gradient(x).dot(n))
+            }
+            (None, None) if part.is_some() => return Err(missing("neumann_data")),
+            (None, None) => Box::new(|_, _| 0.0),
+        };
+        let problem = PoissonProblem {
+            diffusivity: kappa,
+            source,
+            dirichlet,
+            neumann,
+            is_neumann: Box::new(move |x| part.as_ref().is_some_and(|p| p.holds(x))),
+        };
+        Ok((exact, problem))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn minimal() -> Setup {
+        let mut mesh = MeshSetup::cells_per_node(1.0);
+        mesh.cells_per_node = None;
+        mesh.size = Some(0.05);
+        Setup::new(mesh, PoissonSetup::exact("x*y"))
+    }
+
+    fn key_of(setup: &Setup) -> String {
+        match setup.validate() {
+            Err(PdeError::InvalidSetup { key, .. }) | Err(PdeError::Expression { key, .. }) => key,
+            other => panic!("expected an invalid set-up, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_minimal_setup_is_valid() {
+        minimal().validate().unwrap();
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let mut s = minimal();
+        s.smoothing.h = Some(0.1);
+        s.smoothing.factor = Some(4.0);
+        assert_eq!(key_of(&s), "smoothing");
+        let mut s = minimal();
+        s.smoothing.factor = Some(f64::NAN);
+        assert_eq!(key_of(&s), "smoothing.factor");
+        let mut s = minimal();
+        s.cloud.file = Some("nodes.csv".into());
+        s.cloud.n = Some(100);
+        assert_eq!(key_of(&s), "cloud.n");
+        let mut s = minimal();
+        s.mesh.cells_per_node = Some(2.0);
+        assert_eq!(key_of(&s), "mesh");
+        let mut s = minimal();
+        s.mesh.size = None;
+        s.mesh.cells_per_node = Some(0.0);
+        assert_eq!(key_of(&s), "mesh.cells_per_node");
+        let mut s = minimal();
+        s.solver.tolerance = 10.0;
+        assert_eq!(key_of(&s), "solver.tolerance");
+        let mut s = minimal();
+        s.discretisation.order = 3;
+        assert_eq!(key_of(&s), "discretisation.order");
+        let mut s = minimal();
+        s.problem.exact = Some("sin(".into());
+        assert_eq!(key_of(&s), "problem.exact");
+        let mut s = minimal();
+        s.study = Some(StudySetup {
+            sizes: vec![400, 900, 400],
+            stabilisations: None,
+        });
+        assert_eq!(key_of(&s), "study.sizes");
+    }
+
+    #[test]
+    fn the_schema_round_trips_through_json() {
+        let s = minimal();
+        let text = serde_json::to_string(&s).unwrap();
+        let back: Setup = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, s);
+    }
+}

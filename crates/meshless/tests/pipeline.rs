@@ -1,0 +1,83 @@
+//! The library pipeline without the CLI: a typed set-up run in 2-D and 3-D, the refinement
+//! study, and the set-up errors that name their key.
+
+use meshless::pde::setup::{MeshSetup, PoissonSetup};
+use meshless::pde::{run, PdeError, Setup};
+use meshless::progress::{Progress, Silent};
+use meshless::study::convergence;
+use std::sync::Mutex;
+
+/// The patch test (Prop. 4.1) through the whole pipeline: an affine field is reproduced to
+/// round-off in 2-D (triangles) and 3-D (hexahedra), with a Neumann part.
+#[test]
+fn a_setup_runs_in_two_and_three_dimensions() {
+    let mut square = Setup::new(
+        MeshSetup::cells_per_node(2.0),
+        PoissonSetup::exact("1 + 2*x - 3*y").with_neumann("y >= 0.5"),
+    );
+    square.cloud.n = Some(400);
+    let solution = run::<2>(&square, &Silent).unwrap();
+    let errors = solution.report.errors.unwrap();
+    assert!(
+        errors.l2_cloud < 1e-10 && errors.l2_mesh < 1e-10,
+        "{errors:?}"
+    );
+    assert_eq!(solution.values.len(), solution.report.n_nodes);
+    assert_eq!(solution.reconstruction.len(), solution.report.n_cells);
+
+    let mut cube = Setup::new(
+        MeshSetup::cells_per_node(1.0),
+        PoissonSetup::exact("1 + x - 2*y + 3*z").with_neumann("z >= 0.5"),
+    );
+    cube.domain.corners = vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+    cube.cloud.n = Some(600);
+    let report = run::<3>(&cube, &Silent).unwrap().report;
+    assert_eq!((report.dimension, report.solver.kind), (3, "cg"));
+    let errors = report.errors.unwrap();
+    assert!(
+        errors.l2_cloud < 1e-8 && errors.h1_cloud < 1e-8,
+        "{errors:?}"
+    );
+}
+
+/// A study fits rates from the runs it reports and tells its progress, one step per run.
+#[test]
+fn a_study_reports_every_run_and_its_progress() {
+    let mut setup = Setup::new(
+        MeshSetup::cells_per_node(2.0),
+        PoissonSetup::exact("sin(2*PI*x) * sin(2*PI*y)"),
+    );
+    setup.discretisation.stabilisation = 2.0;
+    let steps = Mutex::new(Vec::new());
+    let progress = |event: Progress<'_>| {
+        if let Progress::Step { done, total, .. } = event {
+            steps.lock().unwrap().push((done, total));
+        }
+    };
+    let report = convergence::<2>(&setup, Some(&[300, 700, 1500]), None, &progress).unwrap();
+    assert_eq!(report.runs.len(), 3);
+    assert_eq!(*steps.lock().unwrap(), [(0, 3), (1, 3), (2, 3), (3, 3)]);
+    let rate = report.rates.l2_cloud.unwrap();
+    assert!(rate > 1.5, "second-order EFG (Fig. 4.5), got h^{rate:.2}");
+    let h: Vec<f64> = report.runs.iter().map(|r| r.h).collect();
+    let e: Vec<f64> = report.runs.iter().map(|r| r.errors.unwrap().l2_cloud).collect();
+    assert_eq!(meshless::study::log_log_slope(&h, &e), Some(rate));
+}
+
+#[test]
+fn runs_refuse_bad_setups_by_key() {
+    let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), PoissonSetup::exact("x"));
+    setup.smoothing.factor = Some(0.0);
+    match run::<2>(&setup, &Silent) {
+        Err(PdeError::InvalidSetup { key, .. }) => assert_eq!(key, "smoothing.factor"),
+        other => panic!("{other:?}"),
+    }
+    let setup = Setup::new(MeshSetup::cells_per_node(2.0), PoissonSetup::exact("x"));
+    match convergence::<2>(&setup, Some(&[400, 400]), None, &Silent) {
+        Err(PdeError::InvalidSetup { key, message }) => {
+            assert_eq!(key, "study.sizes");
+            assert!(message.contains("400 appears twice"), "{message}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
