@@ -17,7 +17,6 @@
 //! It runs the library pipeline ([`meshless::pde::run`]) and prints one line per phase (wall
 //! seconds) and the relative errors.
 
-use meshless::pde::run::Timings;
 use meshless::pde::setup::{FormulationName, MeshBuilder, MeshSetup, PoissonSetup};
 use meshless::pde::{run, Setup};
 use meshless::progress::Silent;
@@ -86,38 +85,49 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let solution = run::<3>(&setup, &Silent)?;
     let report = &solution.report;
-    let Timings {
-        cloud_s,
-        mesh_s,
-        shape_functions_s,
-        assembly_s,
-        solve_s,
-        errors_s,
-        total_s,
-    } = report.timings;
-    println!(
-        "cloud      {cloud_s:>8.3} s   {} nodes, h = {:.4}",
-        report.n_nodes, report.h
-    );
-    println!(
-        "mesh       {mesh_s:>8.3} s   {m}³ boxes, {} cells",
-        report.n_cells
-    );
-    println!("sampling   {shape_functions_s:>8.3} s");
-    println!(
-        "assembly   {assembly_s:>8.3} s   {formulation:?}, δ = {delta}: {} nonzeros ({:.0} per row)",
-        report.nnz,
-        report.nnz as f64 / report.n_nodes as f64
-    );
-    println!(
-        "solve      {solve_s:>8.3} s   {} ({} iterations, residual {:.1e})",
-        report.solver.kind, report.solver.iterations, report.solver.residual
-    );
+    let t = &report.timings;
     let errors = report.errors.expect("the set-up has an exact solution");
-    println!(
-        "errors     {errors_s:>8.3} s   L² cloud {:.3e}, L² mesh {:.3e}, H¹ cloud {:.3e}",
-        errors.l2_cloud, errors.l2_mesh, errors.h1_cloud
-    );
-    println!("total      {total_s:>8.3} s");
+    let per_row = report.nnz as f64 / report.n_nodes as f64;
+    let solver = &report.solver;
+    for (phase, seconds, detail) in [
+        (
+            "cloud",
+            t.cloud_s,
+            format!("{} nodes, h = {:.4}", report.n_nodes, report.h),
+        ),
+        (
+            "mesh",
+            t.mesh_s,
+            format!("{m}³ boxes, {} cells", report.n_cells),
+        ),
+        ("sampling", t.shape_functions_s, String::new()),
+        (
+            "assembly",
+            t.assembly_s,
+            format!(
+                "{formulation:?}, δ = {delta}: {} nonzeros ({per_row:.0} per row)",
+                report.nnz
+            ),
+        ),
+        (
+            "solve",
+            t.solve_s,
+            format!(
+                "{} ({} iterations, residual {:.1e})",
+                solver.kind, solver.iterations, solver.residual
+            ),
+        ),
+        (
+            "errors",
+            t.errors_s,
+            format!(
+                "L² cloud {:.3e}, L² mesh {:.3e}, H¹ cloud {:.3e}",
+                errors.l2_cloud, errors.l2_mesh, errors.h1_cloud
+            ),
+        ),
+        ("total", t.total_s, String::new()),
+    ] {
+        println!("{phase:<10} {seconds:>8.3} s   {detail}");
+    }
     Ok(())
 }

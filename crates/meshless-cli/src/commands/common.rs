@@ -3,8 +3,8 @@
 pub use meshless::cloud::default_boundary_nodes;
 
 use anyhow::{bail, Context, Result};
-use clap::{Args, ValueEnum};
-use meshless::cloud::{CloudKind, PointCloud};
+use clap::Args;
+use meshless::cloud::{CloudKind, Placement, PointCloud};
 use meshless::geometry::Domain;
 use meshless::volume::placement::{blue_noise, BlueNoiseParams, PlacementInfo};
 use meshless::Point;
@@ -78,16 +78,11 @@ impl DomainSpec {
     }
 }
 
-/// Node placement on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum KindArg {
-    Cartesian,
-    Halton,
-    Hammersley,
-    Random,
-    Jittered,
-    /// Halton nodes moved by volume maximisation inside motionless layers (thesis §3.6).
-    BlueNoise,
+/// A clap value parser for a library enum by its serde name, so that the names (and the list of
+/// accepted ones in the error) are declared once, in the library.
+pub fn by_name<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+    use serde::de::value::{Error, StrDeserializer};
+    T::deserialize(StrDeserializer::<Error>::new(text)).map_err(|e| e.to_string())
 }
 
 /// How to obtain the nodes: generated in a domain, or read from a CSV file.
@@ -96,9 +91,10 @@ pub struct CloudArgs {
     /// unit-square, unit-cube, disk, ball, or box:x0,y0,x1,y1 (default: the unit box of --dim).
     #[arg(long)]
     pub domain: Option<String>,
-    /// Node placement.
-    #[arg(long, value_enum, default_value = "halton")]
-    pub kind: KindArg,
+    /// Node placement: cartesian, halton, hammersley, random, jittered or blue-noise (Halton
+    /// nodes moved by volume maximisation inside motionless layers, thesis §3.6).
+    #[arg(long, value_parser = by_name::<Placement>, default_value = "halton")]
+    pub kind: Placement,
     /// Number of interior nodes.
     #[arg(long, default_value_t = 2500)]
     pub n: usize,
@@ -148,16 +144,7 @@ impl CloudArgs {
 
     /// The kind of generated cloud (blue noise starts from Halton).
     pub fn kind(&self) -> CloudKind {
-        match self.kind {
-            KindArg::Cartesian => CloudKind::Cartesian,
-            KindArg::Halton | KindArg::BlueNoise => CloudKind::Halton { skip: self.seed },
-            KindArg::Hammersley => CloudKind::Hammersley,
-            KindArg::Random => CloudKind::Random { seed: self.seed },
-            KindArg::Jittered => CloudKind::Jittered {
-                amplitude: self.jitter,
-                seed: self.seed,
-            },
-        }
+        self.kind.kind(self.seed, self.jitter)
     }
 
     /// The interior nodes, `n` of them generated (or read from the file). Blue-noise nodes
@@ -171,7 +158,7 @@ impl CloudArgs {
     ) -> Result<(PointCloud<D>, Option<PlacementInfo>)> {
         let (cloud, placement) = match (&self.cloud, self.kind) {
             (Some(path), _) => (meshless::io::csv::read(path)?, None),
-            (None, KindArg::BlueNoise) => {
+            (None, Placement::BlueNoise) => {
                 let mut params = BlueNoiseParams::default();
                 params.layers = self.layers;
                 params.placement.stokes_target = placement_target;

@@ -1,7 +1,7 @@
 //! `meshless operators`: build a triple (volumes, boundary, gradient) and report its consistency
 //! and compatibility, for one cloud or a refinement sweep (thesis Fig. 2.4 / Fig. 4.12).
 
-use super::common::{default_boundary_nodes, CloudArgs};
+use super::common::{by_name, default_boundary_nodes, CloudArgs};
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use meshless::geometry::Domain;
@@ -34,13 +34,6 @@ pub enum GradientArg {
 pub enum WeightArg {
     Regular,
     Singular,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum KernelArg {
-    WendlandC2,
-    WendlandC4,
-    CubicSpline,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -133,9 +126,10 @@ pub struct OperatorsCommand {
     /// Least-squares weight of DMLS: the kernel profile, or the singular (1−q)²/q².
     #[arg(long, value_enum, default_value = "regular")]
     pub weight: WeightArg,
-    /// Kernel profile (SPH kernel and regular least-squares weight).
-    #[arg(long, value_enum, default_value = "wendland-c2")]
-    pub kernel: KernelArg,
+    /// Kernel profile (SPH kernel and regular least-squares weight): wendland-c2, wendland-c4
+    /// or cubic-spline.
+    #[arg(long, value_parser = by_name::<Kernel>, default_value = "wendland-c2")]
+    pub kernel: Kernel,
     /// Smoothing length h = F (|Ω|/n)^{1/D} (default: 4/√π ≈ 2.26 in 2-D, about 16 neighbours;
     /// 2.0 in 3-D, about 33).
     #[arg(long, value_name = "F")]
@@ -217,13 +211,6 @@ impl OperatorsCommand {
         })
     }
 
-    fn kernel(&self) -> Kernel {
-        match self.kernel {
-            KernelArg::WendlandC2 => Kernel::WendlandC2,
-            KernelArg::WendlandC4 => Kernel::WendlandC4,
-            KernelArg::CubicSpline => Kernel::CubicSpline,
-        }
-    }
 }
 
 pub fn run(command: &OperatorsCommand) -> Result<()> {
@@ -299,7 +286,7 @@ fn build_and_diagnose<const D: usize>(
     n: usize,
 ) -> Result<Value> {
     let construction = command.construction()?;
-    let kernel = command.kernel();
+    let kernel = command.kernel;
     let start = Instant::now();
     let mut timings = serde_json::Map::new();
     let mut lap = {

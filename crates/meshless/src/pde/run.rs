@@ -77,7 +77,8 @@ pub struct Discretisation<const D: usize> {
 
 /// The mesh builders of a space dimension (2 and 3 are the dimensions with builders).
 pub trait MeshBuilders<const D: usize> {
-    /// The mesh of `section` for the box `[lower, upper]` and `n_nodes` nodes.
+    /// The mesh of the builder of `section` for the box `[lower, upper]`, where
+    /// `cell_size(fill)` is the target size of a cell of volume `fill · size^D`.
     ///
     /// # Errors
     /// [`PdeError::InvalidSetup`] for a builder of the other dimension, and the builders'.
@@ -85,7 +86,7 @@ pub trait MeshBuilders<const D: usize> {
         section: &MeshSetup,
         lower: Point<D>,
         upper: Point<D>,
-        n_nodes: usize,
+        cell_size: &dyn Fn(f64) -> f64,
     ) -> PdeResult<Mesh<D>>;
 }
 
@@ -121,7 +122,14 @@ where
 
         progress.report(Progress::Phase("mesh"));
         let phase = Instant::now();
-        let mesh = Builders::build(&setup.mesh, lower, upper, points.len())?;
+        let section = &setup.mesh;
+        let mesh = match &section.file {
+            Some(path) => read_mesh(path)?,
+            None => {
+                let size = |fill| cell_size(section, domain.measure(), points.len(), fill, D);
+                Builders::build(section, lower, upper, &size)?
+            }
+        };
         let mesh_s = phase.elapsed().as_secs_f64();
 
         progress.report(Progress::Phase("shape functions"));
@@ -168,7 +176,7 @@ fn cloud<const D: usize>(setup: &Setup, domain: &Domain<D>) -> PdeResult<PointCl
 
 /// The cell size of a builder: `size`, or the one giving `cells_per_node · n_nodes` cells of
 /// volume `measure / cells` each, a cell holding `fill` times `size^D`.
-fn cell_size(section: &MeshSetup, measure: f64, n_nodes: usize, fill: f64, d: i32) -> f64 {
+fn cell_size(section: &MeshSetup, measure: f64, n_nodes: usize, fill: f64, d: usize) -> f64 {
     match (section.size, section.cells_per_node) {
         (Some(size), _) => size,
         (None, Some(ratio)) => (measure / (ratio * n_nodes as f64) / fill).powf(1.0 / d as f64),
@@ -214,34 +222,20 @@ impl MeshBuilders<2> for Builders {
         section: &MeshSetup,
         lower: Point<2>,
         upper: Point<2>,
-        n_nodes: usize,
+        cell_size: &dyn Fn(f64) -> f64,
     ) -> PdeResult<Mesh<2>> {
-        if let Some(path) = &section.file {
-            return read_mesh(path);
-        }
-        let area = (upper - lower).product();
         // Structured triangles have area size²/2, Delaunay ones about size²·√3/4.
         Ok(match section.builder {
-            MeshBuilder::Structured => structured::triangles(
-                lower,
-                upper,
-                boxes(section, upper - lower, || {
-                    cell_size(section, area, n_nodes, 0.5, 2)
-                }),
-                None,
-            )?,
+            MeshBuilder::Structured => {
+                let cells = boxes(section, upper - lower, || cell_size(0.5));
+                structured::triangles(lower, upper, cells, None)?
+            }
             MeshBuilder::Tetrahedra => {
                 return Err(wrong_dimension("`tetrahedra` builds 3-D meshes only"))
             }
             MeshBuilder::Delaunay => triangulate(
                 &PlanarDomain::Box { lower, upper },
-                TriangulationParams::with_size(cell_size(
-                    section,
-                    area,
-                    n_nodes,
-                    3f64.sqrt() / 4.0,
-                    2,
-                )),
+                TriangulationParams::with_size(cell_size(3f64.sqrt() / 4.0)),
             )?,
         })
     }
@@ -252,30 +246,18 @@ impl MeshBuilders<3> for Builders {
         section: &MeshSetup,
         lower: Point<3>,
         upper: Point<3>,
-        n_nodes: usize,
+        cell_size: &dyn Fn(f64) -> f64,
     ) -> PdeResult<Mesh<3>> {
-        if let Some(path) = &section.file {
-            return read_mesh(path);
-        }
-        let volume = (upper - lower).product();
         // A hexahedron has volume size³, each of its six Kuhn tetrahedra size³/6.
         Ok(match section.builder {
-            MeshBuilder::Structured => structured::hexahedra(
-                lower,
-                upper,
-                boxes(section, upper - lower, || {
-                    cell_size(section, volume, n_nodes, 1.0, 3)
-                }),
-                None,
-            )?,
-            MeshBuilder::Tetrahedra => structured::tetrahedra(
-                lower,
-                upper,
-                boxes(section, upper - lower, || {
-                    cell_size(section, volume, n_nodes, 1.0 / 6.0, 3)
-                }),
-                None,
-            )?,
+            MeshBuilder::Structured => {
+                let cells = boxes(section, upper - lower, || cell_size(1.0));
+                structured::hexahedra(lower, upper, cells, None)?
+            }
+            MeshBuilder::Tetrahedra => {
+                let cells = boxes(section, upper - lower, || cell_size(1.0 / 6.0));
+                structured::tetrahedra(lower, upper, cells, None)?
+            }
             MeshBuilder::Delaunay => {
                 return Err(wrong_dimension("`delaunay` builds 2-D meshes only"))
             }
