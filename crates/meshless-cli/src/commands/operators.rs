@@ -1,23 +1,22 @@
 //! `meshless operators`: build a triple (volumes, boundary, gradient) and report its consistency
 //! and compatibility, for one cloud or a refinement sweep (thesis Fig. 2.4 / Fig. 4.12).
 
-use super::common::{by_name, default_boundary_nodes, CloudArgs};
+use super::common::{by_name, CloudArgs};
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use meshless::geometry::Domain;
 use meshless::kernel::Kernel;
-use meshless::kernel::Weight;
-use meshless::neighbors::{neighbor_graph, NeighborSearch};
-use meshless::ops::construction::{build_gradient, GradientKind};
-use meshless::ops::correction::{correct, CorrectionParams, CorrectionSolver};
-use meshless::ops::diagnostics::diagnose;
-use meshless::ops::{boundary, volumes, Operators};
-use meshless::sparse::VecCsr;
+use meshless::neighbors::NeighborSearch;
+use meshless::ops::construction::GradientKind;
+use meshless::ops::correction::{CorrectionParams, CorrectionSolver};
+use meshless::ops::pipeline::{
+    build_operators, BoundaryRule, Construction, NodalVolumes, OperatorSetup, OperatorsReport,
+};
+use meshless::smoothing::{default_operators_spacing_factor, SmoothingRule};
 use meshless::study::log_log_slope;
-use meshless::volume::construction::{build_volume_operators, VolumeKind};
-use serde_json::{json, Value};
-use std::sync::Arc;
-use std::time::Instant;
+use meshless::volume::construction::VolumeKind;
+use meshless::volume::placement::PlacementInfo;
+use serde::Serialize;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum GradientArg {
@@ -88,30 +87,6 @@ pub enum SearchArg {
     KdTree,
 }
 
-/// What builds the gradient: a construction of Ch. 2 / App. D, or a volume function (Ch. 3).
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Construction {
-    Gradient(GradientKind),
-    Volume(VolumeKind),
-}
-
-impl Construction {
-    fn name(self) -> String {
-        match self {
-            Construction::Gradient(kind) => format!("{kind:?}"),
-            Construction::Volume(kind) => format!("Volume {{ volumes: {} }}", kind.name()),
-        }
-    }
-
-    /// The polynomial order whose consistency residual is worth reporting.
-    fn order(self) -> usize {
-        match self {
-            Construction::Gradient(kind) => kind.order(),
-            Construction::Volume(_) => 1,
-        }
-    }
-}
-
 /// Arguments of `meshless operators`.
 #[derive(Debug, Args)]
 pub struct OperatorsCommand {
@@ -130,9 +105,13 @@ pub struct OperatorsCommand {
     /// or cubic-spline.
     #[arg(long, value_parser = by_name::<Kernel>, default_value = "wendland-c2")]
     pub kernel: Kernel,
-    /// Smoothing length h = F (|Ω|/n)^{1/D} (default: 4/√π ≈ 2.26 in 2-D, about 16 neighbours;
-    /// 2.0 in 3-D, about 33).
-    #[arg(long, value_name = "F")]
+    /// Support radius h = F (|Ω|/(ω_D n))^{1/D}, about F^D neighbours (the convention of case
+    /// files' `[smoothing] factor`).
+    #[arg(long, value_name = "F", conflicts_with = "h_factor")]
+    pub support_factor: Option<f64>,
+    /// Support radius h = F_s (|Ω|/n)^{1/D}, F_s node spacings (default: 4/√π ≈ 2.26 in 2-D,
+    /// i.e. support factor 4, about 16 neighbours; 2.0 in 3-D, about 33).
+    #[arg(long, value_name = "F_S")]
     pub h_factor: Option<f64>,
     /// Nodal volumes.
     #[arg(long, value_enum, default_value = "uniform")]
@@ -211,15 +190,56 @@ impl OperatorsCommand {
         })
     }
 
+    /// The library's operator set-up of these flags in `d` dimensions.
+    fn setup(&self, d: usize) -> Result<OperatorSetup> {
+        let smoothing = match (self.support_factor, self.h_factor) {
+            (Some(f), _) => SmoothingRule::Neighbours(f),
+            (None, Some(f)) => SmoothingRule::Spacing(f),
+            (None, None) => SmoothingRule::Spacing(default_operators_spacing_factor(d)),
+        };
+        let smoothing = smoothing.validated().map_err(|e| {
+            let flag = if self.support_factor.is_some() {
+                "--support-factor"
+            } else {
+                "--h-factor"
+            };
+            anyhow::anyhow!("{flag}: {e}")
+        })?;
+        let correction = self.correct.then(|| {
+            let solver = match self.solver {
+                SolverArg::Direct => CorrectionSolver::Direct,
+                SolverArg::Cg => CorrectionSolver::ConjugateGradient,
+            };
+            CorrectionParams::default()
+                .with_solver(solver)
+                .with_stokes_target(self.stokes_target)
+        });
+        Ok(OperatorSetup {
+            construction: self.construction()?,
+            kernel: self.kernel,
+            volumes: match self.volumes {
+                VolumesArg::Sph => NodalVolumes::Sph,
+                _ => NodalVolumes::Uniform,
+            },
+            boundary: match self.boundary {
+                BoundaryArg::Row => BoundaryRule::Row {
+                    nodes: self.boundary_nodes,
+                    project: self.project_boundary,
+                },
+                BoundaryArg::None => BoundaryRule::None,
+            },
+            smoothing,
+            search: match self.search {
+                SearchArg::CellList => NeighborSearch::CellList,
+                SearchArg::KdTree => NeighborSearch::KdTree,
+            },
+            correction,
+        })
+    }
 }
 
 pub fn run(command: &OperatorsCommand) -> Result<()> {
     let (spec, dimension) = command.cloud.resolve()?;
-    if let Some(factor) = command.h_factor {
-        if !(factor.is_finite() && factor > 0.0) {
-            bail!("--h-factor must be a positive number, got {factor}");
-        }
-    }
     if command.sweep.is_some() && command.cloud.cloud.is_some() {
         bail!("--sweep generates its clouds; it cannot be combined with --cloud");
     }
@@ -229,212 +249,114 @@ pub fn run(command: &OperatorsCommand) -> Result<()> {
     }
 }
 
+/// The JSON report of one build: the library's report and the blue-noise placement, if any.
+#[derive(Serialize)]
+struct Report {
+    #[serde(flatten)]
+    operators: OperatorsReport,
+    placement: Option<PlacementInfo>,
+}
+
+/// The JSON report of a sweep: every build and the fitted growth rate of the Stokes error.
+#[derive(Serialize)]
+struct SweepReport {
+    runs: Vec<Report>,
+    stokes_slope: Option<f64>,
+}
+
 fn run_in<const D: usize>(command: &OperatorsCommand, domain: &Domain<D>) -> Result<()> {
+    let setup = command.setup(D)?;
+    let build = |n: usize| -> Result<Report> {
+        let (cloud, placement) = command.cloud.interior(domain, n, command.placement_target)?;
+        let (_, _, operators) = build_operators(&setup, cloud, domain)?;
+        Ok(Report {
+            operators,
+            placement,
+        })
+    };
     let Some(sizes) = &command.sweep else {
-        let report = build_and_diagnose(command, domain, command.cloud.n)?;
+        let report = build(command.cloud.n)?;
         if command.json {
             println!("{}", serde_json::to_string_pretty(&report)?);
         } else {
-            print_single(&report);
+            print_single(&report.operators);
         }
         return Ok(());
     };
     if sizes.len() < 2 {
         bail!("--sweep needs at least two node counts");
     }
-    let runs: Vec<Value> = sizes
-        .iter()
-        .map(|&n| build_and_diagnose(command, domain, n))
-        .collect::<Result<_>>()?;
-    let column = |key: &str| {
-        runs.iter()
-            .map(|r| r[key].as_f64().unwrap_or(f64::NAN))
-            .collect::<Vec<_>>()
-    };
-    let slope = log_log_slope(&column("h"), &column("stokes_error"));
-    let report = json!({ "runs": runs, "stokes_slope": slope });
+    let runs: Vec<Report> = sizes.iter().map(|&n| build(n)).collect::<Result<_>>()?;
+    let column =
+        |f: fn(&OperatorsReport) -> f64| runs.iter().map(|r| f(&r.operators)).collect::<Vec<_>>();
+    let stokes_slope = log_log_slope(&column(|r| r.h), &column(|r| r.stokes_error));
     if command.json {
+        let report = SweepReport { runs, stokes_slope };
         println!("{}", serde_json::to_string_pretty(&report)?);
-    } else {
+        return Ok(());
+    }
+    println!(
+        "{:>9} {:>11} {:>11} {:>11} {:>11} {:>9}",
+        "nodes", "h", "stokes", "order0", "order1", "seconds"
+    );
+    for r in runs.iter().map(|r| &r.operators) {
         println!(
-            "{:>9} {:>11} {:>11} {:>11} {:>11} {:>9}",
-            "nodes", "h", "stokes", "order0", "order1", "seconds"
+            "{:>9} {:>11.4e} {:>11.4e} {:>11.3e} {:>11.3e} {:>9.3}",
+            r.n_nodes,
+            r.h,
+            r.stokes_error,
+            r.consistency.order0,
+            r.consistency.order1,
+            r.timings.total,
         );
-        for r in &runs {
-            println!(
-                "{:>9} {:>11.4e} {:>11.4e} {:>11.3e} {:>11.3e} {:>9.3}",
-                r["n_nodes"].as_u64().unwrap_or(0),
-                r["h"].as_f64().unwrap_or(f64::NAN),
-                r["stokes_error"].as_f64().unwrap_or(f64::NAN),
-                r["consistency"]["order0"].as_f64().unwrap_or(f64::NAN),
-                r["consistency"]["order1"].as_f64().unwrap_or(f64::NAN),
-                r["timings"]["total"].as_f64().unwrap_or(f64::NAN),
-            );
-        }
-        match slope {
-            Some(s) => println!("Stokes error ∝ h^{s:.3}"),
-            None => println!("Stokes error slope undefined (a Stokes error is zero)"),
-        }
+    }
+    match stokes_slope {
+        Some(s) => println!("Stokes error ∝ h^{s:.3}"),
+        None => println!("Stokes error slope undefined (a Stokes error is zero)"),
     }
     Ok(())
 }
 
-/// Builds the triple on a cloud of `n` interior nodes and returns the JSON report.
-fn build_and_diagnose<const D: usize>(
-    command: &OperatorsCommand,
-    domain: &Domain<D>,
-    n: usize,
-) -> Result<Value> {
-    let construction = command.construction()?;
-    let kernel = command.kernel;
-    let start = Instant::now();
-    let mut timings = serde_json::Map::new();
-    let mut lap = {
-        let mut last = Instant::now();
-        move |name: &str, timings: &mut serde_json::Map<String, Value>| {
-            timings.insert(name.into(), json!(last.elapsed().as_secs_f64()));
-            last = Instant::now();
-        }
-    };
-
-    let (mut cloud, placement) = command.cloud.interior(domain, n, command.placement_target)?;
-    let n_interior = cloud.n_nodes();
-    if command.boundary == BoundaryArg::Row {
-        let count = command
-            .boundary_nodes
-            .unwrap_or_else(|| default_boundary_nodes(domain, n_interior));
-        cloud = cloud.with_boundary_row(domain, count)?;
-    }
-    lap("cloud", &mut timings);
-
-    let n_nodes = cloud.n_nodes();
-    let factor = command.h_factor.unwrap_or(if D == 2 {
-        4.0 / std::f64::consts::PI.sqrt()
-    } else {
-        2.0
-    });
-    let h = factor * (domain.measure() / n_nodes as f64).powf(1.0 / D as f64);
-    let search = match command.search {
-        SearchArg::CellList => NeighborSearch::CellList,
-        SearchArg::KdTree => NeighborSearch::KdTree,
-    };
-    let graph = Arc::new(neighbor_graph(&cloud.points, h, search)?);
-    lap("neighbours", &mut timings);
-
-    let mut operators = match construction {
-        Construction::Volume(kind) => {
-            // Volumes, gradient and boundary all follow from the volume function (Ch. 3).
-            let operators = build_volume_operators(kind, &cloud.points, domain, h, kernel)?;
-            lap("gradient", &mut timings);
-            operators
-        }
-        Construction::Gradient(kind) => {
-            let v = match command.volumes {
-                VolumesArg::Sph => volumes::sph(&cloud.points, &graph, h, kernel, None),
-                _ => volumes::uniform(n_nodes, domain.measure()),
-            };
-            lap("volumes", &mut timings);
-            let mut gamma = match command.boundary {
-                BoundaryArg::Row => boundary::boundary_row(&cloud),
-                BoundaryArg::None => VecCsr::zeros(n_nodes),
-            };
-            if command.project_boundary {
-                boundary::project_onto_prop_2_3(&mut gamma, &cloud.points, v.iter().sum())?;
-            }
-            lap("boundary", &mut timings);
-            let gradient = build_gradient(kind, kernel, &cloud.points, &graph, &v, h)?;
-            lap("gradient", &mut timings);
-            Operators::new(v, gradient, gamma)
-        }
-    };
-
-    let correction = if command.correct {
-        let weight = match construction {
-            Construction::Gradient(GradientKind::Dmls { singular: true, .. }) => Weight::Singular,
-            _ => Weight::Regular(kernel),
-        };
-        let solver = match command.solver {
-            SolverArg::Direct => CorrectionSolver::Direct,
-            SolverArg::Cg => CorrectionSolver::ConjugateGradient,
-        };
-        let params = CorrectionParams::default()
-            .with_solver(solver)
-            .with_stokes_target(command.stokes_target);
-        let info = correct(&mut operators, &cloud.points, h, weight, &params)?;
-        lap("correction", &mut timings);
-        Some(info)
-    } else {
-        None
-    };
-
-    let nnz = operators.gradient.nnz();
-    let diagnostics = diagnose(&operators, &cloud.points, h);
-    lap("diagnostics", &mut timings);
-    timings.insert("total".into(), json!(start.elapsed().as_secs_f64()));
-
-    let consistency = |c: meshless::ops::diagnostics::Consistency| {
-        let mut object = json!({ "order0": c.order0, "order1": c.order1 });
-        if construction.order() >= 2 {
-            object["order2"] = json!(c.order2);
-        }
-        object
-    };
-    Ok(json!({
-        "n_nodes": n_nodes,
-        "n_boundary": cloud.boundary.indices.len(),
-        "dim": D,
-        "h": h,
-        "nnz": nnz,
-        "gradient": construction.name(),
-        "correction": correction,
-        "placement": placement,
-        "consistency": consistency(diagnostics.consistency),
-        "dual_consistency": diagnostics.dual_consistency,
-        "stokes_error": diagnostics.stokes_error,
-        "column_sum_defect": diagnostics.column_sum_defect,
-        "prop_2_3": diagnostics.prop_2_3,
-        "symmetry_defect": diagnostics.symmetry_defect,
-        "timings": timings,
-    }))
-}
-
-fn print_single(r: &Value) {
-    let number = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
-    println!(
-        "gradient            {}",
-        r["gradient"].as_str().unwrap_or("")
-    );
+fn print_single(r: &OperatorsReport) {
+    println!("gradient            {}", r.gradient);
     println!(
         "nodes               {} ({} on the boundary row), {}-D",
-        r["n_nodes"], r["n_boundary"], r["dim"]
+        r.n_nodes, r.n_boundary, r.dim
     );
-    println!("h                   {:.6e}", number(&r["h"]));
-    println!("nnz                 {}", r["nnz"]);
-    for key in ["order0", "order1", "order2"] {
-        if let Some(v) = r["consistency"].get(key) {
-            println!(
-                "consistency {key}  {:.3e}   (dual {:.3e})",
-                number(v),
-                number(&r["dual_consistency"][key])
-            );
-        }
-    }
-    println!("Stokes error        {:.6e}", number(&r["stokes_error"]));
+    println!("h                   {:.6e}", r.h);
+    println!("nnz                 {}", r.nnz);
+    let c = &r.consistency;
+    let dual = &r.dual_consistency;
     println!(
-        "column-sum defect   {:.3e}",
-        number(&r["column_sum_defect"])
+        "consistency order0  {:.3e}   (dual {:.3e})",
+        c.order0, dual.order0
     );
+    println!(
+        "consistency order1  {:.3e}   (dual {:.3e})",
+        c.order1, dual.order1
+    );
+    if let Some(order2) = c.order2 {
+        println!("consistency order2  {order2:.3e}");
+    }
+    println!("Stokes error        {:.6e}", r.stokes_error);
+    println!("column-sum defect   {:.3e}", r.column_sum_defect);
     println!(
         "Prop. 2.3 residuals flux {:.3e}, moment {:.3e}",
-        number(&r["prop_2_3"]["flux"]),
-        number(&r["prop_2_3"]["moment"])
+        r.prop_2_3.flux, r.prop_2_3.moment
     );
-    println!("symmetry defect     {:.3e}", number(&r["symmetry_defect"]));
-    if let Some(timings) = r["timings"].as_object() {
-        let parts: Vec<String> = timings
-            .iter()
-            .map(|(k, v)| format!("{k} {:.3}s", number(v)))
-            .collect();
-        println!("timings             {}", parts.join(", "));
-    }
+    println!("symmetry defect     {:.3e}", r.symmetry_defect);
+    let t = &r.timings;
+    let optional =
+        |name: &str, v: Option<f64>| v.map(|v| format!(", {name} {v:.3}s")).unwrap_or_default();
+    println!(
+        "timings             cloud {:.3}s, neighbours {:.3}s{}{}, gradient {:.3}s{}, diagnostics {:.3}s, total {:.3}s",
+        t.cloud,
+        t.neighbours,
+        optional("volumes", t.volumes),
+        optional("boundary", t.boundary),
+        t.gradient,
+        optional("correction", t.correction),
+        t.diagnostics,
+        t.total
+    );
 }

@@ -13,6 +13,7 @@ pub mod construction;
 pub mod correction;
 pub mod diagnostics;
 pub mod mls;
+pub mod pipeline;
 pub mod sfem;
 pub mod sph;
 pub mod volumes;

@@ -1,0 +1,238 @@
+//! The operator pipeline of `meshless operators` and of scripts: neighbours → volumes →
+//! boundary → gradient (or a volume function's whole triple) → optional least-norm
+//! correction → diagnostics, with a typed report of what came out and how long each phase
+//! took.
+
+use super::construction::{build_gradient, GradientKind};
+use super::correction::{correct, CorrectionInfo, CorrectionParams};
+use super::diagnostics::{diagnose, Consistency, DualConsistency, Prop23Residuals};
+use super::{boundary, volumes, Operators};
+use crate::cloud::PointCloud;
+use crate::geometry::Domain;
+use crate::kernel::{Kernel, Weight};
+use crate::neighbors::{neighbor_graph, NeighborSearch};
+use crate::smoothing::SmoothingRule;
+use crate::sparse::VecCsr;
+use crate::volume::construction::{build_volume_operators, VolumeKind};
+use crate::Result;
+use serde::Serialize;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// What builds the gradient: a construction of Ch. 2 / App. D, or a volume function (Ch. 3),
+/// which gives volumes, gradient and boundary at once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Construction {
+    /// A gradient construction on given volumes and boundary.
+    Gradient(GradientKind),
+    /// The triple of a volume function.
+    Volume(VolumeKind),
+}
+
+impl Construction {
+    /// The name in reports.
+    pub fn name(self) -> String {
+        match self {
+            Construction::Gradient(kind) => format!("{kind:?}"),
+            Construction::Volume(kind) => format!("Volume {{ volumes: {} }}", kind.name()),
+        }
+    }
+
+    /// The polynomial order whose consistency residual is worth reporting.
+    pub fn order(self) -> usize {
+        match self {
+            Construction::Gradient(kind) => kind.order(),
+            Construction::Volume(_) => 1,
+        }
+    }
+}
+
+/// The nodal volumes of a gradient construction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NodalVolumes {
+    /// `|Ω|/n`.
+    Uniform,
+    /// SPH volumes `m/ρ` (2.47).
+    Sph,
+}
+
+/// The boundary operator of a gradient construction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BoundaryRule {
+    /// A row of `nodes` (default [`crate::cloud::default_boundary_nodes`]) evenly spaced
+    /// boundary nodes with `Γ_i = (|∂Ω|/n_bou) n(x_i)` (4.32), optionally projected onto the
+    /// conditions of Prop. 2.3.
+    Row { nodes: Option<usize>, project: bool },
+    /// No boundary operator (`Γ = 0`).
+    None,
+}
+
+/// Everything [`build_operators`] needs besides the cloud.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OperatorSetup {
+    /// The gradient construction.
+    pub construction: Construction,
+    /// The kernel profile (SPH kernel and regular least-squares weight).
+    pub kernel: Kernel,
+    /// The nodal volumes (ignored by a volume function).
+    pub volumes: NodalVolumes,
+    /// The boundary (a volume function has its own; a row still adds its nodes).
+    pub boundary: BoundaryRule,
+    /// The support radius.
+    pub smoothing: SmoothingRule,
+    /// The neighbour search.
+    pub search: NeighborSearch,
+    /// The least-norm correction, if any.
+    pub correction: Option<CorrectionParams>,
+}
+
+/// Wall seconds of each phase (`None` for a phase that did not run).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct OperatorTimings {
+    pub cloud: f64,
+    pub neighbours: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub volumes: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub boundary: Option<f64>,
+    pub gradient: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub correction: Option<f64>,
+    pub diagnostics: f64,
+    pub total: f64,
+}
+
+/// The consistency residuals worth reporting: order 2 only for an order-2 construction.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ReportedConsistency {
+    pub order0: f64,
+    pub order1: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub order2: Option<f64>,
+}
+
+/// The report of one operator build (its JSON keys are stable: scripts read them).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OperatorsReport {
+    pub n_nodes: usize,
+    pub n_boundary: usize,
+    pub dim: usize,
+    pub h: f64,
+    pub nnz: usize,
+    pub gradient: String,
+    pub correction: Option<CorrectionInfo>,
+    pub consistency: ReportedConsistency,
+    pub dual_consistency: DualConsistency,
+    pub stokes_error: f64,
+    pub column_sum_defect: f64,
+    pub prop_2_3: Prop23Residuals,
+    pub symmetry_defect: f64,
+    pub timings: OperatorTimings,
+}
+
+/// Builds the triple of `setup` on the interior nodes `cloud` of `domain` (adding the boundary
+/// row of [`BoundaryRule::Row`]), corrects it if asked, and diagnoses it.
+///
+/// # Errors
+/// The constructions' (a node that cannot support the basis, bad volumes or boundary data),
+/// the correction's.
+pub fn build_operators<const D: usize>(
+    setup: &OperatorSetup,
+    mut cloud: PointCloud<D>,
+    domain: &Domain<D>,
+) -> Result<(PointCloud<D>, Operators<D>, OperatorsReport)> {
+    let start = Instant::now();
+    let mut last = Instant::now();
+    let mut lap = move || {
+        let seconds = last.elapsed().as_secs_f64();
+        last = Instant::now();
+        seconds
+    };
+    let mut timings = OperatorTimings::default();
+    let kernel = setup.kernel;
+    if let BoundaryRule::Row { nodes, .. } = setup.boundary {
+        let n_interior = cloud.n_nodes();
+        let count =
+            nodes.unwrap_or_else(|| crate::cloud::default_boundary_nodes(domain, n_interior));
+        cloud = cloud.with_boundary_row(domain, count)?;
+    }
+    timings.cloud = lap();
+
+    let n_nodes = cloud.n_nodes();
+    let h = setup.smoothing.radius::<D>(domain.measure(), n_nodes);
+    let graph = Arc::new(neighbor_graph(&cloud.points, h, setup.search)?);
+    timings.neighbours = lap();
+
+    let mut operators = match setup.construction {
+        Construction::Volume(kind) => {
+            let operators = build_volume_operators(kind, &cloud.points, domain, h, kernel)?;
+            timings.gradient = lap();
+            operators
+        }
+        Construction::Gradient(kind) => {
+            let v = match setup.volumes {
+                NodalVolumes::Sph => volumes::sph(&cloud.points, &graph, h, kernel, None),
+                NodalVolumes::Uniform => volumes::uniform(n_nodes, domain.measure()),
+            };
+            timings.volumes = Some(lap());
+            let mut gamma = match setup.boundary {
+                BoundaryRule::Row { .. } => boundary::boundary_row(&cloud),
+                BoundaryRule::None => VecCsr::zeros(n_nodes),
+            };
+            if let BoundaryRule::Row { project: true, .. } = setup.boundary {
+                boundary::project_onto_prop_2_3(&mut gamma, &cloud.points, v.iter().sum())?;
+            }
+            timings.boundary = Some(lap());
+            let gradient = build_gradient(kind, kernel, &cloud.points, &graph, &v, h)?;
+            timings.gradient = lap();
+            Operators::new(v, gradient, gamma)
+        }
+    };
+
+    let correction = match &setup.correction {
+        Some(params) => {
+            // The correction weighs entries with the gradient's own weight.
+            let weight = match setup.construction {
+                Construction::Gradient(GradientKind::Dmls { singular: true, .. }) => {
+                    Weight::Singular
+                }
+                _ => Weight::Regular(kernel),
+            };
+            let info = correct(&mut operators, &cloud.points, h, weight, params)?;
+            timings.correction = Some(lap());
+            Some(info)
+        }
+        None => None,
+    };
+
+    let nnz = operators.gradient.nnz();
+    let diagnostics = diagnose(&operators, &cloud.points, h);
+    timings.diagnostics = lap();
+    timings.total = start.elapsed().as_secs_f64();
+    let Consistency {
+        order0,
+        order1,
+        order2,
+    } = diagnostics.consistency;
+    let report = OperatorsReport {
+        n_nodes,
+        n_boundary: cloud.boundary.indices.len(),
+        dim: D,
+        h,
+        nnz,
+        gradient: setup.construction.name(),
+        correction,
+        consistency: ReportedConsistency {
+            order0,
+            order1,
+            order2: (setup.construction.order() >= 2).then_some(order2),
+        },
+        dual_consistency: diagnostics.dual_consistency,
+        stokes_error: diagnostics.stokes_error,
+        column_sum_defect: diagnostics.column_sum_defect,
+        prop_2_3: diagnostics.prop_2_3,
+        symmetry_defect: diagnostics.symmetry_defect,
+        timings,
+    };
+    Ok((cloud, operators, report))
+}
