@@ -16,6 +16,7 @@ use meshless::cloud::{CloudKind, PointCloud};
 use meshless::geometry::Domain;
 use meshless::io::csv;
 use meshless::io::vtk::{write_point_cloud, Field, FieldValues};
+use meshless::progress::Silent;
 use meshless::volume::placement::{
     confinement_layers, optimise_placement, BlueNoiseParams, PlacementParams,
 };
@@ -70,7 +71,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut params = PlacementParams::default();
         params.stokes_target = target;
         let start = Instant::now();
-        let info = optimise_placement(&sph, &mut points, n, &domain, &params)?;
+        let info = optimise_placement(&sph, &mut points, n, &domain, &params, &Silent)?;
         total_iterations += info.iterations;
         println!(
             "{target:<10.1e}  {:>10}  {:>8}  {:>14.4e}  {:>12.4e}  {:.9}  {:.2}",

@@ -11,6 +11,7 @@ use meshless::kernel::Kernel;
 use meshless::neighbors::{neighbor_graph, NeighborSearch};
 use meshless::ops::diagnostics::{column_sum_defect, consistency, dual_defect};
 use meshless::ops::{volumes, Operators};
+use meshless::progress::Silent;
 use meshless::volume::placement::{
     background_pressure_step, blue_noise, optimise_placement, BlueNoiseParams, PlacementParams,
 };
@@ -638,7 +639,7 @@ fn blue_noise_reaches_the_fig_3_4_targets_inside_the_layers() {
     let mut params = BlueNoiseParams::default();
     params.smoothing_ratio = 2.15;
     params.placement.stokes_target = 1.0;
-    let result = blue_noise(&domain, n, &params).unwrap();
+    let result = blue_noise(&domain, n, &params, &Silent).unwrap();
     let info = result.info;
     assert!(info.converged && info.stokes_final <= 1.0, "{info:?}");
     assert!(info.stokes_initial > 10.0, "Halton start: {info:?}");
@@ -663,7 +664,8 @@ fn blue_noise_reaches_the_fig_3_4_targets_inside_the_layers() {
     let mut points = result.interior.points.clone();
     points.extend_from_slice(&result.layers);
     params.placement.stokes_target = 5e-3;
-    let second = optimise_placement(&sph, &mut points, n, &domain, &params.placement).unwrap();
+    let second =
+        optimise_placement(&sph, &mut points, n, &domain, &params.placement, &Silent).unwrap();
     assert!(
         second.converged && second.stokes_final <= 5e-3,
         "{second:?}"
@@ -683,7 +685,7 @@ fn placement_works_in_3d_and_keeps_nodes_in_a_ball() {
     let mut params = BlueNoiseParams::default();
     params.placement.stokes_target = 0.0;
     params.placement.max_iterations = 30;
-    let result = blue_noise(&domain, n, &params).unwrap();
+    let result = blue_noise(&domain, n, &params, &Silent).unwrap();
     assert!(!result.info.converged && result.info.iterations == 30);
     assert!(
         result.info.stokes_final < 0.5 * result.info.stokes_initial,
@@ -790,7 +792,7 @@ fn bad_inputs_are_reported() {
     let mut outside = halton::<2>(20, 0);
     outside[4] = Point::<2>::new(2.0, 2.0);
     assert!(matches!(
-        optimise_placement(&sph, &mut outside, 20, &domain, &params),
+        optimise_placement(&sph, &mut outside, 20, &domain, &params, &Silent),
         Err(Error::Unsupported(_))
     ));
 }

@@ -1,6 +1,7 @@
 //! `meshless cloud`: generate a point cloud, report its quality, write it as CSV.
 
 use super::common::{default_boundary_nodes, CloudArgs};
+use super::progress::Bar;
 use anyhow::{bail, Result};
 use clap::Args;
 use meshless::geometry::Domain;
@@ -38,10 +39,12 @@ pub fn run(command: &CloudCommand) -> Result<()> {
 }
 
 fn run_in<const D: usize>(command: &CloudCommand, domain: &Domain<D>) -> Result<()> {
-    let (mut cloud, placement) =
-        command
-            .cloud
-            .interior(domain, command.cloud.n, command.stokes_target)?;
+    let (mut cloud, placement) = command.cloud.interior(
+        domain,
+        command.cloud.n,
+        command.stokes_target,
+        &Bar::new(command.cloud.quiet),
+    )?;
     let n_interior = cloud.n_nodes();
     if let Some(requested) = command.boundary_row {
         let count = if requested == 0 {

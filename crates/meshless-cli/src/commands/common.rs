@@ -6,6 +6,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use meshless::cloud::{CloudKind, Placement, PointCloud};
 use meshless::geometry::Domain;
+use meshless::progress::ProgressSink;
 use meshless::volume::placement::{blue_noise, BlueNoiseParams, PlacementInfo};
 use meshless::Point;
 use std::path::PathBuf;
@@ -113,6 +114,9 @@ pub struct CloudArgs {
     /// Read the nodes from a CSV file (header x,y[,z]) instead of generating them.
     #[arg(long)]
     pub cloud: Option<PathBuf>,
+    /// No progress bar (blue-noise placement steps).
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 impl CloudArgs {
@@ -155,6 +159,7 @@ impl CloudArgs {
         domain: &Domain<D>,
         n: usize,
         placement_target: f64,
+        progress: &dyn ProgressSink,
     ) -> Result<(PointCloud<D>, Option<PlacementInfo>)> {
         let (cloud, placement) = match (&self.cloud, self.kind) {
             (Some(path), _) => (meshless::io::csv::read(path)?, None),
@@ -162,7 +167,7 @@ impl CloudArgs {
                 let mut params = BlueNoiseParams::default();
                 params.layers = self.layers;
                 params.placement.stokes_target = placement_target;
-                let blue = blue_noise(domain, n, &params)?;
+                let blue = blue_noise(domain, n, &params, progress)?;
                 if !blue.info.converged {
                     bail!(
                         "blue-noise placement stopped at Stokes error {:.3e} after {} steps, above the target {placement_target:e}",

@@ -2,6 +2,7 @@
 //! and compatibility, for one cloud or a refinement sweep (thesis Fig. 2.4 / Fig. 4.12).
 
 use super::common::{by_name, CloudArgs};
+use super::progress::Bar;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use meshless::geometry::Domain;
@@ -266,8 +267,10 @@ struct SweepReport {
 
 fn run_in<const D: usize>(command: &OperatorsCommand, domain: &Domain<D>) -> Result<()> {
     let setup = command.setup(D)?;
+    let bar = Bar::new(command.cloud.quiet);
     let build = |n: usize| -> Result<Report> {
-        let (cloud, placement) = command.cloud.interior(domain, n, command.placement_target)?;
+        let (cloud, placement) =
+            command.cloud.interior(domain, n, command.placement_target, &bar)?;
         let (_, _, operators) = build_operators(&setup, cloud, domain)?;
         Ok(Report {
             operators,

@@ -19,7 +19,7 @@ impl Bar {
         }
         bar.set_style(
             ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {msg}",
+                "{spinner} [{elapsed_precise}] {bar:30} {prefix} {pos}/{len} {msg}",
             )
             .expect("a valid template"),
         );
@@ -31,7 +31,8 @@ impl ProgressSink for Bar {
     fn report(&self, event: Progress<'_>) {
         match event {
             Progress::Phase(name) => self.bar.set_message(name.to_string()),
-            Progress::Step { done, total, .. } => {
+            Progress::Step { what, done, total } => {
+                self.bar.set_prefix(what.to_string());
                 self.bar.set_length(total as u64);
                 self.bar.set_position(done as u64);
             }

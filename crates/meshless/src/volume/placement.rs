@@ -20,6 +20,7 @@ use super::sph::SphVolumes;
 use crate::cloud::{CloudKind, PointCloud};
 use crate::geometry::Domain;
 use crate::kernel::Kernel;
+use crate::progress::{Progress, ProgressSink};
 use crate::{Error, Point, Result};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -82,7 +83,8 @@ fn stokes_error_of<const D: usize>(
 
 /// Moves the first `n_movable` nodes of `points` up the gradient of the total SPH volume
 /// (eq. 3.71) until their Stokes error `‖∇*1‖` reaches `params.stokes_target`; the other nodes
-/// stay fixed. Each accepted step increases `V_tot` and keeps every movable node in `domain`.
+/// stay fixed. Each accepted step increases `V_tot` and keeps every movable node in `domain`;
+/// `progress` hears of each accepted step.
 ///
 /// # Errors
 /// As [`SphVolumes::total_volume_gradient`]; [`Error::Unsupported`] if a movable node starts
@@ -96,6 +98,7 @@ pub fn optimise_placement<const D: usize>(
     n_movable: usize,
     domain: &Domain<D>,
     params: &PlacementParams,
+    progress: &dyn ProgressSink,
 ) -> Result<PlacementInfo> {
     assert!(n_movable <= points.len(), "more movable nodes than nodes");
     if let Some(node) = points[..n_movable].iter().position(|p| !domain.contains(p)) {
@@ -160,6 +163,11 @@ pub fn optimise_placement<const D: usize>(
                 stokes = stokes_error_of(&next.volumes, &next.gradient, n_movable);
                 state = next;
                 info.iterations += 1;
+                progress.report(Progress::Step {
+                    what: "step",
+                    done: info.iterations,
+                    total: params.max_iterations,
+                });
                 info.converged = stokes <= params.stokes_target;
             }
             _ => {
@@ -255,6 +263,7 @@ pub fn blue_noise<const D: usize>(
     domain: &Domain<D>,
     n: usize,
     params: &BlueNoiseParams,
+    progress: &dyn ProgressSink,
 ) -> Result<BlueNoiseCloud<D>> {
     if !(params.smoothing_ratio.is_finite() && params.smoothing_ratio > 0.0) {
         return Err(Error::InvalidLength {
@@ -269,7 +278,7 @@ pub fn blue_noise<const D: usize>(
     let sph = SphVolumes::new(h, params.kernel)?;
     let mut points = interior.points;
     points.extend_from_slice(&layers);
-    let info = optimise_placement(&sph, &mut points, n, domain, &params.placement)?;
+    let info = optimise_placement(&sph, &mut points, n, domain, &params.placement, progress)?;
     points.truncate(n);
     Ok(BlueNoiseCloud {
         interior: PointCloud::new(points),
