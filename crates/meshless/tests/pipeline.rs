@@ -81,3 +81,20 @@ fn runs_refuse_bad_setups_by_key() {
         other => panic!("{other:?}"),
     }
 }
+
+/// Issue 16, class 7: a solve from a CSV cloud refuses duplicate nodes, as `operators` does.
+#[test]
+fn a_cloud_file_with_duplicate_nodes_is_refused() {
+    let dir = std::env::temp_dir().join(format!("meshless-pipeline-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("duplicate.csv");
+    std::fs::write(&path, "x,y\n0.1,0.2\n0.5,0.5\n0.7,0.1\n0.5,0.5\n").unwrap();
+    let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), PoissonSetup::exact("x"));
+    setup.cloud.file = Some(path);
+    match run::<2>(&setup, &Silent) {
+        Err(PdeError::Data(meshless::Error::DuplicateNode { first, second })) => {
+            assert_eq!((first, second), (1, 3))
+        }
+        other => panic!("{other:?}"),
+    }
+}

@@ -150,12 +150,12 @@ impl<const D: usize> PointCloud<D> {
         Ok(self)
     }
 
-    /// Checks that the cloud is non-empty and every coordinate is finite.
-    ///
-    /// Duplicate nodes are detected by the neighbour search, which sees every close pair.
+    /// Checks that the cloud is non-empty, every coordinate is finite and no two nodes
+    /// coincide — the one validation of every path from data to operators or a solve.
     ///
     /// # Errors
-    /// [`Error::EmptyCloud`] or [`Error::NonFiniteCoordinate`] naming the node.
+    /// [`Error::EmptyCloud`], [`Error::NonFiniteCoordinate`] naming the node, or
+    /// [`Error::DuplicateNode`] naming the pair with the lowest first index.
     pub fn validate(&self) -> Result<()> {
         if self.points.is_empty() {
             return Err(Error::EmptyCloud);
@@ -165,7 +165,22 @@ impl<const D: usize> PointCloud<D> {
                 return Err(Error::NonFiniteCoordinate { node, value });
             }
         }
-        Ok(())
+        // Equal points are adjacent in lexicographic order (ties by index); the error names
+        // the pair with the lowest first index.
+        let mut order: Vec<usize> = (0..self.points.len()).collect();
+        order.par_sort_unstable_by(|&a, &b| {
+            let (pa, pb) = (self.points[a].as_slice(), self.points[b].as_slice());
+            pa.partial_cmp(pb).expect("finite coordinates").then(a.cmp(&b))
+        });
+        let duplicate = order
+            .windows(2)
+            .filter(|w| self.points[w[0]] == self.points[w[1]])
+            .map(|w| (w[0].min(w[1]), w[0].max(w[1])))
+            .min();
+        match duplicate {
+            Some((first, second)) => Err(Error::DuplicateNode { first, second }),
+            None => Ok(()),
+        }
     }
 
     fn kd_tree(&self) -> ImmutableKdTree<f64, D> {
