@@ -58,12 +58,6 @@ pub enum Error {
         "the gradient is not linearly consistent at node {node} (relative residual {residual:.3e})"
     )]
     NotLinearlyConsistent { node: usize, residual: f64 },
-    /// An iterative solver stopped at its iteration limit before reaching its target.
-    #[error("no convergence after {iterations} iterations (residual {residual:.3e})")]
-    NoConvergence { iterations: usize, residual: f64 },
-    /// A sparse factorisation failed (the matrix is not positive definite or memory ran out).
-    #[error("sparse factorisation failed: {0}")]
-    Factorization(String),
     /// A linear solve that failed or did not converge.
     #[error(transparent)]
     Solve(#[from] crate::solve::SolveError),

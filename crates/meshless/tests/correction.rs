@@ -11,7 +11,7 @@ use meshless::geometry::Domain;
 use meshless::kernel::{Kernel, Weight};
 use meshless::neighbors::{neighbor_graph, NeighborSearch};
 use meshless::ops::chiu::chiu_gradient;
-use meshless::ops::correction::{correct, CorrectionParams, CorrectionSolver};
+use meshless::ops::correction::{correct, CorrectionError, CorrectionParams, CorrectionSolver};
 use meshless::ops::diagnostics::{column_sum_defect, consistency, stokes_error};
 use meshless::ops::mls::dmls;
 use meshless::ops::sph::sph_gradient;
@@ -111,10 +111,10 @@ fn violated_prop_2_3_names_the_condition() {
     let a = dmls(&s.points, &s.graph, &larger, s.h, 1, weight).unwrap();
     let mut ops = Operators::new(larger, a, s.boundary.clone());
     match correct(&mut ops, &s.points, s.h, weight, &params) {
-        Err(Error::IncompatibleIntegration {
+        Err(CorrectionError::Data(Error::IncompatibleIntegration {
             condition,
             residual,
-        }) => {
+        })) => {
             assert!(condition.contains("⊗ x_j"), "{condition}");
             assert!(
                 (residual - 0.1 * 2f64.sqrt() / 1.1).abs() < 1e-9,
@@ -127,7 +127,7 @@ fn violated_prop_2_3_names_the_condition() {
     let mut ops = s.dmls_operators(weight);
     ops.boundary.values_mut()[0] *= 1.5;
     match correct(&mut ops, &s.points, s.h, weight, &params) {
-        Err(Error::IncompatibleIntegration { condition, .. }) => {
+        Err(CorrectionError::Data(Error::IncompatibleIntegration { condition, .. })) => {
             assert!(condition.contains("Σ_ij Γ_ij = 0"), "{condition}");
         }
         other => panic!("expected the flux condition to fail, got {other:?}"),
@@ -137,7 +137,7 @@ fn violated_prop_2_3_names_the_condition() {
     let mut ops = Operators::new(s.volumes.clone(), sph, s.boundary.clone());
     assert!(matches!(
         correct(&mut ops, &s.points, s.h, weight, &params),
-        Err(Error::NotLinearlyConsistent { .. })
+        Err(CorrectionError::Data(Error::NotLinearlyConsistent { .. }))
     ));
 }
 

@@ -6,27 +6,26 @@
 //!
 //! It is built independently of [`crate::ops::correction`] (to test Prop. 2.5): each component
 //! `α` is one equality-constrained least-norm problem over all `(D + 2) n` constraints, solved
-//! through its KKT system `[[H, Bᵀ], [B, 0]]` with `H = diag(1/W_h)` by faer's sparse LU, one
-//! factorisation shared by the `D` components. With a singular weight `H_ii = 0`: the diagonal
+//! through its KKT system `[[H, Bᵀ], [B, 0]]` with `H = diag(1/W_h)` by sparse LU
+//! ([`crate::solve::Factorization::lu`]), one factorisation shared by the `D` components. With a singular weight `H_ii = 0`: the diagonal
 //! coefficients are free. The constraints are dependent exactly along Prop. 2.3 (`D + 1`
 //! combinations), so the column-sum constraints of `D + 1` affinely independent nodes are
 //! dropped; they hold automatically once Prop. 2.3 does.
 
-use super::correction::check_solvable;
+use super::correction::{check_solvable, CorrectionError};
 use crate::kernel::Weight;
-use crate::sparse::{Graph, VecCsr};
-use crate::{Error, Point, Result};
-use faer::linalg::solvers::Solve;
-use faer::sparse::{SparseColMat, Triplet};
-use faer::Mat;
+use crate::solve::Factorization;
+use crate::sparse::{CsrMatrix, Graph, VecCsr};
+use crate::Point;
 use std::sync::Arc;
 
 /// Chiu's gradient on `graph` for the volumes `V` and boundary operator `Γ`, with the weight
 /// `W_h(x_j − x_i) = weight(‖x_j − x_i‖/h)`.
 ///
 /// # Errors
-/// [`Error::IncompatibleIntegration`] if `(V, Γ)` violates Prop. 2.3; [`Error::Factorization`]
-/// if the KKT system is singular (a node too poorly connected to carry the constraints).
+/// [`CorrectionError::Data`] with [`crate::Error::IncompatibleIntegration`] if `(V, Γ)` violates
+/// Prop. 2.3; [`CorrectionError::Solve`] if the KKT system is singular (a node too poorly
+/// connected to carry the constraints).
 ///
 /// # Panics
 /// If the lengths of `points`, `graph`, `volumes` and `boundary` disagree.
@@ -37,7 +36,7 @@ pub fn chiu_gradient<const D: usize>(
     boundary: &VecCsr<D>,
     h: f64,
     weight: Weight,
-) -> Result<VecCsr<D>> {
+) -> Result<VecCsr<D>, CorrectionError> {
     let n = points.len();
     assert_eq!(graph.n_rows(), n, "one graph row per node");
     assert_eq!(volumes.len(), n, "one volume per node");
@@ -56,10 +55,10 @@ pub fn chiu_gradient<const D: usize>(
         }
     }
     let size = next;
-    let mut triplets = Vec::with_capacity(nnz * (2 * D + 5));
+    let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); size];
     let mut symmetric = |r: usize, c: usize, v: f64| {
-        triplets.push(Triplet::new(r, c, v));
-        triplets.push(Triplet::new(c, r, v));
+        rows[r].push((c as u32, v));
+        rows[c].push((r as u32, v));
     };
     let offsets = graph.offsets();
     let mut diagonal = Vec::with_capacity(nnz);
@@ -69,7 +68,7 @@ pub fn chiu_gradient<const D: usize>(
             let j = j as usize;
             let d = (points[j] - points[i]) / h;
             // Cost 1/W_h; zero where the weight is infinite (a singular weight's centre).
-            diagonal.push(Triplet::new(e, e, 1.0 / weight.value(d.norm())));
+            diagonal.push((e, 1.0 / weight.value(d.norm())));
             symmetric(nnz + i, e, 1.0);
             for b in 0..D {
                 symmetric(nnz + n + i * D + b, e, d[b]);
@@ -79,27 +78,26 @@ pub fn chiu_gradient<const D: usize>(
             }
         }
     }
-    triplets.extend(diagonal.into_iter().filter(|t| t.val != 0.0));
-    let kkt = SparseColMat::<usize, f64>::try_new_from_triplets(size, size, &triplets)
-        .map_err(|e| Error::Factorization(format!("Chiu KKT system: {e:?}")))?;
-    drop(triplets);
-    let lu = kkt
-        .sp_lu()
-        .map_err(|e| Error::Factorization(format!("Chiu KKT system: {e:?}")))?;
-    let mut rhs = Mat::<f64>::zeros(size, D);
+    for (e, cost) in diagonal {
+        if cost != 0.0 {
+            rows[e].push((e as u32, cost));
+        }
+    }
+    let kkt = CsrMatrix::from_rows(size, rows);
+    let lu = Factorization::lu(&kkt, &[])?;
+    drop(kkt);
+    let mut rhs = vec![Point::<D>::zeros(); size];
     for i in 0..n {
         for a in 0..D {
-            rhs[(nnz + n + i * D + a, a)] = volumes[i] / h;
+            rhs[nnz + n + i * D + a][a] = volumes[i] / h;
         }
     }
     for (j, &row) in column_row.iter().enumerate() {
         if row != usize::MAX {
-            for a in 0..D {
-                rhs[(row, a)] = targets[j][a];
-            }
+            rhs[row] = targets[j];
         }
     }
-    lu.solve_in_place(rhs.as_mut());
-    let values = (0..nnz).map(|e| Point::<D>::from_fn(|a, _| rhs[(e, a)])).collect();
+    let solution = lu.solve(&rhs)?;
+    let values = solution[..nnz].to_vec();
     Ok(VecCsr::new(graph.clone(), values))
 }

@@ -1,15 +1,33 @@
-//! Sparse linear solvers behind one interface: sparse direct (faer Cholesky for SPD matrices,
-//! LU with partial pivoting otherwise) and Jacobi-preconditioned Krylov methods (CG for SPD
-//! matrices, BiCGStab otherwise).
+//! The crate's one linear-solver stack: every sparse factorisation and every Krylov loop of the
+//! library lives here.
 //!
-//! Every solve reports which method ran, its iterations, the relative residual
-//! `‖b − Kx‖ / ‖b‖` and its wall time, and fails with [`SolveError`] rather than return an
-//! inaccurate answer.
+//! - [`operator`]: the [`LinearOperator`] abstraction (an assembled [`CsrMatrix`] or a
+//!   matrix-free operator) on blocks of right-hand sides ([`Block`]: `f64` or `SVector<f64, B>`),
+//!   and the one residual norm ([`ResidualNorm`]);
+//! - [`krylov`]: preconditioned conjugate gradients (blocks) and BiCGStab;
+//! - [`preconditioner`]: the [`Preconditioner`] trait, identity and Jacobi;
+//! - [`direct`]: faer Cholesky and LU with pinned rows, and iterative refinement;
+//! - [`null_space`]: a known null space, projected out.
+//!
+//! [`solve`] is the convenient entry point for one assembled system: it reports which method
+//! ran, its iterations, the relative residual `‖b − Kx‖ / ‖b‖` and its wall time, and fails with
+//! [`SolveError`] rather than return an inaccurate answer.
+
+mod block;
+pub mod direct;
+pub mod krylov;
+pub mod null_space;
+pub mod operator;
+pub mod preconditioner;
+
+pub use block::{dots, Block};
+pub use direct::{refine, Factorization, Refined};
+pub use krylov::{bicgstab, conjugate_gradient, KrylovParams, KrylovSolution};
+pub use null_space::NullSpace;
+pub use operator::{relative_residual, LinearOperator, ResidualNorm};
+pub use preconditioner::{Identity, Jacobi, Preconditioner};
 
 use crate::sparse::CsrMatrix;
-use faer::prelude::Solve;
-use faer::sparse::{SparseColMat, SymbolicSparseColMat};
-use faer::Side;
 use std::time::Instant;
 
 /// Which linear solver to run.
@@ -77,17 +95,16 @@ pub struct SolveInfo {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SolveError {
-    /// A Krylov method reached its iteration limit.
-    #[error(
-        "{kind} did not converge in {iterations} iterations (relative residual {residual:.3e})"
-    )]
+    /// A Krylov method (or iterative refinement) reached its iteration limit; `residual` is the
+    /// residual in the solver's norm (relative to `‖b‖` when reported by [`solve`]).
+    #[error("{kind} did not converge in {iterations} iterations (residual {residual:.3e})")]
     NoConvergence {
         kind: &'static str,
         iterations: usize,
         residual: f64,
     },
     /// A Krylov method broke down (a zero inner product) before converging.
-    #[error("{kind} broke down at iteration {iteration} (relative residual {residual:.3e})")]
+    #[error("{kind} broke down at iteration {iteration} (residual {residual:.3e})")]
     Breakdown {
         kind: &'static str,
         iteration: usize,
@@ -99,6 +116,34 @@ pub enum SolveError {
     /// A direct solve returned a solution whose residual exceeds the tolerance.
     #[error("{kind} solution has relative residual {residual:.3e} (the matrix is singular or ill-conditioned)")]
     Inaccurate { kind: &'static str, residual: f64 },
+}
+
+impl SolveError {
+    /// The error with its residual divided by `scale` (absolute to relative).
+    fn relative_to(self, scale: f64) -> Self {
+        let s = if scale > 0.0 { scale } else { 1.0 };
+        match self {
+            SolveError::NoConvergence {
+                kind,
+                iterations,
+                residual,
+            } => SolveError::NoConvergence {
+                kind,
+                iterations,
+                residual: residual / s,
+            },
+            SolveError::Breakdown {
+                kind,
+                iteration,
+                residual,
+            } => SolveError::Breakdown {
+                kind,
+                iteration,
+                residual: residual / s,
+            },
+            other => other,
+        }
+    }
 }
 
 /// Solves `K x = b`.
@@ -118,20 +163,33 @@ pub fn solve(
     assert_eq!(k.n_rows(), k.n_cols(), "a square matrix");
     assert_eq!(b.len(), k.n_rows(), "one right-hand side entry per row");
     let start = Instant::now();
+    let norm_b = ResidualNorm::Euclidean.of(b);
+    let krylov = KrylovParams {
+        target: params.tolerance * norm_b,
+        max_iterations: params.max_iterations,
+        norm: ResidualNorm::Euclidean,
+        null_space: None,
+    };
+    let lu = || Factorization::lu(k, &[])?.solve(b);
     let (x, kind, iterations) = match params.kind {
         // Cholesky reads one triangle only, so it is tried on symmetric matrices alone.
-        SolverKind::Direct => match k.is_symmetric(1e-12).then(|| cholesky(k, b)) {
+        SolverKind::Direct => match k
+            .is_symmetric(1e-12)
+            .then(|| Factorization::cholesky(k, &[]).and_then(|f| f.solve(b)))
+        {
             Some(Ok(x)) => (x, "cholesky", 0),
-            _ => (lu(k, b)?, "lu", 0),
+            _ => (lu()?, "lu", 0),
         },
-        SolverKind::Lu => (lu(k, b)?, "lu", 0),
+        SolverKind::Lu => (lu()?, "lu", 0),
         SolverKind::Cg => {
-            let (x, it) = conjugate_gradient(k, b, params)?;
-            (x, "cg", it)
+            let s = conjugate_gradient(k, &Jacobi::of::<f64>(k), b, &krylov)
+                .map_err(|e| e.relative_to(norm_b))?;
+            (s.x, "cg", s.iterations)
         }
         SolverKind::Bicgstab => {
-            let (x, it) = bicgstab(k, b, params)?;
-            (x, "bicgstab", it)
+            let s = bicgstab(k, &Jacobi::of::<f64>(k), b, &krylov)
+                .map_err(|e| e.relative_to(norm_b))?;
+            (s.x, "bicgstab", s.iterations)
         }
     };
     let residual = relative_residual(k, &x, b);
@@ -147,200 +205,6 @@ pub fn solve(
             seconds: start.elapsed().as_secs_f64(),
         },
     ))
-}
-
-/// `‖b − Kx‖ / ‖b‖` (`‖b − Kx‖` if `b = 0`).
-pub fn relative_residual(k: &CsrMatrix, x: &[f64], b: &[f64]) -> f64 {
-    let kx = k.mul_vec(x);
-    let r = norm(&kx.iter().zip(b).map(|(a, b)| b - a).collect::<Vec<_>>());
-    let nb = norm(b);
-    if nb > 0.0 {
-        r / nb
-    } else {
-        r
-    }
-}
-
-fn to_faer(k: &CsrMatrix) -> SparseColMat<usize, f64> {
-    // The columns of K are the rows of Kᵀ, already sorted and distinct: no triplet sort.
-    let kt = k.transpose();
-    let row_indices: Vec<usize> = kt.indices().iter().map(|&r| r as usize).collect();
-    let symbolic = SymbolicSparseColMat::new_checked(
-        k.n_rows(),
-        k.n_cols(),
-        kt.offsets().to_vec(),
-        None,
-        row_indices,
-    );
-    SparseColMat::new(symbolic, kt.values().to_vec())
-}
-
-fn cholesky(k: &CsrMatrix, b: &[f64]) -> Result<Vec<f64>, SolveError> {
-    let m = to_faer(k);
-    let llt = m.sp_cholesky(Side::Lower).map_err(|e| SolveError::Factorisation {
-        kind: "cholesky",
-        message: format!("{e:?}"),
-    })?;
-    let rhs = faer::Col::from_fn(b.len(), |i| b[i]);
-    let x = llt.solve(&rhs);
-    Ok((0..b.len()).map(|i| x[i]).collect())
-}
-
-fn lu(k: &CsrMatrix, b: &[f64]) -> Result<Vec<f64>, SolveError> {
-    let m = to_faer(k);
-    let lu = m.sp_lu().map_err(|e| SolveError::Factorisation {
-        kind: "lu",
-        message: format!("{e:?}"),
-    })?;
-    let rhs = faer::Col::from_fn(b.len(), |i| b[i]);
-    let x = lu.solve(&rhs);
-    let x: Vec<f64> = (0..b.len()).map(|i| x[i]).collect();
-    if x.iter().all(|v| v.is_finite()) {
-        Ok(x)
-    } else {
-        Err(SolveError::Factorisation {
-            kind: "lu",
-            message: "the matrix is singular".into(),
-        })
-    }
-}
-
-fn norm(x: &[f64]) -> f64 {
-    dot(x, x).sqrt()
-}
-
-fn dot(x: &[f64], y: &[f64]) -> f64 {
-    x.iter().zip(y).map(|(a, b)| a * b).sum()
-}
-
-/// The inverse diagonal (Jacobi preconditioner); 1 where the diagonal vanishes.
-fn inverse_diagonal(k: &CsrMatrix) -> Vec<f64> {
-    (0..k.n_rows())
-        .map(|i| {
-            let d = k.get(i, i);
-            if d != 0.0 {
-                1.0 / d
-            } else {
-                1.0
-            }
-        })
-        .collect()
-}
-
-fn conjugate_gradient(
-    k: &CsrMatrix,
-    b: &[f64],
-    params: &SolverParams,
-) -> Result<(Vec<f64>, usize), SolveError> {
-    let n = b.len();
-    let nb = norm(b);
-    let mut x = vec![0.0; n];
-    if nb == 0.0 {
-        return Ok((x, 0));
-    }
-    let m = inverse_diagonal(k);
-    let mut r = b.to_vec();
-    let mut z: Vec<f64> = r.iter().zip(&m).map(|(r, m)| r * m).collect();
-    let mut p = z.clone();
-    let mut rz = dot(&r, &z);
-    for iteration in 1..=params.max_iterations {
-        let kp = k.mul_vec(&p);
-        let pkp = dot(&p, &kp);
-        if pkp.is_nan() || pkp <= 0.0 {
-            return Err(SolveError::Breakdown {
-                kind: "cg",
-                iteration,
-                residual: norm(&r) / nb,
-            });
-        }
-        let alpha = rz / pkp;
-        for i in 0..n {
-            x[i] += alpha * p[i];
-            r[i] -= alpha * kp[i];
-        }
-        if norm(&r) <= params.tolerance * nb {
-            return Ok((x, iteration));
-        }
-        for i in 0..n {
-            z[i] = r[i] * m[i];
-        }
-        let rz_next = dot(&r, &z);
-        let beta = rz_next / rz;
-        rz = rz_next;
-        for i in 0..n {
-            p[i] = z[i] + beta * p[i];
-        }
-    }
-    Err(SolveError::NoConvergence {
-        kind: "cg",
-        iterations: params.max_iterations,
-        residual: norm(&r) / nb,
-    })
-}
-
-fn bicgstab(
-    k: &CsrMatrix,
-    b: &[f64],
-    params: &SolverParams,
-) -> Result<(Vec<f64>, usize), SolveError> {
-    let n = b.len();
-    let nb = norm(b);
-    let mut x = vec![0.0; n];
-    if nb == 0.0 {
-        return Ok((x, 0));
-    }
-    let m = inverse_diagonal(k);
-    let mut r = b.to_vec();
-    let shadow = r.clone();
-    let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
-    let mut v = vec![0.0; n];
-    let mut p = vec![0.0; n];
-    let breakdown = |iteration, r: &[f64]| SolveError::Breakdown {
-        kind: "bicgstab",
-        iteration,
-        residual: norm(r) / nb,
-    };
-    for iteration in 1..=params.max_iterations {
-        let rho_next = dot(&shadow, &r);
-        if rho_next == 0.0 || omega == 0.0 {
-            return Err(breakdown(iteration, &r));
-        }
-        let beta = (rho_next / rho) * (alpha / omega);
-        rho = rho_next;
-        for i in 0..n {
-            p[i] = r[i] + beta * (p[i] - omega * v[i]);
-        }
-        let y: Vec<f64> = p.iter().zip(&m).map(|(p, m)| p * m).collect();
-        v = k.mul_vec(&y);
-        let sv = dot(&shadow, &v);
-        if sv == 0.0 {
-            return Err(breakdown(iteration, &r));
-        }
-        alpha = rho / sv;
-        let s: Vec<f64> = r.iter().zip(&v).map(|(r, v)| r - alpha * v).collect();
-        if norm(&s) <= params.tolerance * nb {
-            for i in 0..n {
-                x[i] += alpha * y[i];
-            }
-            return Ok((x, iteration));
-        }
-        let z: Vec<f64> = s.iter().zip(&m).map(|(s, m)| s * m).collect();
-        let t = k.mul_vec(&z);
-        let tt = dot(&t, &t);
-        omega = if tt > 0.0 { dot(&t, &s) / tt } else { 0.0 };
-        for i in 0..n {
-            x[i] += alpha * y[i] + omega * z[i];
-            r[i] = s[i] - omega * t[i];
-        }
-        if norm(&r) <= params.tolerance * nb {
-            return Ok((x, iteration));
-        }
-    }
-    Err(SolveError::NoConvergence {
-        kind: "bicgstab",
-        iterations: params.max_iterations,
-        residual: norm(&r) / nb,
-    })
 }
 
 #[cfg(test)]

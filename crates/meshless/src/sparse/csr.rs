@@ -53,6 +53,44 @@ impl CsrMatrix {
         }
     }
 
+    /// The matrix of CSR arrays: row `r` holds columns `indices[offsets[r]..offsets[r + 1]]`
+    /// (sorted, distinct) with `values` alongside.
+    ///
+    /// # Panics
+    /// If the arrays are inconsistent or a row's columns are not sorted, distinct and
+    /// `< n_cols`.
+    #[track_caller]
+    pub fn from_parts(
+        n_cols: usize,
+        offsets: Vec<usize>,
+        indices: Vec<u32>,
+        values: Vec<f64>,
+    ) -> Self {
+        assert!(!offsets.is_empty() && offsets[0] == 0, "offsets start at 0");
+        assert_eq!(
+            offsets.last().copied(),
+            Some(indices.len()),
+            "offsets end at nnz"
+        );
+        assert_eq!(indices.len(), values.len(), "one value per index");
+        for r in 0..offsets.len() - 1 {
+            let row = &indices[offsets[r]..offsets[r + 1]];
+            assert!(
+                row.windows(2).all(|w| w[0] < w[1]),
+                "row {r}: columns sorted and distinct"
+            );
+            if let Some(&j) = row.last() {
+                assert!((j as usize) < n_cols, "column {j} out of {n_cols}");
+            }
+        }
+        CsrMatrix {
+            n_cols,
+            offsets,
+            indices,
+            values,
+        }
+    }
+
     /// The `n × n` diagonal matrix `diag(d)`.
     pub fn diagonal(d: &[f64]) -> Self {
         CsrMatrix {

@@ -91,3 +91,38 @@ pub(crate) fn check_solvable<const D: usize>(
     }
     Ok(())
 }
+
+/// `D + 1` affinely independent nodes, spread out: the node farthest from the centroid, then
+/// repeatedly the node farthest from the affine hull of those chosen.
+///
+/// # Panics
+/// If the nodes do not span `R^D` affinely.
+pub(crate) fn affinely_independent_nodes<const D: usize>(points: &[Point<D>]) -> Vec<usize> {
+    let centre = points.iter().sum::<Point<D>>() / points.len() as f64;
+    let farthest = |distance: &dyn Fn(&Point<D>) -> f64| -> (usize, f64) {
+        points
+            .iter()
+            .enumerate()
+            .map(|(k, p)| (k, distance(p)))
+            .fold((0, -1.0), |best, c| if c.1 > best.1 { c } else { best })
+    };
+    let first = farthest(&|p| (p - centre).norm()).0;
+    let mut chosen = vec![first];
+    // Orthonormal basis of the directions of the hull.
+    let mut basis: Vec<Point<D>> = Vec::with_capacity(D);
+    for _ in 0..D {
+        let origin = points[first];
+        let off_hull = |p: &Point<D>| -> Point<D> {
+            let mut d = p - origin;
+            for b in &basis {
+                d -= b * b.dot(&d);
+            }
+            d
+        };
+        let (k, distance) = farthest(&|p| off_hull(p).norm());
+        assert!(distance > 0.0, "the nodes do not span R^{D} affinely");
+        basis.push(off_hull(&points[k]) / distance);
+        chosen.push(k);
+    }
+    chosen
+}

@@ -9,34 +9,51 @@
 //! `r_j = t_j − Σ_i A_ij`; then `λ = D Cᵀ μ`. The system is solvable exactly when Prop. 2.3
 //! holds, which is checked first.
 //!
-//! Two solvers ([`CorrectionSolver`]): sparse Cholesky of the assembled `S` (the default:
+//! Two solvers ([`CorrectionSolver`]), both from [`crate::solve`]: sparse Cholesky of the
+//! assembled `S` with `D + 1` pinned nodes and iterative refinement (the default:
 //! `S` conditions like a fourth-order operator, so Jacobi CG needs `O(n)` iterations in 2-D
 //! and was measured 77× slower for a full correction at `10⁴` nodes and 16× slower for a
 //! partial one, `BENCHMARKS.md`, "Correction") and Jacobi-preconditioned conjugate gradients
-//! with matrix-free `S`, which needs a third of the memory. Partial correction stops once the
+//! with matrix-free `S` on the `D` components in lockstep, which needs a third of the memory. Partial correction stops once the
 //! defect norm (the Stokes error, for compatibility) reaches a target: CG stops its iteration
 //! there; the direct solver scales the full least-norm correction down to the target, which is
 //! the least-norm correction that removes that fraction of the defect.
 
-mod cg;
 mod constraints;
-mod direct;
 mod system;
 
 pub use constraints::{Compatibility, ConstraintSet};
 
-pub(crate) use constraints::check_solvable;
-pub(crate) use direct::affinely_independent_nodes;
+pub(crate) use constraints::{affinely_independent_nodes, check_solvable};
 
 use super::diagnostics::stokes_error;
 use super::Operators;
 use crate::kernel::Weight;
+use crate::solve::{
+    conjugate_gradient, refine, Factorization, Jacobi, KrylovParams, NullSpace, ResidualNorm,
+    SolveError,
+};
 use crate::sparse::VecCsr;
-use crate::{Error, Point, Result};
-use nalgebra::{DMatrix, DVector};
-use rayon::prelude::*;
+use crate::{Error, Point};
 use serde::Serialize;
-use system::CorrectionSystem;
+use system::{CorrectionSystem, SystemOperator};
+
+/// A failed correction (or construction of Chiu's gradient, [`crate::ops::chiu`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CorrectionError {
+    /// The data cannot be corrected: [`Error::NotLinearlyConsistent`] (the gradient is not
+    /// linearly consistent) or [`Error::IncompatibleIntegration`] (Prop. 2.3 fails).
+    #[error(transparent)]
+    Data(#[from] Error),
+    /// The linear solve failed: a singular reduced system (a node no edge constrains), or the
+    /// solver reached its iteration limit before the target.
+    #[error("correction system: {0}")]
+    Solve(#[from] SolveError),
+}
+
+/// Result of the correction.
+type Result<T, E = CorrectionError> = std::result::Result<T, E>;
 
 /// Which solver handles the correction system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -153,10 +170,12 @@ pub fn correct<const D: usize>(
 /// gradient's graph (Defs. 2.21–2.22). The corrected gradient keeps the graph of `gradient`.
 ///
 /// # Errors
-/// - [`Error::NotLinearlyConsistent`] if `gradient` is not linearly consistent;
-/// - [`Error::IncompatibleIntegration`] naming the violated condition of Prop. 2.3;
-/// - [`Error::NoConvergence`] if the solver reaches `max_iterations` first;
-/// - [`Error::Factorization`] if the direct solver cannot factor `S`.
+/// - [`CorrectionError::Data`] with [`Error::NotLinearlyConsistent`] if `gradient` is not
+///   linearly consistent, or [`Error::IncompatibleIntegration`] naming the violated condition
+///   of Prop. 2.3;
+/// - [`CorrectionError::Solve`] with [`SolveError::NoConvergence`] if the solver reaches
+///   `max_iterations` first, or [`SolveError::Factorisation`] if the direct solver cannot factor
+///   `S`.
 ///
 /// # Panics
 /// If the lengths of `points`, `volumes` and the gradient's rows disagree, or if `edge_weight`
@@ -175,14 +194,8 @@ pub fn least_norm_correction<const D: usize>(
     assert_eq!(targets.len(), points.len(), "one column target per node");
     constraints::check_solvable(&targets, points, volumes, constraints.target_name())?;
     let defect_weights = constraints.defect_weights();
-    let defect_norm = |defect: &[Point<D>]| -> f64 {
-        defect
-            .par_iter()
-            .zip(&defect_weights)
-            .map(|(r, w)| w * r.norm_squared())
-            .sum::<f64>()
-            .sqrt()
-    };
+    let norm = ResidualNorm::Weighted(&defect_weights);
+    let defect_norm = |defect: &[Point<D>]| norm.of(defect);
     let defect_of = |a: &VecCsr<D>| -> Vec<Point<D>> {
         targets.iter().zip(a.column_sums()).map(|(t, s)| t - s).collect()
     };
@@ -199,33 +212,40 @@ pub fn least_norm_correction<const D: usize>(
         };
         return Ok((gradient.clone(), info));
     }
-    project_off_null_space(&mut rhs, points);
+    let null_space = affine_null_space(points);
+    null_space.project(&mut rhs);
+    let operator = SystemOperator::new(&system);
     let (multipliers, iterations) = match params.solver {
         CorrectionSolver::ConjugateGradient => {
-            let solution = cg::conjugate_gradient(
-                &system,
-                &rhs,
-                &defect_weights,
-                goal,
-                params.max_iterations,
-            )?;
-            (solution.multipliers, solution.iterations)
+            let krylov = KrylovParams {
+                target: goal,
+                max_iterations: params.max_iterations,
+                norm,
+                null_space: Some(&null_space),
+            };
+            let solution = conjugate_gradient(&operator, &Jacobi::of(&operator), &rhs, &krylov)?;
+            (solution.x, solution.iterations)
         }
         CorrectionSolver::Direct => {
             let full = params.tolerance * before;
-            let solution = direct::solve_direct(
-                &system,
-                points,
+            let target = full.min(goal);
+            let factor =
+                Factorization::cholesky(&system.assemble(), &affinely_independent_nodes(points))?;
+            let solution = refine(
+                &operator,
+                &factor,
                 &rhs,
-                &defect_weights,
-                full.min(goal),
+                norm,
+                target,
                 params.max_iterations,
             )?;
-            if solution.residual_norm > full.min(goal) {
-                return Err(Error::NoConvergence {
+            if solution.residual_norm > target {
+                return Err(SolveError::NoConvergence {
+                    kind: "cholesky",
                     iterations: solution.solves,
                     residual: solution.residual_norm,
-                });
+                }
+                .into());
             }
             // Partial: the defect of θ μ is (1 − θ) r + θ ρ, whose norm is at most the goal.
             let scale = if goal > full {
@@ -233,7 +253,7 @@ pub fn least_norm_correction<const D: usize>(
             } else {
                 1.0
             };
-            let multipliers = solution.multipliers.into_iter().map(|m| m * scale).collect();
+            let multipliers = solution.x.into_iter().map(|m| m * scale).collect();
             (multipliers, solution.solves)
         }
     };
@@ -259,39 +279,14 @@ pub fn least_norm_correction<const D: usize>(
     Ok((corrected, info))
 }
 
-/// Removes from each component of `r` its Euclidean projection on `{1, x^(β)}` (in coordinates
-/// centred at the mean node), so that the system is consistent to round-off: after the
+/// The null space `{1, x^(β)}` of `S` (in coordinates centred at the mean node). Projecting
+/// the right-hand side onto its complement makes the system consistent to round-off: after the
 /// Prop. 2.3 check this changes `r` by at most the check's tolerance.
-fn project_off_null_space<const D: usize>(rhs: &mut [Point<D>], points: &[Point<D>]) {
+fn affine_null_space<const D: usize>(points: &[Point<D>]) -> NullSpace {
     let centre = points.iter().sum::<Point<D>>() / points.len() as f64;
-    let basis = |x: &Point<D>, r: usize| {
-        if r == 0 {
-            1.0
-        } else {
-            x[r - 1] - centre[r - 1]
-        }
-    };
-    let m = D + 1;
-    let mut gram = DMatrix::<f64>::zeros(m, m);
-    let mut moments = DMatrix::<f64>::zeros(m, D);
-    for (x, r) in points.iter().zip(rhs.iter()) {
-        for p in 0..m {
-            for q in 0..m {
-                gram[(p, q)] += basis(x, p) * basis(x, q);
-            }
-            for a in 0..D {
-                moments[(p, a)] += basis(x, p) * r[a];
-            }
-        }
+    let mut vectors = vec![vec![1.0; points.len()]];
+    for b in 0..D {
+        vectors.push(points.iter().map(|x| x[b] - centre[b]).collect());
     }
-    let coefficients = gram
-        .cholesky()
-        .expect("the nodes span R^D affinely (checked by the linear consistency of A)")
-        .solve(&moments);
-    for (x, r) in points.iter().zip(rhs.iter_mut()) {
-        let phi = DVector::from_fn(m, |p, _| basis(x, p));
-        for a in 0..D {
-            r[a] -= phi.dot(&coefficients.column(a));
-        }
-    }
+    NullSpace::new(vectors)
 }

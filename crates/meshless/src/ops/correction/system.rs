@@ -15,10 +15,12 @@
 //! `S^i_jl = w_j δ_jl − w_j δ_il − w_l δ_ij − w_j d_j·a_l − w_l d_l·a_j + δ_ij δ_il W
 //!  + δ_ij u·a_l + δ_il u·a_j + a_jᵀ Q a_l`.
 
-use crate::sparse::{Graph, VecCsr};
+use crate::solve::LinearOperator;
+use crate::sparse::{CsrMatrix, Graph, VecCsr};
 use crate::{Error, Point, Result};
 use nalgebra::SMatrix;
 use rayon::prelude::*;
+use std::sync::Mutex;
 
 /// Rows per parallel work item.
 const BLOCK: usize = 1024;
@@ -191,7 +193,7 @@ impl<'a, const D: usize> CorrectionSystem<'a, D> {
     }
 
     /// `S` assembled in CSR on its 2-ring pattern (rows sorted), in parallel over rows.
-    pub(super) fn assemble(&self) -> AssembledSystem {
+    pub(super) fn assemble(&self) -> CsrMatrix {
         let n = self.n_nodes();
         let graph = self.gradient.graph();
         let offsets = graph.offsets();
@@ -273,19 +275,39 @@ impl<'a, const D: usize> CorrectionSystem<'a, D> {
             columns.extend(block_columns);
             values.extend(block_values);
         }
-        AssembledSystem {
-            offsets: row_offsets,
-            columns,
-            values,
+        CsrMatrix::from_parts(n, row_offsets, columns, values)
+    }
+}
+
+/// `S` as a matrix-free [`LinearOperator`] on the `D` components at once, with its per-entry
+/// scratch.
+pub(super) struct SystemOperator<'s, 'a, const D: usize> {
+    system: &'s CorrectionSystem<'a, D>,
+    scratch: Mutex<Vec<Point<D>>>,
+}
+
+impl<'s, 'a, const D: usize> SystemOperator<'s, 'a, D> {
+    pub(super) fn new(system: &'s CorrectionSystem<'a, D>) -> Self {
+        SystemOperator {
+            system,
+            scratch: Mutex::new(vec![Point::<D>::zeros(); system.n_entries()]),
         }
     }
 }
 
-/// A symmetric matrix in CSR form (rows sorted).
-pub(super) struct AssembledSystem {
-    pub(super) offsets: Vec<usize>,
-    pub(super) columns: Vec<u32>,
-    pub(super) values: Vec<f64>,
+impl<const D: usize> LinearOperator<Point<D>> for SystemOperator<'_, '_, D> {
+    fn dimension(&self) -> usize {
+        self.system.n_nodes()
+    }
+
+    fn apply(&self, x: &[Point<D>], y: &mut [Point<D>]) {
+        let mut entries = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        self.system.apply(x, &mut entries, y);
+    }
+
+    fn diagonal(&self) -> Option<Vec<f64>> {
+        Some(self.system.diagonal())
+    }
 }
 
 /// Runs `fill(i, out_i)` for every row `i` of a CSR array with `offsets`, in parallel over
@@ -429,9 +451,7 @@ mod tests {
         let diagonal = s.diagonal();
         let scale = diagonal.iter().fold(0.0f64, |m, d| m.max(*d));
         for (j, expected) in matrix_free.iter().enumerate() {
-            let range = assembled.offsets[j]..assembled.offsets[j + 1];
-            let columns = &assembled.columns[range.clone()];
-            let values = &assembled.values[range];
+            let (columns, values) = assembled.row(j);
             let product: Point<2> =
                 columns.iter().zip(values).map(|(&l, v)| mu[l as usize] * *v).sum();
             assert!((product - expected).norm() < 1e-12 * scale, "row {j}");
@@ -442,9 +462,7 @@ mod tests {
             );
             // S is symmetric.
             for (&l, v) in columns.iter().zip(values) {
-                let other = assembled.offsets[l as usize]..assembled.offsets[l as usize + 1];
-                let m = assembled.columns[other.clone()].binary_search(&(j as u32)).unwrap();
-                assert!((assembled.values[other][m] - v).abs() < 1e-13 * scale);
+                assert!((assembled.get(l as usize, j) - v).abs() < 1e-13 * scale);
             }
         }
     }
