@@ -2,7 +2,7 @@
 //! singular-weight DMLS gradient on Halton clouds in the unit square, the Ch. 4 set-up.
 //!
 //! `cargo run --release -p meshless-bench --example correction_scaling -- SOLVER N [TARGET]`
-//! with `SOLVER` = `direct` or `cg`, `N` interior nodes and an optional partial-correction
+//! with `SOLVER` = `direct`, `cg` or `amg`, `N` interior nodes and an optional partial-correction
 //! Stokes target; prints one line of JSON. Run it under `/usr/bin/time -v` for peak memory.
 //! Expected runtime: 1 s at N = 10⁴, 5 s at 10⁵, 3 min at 10⁶ (direct, 2 cores).
 
@@ -18,7 +18,8 @@ fn main() -> Result<()> {
     let solver = match arguments.first().map(String::as_str) {
         Some("direct") => CorrectionSolver::Direct,
         Some("cg") => CorrectionSolver::ConjugateGradient,
-        other => bail!("first argument must be `direct` or `cg`, got {other:?}"),
+        Some("amg") => CorrectionSolver::Multigrid,
+        other => bail!("first argument must be `direct`, `cg` or `amg`, got {other:?}"),
     };
     let n: usize = arguments.get(1).context("second argument: N")?.parse()?;
     let target: Option<f64> = arguments.get(2).map(|t| t.parse()).transpose()?;

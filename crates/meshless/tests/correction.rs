@@ -93,12 +93,14 @@ fn check_full_correction<const D: usize>(n: usize, factor: f64, solver: Correcti
 fn full_correction_is_compatible_and_linearly_consistent_2d() {
     check_full_correction::<2>(800, 2.6, CorrectionSolver::Direct);
     check_full_correction::<2>(800, 2.6, CorrectionSolver::ConjugateGradient);
+    check_full_correction::<2>(3000, 2.6, CorrectionSolver::Multigrid);
 }
 
 #[test]
 fn full_correction_is_compatible_and_linearly_consistent_3d() {
     check_full_correction::<3>(1200, 2.4, CorrectionSolver::Direct);
     check_full_correction::<3>(1200, 2.4, CorrectionSolver::ConjugateGradient);
+    check_full_correction::<3>(3000, 2.4, CorrectionSolver::Multigrid);
 }
 
 #[test]
@@ -215,6 +217,7 @@ fn check_partial<const D: usize>(n: usize, factor: f64, targets: &[f64]) {
     for solver in [
         CorrectionSolver::ConjugateGradient,
         CorrectionSolver::Direct,
+        CorrectionSolver::Multigrid,
     ] {
         for &target in targets {
             let mut ops = s.dmls_operators(weight);

@@ -7,12 +7,14 @@
 //! - [`krylov`]: preconditioned conjugate gradients (blocks) and BiCGStab;
 //! - [`preconditioner`]: the [`Preconditioner`] trait, identity and Jacobi;
 //! - [`direct`]: faer Cholesky and LU with pinned rows, and iterative refinement;
-//! - [`null_space`]: a known null space, projected out.
+//! - [`null_space`]: a known null space, projected out;
+//! - [`amg`]: smoothed-aggregation algebraic multigrid with a near-null-space input.
 //!
 //! [`solve`] is the convenient entry point for one assembled system: it reports which method
 //! ran, its iterations, the relative residual `‖b − Kx‖ / ‖b‖` and its wall time, and fails with
 //! [`SolveError`] rather than return an inaccurate answer.
 
+pub mod amg;
 mod block;
 pub mod direct;
 pub mod krylov;
@@ -20,6 +22,7 @@ pub mod null_space;
 pub mod operator;
 pub mod preconditioner;
 
+pub use amg::{Amg, AmgParams, AmgPreconditioner};
 pub use block::{dots, Block};
 pub use direct::{refine, Factorization, Refined};
 pub use krylov::{bicgstab, conjugate_gradient, KrylovParams, KrylovSolution};
@@ -43,6 +46,9 @@ pub enum SolverKind {
     Cg,
     /// Jacobi-preconditioned BiCGStab (general matrices).
     Bicgstab,
+    /// Conjugate gradients preconditioned by smoothed-aggregation algebraic multigrid with the
+    /// constants as near null space ([`amg`]; SPD matrices).
+    Amg,
 }
 
 /// Parameters of [`solve`].
@@ -56,6 +62,8 @@ pub struct SolverParams {
     pub tolerance: f64,
     /// Iteration limit of the Krylov methods.
     pub max_iterations: usize,
+    /// Set-up of the multigrid hierarchy ([`SolverKind::Amg`]).
+    pub amg: AmgParams,
 }
 
 impl Default for SolverParams {
@@ -64,6 +72,7 @@ impl Default for SolverParams {
             kind: SolverKind::Direct,
             tolerance: 1e-10,
             max_iterations: 20_000,
+            amg: AmgParams::default(),
         }
     }
 }
@@ -81,7 +90,7 @@ impl SolverParams {
 /// What a successful solve did.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SolveInfo {
-    /// The method that produced the answer: `cholesky`, `lu`, `cg` or `bicgstab`.
+    /// The method that produced the answer: `cholesky`, `lu`, `cg`, `bicgstab` or `amg`.
     pub kind: &'static str,
     /// Krylov iterations (0 for a direct solve).
     pub iterations: usize,
@@ -89,6 +98,12 @@ pub struct SolveInfo {
     pub residual: f64,
     /// Wall time in seconds.
     pub seconds: f64,
+    /// Levels of the multigrid hierarchy (AMG only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub levels: Option<usize>,
+    /// `Σ_l nnz(A_l) / nnz(A_0)` of the multigrid hierarchy (AMG only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub operator_complexity: Option<f64>,
 }
 
 /// A failed solve.
@@ -171,6 +186,7 @@ pub fn solve(
         null_space: None,
     };
     let lu = || Factorization::lu(k, &[])?.solve(b);
+    let mut hierarchy = None;
     let (x, kind, iterations) = match params.kind {
         // Cholesky reads one triangle only, so it is tried on symmetric matrices alone.
         SolverKind::Direct => match k
@@ -191,6 +207,12 @@ pub fn solve(
                 .map_err(|e| e.relative_to(norm_b))?;
             (s.x, "bicgstab", s.iterations)
         }
+        SolverKind::Amg => {
+            let amg = AmgPreconditioner::new(k, &[vec![1.0; b.len()]], &params.amg)?;
+            let s = conjugate_gradient(k, &amg, b, &krylov).map_err(|e| e.relative_to(norm_b))?;
+            hierarchy = Some((amg.amg.n_levels(), amg.amg.operator_complexity()));
+            (s.x, "amg", s.iterations)
+        }
     };
     let residual = relative_residual(k, &x, b);
     if residual.is_nan() || residual > params.tolerance.max(1e-8) {
@@ -203,6 +225,8 @@ pub fn solve(
             iterations,
             residual,
             seconds: start.elapsed().as_secs_f64(),
+            levels: hierarchy.map(|h| h.0),
+            operator_complexity: hierarchy.map(|h| h.1),
         },
     ))
 }
@@ -240,6 +264,7 @@ mod tests {
                     SolverKind::Lu,
                     SolverKind::Cg,
                     SolverKind::Bicgstab,
+                    SolverKind::Amg,
                 ],
             ),
             (

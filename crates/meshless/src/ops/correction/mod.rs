@@ -30,8 +30,8 @@ use super::diagnostics::stokes_error;
 use super::Operators;
 use crate::kernel::Weight;
 use crate::solve::{
-    conjugate_gradient, refine, Factorization, Jacobi, KrylovParams, NullSpace, ResidualNorm,
-    SolveError,
+    conjugate_gradient, refine, AmgParams, AmgPreconditioner, Factorization, Jacobi, KrylovParams,
+    NullSpace, ResidualNorm, SolveError,
 };
 use crate::sparse::VecCsr;
 use crate::{Error, Point};
@@ -66,6 +66,10 @@ pub enum CorrectionSolver {
     Direct,
     /// Jacobi-preconditioned conjugate gradients, matrix-free.
     ConjugateGradient,
+    /// Conjugate gradients on the assembled `S`, preconditioned by smoothed-aggregation
+    /// multigrid with the affine functions `{1, x^(β)}` as near null space
+    /// ([`crate::solve::amg`]).
+    Multigrid,
 }
 
 /// Parameters of [`least_norm_correction`] and [`correct`].
@@ -224,6 +228,19 @@ pub fn least_norm_correction<const D: usize>(
                 null_space: Some(&null_space),
             };
             let solution = conjugate_gradient(&operator, &Jacobi::of(&operator), &rhs, &krylov)?;
+            (solution.x, solution.iterations)
+        }
+        CorrectionSolver::Multigrid => {
+            let assembled = system.assemble();
+            let amg =
+                AmgPreconditioner::new(&assembled, null_space.basis(), &AmgParams::default())?;
+            let krylov = KrylovParams {
+                target: goal,
+                max_iterations: params.max_iterations,
+                norm,
+                null_space: Some(&null_space),
+            };
+            let solution = conjugate_gradient(&assembled, &amg, &rhs, &krylov)?;
             (solution.x, solution.iterations)
         }
         CorrectionSolver::Direct => {

@@ -1,0 +1,548 @@
+//! Smoothed-aggregation algebraic multigrid (Vaněk, Mandel & Brezina 1996), the preconditioner
+//! of [`super::SolverKind::Amg`], with a near-null-space input: constants for Poisson, the
+//! affine functions `{1, x, y[, z]}` for the least-norm correction `S = C D Cᵀ`.
+//!
+//! Set-up, level by level until at most [`AmgParams::max_coarse`] unknowns remain:
+//! 1. strength of connection `|a_ij| ≥ θ (|a_ii a_jj|)^{1/2}`;
+//! 2. greedy aggregation (a root with all its strong neighbours free, then the rest joins its
+//!    strongest aggregated neighbour, then leftovers form aggregates of their own);
+//! 3. tentative prolongator `T`: per aggregate, the near-null vectors orthonormalised (thin QR
+//!    by Gram–Schmidt), `B = T B_c`, dependent columns dropped;
+//! 4. prolongator smoothing `P = (I − ω D⁻¹ A) T` with `ω = 4 / (3 ρ(D⁻¹A))`, `ρ` by power
+//!    iteration;
+//! 5. Galerkin coarse operator `A_c = Pᵀ A P`.
+//!
+//! The cycle is a V-cycle with forward Gauss–Seidel before and backward Gauss–Seidel after the
+//! coarse correction (so the preconditioner is symmetric, as CG needs) and a dense
+//! pseudo-inverse on the coarsest level (which keeps an exact null space, as the correction's
+//! has, harmless). It runs on blocks of right-hand sides ([`Block`]).
+//!
+//! Why our own: the pure-Rust candidates were read, not adopted. `kryst` (4.x) is a PETSc-like
+//! framework whose AMG is built around its own `LinOp`/`CsrMatrix` types, MPI-style
+//! distribution and a faer back end of its own version; `nalgebra-sparse-linalg` and
+//! `scirs2-sparse` bring their own matrix types and dependency trees too. Smoothed aggregation
+//! on our [`CsrMatrix`] is a few hundred lines, shares the block right-hand sides of the
+//! correction, and is measured in `BENCHMARKS.md` ("Algebraic multigrid"). The candidates were
+//! not timed on our matrices (session time); that comparison is still open.
+
+use super::block::{Block, CHUNK};
+use super::operator::LinearOperator;
+use super::preconditioner::Preconditioner;
+use super::SolveError;
+use crate::sparse::CsrMatrix;
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+
+/// Rows per parallel work item of the sparse products.
+const ROWS: usize = 1024;
+
+/// Parameters of the smoothed-aggregation set-up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct AmgParams {
+    /// Strength threshold `θ` (0: every stored off-diagonal entry is strong).
+    pub strength: f64,
+    /// Coarsening stops at this many unknowns (solved densely).
+    pub max_coarse: usize,
+    /// At most this many levels.
+    pub max_levels: usize,
+    /// Gauss–Seidel sweeps before (forward) and after (backward) the coarse correction.
+    pub sweeps: usize,
+}
+
+impl Default for AmgParams {
+    fn default() -> Self {
+        AmgParams {
+            strength: 0.0,
+            max_coarse: 400,
+            max_levels: 12,
+            sweeps: 1,
+        }
+    }
+}
+
+struct Level {
+    a: CsrMatrix,
+    inverse_diagonal: Vec<f64>,
+    /// `P` (fine × coarse) and `R = Pᵀ`.
+    p: CsrMatrix,
+    r: CsrMatrix,
+}
+
+/// A smoothed-aggregation hierarchy, used as a [`Preconditioner`] (one V-cycle per
+/// application).
+pub struct Amg {
+    levels: Vec<Level>,
+    /// The pseudo-inverse of the coarsest matrix.
+    coarse: DMatrix<f64>,
+    coarse_nnz: usize,
+}
+
+impl std::fmt::Debug for Amg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Amg")
+            .field("levels", &self.n_levels())
+            .field("operator_complexity", &self.operator_complexity())
+            .finish()
+    }
+}
+
+impl Amg {
+    /// The hierarchy of the symmetric matrix `a` with near-null vectors `near_null` (each of
+    /// length `n`; at least one).
+    ///
+    /// # Errors
+    /// [`SolveError::Factorisation`] (kind `amg`) if a diagonal entry is not positive: smoothed
+    /// aggregation is for symmetric positive (semi-)definite matrices.
+    ///
+    /// # Panics
+    /// If `a` is not square, `near_null` is empty or a vector has the wrong length.
+    #[track_caller]
+    pub fn new(
+        a: &CsrMatrix,
+        near_null: &[Vec<f64>],
+        params: &AmgParams,
+    ) -> Result<Self, SolveError> {
+        assert_eq!(a.n_rows(), a.n_cols(), "a square matrix");
+        assert!(!near_null.is_empty(), "at least one near-null vector");
+        for v in near_null {
+            assert_eq!(
+                v.len(),
+                a.n_rows(),
+                "near-null vectors of the matrix's size"
+            );
+        }
+        let mut levels = Vec::new();
+        let mut current = a.clone();
+        // Near-null vectors as n × k row-major.
+        let k = near_null.len();
+        let mut b: Vec<f64> = (0..a.n_rows())
+            .flat_map(|i| near_null.iter().map(move |v| v[i]))
+            .collect();
+        let mut width = k;
+        loop {
+            let n = current.n_rows();
+            let diagonal = LinearOperator::<f64>::diagonal(&current).unwrap_or_default();
+            if let Some(row) = diagonal.iter().position(|d| d.is_nan() || *d <= 0.0) {
+                return Err(SolveError::Factorisation {
+                    kind: "amg",
+                    message: format!(
+                        "level {} row {row}: diagonal {} is not positive",
+                        levels.len(),
+                        diagonal[row]
+                    ),
+                });
+            }
+            let inverse_diagonal: Vec<f64> = diagonal.iter().map(|d| 1.0 / d).collect();
+            if n <= params.max_coarse || levels.len() + 1 >= params.max_levels {
+                let coarse = pseudo_inverse(&current);
+                let coarse_nnz = current.nnz();
+                return Ok(Amg {
+                    levels,
+                    coarse,
+                    coarse_nnz,
+                });
+            }
+            let (aggregate, n_aggregates) = aggregate(&current, params.strength);
+            let (t, b_coarse, coarse_width) = tentative(&aggregate, n_aggregates, &b, width);
+            if t.n_cols() >= n {
+                // No coarsening (every node isolated): stop here.
+                let coarse = pseudo_inverse(&current);
+                let coarse_nnz = current.nnz();
+                return Ok(Amg {
+                    levels,
+                    coarse,
+                    coarse_nnz,
+                });
+            }
+            let omega = 4.0 / (3.0 * spectral_radius(&current, &inverse_diagonal));
+            let at = multiply(&current, &t);
+            let p = smooth(&t, &at, &inverse_diagonal, omega);
+            drop(at);
+            let r = p.transpose();
+            let ap = multiply(&current, &p);
+            let coarse_matrix = multiply(&r, &ap);
+            drop(ap);
+            levels.push(Level {
+                a: std::mem::replace(&mut current, coarse_matrix),
+                inverse_diagonal,
+                p,
+                r,
+            });
+            b = b_coarse;
+            width = coarse_width;
+        }
+    }
+
+    /// The number of levels, the coarsest included.
+    pub fn n_levels(&self) -> usize {
+        self.levels.len() + 1
+    }
+
+    /// `Σ_l nnz(A_l) / nnz(A_0)`.
+    pub fn operator_complexity(&self) -> f64 {
+        let total: usize = self.levels.iter().map(|l| l.a.nnz()).sum::<usize>() + self.coarse_nnz;
+        let fine = self.levels.first().map_or(self.coarse_nnz, |l| l.a.nnz());
+        total as f64 / fine.max(1) as f64
+    }
+
+    fn cycle<T: Block>(&self, level: usize, b: &[T], x: &mut [T], sweeps: usize) {
+        let Some(l) = self.levels.get(level) else {
+            dense_apply(&self.coarse, b, x);
+            return;
+        };
+        x.fill(T::zero());
+        for _ in 0..sweeps {
+            gauss_seidel(&l.a, &l.inverse_diagonal, b, x, false);
+        }
+        let mut residual = vec![T::zero(); b.len()];
+        l.a.apply(x, &mut residual);
+        residual
+            .par_iter_mut()
+            .with_min_len(CHUNK)
+            .zip(b)
+            .for_each(|(r, b)| *r = *b - *r);
+        let mut coarse_b = vec![T::zero(); l.r.n_rows()];
+        l.r.apply(&residual, &mut coarse_b);
+        let mut coarse_x = vec![T::zero(); l.r.n_rows()];
+        self.cycle(level + 1, &coarse_b, &mut coarse_x, sweeps);
+        l.p.apply(&coarse_x, &mut residual);
+        x.par_iter_mut()
+            .with_min_len(CHUNK)
+            .zip(&residual)
+            .for_each(|(x, c)| *x += *c);
+        for _ in 0..sweeps {
+            gauss_seidel(&l.a, &l.inverse_diagonal, b, x, true);
+        }
+    }
+}
+
+/// An [`Amg`] hierarchy with its cycle parameters.
+#[derive(Debug)]
+pub struct AmgPreconditioner {
+    /// The hierarchy.
+    pub amg: Amg,
+    /// Gauss–Seidel sweeps per side.
+    pub sweeps: usize,
+}
+
+impl AmgPreconditioner {
+    /// The hierarchy of `a` (see [`Amg::new`]).
+    ///
+    /// # Errors
+    /// As [`Amg::new`].
+    pub fn new(
+        a: &CsrMatrix,
+        near_null: &[Vec<f64>],
+        params: &AmgParams,
+    ) -> Result<Self, SolveError> {
+        Ok(AmgPreconditioner {
+            amg: Amg::new(a, near_null, params)?,
+            sweeps: params.sweeps,
+        })
+    }
+}
+
+impl<T: Block> Preconditioner<T> for AmgPreconditioner {
+    fn apply(&self, r: &[T], z: &mut [T]) {
+        self.amg.cycle(0, r, z, self.sweeps);
+    }
+}
+
+/// One Gauss–Seidel sweep on `A x = b` (forward, or backward when `reverse`).
+fn gauss_seidel<T: Block>(
+    a: &CsrMatrix,
+    inverse_diagonal: &[f64],
+    b: &[T],
+    x: &mut [T],
+    reverse: bool,
+) {
+    let mut relax = |i: usize| {
+        let (columns, values) = a.row(i);
+        let mut s = b[i];
+        for (&j, &v) in columns.iter().zip(values) {
+            if j as usize != i {
+                s -= x[j as usize] * v;
+            }
+        }
+        x[i] = s * inverse_diagonal[i];
+    };
+    if reverse {
+        (0..a.n_rows()).rev().for_each(&mut relax);
+    } else {
+        (0..a.n_rows()).for_each(&mut relax);
+    }
+}
+
+/// Greedy aggregation on the strong graph; returns the aggregate of each node and their count.
+fn aggregate(a: &CsrMatrix, theta: f64) -> (Vec<usize>, usize) {
+    const FREE: usize = usize::MAX;
+    let n = a.n_rows();
+    let diagonal: Vec<f64> = (0..n).map(|i| a.get(i, i).abs()).collect();
+    let diagonal = &diagonal;
+    let strong = |i: usize| {
+        let (columns, values) = a.row(i);
+        columns.iter().zip(values).filter_map(move |(&j, &v)| {
+            let j = j as usize;
+            (j != i && v != 0.0 && v.abs() >= theta * (diagonal[i] * diagonal[j]).sqrt())
+                .then_some((j, v.abs()))
+        })
+    };
+    let mut aggregate = vec![FREE; n];
+    let mut count = 0;
+    for i in 0..n {
+        if aggregate[i] == FREE && strong(i).all(|(j, _)| aggregate[j] == FREE) {
+            aggregate[i] = count;
+            for (j, _) in strong(i) {
+                aggregate[j] = count;
+            }
+            count += 1;
+        }
+    }
+    let first_pass = aggregate.clone();
+    for i in 0..n {
+        if aggregate[i] == FREE {
+            let best = strong(i).filter(|&(j, _)| first_pass[j] != FREE).fold(
+                None,
+                |best: Option<(usize, f64)>, (j, v)| match best {
+                    Some((_, w)) if w >= v => best,
+                    _ => Some((j, v)),
+                },
+            );
+            if let Some((j, _)) = best {
+                aggregate[i] = first_pass[j];
+            }
+        }
+    }
+    for i in 0..n {
+        if aggregate[i] == FREE {
+            aggregate[i] = count;
+            for (j, _) in strong(i) {
+                if aggregate[j] == FREE {
+                    aggregate[j] = count;
+                }
+            }
+            count += 1;
+        }
+    }
+    (aggregate, count)
+}
+
+/// The tentative prolongator of the aggregates and the coarse near-null vectors (row-major,
+/// `coarse width` columns): per aggregate, Gram–Schmidt on the rows of `b` it holds.
+fn tentative(
+    aggregate: &[usize],
+    n_aggregates: usize,
+    b: &[f64],
+    width: usize,
+) -> (CsrMatrix, Vec<f64>, usize) {
+    let n = aggregate.len();
+    let mut start = vec![0usize; n_aggregates + 1];
+    for &g in aggregate {
+        start[g + 1] += 1;
+    }
+    for g in 0..n_aggregates {
+        start[g + 1] += start[g];
+    }
+    let mut members = vec![0usize; n];
+    let mut next = start.clone();
+    for (i, &g) in aggregate.iter().enumerate() {
+        members[next[g]] = i;
+        next[g] += 1;
+    }
+    // Per aggregate: orthonormal columns (over its members) and R (kept × width).
+    let per_aggregate: Vec<(Vec<Vec<f64>>, Vec<Vec<f64>>)> = (0..n_aggregates)
+        .into_par_iter()
+        .map(|g| {
+            let nodes = &members[start[g]..start[g + 1]];
+            let mut q: Vec<Vec<f64>> = Vec::with_capacity(width);
+            let mut r: Vec<Vec<f64>> = Vec::with_capacity(width);
+            for c in 0..width {
+                let column: Vec<f64> = nodes.iter().map(|&i| b[i * width + c]).collect();
+                let original = column.iter().map(|v| v * v).sum::<f64>().sqrt();
+                let mut v = column.clone();
+                for _ in 0..2 {
+                    for qi in &q {
+                        let d: f64 = qi.iter().zip(&v).map(|(a, b)| a * b).sum();
+                        v.iter_mut().zip(qi).for_each(|(v, q)| *v -= d * q);
+                    }
+                }
+                let norm = v.iter().map(|v| v * v).sum::<f64>().sqrt();
+                if norm > 1e-10 * original && norm > 0.0 {
+                    v.iter_mut().for_each(|v| *v /= norm);
+                    q.push(v);
+                    r.push(vec![0.0; width]);
+                }
+                // Row l of R: q_l · b_c (exact: b_c lies in the span of the kept q).
+                for (ql, rl) in q.iter().zip(r.iter_mut()) {
+                    rl[c] = ql.iter().zip(&column).map(|(a, b)| a * b).sum();
+                }
+            }
+            (q, r)
+        })
+        .collect();
+    let mut first_column = Vec::with_capacity(n_aggregates + 1);
+    first_column.push(0usize);
+    for (q, _) in &per_aggregate {
+        first_column.push(first_column.last().copied().unwrap_or(0) + q.len());
+    }
+    let n_coarse = first_column[n_aggregates];
+    let mut position = vec![0usize; n];
+    for g in 0..n_aggregates {
+        for (local, &i) in members[start[g]..start[g + 1]].iter().enumerate() {
+            position[i] = local;
+        }
+    }
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0);
+    let mut indices = Vec::new();
+    let mut values = Vec::new();
+    for i in 0..n {
+        let g = aggregate[i];
+        for (l, ql) in per_aggregate[g].0.iter().enumerate() {
+            indices.push((first_column[g] + l) as u32);
+            values.push(ql[position[i]]);
+        }
+        offsets.push(indices.len());
+    }
+    let mut coarse_b = vec![0.0; n_coarse * width];
+    for (g, (_, r)) in per_aggregate.iter().enumerate() {
+        for (l, rl) in r.iter().enumerate() {
+            coarse_b[(first_column[g] + l) * width..][..width].copy_from_slice(rl);
+        }
+    }
+    (
+        CsrMatrix::from_parts(n_coarse, offsets, indices, values),
+        coarse_b,
+        width,
+    )
+}
+
+/// `ρ(D⁻¹A)` by 20 power iterations (similar to the symmetric `D^{-1/2} A D^{-1/2}`).
+fn spectral_radius(a: &CsrMatrix, inverse_diagonal: &[f64]) -> f64 {
+    let n = a.n_rows();
+    let mut x: Vec<f64> = (0..n).map(|i| 1.0 + ((i * 7919) % 101) as f64 / 101.0).collect();
+    let mut y = vec![0.0; n];
+    let mut rho = 1.0;
+    for _ in 0..20 {
+        a.apply(&x, &mut y);
+        y.iter_mut().zip(inverse_diagonal).for_each(|(y, m)| *y *= m);
+        let norm_y = y.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let norm_x = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm_y == 0.0 || norm_x == 0.0 {
+            break;
+        }
+        rho = norm_y / norm_x;
+        std::mem::swap(&mut x, &mut y);
+    }
+    rho
+}
+
+/// `P = T − ω D⁻¹ (A T)`; the pattern of `T` lies in that of `A T` (the diagonal of `A` is
+/// stored).
+fn smooth(t: &CsrMatrix, at: &CsrMatrix, inverse_diagonal: &[f64], omega: f64) -> CsrMatrix {
+    let mut values = at.values().to_vec();
+    for (i, m) in inverse_diagonal.iter().enumerate() {
+        let range = at.offsets()[i]..at.offsets()[i + 1];
+        let columns = &at.indices()[range.clone()];
+        for (v, &j) in values[range].iter_mut().zip(columns) {
+            *v = t.get(i, j as usize) - omega * m * *v;
+        }
+    }
+    CsrMatrix::from_parts(
+        at.n_cols(),
+        at.offsets().to_vec(),
+        at.indices().to_vec(),
+        values,
+    )
+}
+
+/// The sparse product `A B`, row by row with a dense accumulator (serial within a row, so the
+/// result does not depend on the thread count).
+pub(crate) fn multiply(a: &CsrMatrix, b: &CsrMatrix) -> CsrMatrix {
+    assert_eq!(a.n_cols(), b.n_rows(), "inner dimensions");
+    let n = a.n_rows();
+    let m = b.n_cols();
+    let blocks: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> = (0..n.div_ceil(ROWS))
+        .into_par_iter()
+        .map_init(
+            || (vec![0.0f64; m], vec![false; m]),
+            |(accumulator, seen), block| {
+                let mut lengths = Vec::with_capacity(ROWS);
+                let mut columns: Vec<u32> = Vec::new();
+                let mut values = Vec::new();
+                for i in block * ROWS..((block + 1) * ROWS).min(n) {
+                    let start = columns.len();
+                    let (a_columns, a_values) = a.row(i);
+                    for (&k, &a_ik) in a_columns.iter().zip(a_values) {
+                        let (b_columns, b_values) = b.row(k as usize);
+                        for (&j, &b_kj) in b_columns.iter().zip(b_values) {
+                            if !seen[j as usize] {
+                                seen[j as usize] = true;
+                                columns.push(j);
+                            }
+                            accumulator[j as usize] += a_ik * b_kj;
+                        }
+                    }
+                    let row = &mut columns[start..];
+                    row.sort_unstable();
+                    for &j in row.iter() {
+                        values.push(accumulator[j as usize]);
+                        accumulator[j as usize] = 0.0;
+                        seen[j as usize] = false;
+                    }
+                    lengths.push(columns.len() - start);
+                }
+                (lengths, columns, values)
+            },
+        )
+        .collect();
+    let nnz = blocks.iter().map(|b| b.1.len()).sum();
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0);
+    let mut indices = Vec::with_capacity(nnz);
+    let mut values = Vec::with_capacity(nnz);
+    for (lengths, block_columns, block_values) in blocks {
+        for length in lengths {
+            offsets.push(offsets.last().copied().unwrap_or(0) + length);
+        }
+        indices.extend(block_columns);
+        values.extend(block_values);
+    }
+    CsrMatrix::from_parts(m, offsets, indices, values)
+}
+
+/// The pseudo-inverse of a small symmetric matrix (eigenvalues below `1e-12 λ_max` dropped).
+fn pseudo_inverse(a: &CsrMatrix) -> DMatrix<f64> {
+    let n = a.n_rows();
+    let mut dense = DMatrix::<f64>::zeros(n, n);
+    for i in 0..n {
+        let (columns, values) = a.row(i);
+        for (&j, &v) in columns.iter().zip(values) {
+            // Symmetrised: the Galerkin product is symmetric up to round-off.
+            dense[(i, j as usize)] += 0.5 * v;
+            dense[(j as usize, i)] += 0.5 * v;
+        }
+    }
+    let eigen = dense.symmetric_eigen();
+    let largest = eigen.eigenvalues.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let inverse = eigen.eigenvalues.map(|l| {
+        if l.abs() > 1e-12 * largest {
+            1.0 / l
+        } else {
+            0.0
+        }
+    });
+    let v = &eigen.eigenvectors;
+    v * DMatrix::from_diagonal(&inverse) * v.transpose()
+}
+
+fn dense_apply<T: Block>(m: &DMatrix<f64>, b: &[T], x: &mut [T]) {
+    for (i, x) in x.iter_mut().enumerate() {
+        let mut s = T::zero();
+        for (j, b) in b.iter().enumerate() {
+            s += *b * m[(i, j)];
+        }
+        *x = s;
+    }
+}
