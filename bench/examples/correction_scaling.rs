@@ -3,7 +3,8 @@
 //!
 //! `cargo run --release -p meshless-bench --example correction_scaling -- SOLVER N [TARGET]`
 //! with `SOLVER` = `direct`, `cg` or `amg`, `N` interior nodes and an optional partial-correction
-//! Stokes target; prints one line of JSON. Run it under `/usr/bin/time -v` for peak memory.
+//! Stokes target; prints one line of JSON. For `amg`, the environment variables `AMG_STRENGTH`
+//! and `AMG_SWEEPS` override the hierarchy's strength threshold and smoothing sweeps. Run it under `/usr/bin/time -v` for peak memory.
 //! Expected runtime: 1 s at N = 10⁴, 5 s at 10⁵, 3 min at 10⁶ (direct, 2 cores).
 
 use anyhow::{bail, Context, Result};
@@ -27,9 +28,15 @@ fn main() -> Result<()> {
     let clock = Instant::now();
     let mut problem = HaltonSquare::new(n, weight);
     let build_seconds = clock.elapsed().as_secs_f64();
-    let params = CorrectionParams::default()
+    let mut params = CorrectionParams::default()
         .with_solver(solver)
         .with_stokes_target(target);
+    if let Ok(strength) = std::env::var("AMG_STRENGTH") {
+        params.amg.strength = strength.parse().context("AMG_STRENGTH")?;
+    }
+    if let Ok(sweeps) = std::env::var("AMG_SWEEPS") {
+        params.amg.sweeps = sweeps.parse().context("AMG_SWEEPS")?;
+    }
     let info = correct(
         &mut problem.operators,
         &problem.points,

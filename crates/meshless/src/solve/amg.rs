@@ -40,7 +40,9 @@ const ROWS: usize = 1024;
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub struct AmgParams {
-    /// Strength threshold `θ` (0: every stored off-diagonal entry is strong).
+    /// Strength threshold `θ` (0: every stored off-diagonal entry is strong). The default 0.02
+    /// was measured best on the 2-D EFG matrix (17 iterations at `θ` = 0.02 against 37 at 0,
+    /// 11 at 0.08 but with operator complexity 6.7; `BENCHMARKS.md`).
     pub strength: f64,
     /// Coarsening stops at this many unknowns (solved densely).
     pub max_coarse: usize,
@@ -53,7 +55,7 @@ pub struct AmgParams {
 impl Default for AmgParams {
     fn default() -> Self {
         AmgParams {
-            strength: 0.0,
+            strength: 0.02,
             max_coarse: 400,
             max_levels: 12,
             sweeps: 1,

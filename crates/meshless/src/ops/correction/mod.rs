@@ -87,6 +87,8 @@ pub struct CorrectionParams {
     /// Partial correction: stop once the defect norm (the Stokes error) is at most this value,
     /// instead of at `tolerance`.
     pub stokes_target: Option<f64>,
+    /// Set-up of the multigrid hierarchy ([`CorrectionSolver::Multigrid`]).
+    pub amg: AmgParams,
 }
 
 impl Default for CorrectionParams {
@@ -99,6 +101,7 @@ impl Default for CorrectionParams {
             tolerance: 1e-10,
             max_iterations: 100_000,
             stokes_target: None,
+            amg: AmgParams::default(),
         }
     }
 }
@@ -130,6 +133,12 @@ pub struct CorrectionInfo {
     pub stokes_after: f64,
     /// Wall-clock time of the correction.
     pub seconds: f64,
+    /// Levels of the multigrid hierarchy ([`CorrectionSolver::Multigrid`] only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub levels: Option<usize>,
+    /// Operator complexity of the multigrid hierarchy ([`CorrectionSolver::Multigrid`] only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub operator_complexity: Option<f64>,
 }
 
 /// Corrects `operators.gradient` for compatibility with `(V, Γ)` in place, with the edge weights
@@ -213,12 +222,15 @@ pub fn least_norm_correction<const D: usize>(
             stokes_before: before,
             stokes_after: before,
             seconds: clock.elapsed().as_secs_f64(),
+            levels: None,
+            operator_complexity: None,
         };
         return Ok((gradient.clone(), info));
     }
     let null_space = affine_null_space(points);
     null_space.project(&mut rhs);
     let operator = SystemOperator::new(&system);
+    let mut hierarchy = None;
     let (multipliers, iterations) = match params.solver {
         CorrectionSolver::ConjugateGradient => {
             let krylov = KrylovParams {
@@ -232,8 +244,8 @@ pub fn least_norm_correction<const D: usize>(
         }
         CorrectionSolver::Multigrid => {
             let assembled = system.assemble();
-            let amg =
-                AmgPreconditioner::new(&assembled, null_space.basis(), &AmgParams::default())?;
+            let amg = AmgPreconditioner::new(&assembled, null_space.basis(), &params.amg)?;
+            hierarchy = Some((amg.amg.n_levels(), amg.amg.operator_complexity()));
             let krylov = KrylovParams {
                 target: goal,
                 max_iterations: params.max_iterations,
@@ -292,6 +304,8 @@ pub fn least_norm_correction<const D: usize>(
         stokes_before: before,
         stokes_after: after,
         seconds: clock.elapsed().as_secs_f64(),
+        levels: hierarchy.map(|h| h.0),
+        operator_complexity: hierarchy.map(|h| h.1),
     };
     Ok((corrected, info))
 }
