@@ -9,15 +9,21 @@
 //! `r_j = t_j − Σ_i A_ij`; then `λ = D Cᵀ μ`. The system is solvable exactly when Prop. 2.3
 //! holds, which is checked first.
 //!
-//! Two solvers ([`CorrectionSolver`]), both from [`crate::solve`]: sparse Cholesky of the
-//! assembled `S` with `D + 1` pinned nodes and iterative refinement (the default:
-//! `S` conditions like a fourth-order operator, so Jacobi CG needs `O(n)` iterations in 2-D
-//! and was measured 77× slower for a full correction at `10⁴` nodes and 16× slower for a
-//! partial one, `BENCHMARKS.md`, "Correction") and Jacobi-preconditioned conjugate gradients
-//! with matrix-free `S` on the `D` components in lockstep, which needs a third of the memory. Partial correction stops once the
-//! defect norm (the Stokes error, for compatibility) reaches a target: CG stops its iteration
-//! there; the direct solver scales the full least-norm correction down to the target, which is
-//! the least-norm correction that removes that fraction of the defect.
+//! Three solvers ([`CorrectionSolver`]), all from [`crate::solve`]:
+//! - sparse Cholesky of the assembled `S` with `D + 1` pinned nodes and iterative refinement
+//!   (the default: fastest at every size measured);
+//! - Jacobi-preconditioned conjugate gradients with matrix-free `S` on the `D` components in
+//!   lockstep, a third of the memory, but `S` conditions like a fourth-order operator, so it
+//!   needs `O(n)` iterations in 2-D (77× slower than Cholesky for a full correction at `10⁴`
+//!   nodes, 16× for a partial one);
+//! - conjugate gradients on the assembled `S` preconditioned by smoothed-aggregation multigrid
+//!   with the affine near null space: 77 iterations at `10⁴` nodes, 206 at `10⁵` (not yet
+//!   bounded; still 8× slower than Cholesky at `10⁵`), `BENCHMARKS.md`, "Correction".
+//!
+//! Partial correction stops once the defect norm (the Stokes error, for compatibility) reaches
+//! a target: the Krylov solvers stop their iteration there; the direct solver scales the full
+//! least-norm correction down to the target, which is the least-norm correction that removes
+//! that fraction of the defect.
 
 mod constraints;
 mod system;
@@ -229,7 +235,6 @@ pub fn least_norm_correction<const D: usize>(
     }
     let null_space = affine_null_space(points);
     null_space.project(&mut rhs);
-    let operator = SystemOperator::new(&system);
     let mut hierarchy = None;
     let (multipliers, iterations) = match params.solver {
         CorrectionSolver::ConjugateGradient => {
@@ -239,6 +244,7 @@ pub fn least_norm_correction<const D: usize>(
                 norm,
                 null_space: Some(&null_space),
             };
+            let operator = SystemOperator::new(&system);
             let solution = conjugate_gradient(&operator, &Jacobi::of(&operator), &rhs, &krylov)?;
             (solution.x, solution.iterations)
         }
@@ -260,6 +266,8 @@ pub fn least_norm_correction<const D: usize>(
             let target = full.min(goal);
             let factor =
                 Factorization::cholesky(&system.assemble(), &affinely_independent_nodes(points))?;
+            // The matrix-free operator's scratch is allocated after the factorisation's peak.
+            let operator = SystemOperator::new(&system);
             let solution = refine(
                 &operator,
                 &factor,
