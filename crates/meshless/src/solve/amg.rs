@@ -302,8 +302,8 @@ fn aggregate(a: &CsrMatrix, theta: f64) -> (Vec<usize>, usize) {
         }
     }
     let first_pass = aggregate.clone();
-    for i in 0..n {
-        if aggregate[i] == FREE {
+    for (i, g) in aggregate.iter_mut().enumerate() {
+        if *g == FREE {
             let best = strong(i).filter(|&(j, _)| first_pass[j] != FREE).fold(
                 None,
                 |best: Option<(usize, f64)>, (j, v)| match best {
@@ -312,7 +312,7 @@ fn aggregate(a: &CsrMatrix, theta: f64) -> (Vec<usize>, usize) {
                 },
             );
             if let Some((j, _)) = best {
-                aggregate[i] = first_pass[j];
+                *g = first_pass[j];
             }
         }
     }
@@ -353,7 +353,8 @@ fn tentative(
         next[g] += 1;
     }
     // Per aggregate: orthonormal columns (over its members) and R (kept × width).
-    let per_aggregate: Vec<(Vec<Vec<f64>>, Vec<Vec<f64>>)> = (0..n_aggregates)
+    type Columns = Vec<Vec<f64>>;
+    let per_aggregate: Vec<(Columns, Columns)> = (0..n_aggregates)
         .into_par_iter()
         .map(|g| {
             let nodes = &members[start[g]..start[g + 1]];

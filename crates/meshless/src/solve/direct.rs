@@ -22,7 +22,8 @@ const STAGNATION: f64 = 0.5;
 
 enum Factor {
     Cholesky(Llt<usize, f64>),
-    Lu(Lu<usize, f64>),
+    // Boxed: faer's LU carries its permutations inline (344 bytes against 32).
+    Lu(Box<Lu<usize, f64>>),
 }
 
 /// A sparse factorisation of `K` with some rows and columns pinned (removed): it solves the
@@ -85,7 +86,7 @@ impl Factorization {
             message: format!("{e:?}"),
         })?;
         Ok(Factorization {
-            factor: Factor::Lu(lu),
+            factor: Factor::Lu(Box::new(lu)),
             n: k.n_rows(),
             kept,
         })
@@ -163,7 +164,7 @@ pub struct Refined<T> {
 }
 
 /// Solves `K x = b` with `factor ≈ K⁻¹`, refining `x ← x + factor (b − K x)` while the residual
-/// norm exceeds `target` and keeps decreasing (by [`STAGNATION`] or better), at most
+/// norm exceeds `target` and keeps decreasing (by a factor 2 or better), at most
 /// `max_solves` solves. The residual uses `k` itself: a matrix-free operator is fine.
 ///
 /// Reaching the target is the caller's check (the result carries the residual norm): a
