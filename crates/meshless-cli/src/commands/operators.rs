@@ -72,6 +72,9 @@ pub enum SolverArg {
     Direct,
     /// Jacobi-preconditioned conjugate gradients.
     Cg,
+    /// Conjugate gradients preconditioned by smoothed-aggregation AMG with the affine near
+    /// null space.
+    Amg,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -210,6 +213,7 @@ impl OperatorsCommand {
             let solver = match self.solver {
                 SolverArg::Direct => CorrectionSolver::Direct,
                 SolverArg::Cg => CorrectionSolver::ConjugateGradient,
+                SolverArg::Amg => CorrectionSolver::Multigrid,
             };
             CorrectionParams::default()
                 .with_solver(solver)

@@ -4,7 +4,7 @@
 //! took.
 
 use super::construction::{build_gradient, GradientKind};
-use super::correction::{correct, CorrectionInfo, CorrectionParams};
+use super::correction::{correct, CorrectionError, CorrectionInfo, CorrectionParams};
 use super::diagnostics::{diagnose, Consistency, DualConsistency, Prop23Residuals};
 use super::{boundary, volumes, Operators};
 use crate::cloud::PointCloud;
@@ -14,7 +14,6 @@ use crate::neighbors::{neighbor_graph, NeighborSearch};
 use crate::smoothing::SmoothingRule;
 use crate::sparse::VecCsr;
 use crate::volume::construction::{build_volume_operators, VolumeKind};
-use crate::Result;
 use serde::Serialize;
 use std::sync::Arc;
 use std::time::Instant;
@@ -134,13 +133,13 @@ pub struct OperatorsReport {
 /// row of [`BoundaryRule::Row`]), corrects it if asked, and diagnoses it.
 ///
 /// # Errors
-/// The constructions' (a node that cannot support the basis, bad volumes or boundary data),
-/// the correction's.
+/// [`CorrectionError::Data`] for the constructions' failures (a node that cannot support the
+/// basis, bad volumes or boundary data); the correction's ([`CorrectionError::Solve`]).
 pub fn build_operators<const D: usize>(
     setup: &OperatorSetup,
     mut cloud: PointCloud<D>,
     domain: &Domain<D>,
-) -> Result<(PointCloud<D>, Operators<D>, OperatorsReport)> {
+) -> Result<(PointCloud<D>, Operators<D>, OperatorsReport), CorrectionError> {
     let start = Instant::now();
     let mut last = Instant::now();
     let mut lap = move || {

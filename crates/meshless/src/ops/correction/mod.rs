@@ -9,34 +9,57 @@
 //! `r_j = t_j − Σ_i A_ij`; then `λ = D Cᵀ μ`. The system is solvable exactly when Prop. 2.3
 //! holds, which is checked first.
 //!
-//! Two solvers ([`CorrectionSolver`]): sparse Cholesky of the assembled `S` (the default:
-//! `S` conditions like a fourth-order operator, so Jacobi CG needs `O(n)` iterations in 2-D
-//! and was measured 77× slower for a full correction at `10⁴` nodes and 16× slower for a
-//! partial one, `BENCHMARKS.md`, "Correction") and Jacobi-preconditioned conjugate gradients
-//! with matrix-free `S`, which needs a third of the memory. Partial correction stops once the
-//! defect norm (the Stokes error, for compatibility) reaches a target: CG stops its iteration
-//! there; the direct solver scales the full least-norm correction down to the target, which is
-//! the least-norm correction that removes that fraction of the defect.
+//! Three solvers ([`CorrectionSolver`]), all from [`crate::solve`]:
+//! - sparse Cholesky of the assembled `S` with `D + 1` pinned nodes and iterative refinement
+//!   (the default: fastest at every size measured);
+//! - Jacobi-preconditioned conjugate gradients with matrix-free `S` on the `D` components in
+//!   lockstep, a third of the memory, but `S` conditions like a fourth-order operator, so it
+//!   needs `O(n)` iterations in 2-D (77× slower than Cholesky for a full correction at `10⁴`
+//!   nodes, 16× for a partial one);
+//! - conjugate gradients on the assembled `S` preconditioned by smoothed-aggregation multigrid
+//!   with the affine near null space: 77 iterations at `10⁴` nodes, 206 at `10⁵` (not yet
+//!   bounded; still 8× slower than Cholesky at `10⁵`), `BENCHMARKS.md`, "Correction".
+//!
+//! Partial correction stops once the defect norm (the Stokes error, for compatibility) reaches
+//! a target: the Krylov solvers stop their iteration there; the direct solver scales the full
+//! least-norm correction down to the target, which is the least-norm correction that removes
+//! that fraction of the defect.
 
-mod cg;
 mod constraints;
-mod direct;
 mod system;
 
 pub use constraints::{Compatibility, ConstraintSet};
 
-pub(crate) use constraints::check_solvable;
-pub(crate) use direct::affinely_independent_nodes;
+pub(crate) use constraints::{affinely_independent_nodes, check_solvable};
 
 use super::diagnostics::stokes_error;
 use super::Operators;
 use crate::kernel::Weight;
+use crate::solve::{
+    conjugate_gradient, refine, AmgParams, AmgPreconditioner, Factorization, Jacobi, KrylovParams,
+    NullSpace, ResidualNorm, SolveError,
+};
 use crate::sparse::VecCsr;
-use crate::{Error, Point, Result};
-use nalgebra::{DMatrix, DVector};
-use rayon::prelude::*;
+use crate::{Error, Point};
 use serde::Serialize;
-use system::CorrectionSystem;
+use system::{CorrectionSystem, SystemOperator};
+
+/// A failed correction (or construction of Chiu's gradient, [`crate::ops::chiu`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CorrectionError {
+    /// The data cannot be corrected: [`Error::NotLinearlyConsistent`] (the gradient is not
+    /// linearly consistent) or [`Error::IncompatibleIntegration`] (Prop. 2.3 fails).
+    #[error(transparent)]
+    Data(#[from] Error),
+    /// The linear solve failed: a singular reduced system (a node no edge constrains), or the
+    /// solver reached its iteration limit before the target.
+    #[error("correction system: {0}")]
+    Solve(#[from] SolveError),
+}
+
+/// Result of the correction.
+type Result<T, E = CorrectionError> = std::result::Result<T, E>;
 
 /// Which solver handles the correction system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -49,6 +72,10 @@ pub enum CorrectionSolver {
     Direct,
     /// Jacobi-preconditioned conjugate gradients, matrix-free.
     ConjugateGradient,
+    /// Conjugate gradients on the assembled `S`, preconditioned by smoothed-aggregation
+    /// multigrid with the affine functions `{1, x^(β)}` as near null space
+    /// ([`crate::solve::amg`]).
+    Multigrid,
 }
 
 /// Parameters of [`least_norm_correction`] and [`correct`].
@@ -66,6 +93,8 @@ pub struct CorrectionParams {
     /// Partial correction: stop once the defect norm (the Stokes error) is at most this value,
     /// instead of at `tolerance`.
     pub stokes_target: Option<f64>,
+    /// Set-up of the multigrid hierarchy ([`CorrectionSolver::Multigrid`]).
+    pub amg: AmgParams,
 }
 
 impl Default for CorrectionParams {
@@ -78,6 +107,7 @@ impl Default for CorrectionParams {
             tolerance: 1e-10,
             max_iterations: 100_000,
             stokes_target: None,
+            amg: AmgParams::default(),
         }
     }
 }
@@ -109,6 +139,12 @@ pub struct CorrectionInfo {
     pub stokes_after: f64,
     /// Wall-clock time of the correction.
     pub seconds: f64,
+    /// Levels of the multigrid hierarchy ([`CorrectionSolver::Multigrid`] only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub levels: Option<usize>,
+    /// Operator complexity of the multigrid hierarchy ([`CorrectionSolver::Multigrid`] only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub operator_complexity: Option<f64>,
 }
 
 /// Corrects `operators.gradient` for compatibility with `(V, Γ)` in place, with the edge weights
@@ -153,10 +189,12 @@ pub fn correct<const D: usize>(
 /// gradient's graph (Defs. 2.21–2.22). The corrected gradient keeps the graph of `gradient`.
 ///
 /// # Errors
-/// - [`Error::NotLinearlyConsistent`] if `gradient` is not linearly consistent;
-/// - [`Error::IncompatibleIntegration`] naming the violated condition of Prop. 2.3;
-/// - [`Error::NoConvergence`] if the solver reaches `max_iterations` first;
-/// - [`Error::Factorization`] if the direct solver cannot factor `S`.
+/// - [`CorrectionError::Data`] with [`Error::NotLinearlyConsistent`] if `gradient` is not
+///   linearly consistent, or [`Error::IncompatibleIntegration`] naming the violated condition
+///   of Prop. 2.3;
+/// - [`CorrectionError::Solve`] with [`SolveError::NoConvergence`] if the solver reaches
+///   `max_iterations` first, or [`SolveError::Factorisation`] if the direct solver cannot factor
+///   `S`.
 ///
 /// # Panics
 /// If the lengths of `points`, `volumes` and the gradient's rows disagree, or if `edge_weight`
@@ -175,14 +213,8 @@ pub fn least_norm_correction<const D: usize>(
     assert_eq!(targets.len(), points.len(), "one column target per node");
     constraints::check_solvable(&targets, points, volumes, constraints.target_name())?;
     let defect_weights = constraints.defect_weights();
-    let defect_norm = |defect: &[Point<D>]| -> f64 {
-        defect
-            .par_iter()
-            .zip(&defect_weights)
-            .map(|(r, w)| w * r.norm_squared())
-            .sum::<f64>()
-            .sqrt()
-    };
+    let norm = ResidualNorm::Weighted(&defect_weights);
+    let defect_norm = |defect: &[Point<D>]| norm.of(defect);
     let defect_of = |a: &VecCsr<D>| -> Vec<Point<D>> {
         targets.iter().zip(a.column_sums()).map(|(t, s)| t - s).collect()
     };
@@ -196,36 +228,61 @@ pub fn least_norm_correction<const D: usize>(
             stokes_before: before,
             stokes_after: before,
             seconds: clock.elapsed().as_secs_f64(),
+            levels: None,
+            operator_complexity: None,
         };
         return Ok((gradient.clone(), info));
     }
-    project_off_null_space(&mut rhs, points);
+    let null_space = affine_null_space(points);
+    null_space.project(&mut rhs);
+    let mut hierarchy = None;
     let (multipliers, iterations) = match params.solver {
         CorrectionSolver::ConjugateGradient => {
-            let solution = cg::conjugate_gradient(
-                &system,
-                &rhs,
-                &defect_weights,
-                goal,
-                params.max_iterations,
-            )?;
-            (solution.multipliers, solution.iterations)
+            let krylov = KrylovParams {
+                target: goal,
+                max_iterations: params.max_iterations,
+                norm,
+                null_space: Some(&null_space),
+            };
+            let operator = SystemOperator::new(&system);
+            let solution = conjugate_gradient(&operator, &Jacobi::of(&operator), &rhs, &krylov)?;
+            (solution.x, solution.iterations)
+        }
+        CorrectionSolver::Multigrid => {
+            let assembled = system.assemble();
+            let amg = AmgPreconditioner::new(&assembled, null_space.basis(), &params.amg)?;
+            hierarchy = Some((amg.amg.n_levels(), amg.amg.operator_complexity()));
+            let krylov = KrylovParams {
+                target: goal,
+                max_iterations: params.max_iterations,
+                norm,
+                null_space: Some(&null_space),
+            };
+            let solution = conjugate_gradient(&assembled, &amg, &rhs, &krylov)?;
+            (solution.x, solution.iterations)
         }
         CorrectionSolver::Direct => {
             let full = params.tolerance * before;
-            let solution = direct::solve_direct(
-                &system,
-                points,
+            let target = full.min(goal);
+            let factor =
+                Factorization::cholesky(&system.assemble(), &affinely_independent_nodes(points))?;
+            // The matrix-free operator's scratch is allocated after the factorisation's peak.
+            let operator = SystemOperator::new(&system);
+            let solution = refine(
+                &operator,
+                &factor,
                 &rhs,
-                &defect_weights,
-                full.min(goal),
+                norm,
+                target,
                 params.max_iterations,
             )?;
-            if solution.residual_norm > full.min(goal) {
-                return Err(Error::NoConvergence {
+            if solution.residual_norm > target {
+                return Err(SolveError::NoConvergence {
+                    kind: "cholesky",
                     iterations: solution.solves,
                     residual: solution.residual_norm,
-                });
+                }
+                .into());
             }
             // Partial: the defect of θ μ is (1 − θ) r + θ ρ, whose norm is at most the goal.
             let scale = if goal > full {
@@ -233,7 +290,7 @@ pub fn least_norm_correction<const D: usize>(
             } else {
                 1.0
             };
-            let multipliers = solution.multipliers.into_iter().map(|m| m * scale).collect();
+            let multipliers = solution.x.into_iter().map(|m| m * scale).collect();
             (multipliers, solution.solves)
         }
     };
@@ -255,43 +312,20 @@ pub fn least_norm_correction<const D: usize>(
         stokes_before: before,
         stokes_after: after,
         seconds: clock.elapsed().as_secs_f64(),
+        levels: hierarchy.map(|h| h.0),
+        operator_complexity: hierarchy.map(|h| h.1),
     };
     Ok((corrected, info))
 }
 
-/// Removes from each component of `r` its Euclidean projection on `{1, x^(β)}` (in coordinates
-/// centred at the mean node), so that the system is consistent to round-off: after the
+/// The null space `{1, x^(β)}` of `S` (in coordinates centred at the mean node). Projecting
+/// the right-hand side onto its complement makes the system consistent to round-off: after the
 /// Prop. 2.3 check this changes `r` by at most the check's tolerance.
-fn project_off_null_space<const D: usize>(rhs: &mut [Point<D>], points: &[Point<D>]) {
+fn affine_null_space<const D: usize>(points: &[Point<D>]) -> NullSpace {
     let centre = points.iter().sum::<Point<D>>() / points.len() as f64;
-    let basis = |x: &Point<D>, r: usize| {
-        if r == 0 {
-            1.0
-        } else {
-            x[r - 1] - centre[r - 1]
-        }
-    };
-    let m = D + 1;
-    let mut gram = DMatrix::<f64>::zeros(m, m);
-    let mut moments = DMatrix::<f64>::zeros(m, D);
-    for (x, r) in points.iter().zip(rhs.iter()) {
-        for p in 0..m {
-            for q in 0..m {
-                gram[(p, q)] += basis(x, p) * basis(x, q);
-            }
-            for a in 0..D {
-                moments[(p, a)] += basis(x, p) * r[a];
-            }
-        }
+    let mut vectors = vec![vec![1.0; points.len()]];
+    for b in 0..D {
+        vectors.push(points.iter().map(|x| x[b] - centre[b]).collect());
     }
-    let coefficients = gram
-        .cholesky()
-        .expect("the nodes span R^D affinely (checked by the linear consistency of A)")
-        .solve(&moments);
-    for (x, r) in points.iter().zip(rhs.iter_mut()) {
-        let phi = DVector::from_fn(m, |p, _| basis(x, p));
-        for a in 0..D {
-            r[a] -= phi.dot(&coefficients.column(a));
-        }
-    }
+    NullSpace::new(vectors)
 }
