@@ -98,3 +98,31 @@ fn a_cloud_file_with_duplicate_nodes_is_refused() {
         other => panic!("{other:?}"),
     }
 }
+
+/// Issue 16, class 5: a datum that is NaN somewhere in the domain is named with the point,
+/// not reported as a singular matrix or a `null` error.
+#[test]
+fn non_finite_data_are_named_with_the_point() {
+    let mut problem = PoissonSetup::exact("x");
+    problem.exact = None;
+    problem.source = Some("sqrt(x - 0.5)".into());
+    problem.dirichlet_data = Some("0".into());
+    let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), problem);
+    setup.cloud.n = Some(400);
+    match run::<2>(&setup, &Silent) {
+        Err(PdeError::NonFiniteDatum {
+            datum, position, ..
+        }) => {
+            assert_eq!(datum, "source");
+            assert!(position[0] < 0.5, "{position:?}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), PoissonSetup::exact("1/y"));
+    setup.cloud.n = Some(400);
+    let error = run::<2>(&setup, &Silent).unwrap_err();
+    assert!(
+        matches!(error, PdeError::NonFiniteDatum { .. }),
+        "1/y is infinite on y = 0: {error}"
+    );
+}

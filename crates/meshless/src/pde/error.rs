@@ -56,6 +56,16 @@ pub enum PdeError {
          stabilisation δ > 0"
     )]
     SingularUnstabilisedSystem { unknowns: usize, samples: usize },
+    /// A datum (source, boundary value, exact solution) that is NaN or infinite where it was
+    /// evaluated.
+    #[error(
+        "the {datum} is {value} at {position:?}: the problem data must be finite on the domain"
+    )]
+    NonFiniteDatum {
+        datum: &'static str,
+        position: Vec<f64>,
+        value: f64,
+    },
     /// A run of a refinement study failed.
     #[error("cloud size {n}, δ = {stabilisation}: {source}")]
     StudyRun {

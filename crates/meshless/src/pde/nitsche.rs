@@ -117,7 +117,9 @@ pub struct LinearSystem<const D: usize> {
 /// [`PdeError::InvalidParameter`] if `h`, the penalty or the diffusivity is not a positive
 /// finite number or `δ < 0`; [`PdeError::SingularUnstabilisedSystem`] if `δ = 0` on a mesh too
 /// coarse for the cloud ([`MeshSampling::rank_bound`] below the number of nodes);
-/// [`PdeError::NonPositiveVolume`] if a nodal SFEM volume is not positive.
+/// [`PdeError::NonPositiveVolume`] if a nodal SFEM volume is not positive;
+/// [`PdeError::NonFiniteDatum`] if the source or a boundary datum is NaN or infinite where it
+/// is evaluated.
 ///
 /// # Panics
 /// If `points.len()` differs from the number of nodes of `sampling`.
@@ -153,15 +155,15 @@ pub fn assemble<const D: usize>(
             points
                 .iter()
                 .zip(&volumes)
-                .map(|(x, v)| v * (problem.source)(x))
-                .collect(),
+                .map(|(x, v)| Ok(v * finite("source", x, (problem.source)(x))?))
+                .collect::<PdeResult<_>>()?,
         ),
         Formulation::Galerkin(kind) => {
             let gradient = sampling.cell_gradient(kind);
             (
                 galerkin_bulk(sampling, &gradient, kappa),
                 galerkin_flux(sampling, &gradient, &volumes, kappa, params.galerkin_flux),
-                galerkin_source(sampling, problem),
+                galerkin_source(sampling, problem)?,
             )
         }
     };
@@ -171,7 +173,7 @@ pub fn assemble<const D: usize>(
         let stabilisation = stabilisation(sampling, &volumes, params.stabilisation, h);
         matrix = matrix.linear_combination(1.0, &stabilisation, 1.0);
     }
-    let boundary = boundary_rhs(sampling, &faces, &flux, problem, gamma);
+    let boundary = boundary_rhs(sampling, &faces, &flux, problem, gamma)?;
     for (b, g) in rhs.iter_mut().zip(&boundary) {
         *b += g;
     }
@@ -324,14 +326,31 @@ fn galerkin_flux<const D: usize>(
 fn galerkin_source<const D: usize>(
     sampling: &MeshSampling<D>,
     problem: &PoissonProblem<'_, D>,
-) -> Vec<f64> {
+) -> PdeResult<Vec<f64>> {
     let source: Vec<f64> = sampling
         .cell_centroids
         .iter()
         .zip(&sampling.cell_volumes)
-        .map(|(x, v)| v * (problem.source)(x))
-        .collect();
-    sampling.cell_values.transpose_mul_vec(&source)
+        .map(|(x, v)| Ok(v * finite("source", x, (problem.source)(x))?))
+        .collect::<PdeResult<_>>()?;
+    Ok(sampling.cell_values.transpose_mul_vec(&source))
+}
+
+/// `value` if finite, else [`PdeError::NonFiniteDatum`] naming `datum` and the point.
+pub(crate) fn finite<const D: usize>(
+    datum: &'static str,
+    x: &Point<D>,
+    value: f64,
+) -> PdeResult<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(PdeError::NonFiniteDatum {
+            datum,
+            position: x.as_slice().to_vec(),
+            value,
+        })
+    }
 }
 
 /// Component `a` of the boundary faces' vector areas `Γ(F)`.
@@ -381,7 +400,7 @@ fn boundary_rhs<const D: usize>(
     flux: &CsrMatrix,
     problem: &PoissonProblem<'_, D>,
     gamma: f64,
-) -> Vec<f64> {
+) -> PdeResult<Vec<f64>> {
     let n_faces = sampling.boundary_faces.len();
     let mut face_data = vec![0.0; n_faces];
     let mut dirichlet_values = vec![0.0; n_faces];
@@ -389,16 +408,21 @@ fn boundary_rhs<const D: usize>(
         let area = faces.areas[k];
         if faces.neumann[k] {
             let normal = f.vector_area / area;
-            face_data[k] = area * (problem.neumann)(&f.centroid, &normal);
+            let g = (problem.neumann)(&f.centroid, &normal);
+            face_data[k] = area * finite("Neumann datum", &f.centroid, g)?;
         } else {
-            let u_d = (problem.dirichlet)(&f.centroid);
+            let u_d = finite(
+                "Dirichlet datum",
+                &f.centroid,
+                (problem.dirichlet)(&f.centroid),
+            )?;
             face_data[k] = gamma * area * u_d;
             dirichlet_values[k] = u_d;
         }
     }
     let boundary = sampling.boundary_values.transpose_mul_vec(&face_data);
     let transposed = flux.transpose_mul_vec(&dirichlet_values);
-    boundary.iter().zip(&transposed).map(|(g, t)| g - t).collect()
+    Ok(boundary.iter().zip(&transposed).map(|(g, t)| g - t).collect())
 }
 
 fn sum(mut terms: impl Iterator<Item = CsrMatrix>) -> CsrMatrix {

@@ -7,6 +7,7 @@
 //! (CLI, examples, tests, Python) calls these rather than re-writing the chain.
 
 use super::exact::ExactSolution;
+use super::nitsche::finite;
 use super::setup::{MeshBuilder, MeshSetup, Setup};
 use super::{
     assemble, error_norms, ErrorNorms, FormulationName, LinearSystem, NitscheParams, PdeError,
@@ -400,13 +401,21 @@ where
 
     progress.report(Progress::Phase("errors"));
     let phase = Instant::now();
+    let exact_at = |x: &[Point<D>]| {
+        exact
+            .as_deref()
+            .map(|u| {
+                x.iter()
+                    .map(|x| finite("exact solution", x, u.value(x)))
+                    .collect::<PdeResult<Vec<f64>>>()
+            })
+            .transpose()
+    };
+    let exact_values = exact_at(&disc.points)?;
+    let exact_cells = exact_at(&disc.sampling.cell_centroids)?;
     let errors = exact
         .as_deref()
         .map(|u| solved.errors(&disc.sampling, &disc.points, u));
-    let exact_at =
-        |x: &[Point<D>]| exact.as_deref().map(|u| x.iter().map(|x| u.value(x)).collect());
-    let exact_values = exact_at(&disc.points);
-    let exact_cells = exact_at(&disc.sampling.cell_centroids);
     let reconstruction = disc.sampling.cell_values.mul_vec(&solved.values);
     let errors_s = phase.elapsed().as_secs_f64();
 
