@@ -66,12 +66,25 @@ pub enum MeshError {
     /// A gmsh element type this importer does not handle.
     #[error("gmsh element {element}: unsupported element type {element_type}")]
     UnsupportedElement { element: u64, element_type: String },
-    /// A gmsh element referring to a node tag that the file does not define.
-    #[error("gmsh element {element}: unknown node tag {node}")]
-    UnknownNode { element: u64, node: u64 },
+    /// A gmsh element referring to a node tag that the file does not define (a dangling tag).
+    /// `line` is the element's line in an ASCII file, the `$Elements` line in a binary one.
+    #[error("line {line}: gmsh element {element} refers to node tag {node}, which no node has")]
+    UnknownNode {
+        element: u64,
+        node: u64,
+        line: usize,
+    },
     /// A tagged lower-dimensional gmsh element that is not a boundary face of the mesh.
     #[error("gmsh element {element} (physical group {tag}) is not a boundary face of the mesh")]
     UnmatchedBoundaryElement { element: u64, tag: i32 },
+    /// Two gmsh nodes with the same tag. `line` is the second tag's line and `first_line` the
+    /// first's in an ASCII file; both are the `$Nodes` line in a binary one.
+    #[error("line {line}: gmsh node tag {tag} is already used on line {first_line}")]
+    DuplicateNodeTag {
+        tag: u64,
+        line: usize,
+        first_line: usize,
+    },
     /// A file could not be read or written.
     #[error("{path}: {message}")]
     Io { path: String, message: String },

@@ -146,9 +146,173 @@ fn malformed_files_name_the_line() {
             error,
             MeshError::UnknownNode {
                 element: 2,
-                node: 44
-            } | MeshError::MalformedMsh { .. }
+                node: 44,
+                line: 25
+            }
         ),
+        "{error:?}"
+    );
+}
+
+/// The square's vertices and cells, and its boundary tags, as plain data to compare meshes.
+fn square_mesh(text: &str) -> (Vec<[f64; 2]>, Vec<Vec<usize>>, Vec<(usize, i32)>) {
+    let mesh = GmshMesh::parse(text.as_bytes()).unwrap().into_mesh::<2>().unwrap();
+    let vertices = mesh.vertices().iter().map(|x| [x[0], x[1]]).collect();
+    let cells = (0..mesh.n_cells())
+        .map(|c| mesh.topology().cell_vertices(c).to_vec())
+        .collect();
+    (vertices, cells, mesh.boundary_tags().to_vec())
+}
+
+/// The square's `$Nodes` section replaced by `nodes` and its element node tags renamed by
+/// `rename` (tag `k` becomes `rename[k - 1]`).
+fn square_with_nodes(nodes: &str, rename: [u64; 4]) -> String {
+    let start = SQUARE.find("$Nodes").unwrap();
+    let end = SQUARE.find("$Elements").unwrap();
+    let r = |k: usize| rename[k - 1];
+    format!(
+        "{}{nodes}{}",
+        &SQUARE[..start],
+        &SQUARE[end..]
+            .replace(
+                "2 1 2 2\n1 1 2 3\n2 1 3 4",
+                &format!(
+                    "2 1 2 2\n1 {} {} {}\n2 {} {} {}",
+                    r(1),
+                    r(2),
+                    r(3),
+                    r(1),
+                    r(3),
+                    r(4)
+                )
+            )
+            .replace("3 1 2\n", &format!("3 {} {}\n", r(1), r(2)))
+    )
+}
+
+#[test]
+fn permuted_tags_gaps_and_blocks_out_of_order_give_the_sorted_mesh() {
+    let sorted = square_mesh(SQUARE);
+    // Tags in the order 3 1 4 2 within one block.
+    let permuted = square_with_nodes(
+        "$Nodes\n1 4 1 4\n2 1 0 4\n3\n1\n4\n2\n1 1 0\n0 0 0\n0 1 0\n1 0 0\n$EndNodes\n",
+        [1, 2, 3, 4],
+    );
+    assert_eq!(square_mesh(&permuted), sorted);
+    // Gaps: tags 10, 20, 30, 40 (sparse in mshio's sense).
+    let gaps = square_with_nodes(
+        "$Nodes\n1 4 10 40\n2 1 0 4\n10\n20\n30\n40\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n$EndNodes\n",
+        [10, 20, 30, 40],
+    );
+    assert_eq!(square_mesh(&gaps), sorted);
+    // Two blocks, the one with the larger tags first, the tags in each block permuted.
+    let blocks = square_with_nodes(
+        "$Nodes\n2 4 1 4\n2 1 0 2\n4\n3\n0 1 0\n1 1 0\n0 2 0 2\n2\n1\n1 0 0\n0 0 0\n$EndNodes\n",
+        [1, 2, 3, 4],
+    );
+    assert_eq!(square_mesh(&blocks), sorted);
+}
+
+#[test]
+fn a_permuted_tag_is_not_read_as_file_order() {
+    // The same node coordinates as SQUARE with the tags of nodes 1 and 3 swapped: the file
+    // describes a different mesh (cell 1 2 3 now has the vertex (1, 1) as node 1), and it must
+    // not be read as the square in file order.
+    let swapped = square_with_nodes(
+        "$Nodes\n1 4 1 4\n2 1 0 4\n3\n2\n1\n4\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n$EndNodes\n",
+        [1, 2, 3, 4],
+    );
+    let (vertices, _, _) = square_mesh(&swapped);
+    assert_eq!(vertices[0], [1.0, 1.0]);
+    assert_eq!(vertices[2], [0.0, 0.0]);
+}
+
+#[test]
+fn duplicate_node_tags_are_refused_with_their_lines() {
+    let duplicate = SQUARE.replace("1\n2\n3\n4\n0 0 0", "1\n2\n3\n2\n0 0 0");
+    let error = GmshMesh::parse(duplicate.as_bytes()).unwrap_err();
+    assert_eq!(
+        error,
+        MeshError::DuplicateNodeTag {
+            tag: 2,
+            line: 15,
+            first_line: 13
+        }
+    );
+    assert!(error.to_string().contains("node tag 2"), "{error}");
+}
+
+#[test]
+fn dangling_tags_are_refused_with_the_element_line() {
+    let gaps = square_with_nodes(
+        "$Nodes\n1 4 10 40\n2 1 0 4\n10\n20\n30\n40\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n$EndNodes\n",
+        [10, 20, 30, 41],
+    );
+    let error = GmshMesh::parse(gaps.as_bytes()).unwrap_err();
+    assert_eq!(
+        error,
+        MeshError::UnknownNode {
+            element: 2,
+            node: 41,
+            line: 25
+        }
+    );
+    assert!(error.to_string().starts_with("line 25"), "{error}");
+}
+
+/// The square as a little-endian binary `.msh` 4.1 file with node tags `tags` (in file order,
+/// one block) for the coordinates of SQUARE permuted alike.
+fn binary_square(tags: [u64; 4]) -> Vec<u8> {
+    let coordinates = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    let mut b = b"$MeshFormat\n4.1 1 8\n".to_vec();
+    b.extend(1i32.to_le_bytes());
+    b.extend(b"\n$EndMeshFormat\n$Nodes\n");
+    for v in [1u64, 4, 1, 4] {
+        b.extend(v.to_le_bytes());
+    }
+    for v in [2i32, 1, 0] {
+        b.extend(v.to_le_bytes());
+    }
+    b.extend(4u64.to_le_bytes());
+    for t in tags {
+        b.extend(t.to_le_bytes());
+    }
+    for t in tags {
+        let [x, y] = coordinates[t as usize - 1];
+        for c in [x, y, 0.0f64] {
+            b.extend(c.to_le_bytes());
+        }
+    }
+    b.extend(b"\n$EndNodes\n$Elements\n");
+    for v in [1u64, 2, 1, 2] {
+        b.extend(v.to_le_bytes());
+    }
+    for v in [2i32, 1, 2] {
+        b.extend(v.to_le_bytes());
+    }
+    b.extend(2u64.to_le_bytes());
+    for v in [1u64, 1, 2, 3, 2, 1, 3, 4] {
+        b.extend(v.to_le_bytes());
+    }
+    b.extend(b"\n$EndElements\n");
+    b
+}
+
+#[test]
+fn binary_files_map_elements_through_tags() {
+    let sorted = GmshMesh::parse(&binary_square([1, 2, 3, 4]))
+        .unwrap()
+        .into_mesh::<2>()
+        .unwrap();
+    let permuted = GmshMesh::parse(&binary_square([3, 1, 4, 2]))
+        .unwrap()
+        .into_mesh::<2>()
+        .unwrap();
+    assert_eq!(sorted.vertices(), permuted.vertices());
+    assert!((sorted.volume() - 1.0).abs() < 1e-15);
+    let error = GmshMesh::parse(&binary_square([3, 1, 3, 2])).unwrap_err();
+    assert!(
+        matches!(error, MeshError::DuplicateNodeTag { tag: 3, .. }),
         "{error:?}"
     );
 }
