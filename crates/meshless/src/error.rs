@@ -67,6 +67,88 @@ pub enum Error {
     /// A linear solve that failed or did not converge.
     #[error(transparent)]
     Solve(#[from] crate::solve::SolveError),
+    /// More nodes than the `u32` indices of a neighbour graph can address.
+    #[error("{nodes} nodes exceed the neighbour graph's index range (at most {limit})")]
+    TooManyNodes { nodes: usize, limit: usize },
+    /// A row of a neighbour graph that does not contain its own node.
+    #[error("row {row} of the neighbour graph does not contain node {row}")]
+    MissingDiagonal { row: usize },
+    /// A box whose corners are not finite with `lower < upper` in coordinate `axis`.
+    #[error(
+        "a box needs finite corners with lower < upper in every coordinate; coordinate {axis} \
+         has lower {lower} and upper {upper}"
+    )]
+    InvalidBox { axis: usize, lower: f64, upper: f64 },
+    /// A polygon loop (`ring` 0 is the outer loop, `k ≥ 1` hole `k`) with fewer than 3 vertices.
+    #[error(
+        "polygon loop {ring} (0 = outer loop, k = hole k) has {vertices} vertices, fewer than 3"
+    )]
+    PolygonTooFewVertices { ring: usize, vertices: usize },
+    /// A polygon vertex with a NaN or infinite coordinate.
+    #[error(
+        "polygon loop {ring} (0 = outer loop, k = hole k): vertex {vertex} is not finite ({value})"
+    )]
+    NonFinitePolygonVertex {
+        ring: usize,
+        vertex: usize,
+        value: f64,
+    },
+    /// A polygon loop of zero signed area.
+    #[error("polygon loop {ring} (0 = outer loop, k = hole k) has zero area")]
+    ZeroAreaPolygon { ring: usize },
+    /// A count (of nodes, of boundary nodes, …) below its minimum.
+    #[error("{name} must be at least {minimum}, got {value}")]
+    InvalidCount {
+        name: &'static str,
+        value: usize,
+        minimum: usize,
+    },
+    /// A mesh cell that VTK cannot represent.
+    #[error("cell {cell}: VTK export of a {dimension}-cell with {vertices} vertices")]
+    UnsupportedVtkCell {
+        cell: usize,
+        dimension: usize,
+        vertices: usize,
+    },
+    /// A node outside the declared domain by more than the containment tolerance.
+    #[error(
+        "node {node} at {position:?} lies {distance:.3e} outside the domain (tolerance \
+         {tolerance:.3e})"
+    )]
+    NodeOutsideDomain {
+        node: usize,
+        position: Vec<f64>,
+        distance: f64,
+        tolerance: f64,
+    },
+    /// A request whose estimated memory exceeds the limit.
+    #[error(
+        "{request} needs about {} of memory, above the limit of {} (set the limit with \
+         MESHLESS_MEMORY_LIMIT, e.g. 64GiB)",
+        crate::memory::format_bytes(*estimate),
+        crate::memory::format_bytes(*limit)
+    )]
+    MemoryLimit {
+        request: String,
+        estimate: u64,
+        limit: u64,
+    },
+    /// A node whose weighted least-squares problem is too ill-conditioned to trust.
+    #[error(
+        "node {node}: its weighted least-squares problem ({neighbours} neighbour(s), \
+         {basis_size} basis functions) has condition number {condition:.3e}, above the limit \
+         {limit:.1e}; increase the smoothing length or lower the order"
+    )]
+    IllConditionedMoments {
+        node: usize,
+        neighbours: usize,
+        basis_size: usize,
+        condition: f64,
+        limit: f64,
+    },
+    /// An output directory that cannot be written.
+    #[error("cannot write to {path}: {message}")]
+    NotWritable { path: String, message: String },
 }
 
 /// Result alias of the library.
