@@ -47,6 +47,7 @@ pub mod error;
 pub mod geometry;
 pub mod io;
 pub mod kernel;
+pub mod memory;
 pub mod mesh;
 pub mod neighbors;
 pub mod ops;
