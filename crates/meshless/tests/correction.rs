@@ -133,7 +133,7 @@ fn violated_prop_2_3_names_the_condition() {
         other => panic!("expected the flux condition to fail, got {other:?}"),
     }
     // The correction is defined for linearly consistent gradients only.
-    let sph = sph_gradient(&s.points, &s.graph, &s.volumes, s.h, Kernel::WendlandC2);
+    let sph = sph_gradient(&s.points, &s.graph, &s.volumes, s.h, Kernel::WendlandC2).unwrap();
     let mut ops = Operators::new(s.volumes.clone(), sph, s.boundary.clone());
     assert!(matches!(
         correct(&mut ops, &s.points, s.h, weight, &params),

@@ -51,7 +51,7 @@ fn try_first_order_gradients<const D: usize>(
     s: &Setup<D>,
 ) -> Vec<(&'static str, Result<VecCsr<D>, Error>)> {
     let points = &s.cloud.points;
-    let sph = sph_gradient(points, &s.graph, &s.volumes, s.h, Kernel::WendlandC2);
+    let sph = sph_gradient(points, &s.graph, &s.volumes, s.h, Kernel::WendlandC2).unwrap();
     vec![
         ("rsph1", renormalise_order1(&sph, points, &s.volumes)),
         (
@@ -141,7 +141,8 @@ fn renormalisation_order0_annihilates_constants() {
             &s.volumes,
             s.h,
             Kernel::CubicSpline,
-        );
+        )
+        .unwrap();
         let before = consistency(&sph, &s.cloud.points, &s.volumes, s.h);
         assert!(
             before.order0 > 1e-3,
@@ -165,7 +166,8 @@ fn sph_gradient_is_skew_symmetric_and_self_dual_without_boundary() {
         &s.volumes,
         s.h,
         Kernel::WendlandC2,
-    );
+    )
+    .unwrap();
     let t = sph.transpose();
     let scale = sph.frobenius_norm();
     assert!(sph.linear_combination(1.0, &t, 1.0).frobenius_norm() < 1e-15 * scale);
@@ -181,7 +183,7 @@ fn rsph1_equals_singular_linear_dmls_with_sph_edge_weights() {
         let s = setup::<D>(n, 2.6, 7);
         let kernel = Kernel::WendlandC2;
         let points = &s.cloud.points;
-        let sph = sph_gradient(points, &s.graph, &s.volumes, s.h, kernel);
+        let sph = sph_gradient(points, &s.graph, &s.volumes, s.h, kernel).unwrap();
         let r1 = renormalise_order1(&sph, points, &s.volumes).unwrap();
         let c = kernel.normalisation::<D>(s.h);
         let v = &s.volumes;
@@ -234,7 +236,7 @@ fn duality_holds_for_every_construction() {
 fn mls_reproduces_its_basis_at_arbitrary_points() {
     let s = setup::<2>(500, 3.4, 2);
     let points = &s.cloud.points;
-    let cells = CellList::new(points, s.h);
+    let cells = CellList::new(points, s.h).unwrap();
     let quadratic =
         |p: &Point<2>| 0.3 - p.x + 2.0 * p.y + 0.5 * p.x * p.x - p.x * p.y + 1.5 * p.y * p.y;
     let gradient = |p: &Point<2>| Point::<2>::new(-1.0 + p.x - p.y, 2.0 - p.x + 3.0 * p.y);
@@ -282,7 +284,7 @@ fn mls_reproduces_its_basis_at_arbitrary_points() {
 fn mls_gradients_match_finite_differences() {
     let s = setup::<3>(700, 3.0, 4);
     let points = &s.cloud.points;
-    let cells = CellList::new(points, s.h);
+    let cells = CellList::new(points, s.h).unwrap();
     let x = Point::<3>::new(0.41, 0.53, 0.37);
     let step = 1e-6;
     for (order, weight) in [
@@ -316,7 +318,7 @@ fn mls_gradients_match_finite_differences() {
 fn singular_weights_give_the_delta_property() {
     let s = setup::<2>(300, 3.0, 6);
     let points = &s.cloud.points;
-    let cells = CellList::new(points, s.h);
+    let cells = CellList::new(points, s.h).unwrap();
     for node in [0, 17, 150, points.len() - 1] {
         let phi = shape_functions(&cells, points, &points[node], s.h, 1, Weight::Singular).unwrap();
         for (&j, &v) in phi.nodes.iter().zip(&phi.values) {

@@ -311,6 +311,9 @@ fn build_and_diagnose<const D: usize>(
     };
 
     let (mut cloud, placement) = command.cloud.interior(domain, n, command.placement_target)?;
+    if command.cloud.cloud.is_some() {
+        cloud.check_inside(domain)?;
+    }
     let n_interior = cloud.n_nodes();
     if command.boundary == BoundaryArg::Row {
         let count = command

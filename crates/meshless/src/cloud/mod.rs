@@ -166,6 +166,16 @@ impl<const D: usize> PointCloud<D> {
         Ok(())
     }
 
+    /// Checks that every node lies in the closed `domain`, up to its
+    /// [`Domain::containment_tolerance`] (`1e-9` times its diameter).
+    ///
+    /// # Errors
+    /// [`Error::NonFiniteCoordinate`], or [`Error::NodeOutsideDomain`] naming the first node
+    /// outside, its position and its distance to the domain.
+    pub fn check_inside(&self, domain: &Domain<D>) -> Result<()> {
+        domain.check_contains(&self.points)
+    }
+
     fn kd_tree(&self) -> ImmutableKdTree<f64, D> {
         let entries: Vec<[f64; D]> = self.points.iter().map(|p| (*p).into()).collect();
         ImmutableKdTree::new_from_slice(&entries).expect("a validated cloud builds a k-d tree")

@@ -33,6 +33,11 @@ pub struct BoundarySample<const D: usize> {
     pub weights: Vec<f64>,
 }
 
+/// Relative tolerance of the containment check: a node counts as inside if it lies within
+/// `1e-9` times the diameter of the domain's bounding box of `Ω` (far above the round-off of
+/// coordinates of order one, far below any spacing a cloud uses).
+pub const CONTAINMENT_TOLERANCE: f64 = 1e-9;
+
 impl<const D: usize> Domain<D> {
     /// The unit box `[0,1]^D`.
     pub fn unit_box() -> Self {
@@ -45,16 +50,17 @@ impl<const D: usize> Domain<D> {
     /// The box `[lower, upper]`.
     ///
     /// # Errors
-    /// [`Error::Unsupported`] unless `lower < upper` component-wise and all numbers are finite.
+    /// [`Error::InvalidBox`] naming the first coordinate where `lower < upper` fails or a
+    /// number is not finite.
     pub fn new_box(lower: Point<D>, upper: Point<D>) -> Result<Self> {
-        let ok =
-            (0..D).all(|a| lower[a].is_finite() && upper[a].is_finite() && lower[a] < upper[a]);
-        if !ok {
-            return Err(Error::Unsupported(format!(
-                "a box needs finite corners with lower < upper in every coordinate, got {:?} and {:?}",
-                lower.as_slice(),
-                upper.as_slice()
-            )));
+        let bad = (0..D)
+            .find(|&a| !(lower[a].is_finite() && upper[a].is_finite() && lower[a] < upper[a]));
+        if let Some(axis) = bad {
+            return Err(Error::InvalidBox {
+                axis,
+                lower: lower[axis],
+                upper: upper[axis],
+            });
         }
         Ok(Domain::Box { lower, upper })
     }
@@ -80,6 +86,58 @@ impl<const D: usize> Domain<D> {
             Domain::Ball { centre, radius } => (x - centre).norm() <= *radius,
             Domain::Polygon(polygon) => polygon.contains([x[0], x[1]]),
         }
+    }
+
+    /// The distance from `x` to the closed domain: zero inside or on `∂Ω`.
+    pub fn distance_outside(&self, x: &Point<D>) -> f64 {
+        match self {
+            Domain::Box { lower, upper } => (0..D)
+                .map(|a| (lower[a] - x[a]).max(x[a] - upper[a]).max(0.0).powi(2))
+                .sum::<f64>()
+                .sqrt(),
+            Domain::Ball { centre, radius } => ((x - centre).norm() - radius).max(0.0),
+            Domain::Polygon(polygon) => {
+                let p = [x[0], x[1]];
+                if polygon.contains(p) {
+                    0.0
+                } else {
+                    polygon.distance_to_boundary(p)
+                }
+            }
+        }
+    }
+
+    /// The tolerance of [`Domain::check_contains`]: [`CONTAINMENT_TOLERANCE`] times the
+    /// diameter of the bounding box, so that boundary nodes computed in floating point (a
+    /// boundary row, a node read back from a file) count as inside.
+    pub fn containment_tolerance(&self) -> f64 {
+        let (lower, upper) = self.bounding_box();
+        CONTAINMENT_TOLERANCE * (upper - lower).norm()
+    }
+
+    /// Checks that every point lies in the closed domain up to [`Domain::containment_tolerance`].
+    ///
+    /// # Errors
+    /// [`Error::NonFiniteCoordinate`] for a NaN or infinite coordinate, and
+    /// [`Error::NodeOutsideDomain`] naming the first node farther outside than the tolerance,
+    /// with its position and distance.
+    pub fn check_contains(&self, points: &[Point<D>]) -> Result<()> {
+        let tolerance = self.containment_tolerance();
+        for (node, x) in points.iter().enumerate() {
+            if let Some(&value) = x.iter().find(|c| !c.is_finite()) {
+                return Err(Error::NonFiniteCoordinate { node, value });
+            }
+            let distance = self.distance_outside(x);
+            if distance > tolerance {
+                return Err(Error::NodeOutsideDomain {
+                    node,
+                    position: x.iter().copied().collect(),
+                    distance,
+                    tolerance,
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Whether `x` lies strictly inside, at distance more than `margin` from `∂Ω`.
@@ -179,12 +237,15 @@ impl<const D: usize> Domain<D> {
     /// sampled at equal angles; a sphere by a Fibonacci lattice with equal weights.
     ///
     /// # Errors
-    /// [`Error::Unsupported`] if `n` is zero, or for balls in more than three dimensions.
+    /// [`Error::InvalidCount`] if `n` is zero; [`Error::Unsupported`] for balls in more than
+    /// three dimensions.
     pub fn sample_boundary(&self, n: usize) -> Result<BoundarySample<D>> {
         if n == 0 {
-            return Err(Error::Unsupported(
-                "a boundary row needs at least one node".into(),
-            ));
+            return Err(Error::InvalidCount {
+                name: "the number of boundary nodes",
+                value: 0,
+                minimum: 1,
+            });
         }
         match self {
             Domain::Box { lower, upper } => Ok(sample_box_boundary(lower, upper, n)),
@@ -206,8 +267,7 @@ impl Domain<2> {
     /// A polygon with holes: the outer loop and the holes as vertex lists (any orientation).
     ///
     /// # Errors
-    /// [`Error::Unsupported`] for loops with fewer than three vertices, non-finite vertices or
-    /// zero area.
+    /// As [`Polygon::new`].
     pub fn polygon(outer: Vec<[f64; 2]>, holes: Vec<Vec<[f64; 2]>>) -> Result<Self> {
         Ok(Domain::Polygon(Polygon::new(outer, holes)?))
     }

@@ -24,29 +24,32 @@ impl Polygon {
     /// Builds a polygon from its outer loop and holes, in any orientation.
     ///
     /// # Errors
-    /// [`Error::Unsupported`] for a loop with fewer than three vertices, a non-finite vertex or a
-    /// loop of zero area.
+    /// Loop `0` is the outer loop and loop `k ≥ 1` hole `k` in the errors:
+    /// [`Error::PolygonTooFewVertices`], [`Error::NonFinitePolygonVertex`] (naming the vertex)
+    /// and [`Error::ZeroAreaPolygon`].
     pub fn new(outer: Vec<[f64; 2]>, holes: Vec<Vec<[f64; 2]>>) -> Result<Self> {
         let mut loops = Vec::with_capacity(1 + holes.len());
         for (k, mut ring) in std::iter::once(outer).chain(holes).enumerate() {
-            let what = if k == 0 {
-                "outer loop".to_string()
-            } else {
-                format!("hole {k}")
-            };
             if ring.len() < 3 {
-                return Err(Error::Unsupported(format!(
-                    "polygon {what} has fewer than 3 vertices"
-                )));
+                return Err(Error::PolygonTooFewVertices {
+                    ring: k,
+                    vertices: ring.len(),
+                });
             }
-            if ring.iter().flatten().any(|c| !c.is_finite()) {
-                return Err(Error::Unsupported(format!(
-                    "polygon {what} has a non-finite vertex"
-                )));
+            if let Some((vertex, &value)) = ring
+                .iter()
+                .enumerate()
+                .find_map(|(v, p)| p.iter().find(|c| !c.is_finite()).map(|c| (v, c)))
+            {
+                return Err(Error::NonFinitePolygonVertex {
+                    ring: k,
+                    vertex,
+                    value,
+                });
             }
             let area = signed_area(&ring);
-            if area == 0.0 {
-                return Err(Error::Unsupported(format!("polygon {what} has zero area")));
+            if area == 0.0 || !area.is_finite() {
+                return Err(Error::ZeroAreaPolygon { ring: k });
             }
             if (area > 0.0) != (k == 0) {
                 ring.reverse();

@@ -89,7 +89,8 @@ fn export(path: &Path, points: Vec<f64>, cells: Cells, data: Attributes) -> Resu
 /// segments for 1-D meshes) with point fields (one value per vertex) and cell fields.
 ///
 /// # Errors
-/// [`Error::Unsupported`] for 3-D cells other than tetrahedra and hexahedra; [`Error::Io`].
+/// [`Error::UnsupportedVtkCell`] for 3-D cells other than tetrahedra and hexahedra;
+/// [`Error::Io`].
 ///
 /// # Panics
 /// If a field's length differs from the vertex or cell count.
@@ -115,10 +116,12 @@ pub fn write_mesh<const N: usize>(
             (2, _) => CellType::Polygon,
             (3, 4) => CellType::Tetra,
             (3, 8) => CellType::Hexahedron,
-            (d, m) => {
-                return Err(Error::Unsupported(format!(
-                    "cell {cell}: VTK export of a {d}-cell with {m} vertices"
-                )))
+            (dimension, vertices) => {
+                return Err(Error::UnsupportedVtkCell {
+                    cell,
+                    dimension,
+                    vertices,
+                })
             }
         };
         // Orientation: list 2-D cycles counter-clockwise w.r.t. the mesh orientation.

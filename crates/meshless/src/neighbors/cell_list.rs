@@ -1,6 +1,6 @@
 //! A uniform grid of cells for fixed-radius queries in any dimension.
 
-use crate::Point;
+use crate::{Point, Result};
 
 /// Upper bound on cells per source point; beyond it the cells grow (queries stay exact because
 /// a cell is never smaller than the radius).
@@ -22,15 +22,15 @@ pub struct CellList<const D: usize> {
 }
 
 impl<const D: usize> CellList<D> {
-    /// Sorts `sources` (finite, fewer than `u32::MAX`) into cells for queries of radius `radius`.
+    /// Sorts `sources` into cells for queries of radius `radius`.
     ///
-    /// # Panics
-    /// If `sources` is empty or `radius` is not positive.
-    pub fn new(sources: &[Point<D>], radius: f64) -> Self {
-        assert!(
-            !sources.is_empty() && radius > 0.0,
-            "a cell list needs sources and a positive radius"
-        );
+    /// # Errors
+    /// As [`super::check_inputs`]: [`crate::Error::EmptyCloud`],
+    /// [`crate::Error::TooManyNodes`] beyond `u32::MAX` sources,
+    /// [`crate::Error::InvalidLength`] for a radius that is zero, negative, NaN or infinite, and
+    /// [`crate::Error::NonFiniteCoordinate`].
+    pub fn new(sources: &[Point<D>], radius: f64) -> Result<Self> {
+        super::check_inputs(sources, radius)?;
         let mut lower = sources[0];
         let mut upper = sources[0];
         for p in sources {
@@ -73,7 +73,7 @@ impl<const D: usize> CellList<D> {
             next[c as usize] += 1;
         }
         list.sorted_points = list.sorted.iter().map(|&i| sources[i as usize]).collect();
-        list
+        Ok(list)
     }
 
     fn cell_coords(&self, p: &Point<D>) -> [isize; D] {
@@ -141,7 +141,7 @@ mod tests {
         let queries: Vec<Point<2>> = (0..50)
             .map(|k| Point::<2>::new(-0.2 + 0.03 * k as f64, 1.1 - 0.025 * k as f64))
             .collect();
-        let list = CellList::new(&sources, 0.15);
+        let list = CellList::new(&sources, 0.15).unwrap();
         let expected = brute_force(&queries, &sources, 0.15);
         for (x, want) in queries.iter().zip(expected) {
             let mut got = vec![];

@@ -31,9 +31,9 @@ pub enum NeighborSearch {
 /// Builds the neighbour graph of `points` with radius `h` using `search`.
 ///
 /// # Errors
-/// [`Error::EmptyCloud`], [`Error::NonFiniteCoordinate`], [`Error::InvalidLength`] for a bad
-/// `h`, [`Error::DuplicateNode`] for two nodes at the same position, and
-/// [`Error::Unsupported`] for more than `u32::MAX` nodes.
+/// [`Error::EmptyCloud`], [`Error::NonFiniteCoordinate`], [`Error::InvalidLength`] for an `h`
+/// that is zero, negative, NaN or infinite, [`Error::DuplicateNode`] for two nodes at the same
+/// position, and [`Error::TooManyNodes`] for more than `u32::MAX` nodes.
 pub fn neighbor_graph<const D: usize>(
     points: &[Point<D>],
     h: f64,
@@ -42,7 +42,7 @@ pub fn neighbor_graph<const D: usize>(
     check_inputs(points, h)?;
     let graph = match search {
         NeighborSearch::CellList => {
-            let cells = CellList::new(points, h);
+            let cells = CellList::new(points, h)?;
             rows_in_parallel(points.len(), |i, row| {
                 cells.for_each_within(&points[i], |j, _| row.push(j as u32));
             })
@@ -83,22 +83,36 @@ fn check_duplicates<const D: usize>(graph: &Graph, points: &[Point<D>]) -> Resul
     }
 }
 
+/// Refuses a smoothing length (support radius) `h` that is zero, negative, NaN or infinite.
+///
+/// Every public function of the library that takes `h` calls this first.
+///
+/// # Errors
+/// [`Error::InvalidLength`] naming the smoothing length and its value.
+pub fn check_smoothing_length(h: f64) -> Result<()> {
+    if h.is_finite() && h > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidLength {
+            name: "smoothing length h",
+            value: h,
+        })
+    }
+}
+
+/// The checks of every neighbour search: a non-empty cloud of finite points that `u32` indices
+/// can address, and a valid smoothing length.
 fn check_inputs<const D: usize>(points: &[Point<D>], h: f64) -> Result<()> {
     if points.is_empty() {
         return Err(Error::EmptyCloud);
     }
     if points.len() > u32::MAX as usize {
-        return Err(Error::Unsupported(format!(
-            "{} nodes exceed the u32 index range",
-            points.len()
-        )));
-    }
-    if !(h.is_finite() && h > 0.0) {
-        return Err(Error::InvalidLength {
-            name: "smoothing length h",
-            value: h,
+        return Err(Error::TooManyNodes {
+            nodes: points.len(),
+            limit: u32::MAX as usize,
         });
     }
+    check_smoothing_length(h)?;
     for (node, p) in points.iter().enumerate() {
         if let Some(&value) = p.iter().find(|c| !c.is_finite()) {
             return Err(Error::NonFiniteCoordinate { node, value });
@@ -224,9 +238,26 @@ mod tests {
             neighbor_graph::<2>(&[], 0.5, NeighborSearch::CellList),
             Err(Error::EmptyCloud)
         );
+        for h in [0.0, -0.1, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for search in [NeighborSearch::CellList, NeighborSearch::KdTree] {
+                let error = neighbor_graph(&[Point::<2>::zeros()], h, search).unwrap_err();
+                assert!(
+                    matches!(error, Error::InvalidLength { value, .. } if value.to_bits() == h.to_bits()),
+                    "{h}: {error:?}"
+                );
+            }
+            assert!(matches!(
+                CellList::new(&[Point::<3>::zeros()], h),
+                Err(Error::InvalidLength { .. })
+            ));
+        }
         assert!(matches!(
-            neighbor_graph(&[Point::<2>::zeros()], 0.0, NeighborSearch::CellList),
-            Err(Error::InvalidLength { .. })
+            CellList::<2>::new(&[], 0.1),
+            Err(Error::EmptyCloud)
+        ));
+        assert!(matches!(
+            CellList::new(&[Point::<2>::new(f64::NAN, 0.0)], 0.1),
+            Err(Error::NonFiniteCoordinate { node: 0, .. })
         ));
     }
 }

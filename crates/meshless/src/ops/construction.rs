@@ -52,10 +52,12 @@ pub fn build_gradient<const D: usize>(
     h: f64,
 ) -> Result<VecCsr<D>> {
     match kind {
-        GradientKind::Sph => Ok(sph_gradient(points, graph, volumes, h, kernel)),
-        GradientKind::Rsph0 => renormalise_order0(&sph_gradient(points, graph, volumes, h, kernel)),
+        GradientKind::Sph => sph_gradient(points, graph, volumes, h, kernel),
+        GradientKind::Rsph0 => {
+            renormalise_order0(&sph_gradient(points, graph, volumes, h, kernel)?)
+        }
         GradientKind::Rsph1 => renormalise_order1(
-            &sph_gradient(points, graph, volumes, h, kernel),
+            &sph_gradient(points, graph, volumes, h, kernel)?,
             points,
             volumes,
         ),

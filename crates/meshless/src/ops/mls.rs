@@ -13,7 +13,7 @@
 
 use super::basis::{Basis, Cholesky, MomentMatrix, MAX_BASIS};
 use crate::kernel::{Kernel, Weight};
-use crate::neighbors::CellList;
+use crate::neighbors::{check_smoothing_length, CellList};
 use crate::sparse::{Graph, VecCsr};
 use crate::{Error, Point, Result};
 use std::sync::Arc;
@@ -37,8 +37,10 @@ fn norm<const D: usize>(y: &[f64; D]) -> f64 {
 /// included in its own row).
 ///
 /// # Errors
+/// [`Error::InvalidLength`] for an `h` that is zero, negative, NaN or infinite;
 /// [`Error::SingularMomentMatrix`] naming the first node whose neighbourhood cannot support the
-/// basis; [`Error::Unsupported`] for an order other than 1 or 2.
+/// basis; [`Error::MissingDiagonal`] if a row of the graph lacks its node (singular weights);
+/// [`Error::Unsupported`] for an order other than 1 or 2.
 ///
 /// # Panics
 /// If the lengths of `points`, `graph` and `volumes` disagree.
@@ -50,6 +52,7 @@ pub fn dmls<const D: usize>(
     order: usize,
     weight: Weight,
 ) -> Result<VecCsr<D>> {
+    check_smoothing_length(h)?;
     if weight.is_singular() {
         dmls_singular(points, graph, volumes, h, order, |_, _, q| weight.value(q))
     } else {
@@ -108,6 +111,7 @@ pub fn dmls_singular<const D: usize>(
     order: usize,
     edge_weight: impl Fn(usize, usize, f64) -> f64 + Sync,
 ) -> Result<VecCsr<D>> {
+    check_smoothing_length(h)?;
     check_order(order, 1..=2, "singular DMLS")?;
     check_lengths(points, graph, volumes);
     let basis = Basis::<D>::without_constant(order);
@@ -134,9 +138,7 @@ pub fn dmls_singular<const D: usize>(
             *a_ij = Point::from_fn(|a, _| scale * dot(&rows[a], &b, basis.len()));
             sum += *a_ij;
         }
-        let k = diagonal.ok_or_else(|| {
-            Error::Unsupported(format!("row {i} of the graph does not contain node {i}"))
-        })?;
+        let k = diagonal.ok_or(Error::MissingDiagonal { row: i })?;
         out[k] = -sum;
         Ok(())
     })
@@ -158,6 +160,7 @@ pub fn fmls<const D: usize>(
     order: usize,
     kernel: Kernel,
 ) -> Result<VecCsr<D>> {
+    check_smoothing_length(h)?;
     check_order(order, 1..=2, "FMLS")?;
     check_lengths(points, graph, volumes);
     let basis = Basis::<D>::complete(order);
@@ -209,7 +212,8 @@ pub struct ShapeFunctions<const D: usize> {
 ///
 /// # Errors
 /// [`Error::SingularMomentMatrix`] if the nodes near `x` cannot support the basis (the error's
-/// node index is `usize::MAX` when `x` is not a node); [`Error::Unsupported`] for an order above 2.
+/// node index is `usize::MAX` when `x` is not a node); [`Error::InvalidLength`] for a bad `h`;
+/// [`Error::Unsupported`] for an order above 2.
 pub fn shape_functions<const D: usize>(
     cells: &CellList<D>,
     points: &[Point<D>],
@@ -218,6 +222,7 @@ pub fn shape_functions<const D: usize>(
     order: usize,
     weight: Weight,
 ) -> Result<ShapeFunctions<D>> {
+    check_smoothing_length(h)?;
     check_order(order, 0..=2, "MLS reconstruction")?;
     let mut neighbours = Vec::new();
     cells.for_each_within(x, |j, _| {

@@ -105,7 +105,7 @@ impl<const D: usize> MeshSampling<D> {
     ) -> Result<Self> {
         assert_eq!(mesh.dimension(), D, "SFEM needs a full-dimensional mesh");
         let n = points.len();
-        let cells = CellList::new(points, h);
+        let cells = CellList::new(points, h)?;
         let geometry = mesh.geometry();
         let topology = mesh.topology();
         let n_cells = mesh.n_cells();

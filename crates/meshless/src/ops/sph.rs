@@ -2,12 +2,16 @@
 //! (Def. 2.14, eq. 2.49) and order 1 (Def. 2.15, eqs. 2.25–2.26), which apply to any gradient.
 
 use crate::kernel::Kernel;
+use crate::neighbors::check_smoothing_length;
 use crate::sparse::{Graph, VecCsr};
 use crate::{Error, Point, Result};
 use nalgebra::SMatrix;
 use std::sync::Arc;
 
 /// `A_ij = −V_i V_j ∇W_h(x_j − x_i)` (eq. 2.44); skew-symmetric, with `A_ii = 0`.
+///
+/// # Errors
+/// [`Error::InvalidLength`] for an `h` that is zero, negative, NaN or infinite.
 ///
 /// # Panics
 /// If the lengths of `points`, `graph` and `volumes` disagree.
@@ -17,30 +21,26 @@ pub fn sph_gradient<const D: usize>(
     volumes: &[f64],
     h: f64,
     kernel: Kernel,
-) -> VecCsr<D> {
+) -> Result<VecCsr<D>> {
     assert_eq!(points.len(), graph.n_rows(), "one graph row per node");
     assert_eq!(volumes.len(), points.len(), "one volume per node");
+    check_smoothing_length(h)?;
     let c = kernel.normalisation::<D>(h);
-    let result: Result<VecCsr<D>, std::convert::Infallible> =
-        VecCsr::try_from_rows(graph.clone(), |i, columns, out| {
-            for (&j, a_ij) in columns.iter().zip(out.iter_mut()) {
-                let j = j as usize;
-                let (_, gradient) = kernel.value_and_gradient(&(points[j] - points[i]), h, c);
-                *a_ij = gradient * (-volumes[i] * volumes[j]);
-            }
-            Ok(())
-        });
-    match result {
-        Ok(a) => a,
-        Err(never) => match never {},
-    }
+    VecCsr::try_from_rows(graph.clone(), |i, columns, out| {
+        for (&j, a_ij) in columns.iter().zip(out.iter_mut()) {
+            let j = j as usize;
+            let (_, gradient) = kernel.value_and_gradient(&(points[j] - points[i]), h, c);
+            *a_ij = gradient * (-volumes[i] * volumes[j]);
+        }
+        Ok(())
+    })
 }
 
 /// Order-0 renormalisation: `A^{R0}_ij = A_ij` for `j ≠ i`, `A^{R0}_ii = −Σ_{j≠i} A_ij`, so that
 /// `A^{R0} 1 = 0` (eq. 2.23, with the sum over `j`).
 ///
 /// # Errors
-/// [`Error::Unsupported`] if a row of the graph lacks its diagonal entry.
+/// [`Error::MissingDiagonal`] if a row of the graph lacks its diagonal entry.
 pub fn renormalise_order0<const D: usize>(gradient: &VecCsr<D>) -> Result<VecCsr<D>> {
     VecCsr::try_from_rows(gradient.graph().clone(), |i, columns, out| {
         let (_, values) = gradient.row(i);
@@ -57,7 +57,7 @@ pub fn renormalise_order0<const D: usize>(gradient: &VecCsr<D>) -> Result<VecCsr
 ///
 /// # Errors
 /// [`Error::SingularRenormalisation`] naming a node whose `M_i` is not invertible;
-/// [`Error::Unsupported`] if a row lacks its diagonal entry.
+/// [`Error::MissingDiagonal`] if a row lacks its diagonal entry.
 ///
 /// # Panics
 /// If the lengths disagree.
@@ -98,5 +98,5 @@ pub fn renormalise_order1<const D: usize>(
 fn diagonal_position(i: usize, columns: &[u32]) -> Result<usize> {
     columns
         .binary_search(&(i as u32))
-        .map_err(|_| Error::Unsupported(format!("row {i} of the graph does not contain node {i}")))
+        .map_err(|_| Error::MissingDiagonal { row: i })
 }

@@ -115,7 +115,7 @@ impl SphVolumes {
             }
         }
         // Two sweeps of the cell list, no stored graph: this is the inner loop of placement.
-        let cells = CellList::new(points, self.h);
+        let cells = CellList::new(points, self.h)?;
         let c = self.kernel.normalisation::<D>(self.h);
         let rho: Vec<f64> = (0..points.len())
             .into_par_iter()

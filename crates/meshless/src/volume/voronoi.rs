@@ -93,7 +93,7 @@ impl VoronoiVolumes {
         // Three mean spacings hold the Voronoi neighbours of all but unusual nodes; the others
         // fall back to a scan of the whole cloud (see `cell`).
         let radius = 3.0 * (self.domain.measure() / points.len() as f64).sqrt();
-        let search = CellList::new(points, radius);
+        let search = CellList::new(points, radius)?;
         (0..points.len())
             .into_par_iter()
             .map(|i| self.cell(points, i, &search, radius))

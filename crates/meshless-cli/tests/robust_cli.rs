@@ -1,0 +1,57 @@
+//! Issue 16 end to end: bad input exits 2 with the cause and where (node, size, path), and a
+//! failed write leaves the previous output intact.
+
+mod common;
+
+use common::meshless;
+use std::path::PathBuf;
+
+/// Runs and expects exit code 2 with every needle in the message.
+fn fails_with(args: &[&str], needles: &[&str]) -> String {
+    let out = meshless(args);
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    for needle in needles {
+        assert!(
+            stderr.contains(needle),
+            "{args:?}: expected {needle:?} in {stderr}"
+        );
+    }
+    stderr
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("meshless-robust-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn operators_refuses_a_cloud_node_outside_the_domain() {
+    let dir = temp_dir("outside");
+    let mut text = String::from("x,y\n");
+    for k in 0..400 {
+        let (i, j) = (k % 20, k / 20);
+        text.push_str(&format!(
+            "{},{}\n",
+            (i as f64 + 0.5) / 20.0,
+            (j as f64 + 0.5) / 20.0
+        ));
+    }
+    let inside = dir.join("inside.csv");
+    std::fs::write(&inside, &text).unwrap();
+    let ok = meshless(&["operators", "--cloud", inside.to_str().unwrap(), "--json"]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    for (y, distance) in [("1.000001", "1.000e-6"), ("3", "2.000e0")] {
+        let path = dir.join(format!("outside-{y}.csv"));
+        std::fs::write(&path, format!("{text}0.5,{y}\n")).unwrap();
+        fails_with(
+            &["operators", "--cloud", path.to_str().unwrap()],
+            &["node 400", distance, "outside the domain"],
+        );
+    }
+}

@@ -1,0 +1,179 @@
+//! Bad input refused at the library boundary (issue 16): smoothing lengths (class 2), nodes
+//! outside the domain (class 1), requests that cannot fit in memory (class 3), and the typed
+//! errors of geometry, neighbours and operators (issue 10 item 4).
+
+use meshless::cloud::{CloudKind, PointCloud};
+use meshless::geometry::Domain;
+use meshless::kernel::{Kernel, Weight};
+use meshless::neighbors::{neighbor_graph, CellList, NeighborSearch};
+use meshless::ops::construction::{build_gradient, GradientKind};
+use meshless::ops::mls::{dmls, dmls_singular, fmls, shape_functions};
+use meshless::ops::sph::sph_gradient;
+use meshless::ops::volumes;
+use meshless::{Error, Point};
+use std::sync::Arc;
+
+const BAD_LENGTHS: [f64; 5] = [0.0, -0.1, f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+
+fn is_invalid_length(result: Result<impl std::fmt::Debug, Error>, h: f64) -> bool {
+    matches!(result, Err(Error::InvalidLength { value, .. }) if value.to_bits() == h.to_bits())
+}
+
+#[test]
+fn every_constructor_taking_h_refuses_zero_negative_and_nan() {
+    let domain = Domain::<2>::unit_box();
+    let cloud = PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, 60).unwrap();
+    let points = &cloud.points;
+    let graph = Arc::new(neighbor_graph(points, 0.3, NeighborSearch::CellList).unwrap());
+    let v = volumes::uniform(points.len(), 1.0);
+    let cells = CellList::new(points, 0.3).unwrap();
+    let x = Point::<2>::new(0.5, 0.5);
+    for h in BAD_LENGTHS {
+        for search in [NeighborSearch::CellList, NeighborSearch::KdTree] {
+            assert!(
+                is_invalid_length(neighbor_graph(points, h, search), h),
+                "{h}"
+            );
+        }
+        assert!(is_invalid_length(CellList::new(points, h), h), "{h}");
+        let w = Weight::Regular(Kernel::WendlandC2);
+        assert!(
+            is_invalid_length(dmls(points, &graph, &v, h, 1, w), h),
+            "{h}"
+        );
+        assert!(is_invalid_length(
+            dmls(points, &graph, &v, h, 1, Weight::Singular),
+            h
+        ));
+        let edge = |_: usize, _: usize, _: f64| 1.0;
+        assert!(is_invalid_length(
+            dmls_singular(points, &graph, &v, h, 1, edge),
+            h
+        ));
+        assert!(is_invalid_length(
+            fmls(points, &graph, &v, h, 2, Kernel::WendlandC2),
+            h
+        ));
+        assert!(is_invalid_length(
+            shape_functions(&cells, points, &x, h, 1, w),
+            h
+        ));
+        assert!(is_invalid_length(
+            sph_gradient(points, &graph, &v, h, Kernel::CubicSpline),
+            h
+        ));
+        for kind in [
+            GradientKind::Sph,
+            GradientKind::Rsph1,
+            GradientKind::Fmls { order: 1 },
+        ] {
+            let result = build_gradient(kind, Kernel::WendlandC2, points, &graph, &v, h);
+            assert!(is_invalid_length(result, h), "{kind:?} {h}");
+        }
+    }
+}
+
+#[test]
+fn nodes_slightly_and_far_outside_the_domain_are_named() {
+    let square = Domain::<2>::unit_box();
+    let tolerance = square.containment_tolerance();
+    assert!((tolerance - 1e-9 * 2f64.sqrt()).abs() < 1e-24);
+    let inside = vec![
+        Point::<2>::new(0.5, 0.5),
+        Point::<2>::new(1.0, 0.0),
+        Point::<2>::new(1.0 + 0.5 * tolerance, 0.3),
+    ];
+    square.check_contains(&inside).unwrap();
+    for (outside, distance) in [(1.0 + 1e-6, 1e-6), (7.0, 6.0)] {
+        let mut points = inside.clone();
+        points.push(Point::<2>::new(0.4, outside));
+        match square.check_contains(&points).unwrap_err() {
+            Error::NodeOutsideDomain {
+                node, distance: d, ..
+            } => {
+                assert_eq!(node, 3);
+                assert!((d - distance).abs() <= 1e-15 * outside, "{d} vs {distance}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    // A corner: the distance is Euclidean, not per coordinate.
+    let corner = square.check_contains(&[Point::<2>::new(-3.0, 5.0)]).unwrap_err();
+    assert!(
+        matches!(corner, Error::NodeOutsideDomain { distance, .. } if (distance - 5.0).abs() < 1e-15)
+    );
+    assert!(corner.to_string().contains("node 0"), "{corner}");
+    // Balls and polygons (a point in the hole is outside).
+    let ball = Domain::<3>::new_ball(Point::<3>::zeros(), 2.0).unwrap();
+    let error = ball.check_contains(&[Point::<3>::new(0.0, 0.0, 2.5)]).unwrap_err();
+    assert!(
+        matches!(error, Error::NodeOutsideDomain { distance, .. } if (distance - 0.5).abs() < 1e-15)
+    );
+    let holed = Domain::polygon(
+        vec![[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]],
+        vec![vec![[1.0, 1.0], [3.0, 1.0], [3.0, 3.0], [1.0, 3.0]]],
+    )
+    .unwrap();
+    let error = holed.check_contains(&[Point::<2>::new(2.0, 1.5)]).unwrap_err();
+    assert!(
+        matches!(error, Error::NodeOutsideDomain { distance, .. } if (distance - 0.5).abs() < 1e-15)
+    );
+    holed
+        .check_contains(&[Point::<2>::new(0.5, 0.5), Point::<2>::new(1.0, 2.0)])
+        .unwrap();
+    // Generated clouds and boundary rows are inside.
+    let cloud = PointCloud::generate(&holed, CloudKind::Random { seed: 3 }, 300)
+        .unwrap()
+        .with_boundary_row(&holed, 80)
+        .unwrap();
+    holed.check_contains(&cloud.points).unwrap();
+    cloud.check_inside(&holed).unwrap();
+    let nan = holed.check_contains(&[Point::<2>::new(f64::NAN, 1.0)]).unwrap_err();
+    assert!(matches!(nan, Error::NonFiniteCoordinate { node: 0, .. }));
+}
+
+#[test]
+fn geometry_errors_are_typed() {
+    let error = Domain::<3>::new_box(Point::<3>::zeros(), Point::<3>::new(1.0, 0.0, 1.0));
+    assert_eq!(
+        error.unwrap_err(),
+        Error::InvalidBox {
+            axis: 1,
+            lower: 0.0,
+            upper: 0.0
+        }
+    );
+    let error = Domain::polygon(vec![[0.0, 0.0], [1.0, 0.0]], vec![]).unwrap_err();
+    assert_eq!(
+        error,
+        Error::PolygonTooFewVertices {
+            ring: 0,
+            vertices: 2
+        }
+    );
+    let square = vec![[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]];
+    let error = Domain::polygon(
+        square.clone(),
+        vec![vec![[1.0, 1.0], [2.0, f64::NAN], [1.0, 2.0]]],
+    )
+    .unwrap_err();
+    assert!(matches!(
+        error,
+        Error::NonFinitePolygonVertex {
+            ring: 1,
+            vertex: 1,
+            ..
+        }
+    ));
+    let error = Domain::polygon(square, vec![vec![[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]]]);
+    assert_eq!(error.unwrap_err(), Error::ZeroAreaPolygon { ring: 1 });
+    let error = Domain::<2>::unit_box().sample_boundary(0).unwrap_err();
+    assert!(matches!(
+        error,
+        Error::InvalidCount {
+            value: 0,
+            minimum: 1,
+            ..
+        }
+    ));
+}
