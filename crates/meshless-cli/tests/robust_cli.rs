@@ -55,3 +55,38 @@ fn operators_refuses_a_cloud_node_outside_the_domain() {
         );
     }
 }
+
+#[test]
+fn requests_that_cannot_fit_exit_2_with_the_estimate() {
+    fails_with(
+        &["cloud", "--n", "100000000000"],
+        &[
+            "100000000000 nodes",
+            "needs about 4.4 TiB",
+            "above the limit",
+        ],
+    );
+    fails_with(
+        &["mesh", "--domain", "unit-square", "--size", "1e-7"],
+        &["triangulation of cell size 1e-7", "needs about", "PiB"],
+    );
+    fails_with(
+        &["mesh", "--domain", "disk", "--size", "1e-7"],
+        &["needs about", "above the limit"],
+    );
+    // The limit is overridable; a bad value is named.
+    let run = |limit: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_meshless"))
+            .args(["cloud", "--n", "100000"])
+            .env("MESHLESS_MEMORY_LIMIT", limit)
+            .output()
+            .unwrap()
+    };
+    let small = run("1MiB");
+    assert_eq!(small.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&small.stderr).contains("above the limit of 1.0 MiB"));
+    let bad = run("lots");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("MESHLESS_MEMORY_LIMIT"));
+    assert!(run("1GiB").status.success());
+}

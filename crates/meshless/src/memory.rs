@@ -68,6 +68,23 @@ pub fn check(request: impl FnOnce() -> String, estimate: u64) -> Result<()> {
     Ok(())
 }
 
+/// Peak bytes per vertex of a mesh with its topology and geometry: measured with
+/// `meshless mesh` (peak RSS difference between two sizes, 2026-12-15) at 1.2 KB per vertex for
+/// 2-D triangulations and 2.2 KB for hexahedra; tetrahedra are counted as hexahedra.
+pub fn mesh_bytes_per_vertex(dimension: usize) -> u64 {
+    if dimension <= 2 {
+        1200
+    } else {
+        2200
+    }
+}
+
+/// Bytes per node of a generated cloud: the points, their Morton-ordered copy and the sort
+/// keys.
+pub fn cloud_bytes_per_node(dimension: usize) -> u64 {
+    16 * dimension as u64 + 16
+}
+
 /// `count × bytes_each`, saturating (an estimate that overflows `u64` is "too much" anyway).
 pub fn bytes_for(count: f64, bytes_each: u64) -> u64 {
     let total = count * bytes_each as f64;

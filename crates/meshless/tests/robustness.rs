@@ -177,3 +177,39 @@ fn geometry_errors_are_typed() {
         }
     ));
 }
+
+#[test]
+fn requests_that_cannot_fit_are_refused_with_the_estimate() {
+    // Far above any machine's memory, so the test does not depend on the limit in force.
+    let error = PointCloud::generate(
+        &Domain::<2>::unit_box(),
+        CloudKind::Halton { skip: 0 },
+        100_000_000_000,
+    )
+    .unwrap_err();
+    match &error {
+        Error::MemoryLimit {
+            estimate, limit, ..
+        } => {
+            assert_eq!(*estimate, 100_000_000_000 * 48);
+            assert!(estimate > limit);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(error.to_string().contains("100000000000 nodes"), "{error}");
+    let error = meshless::mesh::structured::triangles(
+        Point::<2>::zeros(),
+        Point::<2>::new(1.0, 1.0),
+        [10_000_000, 10_000_000],
+        None,
+    )
+    .unwrap_err();
+    assert!(matches!(error, Error::MemoryLimit { .. }), "{error:?}");
+    let square = meshless::mesh::delaunay::PlanarDomain::Box {
+        lower: Point::<2>::zeros(),
+        upper: Point::<2>::new(1.0, 1.0),
+    };
+    let params = meshless::mesh::delaunay::TriangulationParams::with_size(1e-7);
+    let error = meshless::mesh::delaunay::triangulate(&square, params).unwrap_err();
+    assert!(matches!(error, Error::MemoryLimit { .. }), "{error:?}");
+}

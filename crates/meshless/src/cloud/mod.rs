@@ -68,13 +68,20 @@ impl<const D: usize> PointCloud<D> {
     ///
     /// # Errors
     /// [`Error::EmptyCloud`] if `n == 0`; [`Error::InvalidLength`] for a jitter amplitude
-    /// outside `[0, 1]`.
+    /// outside `[0, 1]`; [`Error::MemoryLimit`] if the cloud cannot fit in memory
+    /// ([`crate::memory`]).
     pub fn generate(domain: &Domain<D>, kind: CloudKind, n: usize) -> Result<Self> {
         if n == 0 {
             return Err(Error::EmptyCloud);
         }
         let (lower, upper) = domain.bounding_box();
         let sides = upper - lower;
+        // Hammersley and lattices cover the bounding box and keep the nodes inside.
+        let generated = n as f64 * (sides.product() / domain.measure()).max(1.0);
+        crate::memory::check(
+            || format!("a cloud of {n} nodes"),
+            crate::memory::bytes_for(generated, crate::memory::cloud_bytes_per_node(D)),
+        )?;
         let map = |u: [f64; D]| Point::from_fn(|a, _| lower[a] + u[a] * sides[a]);
         let points = match kind {
             CloudKind::Halton { skip } => {

@@ -98,7 +98,8 @@ impl TriangulationParams {
 ///
 /// # Errors
 /// A non-positive size or an angle bound outside `[0, 30]`, degenerate domains, crossing
-/// boundary loops, or a refinement that does not complete.
+/// boundary loops, or a refinement that does not complete; [`crate::Error::MemoryLimit`] for a
+/// size so small that the mesh cannot fit ([`crate::memory`]).
 pub fn triangulate(
     domain: &PlanarDomain,
     params: TriangulationParams,
@@ -125,6 +126,11 @@ pub fn triangulate(
         }
         .into());
     }
+    let max_area = 3f64.sqrt() / 4.0 * size * size;
+    crate::memory::check(
+        || format!("a triangulation of cell size {size:e} (area {area:.3e})"),
+        crate::memory::bytes_for(area / max_area, crate::memory::mesh_bytes_per_vertex(2)),
+    )?;
     let mut points = Vec::new();
     let mut edges = Vec::new();
     for boundary in domain.boundary_loops(size) {
@@ -153,7 +159,6 @@ pub fn triangulate(
         ))
         .into());
     }
-    let max_area = 3f64.sqrt() / 4.0 * size * size;
     let expected_vertices = (4.0 * area / max_area) as usize + 10 * cdt.num_vertices() + 1000;
     let result = cdt.refine(
         RefinementParameters::<f64>::new()

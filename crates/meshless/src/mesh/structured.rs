@@ -57,6 +57,15 @@ fn check_box<const N: usize>(
 }
 
 /// The grid vertices of a box, `x` fastest, with interior vertices jittered.
+/// Refuses a grid whose mesh would not fit in memory ([`crate::memory`]).
+fn check_grid_memory<const N: usize>(counts: &[usize; N]) -> Result<(), crate::Error> {
+    let vertices: f64 = counts.iter().map(|&n| n as f64 + 1.0).product();
+    crate::memory::check(
+        || format!("a structured mesh of {counts:?} cells"),
+        crate::memory::bytes_for(vertices, crate::memory::mesh_bytes_per_vertex(N)),
+    )
+}
+
 fn grid_vertices<const N: usize>(
     lower: &Point<N>,
     upper: &Point<N>,
@@ -106,6 +115,7 @@ pub fn triangles(
     [nx, ny]: [usize; 2],
     jitter: Option<Jitter>,
 ) -> Result<Mesh<2>, crate::Error> {
+    check_grid_memory(&[nx, ny])?;
     let vertices = grid_vertices(&lower, &upper, &[nx, ny], jitter)?;
     let v = |i: usize, j: usize| j * (nx + 1) + i;
     let mut cells = Vec::with_capacity(2 * nx * ny);
@@ -129,6 +139,7 @@ pub fn quadrilaterals(
     [nx, ny]: [usize; 2],
     jitter: Option<Jitter>,
 ) -> Result<Mesh<2>, crate::Error> {
+    check_grid_memory(&[nx, ny])?;
     let vertices = grid_vertices(&lower, &upper, &[nx, ny], jitter)?;
     let v = |i: usize, j: usize| j * (nx + 1) + i;
     let mut cells = Vec::with_capacity(nx * ny);
@@ -151,6 +162,7 @@ pub fn hexahedra(
     [nx, ny, nz]: [usize; 3],
     jitter: Option<Jitter>,
 ) -> Result<Mesh<3>, crate::Error> {
+    check_grid_memory(&[nx, ny, nz])?;
     let vertices = grid_vertices(&lower, &upper, &[nx, ny, nz], jitter)?;
     let v = |i: usize, j: usize, k: usize| (k * (ny + 1) + j) * (nx + 1) + i;
     let mut cells = Vec::with_capacity(nx * ny * nz);
@@ -187,6 +199,7 @@ pub fn tetrahedra(
     [nx, ny, nz]: [usize; 3],
     jitter: Option<Jitter>,
 ) -> Result<Mesh<3>, crate::Error> {
+    check_grid_memory(&[nx, ny, nz])?;
     let vertices = grid_vertices(&lower, &upper, &[nx, ny, nz], jitter)?;
     let v = |i: usize, j: usize, k: usize| (k * (ny + 1) + j) * (nx + 1) + i;
     const AXIS_ORDERS: [[usize; 3]; 6] = [
