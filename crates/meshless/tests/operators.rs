@@ -427,7 +427,9 @@ proptest! {
             // quadratic basis; the construction must then say so, with its neighbour count.
             let a = match a {
                 Ok(a) => a,
-                Err(Error::SingularMomentMatrix { node, neighbours, basis_size: 6 })
+                // (5 functions for the singular-weight quadratic basis, 6 for the complete one.)
+                Err(Error::SingularMomentMatrix { node, neighbours, basis_size: 5 | 6 }
+                    | Error::IllConditionedMoments { node, neighbours, basis_size: 5 | 6, .. })
                     if name.contains('2') =>
                 {
                     prop_assert_eq!(neighbours, s.graph.row(node).len());

@@ -213,3 +213,92 @@ fn requests_that_cannot_fit_are_refused_with_the_estimate() {
     let error = meshless::mesh::delaunay::triangulate(&square, params).unwrap_err();
     assert!(matches!(error, Error::MemoryLimit { .. }), "{error:?}");
 }
+
+/// The cloud of `meshless operators --kind random --seed SEED --n N --h-factor F`: random
+/// interior nodes, the default boundary row, uniform volumes.
+fn random_cloud_operators(
+    seed: u64,
+    n: usize,
+    factor: f64,
+) -> (PointCloud<2>, Arc<meshless::sparse::Graph>, Vec<f64>, f64) {
+    let domain = Domain::<2>::unit_box();
+    let interior = PointCloud::generate(&domain, CloudKind::Random { seed }, n).unwrap();
+    let spacing = (1.0 / n as f64).sqrt();
+    let cloud = interior
+        .with_boundary_row(&domain, (4.0 / spacing).round() as usize)
+        .unwrap();
+    let h = factor * (1.0 / cloud.n_nodes() as f64).sqrt();
+    let graph = Arc::new(neighbor_graph(&cloud.points, h, NeighborSearch::CellList).unwrap());
+    let v = volumes::uniform(cloud.n_nodes(), 1.0);
+    (cloud, graph, v, h)
+}
+
+/// Order-2 DMLS and FMLS on random clouds keep their consistency to round-off now that the
+/// local problems are solved by pivoted QR of the weighted Vandermonde matrix.
+///
+/// Measured with `meshless operators --kind random --seed S --n 2000 --h-factor F --gradient
+/// fmls --order 2` (relative consistency residuals order 0 / order 2), Cholesky of the moment
+/// matrix (main before this change) → QR:
+/// - seed 4, F = 2.4: 4.9e-11 / 2.6e-11 → 9.6e-13 / 5.1e-14;
+/// - seed 2, F = 2.4: 1.3e-10 / 1.4e-10 → 1.9e-12 / 1.2e-13;
+/// - seed 1, F = 2.6: 2.9e-10 / 4.9e-11 → 2.7e-13 / 6.5e-14.
+///
+/// The bounds asserted (5e-12 order 0, 1e-12 order 2) fail with the former factorisation.
+#[test]
+fn order_two_least_squares_keep_their_digits_on_random_clouds() {
+    use meshless::ops::diagnostics::consistency;
+    for (seed, factor) in [(4, 2.4), (2, 2.4), (1, 2.6)] {
+        let (cloud, graph, v, h) = random_cloud_operators(seed, 2000, factor);
+        let w = Weight::Regular(Kernel::WendlandC2);
+        let gradients = [
+            ("dmls", dmls(&cloud.points, &graph, &v, h, 2, w).unwrap()),
+            (
+                "fmls",
+                fmls(&cloud.points, &graph, &v, h, 2, Kernel::WendlandC2).unwrap(),
+            ),
+        ];
+        for (name, a) in gradients {
+            let c = consistency(&a, &cloud.points, &v, h);
+            let order2 = c.order2;
+            assert!(
+                c.order0 < 5e-12 && order2 < 1e-12,
+                "{name} seed {seed}: {c:?}"
+            );
+        }
+        let worst =
+            meshless::ops::mls::max_local_condition(&cloud.points, &graph, h, 2, w).unwrap();
+        assert!(worst.condition > 1e2 && worst.condition < meshless::ops::basis::CONDITION_LIMIT);
+    }
+}
+
+#[test]
+fn ill_conditioned_stencils_are_refused_with_their_condition_number() {
+    // Five nodes almost on a line: the linear basis is of full rank but κ ≈ 1e10.
+    let points: Vec<Point<2>> = (0..5)
+        .map(|k| Point::<2>::new(0.1 * k as f64, if k == 2 { 1e-11 } else { 0.0 }))
+        .collect();
+    let graph = Arc::new(neighbor_graph(&points, 1.0, NeighborSearch::CellList).unwrap());
+    let v = vec![0.1; 5];
+    let w = Weight::Regular(Kernel::WendlandC2);
+    match dmls(&points, &graph, &v, 1.0, 1, w).unwrap_err() {
+        Error::IllConditionedMoments {
+            node,
+            neighbours,
+            basis_size,
+            condition,
+            limit,
+        } => {
+            assert_eq!((node, neighbours, basis_size), (0, 5, 3));
+            assert!(condition > limit && limit == meshless::ops::basis::CONDITION_LIMIT);
+        }
+        other => panic!("{other:?}"),
+    }
+    let error = fmls(&points, &graph, &v, 1.0, 1, Kernel::WendlandC2).unwrap_err();
+    assert!(error.to_string().contains("condition number"), "{error}");
+    // Exactly collinear: rank deficient, the former error.
+    let line: Vec<Point<2>> = (0..5).map(|k| Point::<2>::new(0.1 * k as f64, 0.0)).collect();
+    assert!(matches!(
+        dmls(&line, &graph, &v, 1.0, 1, w),
+        Err(Error::SingularMomentMatrix { node: 0, .. })
+    ));
+}

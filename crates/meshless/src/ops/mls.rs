@@ -11,7 +11,9 @@
 //!   `∇φ_j = ∇w_j (b_j·u) + w_j (M⁻¹ b_j)_{1..D}/h − w_j (b_j · M⁻¹ g_α)`,
 //!   `g_α = Σ_k ∂_α w_k b_k (b_k·u)` (the derivative of `M⁻¹`).
 
-use super::basis::{Basis, Cholesky, MomentMatrix, MAX_BASIS};
+use super::basis::{
+    Basis, FactorFailure, LeastSquaresFactor, WeightedVandermonde, CONDITION_LIMIT, MAX_BASIS,
+};
 use crate::kernel::{Kernel, Weight};
 use crate::neighbors::{check_smoothing_length, CellList};
 use crate::sparse::{Graph, VecCsr};
@@ -39,7 +41,8 @@ fn norm<const D: usize>(y: &[f64; D]) -> f64 {
 /// # Errors
 /// [`Error::InvalidLength`] for an `h` that is zero, negative, NaN or infinite;
 /// [`Error::SingularMomentMatrix`] naming the first node whose neighbourhood cannot support the
-/// basis; [`Error::MissingDiagonal`] if a row of the graph lacks its node (singular weights);
+/// basis; [`Error::IllConditionedMoments`] naming the first node whose local problem has a
+/// condition number above [`CONDITION_LIMIT`] (see [`super::basis`]); [`Error::MissingDiagonal`] if a row of the graph lacks its node (singular weights);
 /// [`Error::Unsupported`] for an order other than 1 or 2.
 ///
 /// # Panics
@@ -61,24 +64,26 @@ pub fn dmls<const D: usize>(
         let basis = Basis::<D>::complete(order);
         let (m, start) = (basis.len(), basis.linear_start());
         VecCsr::try_from_rows(graph.clone(), |i, columns, out| {
-            STENCIL.with_borrow_mut(|stencil| {
-                // One pass evaluates w_j b_j; the second reuses them.
-                stencil.clear();
-                let mut moment = MomentMatrix::zeros(m);
+            STENCIL.with_borrow_mut(|(roots, vandermonde, fit)| {
+                roots.clear();
+                vandermonde.reset(m);
                 for &j in columns {
                     let y = scaled_offset(&points[i], &points[j as usize], h);
                     let mut b = [0.0; MAX_BASIS];
                     basis.evaluate(&y, &mut b);
                     let w = weight.value(norm(&y));
-                    moment.add_outer(w, &b[..m]);
-                    stencil.push((w, b));
+                    vandermonde.push(w, &b[..m]);
+                    roots.push(w.max(0.0).sqrt());
                 }
-                let cholesky = factor(moment, i, columns.len(), m)?;
-                let rows: [[f64; MAX_BASIS]; D] =
-                    std::array::from_fn(|a| cholesky.inverse_column(start + a));
+                let factor = factor(vandermonde, i, columns.len(), m, CONDITION_LIMIT)?;
+                // A_ij = V_i w_j (M⁻¹ b_j)_a / h = V_i √w_j (A M⁻¹ e_a)_j / h.
                 let scale = volumes[i] / h;
-                for ((w, b), a_ij) in stencil.iter().zip(out.iter_mut()) {
-                    *a_ij = Point::from_fn(|a, _| scale * w * dot(&rows[a], b, m));
+                fit.resize(columns.len(), 0.0);
+                for a in 0..D {
+                    factor.weighted_fit(&unit(start + a), fit);
+                    for ((root, f), a_ij) in roots.iter().zip(fit.iter()).zip(out.iter_mut()) {
+                        a_ij[a] = scale * root * f;
+                    }
                 }
                 Ok(())
             })
@@ -86,9 +91,19 @@ pub fn dmls<const D: usize>(
     }
 }
 
+/// The unit vector `e_k` of the basis coefficients.
+fn unit(k: usize) -> [f64; MAX_BASIS] {
+    let mut e = [0.0; MAX_BASIS];
+    e[k] = 1.0;
+    e
+}
+
+/// Per-thread scratch of one stencil: the `√w_j`, the weighted Vandermonde matrix and a fit.
+type Scratch = (Vec<f64>, WeightedVandermonde, Vec<f64>);
+
 thread_local! {
-    /// Per-thread scratch of `(w_j, b_j)` for one stencil, reused across rows.
-    static STENCIL: std::cell::RefCell<Vec<(f64, [f64; MAX_BASIS])>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// Per-thread scratch, reused across rows.
+    static STENCIL: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Default::default());
 }
 
 /// Singular-weight DMLS with arbitrary positive edge weights `w(i, j, q)` for `j ≠ i`
@@ -116,31 +131,36 @@ pub fn dmls_singular<const D: usize>(
     check_lengths(points, graph, volumes);
     let basis = Basis::<D>::without_constant(order);
     VecCsr::try_from_rows(graph.clone(), |i, columns, out| {
-        let mut b = [0.0; MAX_BASIS];
-        let mut moment = MomentMatrix::zeros(basis.len());
-        for &j in columns.iter().filter(|&&j| j as usize != i) {
-            let y = scaled_offset(&points[i], &points[j as usize], h);
-            basis.evaluate(&y, &mut b);
-            moment.add_outer(edge_weight(i, j as usize, norm(&y)), &b[..basis.len()]);
-        }
-        let cholesky = factor(moment, i, columns.len(), basis.len())?;
-        let rows: [[f64; MAX_BASIS]; D] = std::array::from_fn(|a| cholesky.inverse_column(a));
-        let mut diagonal = None;
-        let mut sum = Point::zeros();
-        for (k, (&j, a_ij)) in columns.iter().zip(out.iter_mut()).enumerate() {
-            if j as usize == i {
-                diagonal = Some(k);
-                continue;
+        STENCIL.with_borrow_mut(|(roots, vandermonde, fit)| {
+            let mut b = [0.0; MAX_BASIS];
+            roots.clear();
+            vandermonde.reset(basis.len());
+            for &j in columns.iter().filter(|&&j| j as usize != i) {
+                let y = scaled_offset(&points[i], &points[j as usize], h);
+                basis.evaluate(&y, &mut b);
+                let w = edge_weight(i, j as usize, norm(&y));
+                vandermonde.push(w, &b[..basis.len()]);
+                roots.push(w.max(0.0).sqrt());
             }
-            let y = scaled_offset(&points[i], &points[j as usize], h);
-            basis.evaluate(&y, &mut b);
-            let scale = volumes[i] * edge_weight(i, j as usize, norm(&y)) / h;
-            *a_ij = Point::from_fn(|a, _| scale * dot(&rows[a], &b, basis.len()));
-            sum += *a_ij;
-        }
-        let k = diagonal.ok_or(Error::MissingDiagonal { row: i })?;
-        out[k] = -sum;
-        Ok(())
+            let factor = factor(vandermonde, i, columns.len(), basis.len(), CONDITION_LIMIT)?;
+            let k = columns
+                .binary_search(&(i as u32))
+                .map_err(|_| Error::MissingDiagonal { row: i })?;
+            // A_ij = V_i w_ij (M⁻¹ b_j)_a / h = V_i √w_ij (A M⁻¹ e_a)_j / h over j ≠ i.
+            let scale = volumes[i] / h;
+            fit.resize(roots.len(), 0.0);
+            for a in 0..D {
+                factor.weighted_fit(&unit(a), fit);
+                let (before, after) = out.split_at_mut(k);
+                let others = before.iter_mut().chain(after[1..].iter_mut());
+                for ((root, f), a_ij) in roots.iter().zip(fit.iter()).zip(others) {
+                    a_ij[a] = scale * root * f;
+                }
+            }
+            let sum: Point<D> = out[..k].iter().chain(&out[k + 1..]).sum();
+            out[k] = -sum;
+            Ok(())
+        })
     })
 }
 
@@ -182,7 +202,7 @@ pub fn fmls<const D: usize>(
             h,
             basis,
             weight,
-            i,
+            (i, CONDITION_LIMIT),
             &mut values,
             Some((out, &mut diffuse)),
         )?;
@@ -212,7 +232,10 @@ pub struct ShapeFunctions<const D: usize> {
 ///
 /// # Errors
 /// [`Error::SingularMomentMatrix`] if the nodes near `x` cannot support the basis (the error's
-/// node index is `usize::MAX` when `x` is not a node); [`Error::InvalidLength`] for a bad `h`;
+/// node index is `usize::MAX` when `x` is not a node); [`Error::IllConditionedMoments`] above
+/// [`CONDITION_LIMIT`] with a regular weight (with a singular weight only the rank is checked,
+/// since near a node the condition grows while the fit tends to the delta property);
+/// [`Error::InvalidLength`] for a bad `h`;
 /// [`Error::Unsupported`] for an order above 2.
 pub fn shape_functions<const D: usize>(
     cells: &CellList<D>,
@@ -245,12 +268,20 @@ pub fn shape_functions<const D: usize>(
     let mut values = vec![0.0; nodes.len()];
     let mut gradients = vec![Point::zeros(); nodes.len()];
     let mut diffuse_gradients = vec![Point::zeros(); nodes.len()];
+    // Near a node a singular weight makes one row of the weighted Vandermonde matrix dominate:
+    // κ grows without bound while the fit tends to the delta property, which the pivoted QR
+    // resolves, so only the rank is checked there.
+    let limit = if weight.is_singular() {
+        f64::INFINITY
+    } else {
+        CONDITION_LIMIT
+    };
     mls_fit(
         &neighbours,
         h,
         Basis::complete(order),
         weight,
-        usize::MAX,
+        (usize::MAX, limit),
         &mut values,
         Some((&mut gradients, &mut diffuse_gradients)),
     )?;
@@ -263,68 +294,80 @@ pub fn shape_functions<const D: usize>(
 }
 
 /// The MLS fit at a centre `c` with neighbours `(j, (x_j − c)/h)`: writes `φ_j(c)` and, if
-/// asked, `∇φ_j(c)` and the diffuse derivatives `ψ_j(c)`. `node` names the centre in errors.
+/// asked, `∇φ_j(c)` and the diffuse derivatives `ψ_j(c)`. `node` names the centre in errors,
+/// `limit` is the condition limit of the local problem.
 fn mls_fit<const D: usize>(
     neighbours: &[(usize, [f64; D])],
     h: f64,
     basis: Basis<D>,
     weight: Weight,
-    node: usize,
+    (node, limit): (usize, f64),
     values: &mut [f64],
     gradients: Option<(&mut [Point<D>], &mut [Point<D>])>,
 ) -> Result<()> {
     let m = basis.len();
-    let mut b = [0.0; MAX_BASIS];
-    let mut moment = MomentMatrix::zeros(m);
-    for (_, y) in neighbours {
-        basis.evaluate(y, &mut b);
-        moment.add_outer(weight.value(norm(y)), &b[..m]);
-    }
-    let cholesky = factor(moment, node, neighbours.len(), m)?;
-    let u = cholesky.inverse_column(0);
-    for ((_, y), value) in neighbours.iter().zip(values.iter_mut()) {
-        basis.evaluate(y, &mut b);
-        *value = weight.value(norm(y)) * dot(&u, &b, m);
-    }
-    let Some((gradients, diffuse)) = gradients else {
-        return Ok(());
-    };
-    // ∂_α w_k at the centre: w(‖x_k − x‖/h) differentiated in x gives −w'(q) y_k/(q h).
-    let weight_gradient = |y: &[f64; D]| -> Point<D> {
-        let q = norm(y);
-        if q == 0.0 {
-            Point::zeros()
-        } else {
-            Point::from_fn(|a, _| -weight.derivative(q) * y[a] / (q * h))
+    let n = neighbours.len();
+    STENCIL.with_borrow_mut(|(roots, vandermonde, fit)| {
+        let mut b = [0.0; MAX_BASIS];
+        roots.clear();
+        vandermonde.reset(m);
+        for (_, y) in neighbours {
+            basis.evaluate(y, &mut b);
+            let w = weight.value(norm(y));
+            vandermonde.push(w, &b[..m]);
+            roots.push(w.max(0.0).sqrt());
         }
-    };
-    let mut g = [[0.0; MAX_BASIS]; D];
-    for (_, y) in neighbours {
-        basis.evaluate(y, &mut b);
-        let bu = dot(&u, &b, m);
-        let dw = weight_gradient(y);
-        for a in 0..D {
-            for r in 0..m {
-                g[a][r] += dw[a] * b[r] * bu;
+        let lsq = factor(vandermonde, node, n, m, limit)?;
+        // φ_j = w_j b_j·u = √w_j (A M⁻¹ e_0)_j.
+        fit.resize(n, 0.0);
+        lsq.weighted_fit(&unit(0), fit);
+        for ((root, f), value) in roots.iter().zip(fit.iter()).zip(values.iter_mut()) {
+            *value = root * f;
+        }
+        let Some((gradients, diffuse)) = gradients else {
+            return Ok(());
+        };
+        let u = lsq.inverse_column(0);
+        // ∂_α w_k at the centre: w(‖x_k − x‖/h) differentiated in x gives −w'(q) y_k/(q h).
+        let weight_gradient = |y: &[f64; D]| -> Point<D> {
+            let q = norm(y);
+            if q == 0.0 {
+                Point::zeros()
+            } else {
+                Point::from_fn(|a, _| -weight.derivative(q) * y[a] / (q * h))
+            }
+        };
+        let mut g = [[0.0; MAX_BASIS]; D];
+        for (_, y) in neighbours {
+            basis.evaluate(y, &mut b);
+            let bu = dot(&u, &b, m);
+            let dw = weight_gradient(y);
+            for a in 0..D {
+                for r in 0..m {
+                    g[a][r] += dw[a] * b[r] * bu;
+                }
             }
         }
-    }
-    for g_a in g.iter_mut() {
-        cholesky.solve(&mut g_a[..m]);
-    }
-    let linear: [[f64; MAX_BASIS]; D] =
-        std::array::from_fn(|a| cholesky.inverse_column(basis.linear_start() + a));
-    for (((_, y), gradient), psi) in
-        neighbours.iter().zip(gradients.iter_mut()).zip(diffuse.iter_mut())
-    {
-        basis.evaluate(y, &mut b);
-        let w = weight.value(norm(y));
-        let bu = dot(&u, &b, m);
-        let dw = weight_gradient(y);
-        *psi = Point::from_fn(|a, _| w * dot(&linear[a], &b, m) / h);
-        *gradient = Point::from_fn(|a, _| dw[a] * bu + psi[a] - w * dot(&g[a], &b, m));
-    }
-    Ok(())
+        // ψ_j = w_j (M⁻¹ b_j)_lin / h and w_j b_j·M⁻¹ g_α, both as √w_j (A M⁻¹ c)_j.
+        let start = basis.linear_start();
+        for k in 0..n {
+            let dw = weight_gradient(&neighbours[k].1);
+            basis.evaluate(&neighbours[k].1, &mut b);
+            gradients[k] = dw * dot(&u, &b, m);
+        }
+        for a in 0..D {
+            lsq.weighted_fit(&unit(start + a), fit);
+            for k in 0..n {
+                diffuse[k][a] = roots[k] * fit[k] / h;
+                gradients[k][a] += diffuse[k][a];
+            }
+            lsq.weighted_fit(&g[a], fit);
+            for k in 0..n {
+                gradients[k][a] -= roots[k] * fit[k];
+            }
+        }
+        Ok(())
+    })
 }
 
 #[inline]
@@ -332,17 +375,96 @@ fn dot(a: &[f64; MAX_BASIS], b: &[f64; MAX_BASIS], m: usize) -> f64 {
     (0..m).map(|k| a[k] * b[k]).sum()
 }
 
+/// Factors a stencil's weighted Vandermonde matrix, naming the node in the errors.
 fn factor(
-    moment: MomentMatrix,
+    vandermonde: &mut WeightedVandermonde,
     node: usize,
     neighbours: usize,
     basis_size: usize,
-) -> Result<Cholesky> {
-    moment.factor().ok_or(Error::SingularMomentMatrix {
-        node,
-        neighbours,
-        basis_size,
+    limit: f64,
+) -> Result<LeastSquaresFactor<'_>> {
+    vandermonde.factor_with_limit(limit).map_err(|failure| match failure {
+        FactorFailure::RankDeficient => Error::SingularMomentMatrix {
+            node,
+            neighbours,
+            basis_size,
+        },
+        FactorFailure::IllConditioned(condition) => Error::IllConditionedMoments {
+            node,
+            neighbours,
+            basis_size,
+            condition,
+            limit,
+        },
     })
+}
+
+/// The worst local condition number of a least-squares gradient construction and its node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalCondition {
+    /// The node of the worst stencil.
+    pub node: usize,
+    /// Its condition number `κ_F` (see [`super::basis`]).
+    pub condition: f64,
+}
+
+/// The largest local condition number `κ_F` of the weighted least-squares problems that
+/// [`dmls`] (regular or singular weight) and [`fmls`] (with `Weight::Regular(kernel)`) solve on
+/// `graph`, computed without the limit; ties go to the lowest node.
+///
+/// # Errors
+/// [`Error::InvalidLength`], [`Error::Unsupported`] for an order other than 1 or 2, and
+/// [`Error::SingularMomentMatrix`] for a rank-deficient stencil.
+///
+/// # Panics
+/// If the lengths of `points` and `graph` disagree.
+pub fn max_local_condition<const D: usize>(
+    points: &[Point<D>],
+    graph: &Graph,
+    h: f64,
+    order: usize,
+    weight: Weight,
+) -> Result<LocalCondition> {
+    use rayon::prelude::*;
+    check_smoothing_length(h)?;
+    check_order(order, 1..=2, "a least-squares gradient")?;
+    assert_eq!(points.len(), graph.n_rows(), "one graph row per node");
+    let basis = if weight.is_singular() {
+        Basis::<D>::without_constant(order)
+    } else {
+        Basis::<D>::complete(order)
+    };
+    let m = basis.len();
+    let conditions: Vec<Result<f64>> = (0..points.len())
+        .into_par_iter()
+        .map(|i| {
+            let columns = graph.row(i);
+            STENCIL.with_borrow_mut(|(_, vandermonde, _)| {
+                vandermonde.reset(m);
+                let mut b = [0.0; MAX_BASIS];
+                for &j in columns {
+                    if weight.is_singular() && j as usize == i {
+                        continue;
+                    }
+                    let y = scaled_offset(&points[i], &points[j as usize], h);
+                    basis.evaluate(&y, &mut b);
+                    vandermonde.push(weight.value(norm(&y)), &b[..m]);
+                }
+                factor(vandermonde, i, columns.len(), m, f64::INFINITY).map(|f| f.condition())
+            })
+        })
+        .collect();
+    let mut worst = LocalCondition {
+        node: 0,
+        condition: 0.0,
+    };
+    for (node, condition) in conditions.into_iter().enumerate() {
+        let condition = condition?;
+        if condition > worst.condition {
+            worst = LocalCondition { node, condition };
+        }
+    }
+    Ok(worst)
 }
 
 fn check_order(order: usize, allowed: std::ops::RangeInclusive<usize>, what: &str) -> Result<()> {
