@@ -90,3 +90,26 @@ fn requests_that_cannot_fit_exit_2_with_the_estimate() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("MESHLESS_MEMORY_LIMIT"));
     assert!(run("1GiB").status.success());
 }
+
+#[test]
+fn operators_reports_the_worst_local_condition() {
+    let run = |gradient: &str| {
+        common::json(&[
+            "operators",
+            "--n",
+            "900",
+            "--gradient",
+            gradient,
+            "--order",
+            "2",
+            "--json",
+        ])
+    };
+    let r = run("fmls");
+    let condition = r["max_local_condition"].as_f64().unwrap();
+    assert!(condition > 1.0 && condition < 1e8, "{condition}");
+    assert!(r["max_local_condition_node"].as_u64().is_some());
+    assert!(run("dmls")["max_local_condition"].as_f64().is_some());
+    let sph = common::json(&["operators", "--n", "900", "--gradient", "rsph1", "--json"]);
+    assert!(sph["max_local_condition"].is_null());
+}

@@ -10,7 +10,7 @@ use meshless::kernel::Weight;
 use meshless::neighbors::{neighbor_graph, NeighborSearch};
 use meshless::ops::construction::{build_gradient, GradientKind};
 use meshless::ops::correction::{correct, CorrectionParams, CorrectionSolver};
-use meshless::ops::diagnostics::diagnose;
+use meshless::ops::diagnostics::{diagnose, local_condition};
 use meshless::ops::{boundary, volumes, Operators};
 use meshless::sparse::VecCsr;
 use meshless::study::log_log_slope;
@@ -337,6 +337,7 @@ fn build_and_diagnose<const D: usize>(
     let graph = Arc::new(neighbor_graph(&cloud.points, h, search)?);
     lap("neighbours", &mut timings);
 
+    let mut condition = None;
     let mut operators = match construction {
         Construction::Volume(kind) => {
             // Volumes, gradient and boundary all follow from the volume function (Ch. 3).
@@ -360,6 +361,7 @@ fn build_and_diagnose<const D: usize>(
             lap("boundary", &mut timings);
             let gradient = build_gradient(kind, kernel, &cloud.points, &graph, &v, h)?;
             lap("gradient", &mut timings);
+            condition = local_condition(kind, kernel, &cloud.points, &graph, h)?;
             Operators::new(v, gradient, gamma)
         }
     };
@@ -410,6 +412,8 @@ fn build_and_diagnose<const D: usize>(
         "column_sum_defect": diagnostics.column_sum_defect,
         "prop_2_3": diagnostics.prop_2_3,
         "symmetry_defect": diagnostics.symmetry_defect,
+        "max_local_condition": condition.map(|c| c.condition),
+        "max_local_condition_node": condition.map(|c| c.node),
         "timings": timings,
     }))
 }
@@ -446,6 +450,12 @@ fn print_single(r: &Value) {
         number(&r["prop_2_3"]["moment"])
     );
     println!("symmetry defect     {:.3e}", number(&r["symmetry_defect"]));
+    if let Some(k) = r["max_local_condition"].as_f64() {
+        println!(
+            "max local condition {k:.3e} (node {})",
+            r["max_local_condition_node"]
+        );
+    }
     if let Some(timings) = r["timings"].as_object() {
         let parts: Vec<String> = timings
             .iter()

@@ -228,3 +228,35 @@ pub fn diagnose<const D: usize>(
         symmetry_defect: symmetry_defect(operators),
     }
 }
+/// The worst local condition number of a least-squares gradient construction (DMLS, FMLS):
+/// `κ_F` of the weighted Vandermonde matrix of its worst stencil (see [`super::basis`]), and
+/// `None` for the constructions that solve no local least-squares problem.
+///
+/// # Errors
+/// As [`super::mls::max_local_condition`].
+///
+/// # Panics
+/// If the lengths of `points` and `graph` disagree.
+pub fn local_condition<const D: usize>(
+    kind: super::construction::GradientKind,
+    kernel: crate::kernel::Kernel,
+    points: &[Point<D>],
+    graph: &crate::sparse::Graph,
+    h: f64,
+) -> crate::Result<Option<super::mls::LocalCondition>> {
+    use super::construction::GradientKind;
+    use crate::kernel::Weight;
+    let (order, weight) = match kind {
+        GradientKind::Dmls { order, singular } => (
+            order,
+            if singular {
+                Weight::Singular
+            } else {
+                Weight::Regular(kernel)
+            },
+        ),
+        GradientKind::Fmls { order } => (order, Weight::Regular(kernel)),
+        GradientKind::Sph | GradientKind::Rsph0 | GradientKind::Rsph1 => return Ok(None),
+    };
+    super::mls::max_local_condition(points, graph, h, order, weight).map(Some)
+}
