@@ -113,3 +113,73 @@ fn operators_reports_the_worst_local_condition() {
     let sph = common::json(&["operators", "--n", "900", "--gradient", "rsph1", "--json"]);
     assert!(sph["max_local_condition"].is_null());
 }
+
+#[test]
+fn unwritable_outputs_exit_2_before_the_work_and_keep_previous_files() {
+    let dir = temp_dir("unwritable");
+    let regular = dir.join("regular-file");
+    std::fs::write(&regular, "not a directory").unwrap();
+    // The parent of the output is a regular file: no one, not even root, can create it. The
+    // 10¹¹-node request shows the check comes first (it would fail on memory otherwise).
+    let below_file = regular.join("cloud.csv");
+    fails_with(
+        &[
+            "cloud",
+            "--n",
+            "100000000000",
+            "--out",
+            below_file.to_str().unwrap(),
+        ],
+        &["cannot write to", "regular-file"],
+    );
+    fails_with(
+        &["cloud", "--png", "/proc/cloud.png"],
+        &["cannot write to /proc"],
+    );
+    fails_with(
+        &[
+            "mesh",
+            "--domain",
+            "unit-square",
+            "--size",
+            "1e-7",
+            "--out",
+            below_file.with_extension("vtu").to_str().unwrap(),
+        ],
+        &["cannot write to"],
+    );
+    // A valid output, then a failing run: the previous file is intact and no temporary is left.
+    let out = dir.join("cloud.csv");
+    let ok = meshless(&["cloud", "--n", "100", "--out", out.to_str().unwrap()]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let before = std::fs::read(&out).unwrap();
+    fails_with(
+        &[
+            "cloud",
+            "--n",
+            "100000000000",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &["needs about"],
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), before);
+    let png = dir.join("cloud.png");
+    let ok = meshless(&["cloud", "--n", "100", "--png", png.to_str().unwrap()]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    assert!(std::fs::metadata(&png).unwrap().len() > 100);
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp-"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}

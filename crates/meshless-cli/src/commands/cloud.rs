@@ -30,6 +30,10 @@ pub struct CloudCommand {
 }
 
 pub fn run(command: &CloudCommand) -> Result<()> {
+    // An output that cannot be written is refused before the cloud is built.
+    for path in command.out.iter().chain(&command.png) {
+        meshless::io::atomic::check_writable_file(path)?;
+    }
     let (spec, dimension) = command.cloud.resolve()?;
     match dimension {
         2 => run_in(command, &spec.domain::<2>()?),

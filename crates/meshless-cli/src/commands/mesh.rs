@@ -106,6 +106,10 @@ fn parse_box(spec: &str) -> Result<PlanarDomain> {
 
 fn build(args: &MeshArgs) -> Result<MeshReport> {
     let out = args.out.as_ref();
+    // An output that cannot be written is refused before the mesh is built.
+    if let Some(path) = out {
+        meshless::io::atomic::check_writable_file(path)?;
+    }
     if let Some(path) = &args.input {
         let parsed =
             GmshMesh::read(path).with_context(|| format!("importing {}", path.display()))?;

@@ -53,8 +53,27 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(120, 60, 160),
 ];
 
-/// Writes the log–log plot of `curves`, each labelled with its slope.
+/// Draws with `draw` into a temporary `.png` beside `path`, then renames it over `path`
+/// ([`meshless::io::atomic`]): a failed plot leaves a previous file intact.
+fn atomic_png(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let temporary = meshless::io::atomic::temporary_path(path);
+    match draw(&temporary) {
+        Ok(()) => Ok(meshless::io::atomic::commit(&temporary, path, None)?),
+        Err(error) => {
+            let _ = std::fs::remove_file(&temporary);
+            Err(error.context(format!("writing {}", path.display())))
+        }
+    }
+}
+
+/// Writes the log–log plot of `curves`, each labelled with its slope (atomically).
 pub fn convergence_plot(path: &Path, title: &str, curves: &[Curve]) -> Result<()> {
+    atomic_png(path, |temporary| {
+        draw_convergence_plot(temporary, title, curves)
+    })
+}
+
+fn draw_convergence_plot(path: &Path, title: &str, curves: &[Curve]) -> Result<()> {
     let text = font_available();
     let positive = |v: &f64| *v > 0.0 && v.is_finite();
     let values: Vec<f64> = curves
@@ -143,8 +162,21 @@ pub fn convergence_plot(path: &Path, title: &str, curves: &[Curve]) -> Result<()
 }
 
 /// Writes a picture of a 2-D cloud: `points` as black dots and `highlighted` (boundary nodes) as
-/// red ones, in the square bounding box `[lower, upper]` (no text, so no font is needed).
+/// red ones, in the square bounding box `[lower, upper]` (no text, so no font is needed),
+/// atomically.
 pub fn cloud_plot(
+    path: &Path,
+    points: &[(f64, f64)],
+    highlighted: &[(f64, f64)],
+    lower: (f64, f64),
+    upper: (f64, f64),
+) -> Result<()> {
+    atomic_png(path, |temporary| {
+        draw_cloud_plot(temporary, points, highlighted, lower, upper)
+    })
+}
+
+fn draw_cloud_plot(
     path: &Path,
     points: &[(f64, f64)],
     highlighted: &[(f64, f64)],

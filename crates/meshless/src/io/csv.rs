@@ -21,12 +21,13 @@ pub fn to_string<const D: usize>(cloud: &PointCloud<D>) -> String {
     out
 }
 
-/// Writes a cloud to `path`.
+/// Writes a cloud to `path` atomically ([`super::atomic`]).
 ///
 /// # Errors
-/// [`Error::Io`] if the file cannot be written.
+/// [`Error::Io`] if the file cannot be written; a previous file at `path` is then intact.
 pub fn write<const D: usize>(cloud: &PointCloud<D>, path: &Path) -> Result<()> {
-    std::fs::write(path, to_string(cloud)).map_err(|e| io_error(path, e))
+    let text = to_string(cloud);
+    super::atomic::write_atomically(path, |w| w.write_all(text.as_bytes()))
 }
 
 /// The number of columns of a cloud file, read from its first data or header line.

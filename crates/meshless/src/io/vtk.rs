@@ -82,7 +82,10 @@ fn export(path: &Path, points: Vec<f64>, cells: Cells, data: Attributes) -> Resu
             data,
         }),
     };
-    vtk.export(path).map_err(|e| io_error(path, e))
+    // Atomic: a failed write leaves a previous file at `path` intact.
+    super::atomic::write_atomically(path, |w| {
+        vtk.write_xml(w).map_err(|e| std::io::Error::other(e.to_string()))
+    })
 }
 
 /// Writes a mesh's top cells (triangles, quadrilaterals, polygons, tetrahedra, hexahedra, or
