@@ -55,6 +55,7 @@ pub mod pde;
 pub mod solve;
 pub mod sparse;
 pub mod study;
+pub mod sum;
 pub mod volume;
 
 pub use error::{Error, Result};

@@ -302,3 +302,26 @@ fn ill_conditioned_stencils_are_refused_with_their_condition_number() {
         Err(Error::SingularMomentMatrix { node: 0, .. })
     ));
 }
+
+/// Issue 16 class 11: the diagnostics of a triple are bit-identical under 1, 2 and 3 threads
+/// (the reductions use `meshless::sum`'s fixed chunks; maxima and per-row sums are
+/// order-independent already).
+#[test]
+fn diagnostics_are_bit_identical_across_thread_counts() {
+    use meshless::ops::diagnostics::diagnose;
+    use meshless::ops::{boundary, Operators};
+    let (cloud, graph, v, h) = random_cloud_operators(9, 12_000, 3.0);
+    let reports: Vec<String> = [1, 2, 3]
+        .iter()
+        .map(|&threads| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let a = fmls(&cloud.points, &graph, &v, h, 1, Kernel::WendlandC2).unwrap();
+                let ops = Operators::new(v.clone(), a, boundary::boundary_row(&cloud));
+                format!("{:?}", diagnose(&ops, &cloud.points, h))
+            })
+        })
+        .collect();
+    assert_eq!(reports[0], reports[1]);
+    assert_eq!(reports[0], reports[2]);
+}

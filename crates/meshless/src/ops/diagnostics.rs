@@ -135,31 +135,29 @@ pub fn prop_2_3_residuals<const D: usize>(
 pub fn symmetry_defect<const D: usize>(operators: &Operators<D>) -> f64 {
     let (a, gamma) = (&operators.gradient, &operators.boundary);
     let entry = |i: usize, j: usize| a.get(i, j) + a.get(j, i) - gamma.get(j, i);
-    let squared: f64 = (0..operators.n_nodes())
-        .into_par_iter()
-        .map(|i| {
-            let mut sum = 0.0;
-            // (i, j) ∈ P(A).
-            for &j in a.row(i).0 {
-                sum += entry(i, j as usize).norm_squared();
+    // A fixed-chunk sum: bit-identical for any number of threads.
+    let squared = crate::sum::deterministic_sum(operators.n_nodes(), |i| {
+        let mut sum = 0.0;
+        // (i, j) ∈ P(A).
+        for &j in a.row(i).0 {
+            sum += entry(i, j as usize).norm_squared();
+        }
+        // (j, i) ∈ P(A) gives (i, j) ∈ P(Aᵀ); count it if (i, j) ∉ P(A).
+        for &j in a.row(i).0 {
+            let j = j as usize;
+            if a.graph().position(j, i).is_none() {
+                sum += entry(j, i).norm_squared();
             }
-            // (j, i) ∈ P(A) gives (i, j) ∈ P(Aᵀ); count it if (i, j) ∉ P(A).
-            for &j in a.row(i).0 {
-                let j = j as usize;
-                if a.graph().position(j, i).is_none() {
-                    sum += entry(j, i).norm_squared();
-                }
+        }
+        // (i, j) ∈ P(Γ) gives (j, i) ∈ P(Γᵀ); count it if in neither A nor Aᵀ.
+        for &j in gamma.row(i).0 {
+            let j = j as usize;
+            if a.graph().position(j, i).is_none() && a.graph().position(i, j).is_none() {
+                sum += entry(j, i).norm_squared();
             }
-            // (i, j) ∈ P(Γ) gives (j, i) ∈ P(Γᵀ); count it if in neither A nor Aᵀ.
-            for &j in gamma.row(i).0 {
-                let j = j as usize;
-                if a.graph().position(j, i).is_none() && a.graph().position(i, j).is_none() {
-                    sum += entry(j, i).norm_squared();
-                }
-            }
-            sum
-        })
-        .sum();
+        }
+        sum
+    });
     squared.sqrt() / a.frobenius_norm()
 }
 
