@@ -37,6 +37,7 @@ impl GmshMesh {
     /// [`MeshError::DuplicateNodeTag`] and [`MeshError::UnknownNode`] (a dangling tag), both
     /// with their lines.
     pub fn parse(bytes: &[u8]) -> Result<Self, MeshError> {
+        check_format_line(bytes)?;
         let file = mshio::parse_msh_bytes(bytes).map_err(|error| {
             let (rest, message) = error
                 .begin_msh_errors()
@@ -503,4 +504,34 @@ fn scan_sections(
         element_lines,
         elements_line,
     })
+}
+
+/// Checks the `$MeshFormat` line `4.1 FILE-TYPE DATA-SIZE` before mshio reads it: mshio panics
+/// on a data size whose digits overflow (found by fuzzing, `tests/fuzz_corpus/gmsh/`), and only
+/// data sizes of 4 and 8 bytes are meaningful.
+fn check_format_line(bytes: &[u8]) -> Result<(), MeshError> {
+    let Some((at, line)) = section_start(bytes, b"$MeshFormat") else {
+        return Ok(()); // mshio reports the missing header with its line
+    };
+    let end = bytes[at..]
+        .iter()
+        .position(|&b| b == b'\n')
+        .map_or(bytes.len(), |p| at + p);
+    let text = String::from_utf8_lossy(&bytes[at..end]);
+    let fields: Vec<&str> = text.split_whitespace().collect();
+    let malformed = |message: String| MeshError::MalformedMsh {
+        line: line + 1,
+        message,
+    };
+    if let Some(size) = fields.get(2) {
+        match size.parse::<u64>() {
+            Ok(4 | 8) => {}
+            _ => {
+                return Err(malformed(format!(
+                    "data size `{size}` must be 4 or 8 (bytes of size_t)"
+                )))
+            }
+        }
+    }
+    Ok(())
 }

@@ -201,7 +201,7 @@ impl WeightedVandermonde {
                 }
             }
             let norm = best.sqrt();
-            if !(norm > PIVOT_TOLERANCE) {
+            if norm.is_nan() || norm <= PIVOT_TOLERANCE {
                 return Err(FactorFailure::RankDeficient);
             }
             if pivot != k {
@@ -240,7 +240,7 @@ impl WeightedVandermonde {
             beta,
         };
         let condition = factor.condition();
-        if !(condition <= limit) {
+        if condition.is_nan() || condition > limit {
             return Err(FactorFailure::IllConditioned(condition));
         }
         Ok(factor)
@@ -353,9 +353,9 @@ impl LeastSquaresFactor<'_> {
             let column: f64 = (0..=c).map(|k| r[k * MAX_BASIS + c].powi(2)).sum();
             norm_a += column / (self.scale[c] * self.scale[c]);
         }
-        for k in 0..m {
-            let row: f64 = (k..m).map(|c| inverse[c][k].powi(2)).sum();
-            norm_pseudo_inverse += row * self.scale[k] * self.scale[k];
+        for (k, scale) in self.scale.iter().enumerate().take(m) {
+            let row: f64 = inverse[k..m].iter().map(|column| column[k].powi(2)).sum();
+            norm_pseudo_inverse += row * scale * scale;
         }
         (norm_a * norm_pseudo_inverse).sqrt()
     }

@@ -316,3 +316,16 @@ fn binary_files_map_elements_through_tags() {
         "{error:?}"
     );
 }
+
+#[test]
+fn a_format_line_with_an_overflowing_data_size_is_an_error() {
+    // Found by fuzzing: mshio panicked on this header.
+    let bad = SQUARE.replace("4.1 0 8", &format!("4.1 0 8{}", "2".repeat(60)));
+    let error = GmshMesh::parse(bad.as_bytes()).unwrap_err();
+    assert!(
+        matches!(error, MeshError::MalformedMsh { line: 2, .. }),
+        "{error:?}"
+    );
+    let odd = SQUARE.replace("4.1 0 8", "4.1 0 3");
+    assert!(GmshMesh::parse(odd.as_bytes()).is_err());
+}
