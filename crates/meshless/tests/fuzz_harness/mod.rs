@@ -15,8 +15,11 @@ use meshless::pde::exact::{
 };
 use meshless::Point;
 
+/// A harness: feeds one input to a reader.
+pub type Harness = fn(&[u8]);
+
 /// Every target: its name (the corpus directory) and its harness.
-pub const TARGETS: [(&str, fn(&[u8])); 3] =
+pub const TARGETS: [(&str, Harness); 3] =
     [("csv", csv), ("gmsh", gmsh), ("expression", expression)];
 
 /// `io::csv::parse` in 1, 2 and 3 dimensions.

@@ -154,8 +154,11 @@ fn malformed_files_name_the_line() {
     );
 }
 
+/// A 2-D mesh as plain data: vertices, cells, boundary tags.
+type MeshData = (Vec<[f64; 2]>, Vec<Vec<usize>>, Vec<(usize, i32)>);
+
 /// The square's vertices and cells, and its boundary tags, as plain data to compare meshes.
-fn square_mesh(text: &str) -> (Vec<[f64; 2]>, Vec<Vec<usize>>, Vec<(usize, i32)>) {
+fn square_mesh(text: &str) -> MeshData {
     let mesh = GmshMesh::parse(text.as_bytes()).unwrap().into_mesh::<2>().unwrap();
     let vertices = mesh.vertices().iter().map(|x| [x[0], x[1]]).collect();
     let cells = (0..mesh.n_cells())
