@@ -81,6 +81,7 @@ pub mod error;
 pub mod geometry;
 pub mod io;
 pub mod kernel;
+pub mod memory;
 pub mod mesh;
 pub mod neighbors;
 pub mod ops;
@@ -90,6 +91,7 @@ pub mod smoothing;
 pub mod solve;
 pub mod sparse;
 pub mod study;
+pub mod sum;
 pub mod volume;
 
 pub use error::{Error, Result};

@@ -275,6 +275,9 @@ fn run_in<const D: usize>(command: &OperatorsCommand, domain: &Domain<D>) -> Res
     let build = |n: usize| -> Result<Report> {
         let (cloud, placement) =
             command.cloud.interior(domain, n, command.placement_target, &bar)?;
+        if command.cloud.cloud.is_some() {
+            cloud.check_inside(domain)?;
+        }
         let (_, _, operators) = build_operators(&setup, cloud, domain)?;
         Ok(Report {
             operators,
@@ -352,6 +355,9 @@ fn print_single(r: &OperatorsReport) {
         r.prop_2_3.flux, r.prop_2_3.moment
     );
     println!("symmetry defect     {:.3e}", r.symmetry_defect);
+    if let (Some(k), Some(node)) = (r.max_local_condition, r.max_local_condition_node) {
+        println!("max local condition {k:.3e} (node {node})");
+    }
     let t = &r.timings;
     let optional =
         |name: &str, v: Option<f64>| v.map(|v| format!(", {name} {v:.3}s")).unwrap_or_default();

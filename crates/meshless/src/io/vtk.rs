@@ -82,14 +82,18 @@ fn export(path: &Path, points: Vec<f64>, cells: Cells, data: Attributes) -> Resu
             data,
         }),
     };
-    vtk.export(path).map_err(|e| io_error(path, e))
+    // Atomic: a failed write leaves a previous file at `path` intact.
+    super::atomic::write_atomically(path, |w| {
+        vtk.write_xml(w).map_err(|e| std::io::Error::other(e.to_string()))
+    })
 }
 
 /// Writes a mesh's top cells (triangles, quadrilaterals, polygons, tetrahedra, hexahedra, or
 /// segments for 1-D meshes) with point fields (one value per vertex) and cell fields.
 ///
 /// # Errors
-/// [`Error::Unsupported`] for 3-D cells other than tetrahedra and hexahedra; [`Error::Io`].
+/// [`Error::UnsupportedVtkCell`] for 3-D cells other than tetrahedra and hexahedra;
+/// [`Error::Io`].
 ///
 /// # Panics
 /// If a field's length differs from the vertex or cell count.
@@ -115,10 +119,12 @@ pub fn write_mesh<const N: usize>(
             (2, _) => CellType::Polygon,
             (3, 4) => CellType::Tetra,
             (3, 8) => CellType::Hexahedron,
-            (d, m) => {
-                return Err(Error::Unsupported(format!(
-                    "cell {cell}: VTK export of a {d}-cell with {m} vertices"
-                )))
+            (dimension, vertices) => {
+                return Err(Error::UnsupportedVtkCell {
+                    cell,
+                    dimension,
+                    vertices,
+                })
             }
         };
         // Orientation: list 2-D cycles counter-clockwise w.r.t. the mesh orientation.

@@ -135,31 +135,29 @@ pub fn prop_2_3_residuals<const D: usize>(
 pub fn symmetry_defect<const D: usize>(operators: &Operators<D>) -> f64 {
     let (a, gamma) = (&operators.gradient, &operators.boundary);
     let entry = |i: usize, j: usize| a.get(i, j) + a.get(j, i) - gamma.get(j, i);
-    let squared: f64 = (0..operators.n_nodes())
-        .into_par_iter()
-        .map(|i| {
-            let mut sum = 0.0;
-            // (i, j) ∈ P(A).
-            for &j in a.row(i).0 {
-                sum += entry(i, j as usize).norm_squared();
+    // A fixed-chunk sum: bit-identical for any number of threads.
+    let squared = crate::sum::deterministic_sum(operators.n_nodes(), |i| {
+        let mut sum = 0.0;
+        // (i, j) ∈ P(A).
+        for &j in a.row(i).0 {
+            sum += entry(i, j as usize).norm_squared();
+        }
+        // (j, i) ∈ P(A) gives (i, j) ∈ P(Aᵀ); count it if (i, j) ∉ P(A).
+        for &j in a.row(i).0 {
+            let j = j as usize;
+            if a.graph().position(j, i).is_none() {
+                sum += entry(j, i).norm_squared();
             }
-            // (j, i) ∈ P(A) gives (i, j) ∈ P(Aᵀ); count it if (i, j) ∉ P(A).
-            for &j in a.row(i).0 {
-                let j = j as usize;
-                if a.graph().position(j, i).is_none() {
-                    sum += entry(j, i).norm_squared();
-                }
+        }
+        // (i, j) ∈ P(Γ) gives (j, i) ∈ P(Γᵀ); count it if in neither A nor Aᵀ.
+        for &j in gamma.row(i).0 {
+            let j = j as usize;
+            if a.graph().position(j, i).is_none() && a.graph().position(i, j).is_none() {
+                sum += entry(j, i).norm_squared();
             }
-            // (i, j) ∈ P(Γ) gives (j, i) ∈ P(Γᵀ); count it if in neither A nor Aᵀ.
-            for &j in gamma.row(i).0 {
-                let j = j as usize;
-                if a.graph().position(j, i).is_none() && a.graph().position(i, j).is_none() {
-                    sum += entry(j, i).norm_squared();
-                }
-            }
-            sum
-        })
-        .sum();
+        }
+        sum
+    });
     squared.sqrt() / a.frobenius_norm()
 }
 
@@ -227,4 +225,36 @@ pub fn diagnose<const D: usize>(
         prop_2_3: prop_2_3_residuals(operators, points),
         symmetry_defect: symmetry_defect(operators),
     }
+}
+/// The worst local condition number of a least-squares gradient construction (DMLS, FMLS):
+/// `κ_F` of the weighted Vandermonde matrix of its worst stencil (see [`super::basis`]), and
+/// `None` for the constructions that solve no local least-squares problem.
+///
+/// # Errors
+/// As [`super::mls::max_local_condition`].
+///
+/// # Panics
+/// If the lengths of `points` and `graph` disagree.
+pub fn local_condition<const D: usize>(
+    kind: super::construction::GradientKind,
+    kernel: crate::kernel::Kernel,
+    points: &[Point<D>],
+    graph: &crate::sparse::Graph,
+    h: f64,
+) -> crate::Result<Option<super::mls::LocalCondition>> {
+    use super::construction::GradientKind;
+    use crate::kernel::Weight;
+    let (order, weight) = match kind {
+        GradientKind::Dmls { order, singular } => (
+            order,
+            if singular {
+                Weight::Singular
+            } else {
+                Weight::Regular(kernel)
+            },
+        ),
+        GradientKind::Fmls { order } => (order, Weight::Regular(kernel)),
+        GradientKind::Sph | GradientKind::Rsph0 | GradientKind::Rsph1 => return Ok(None),
+    };
+    super::mls::max_local_condition(points, graph, h, order, weight).map(Some)
 }

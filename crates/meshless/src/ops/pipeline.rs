@@ -5,7 +5,9 @@
 
 use super::construction::{build_gradient, GradientKind};
 use super::correction::{correct, CorrectionError, CorrectionInfo, CorrectionParams};
-use super::diagnostics::{diagnose, Consistency, DualConsistency, Prop23Residuals};
+use super::diagnostics::{
+    diagnose, local_condition, Consistency, DualConsistency, Prop23Residuals,
+};
 use super::{boundary, volumes, Operators};
 use crate::cloud::PointCloud;
 use crate::geometry::Domain;
@@ -126,6 +128,10 @@ pub struct OperatorsReport {
     pub column_sum_defect: f64,
     pub prop_2_3: Prop23Residuals,
     pub symmetry_defect: f64,
+    /// The worst condition number of the local least-squares problems (MLS constructions).
+    pub max_local_condition: Option<f64>,
+    /// The node where it occurs.
+    pub max_local_condition_node: Option<usize>,
     pub timings: OperatorTimings,
 }
 
@@ -162,6 +168,7 @@ pub fn build_operators<const D: usize>(
     let graph = Arc::new(neighbor_graph(&cloud.points, h, setup.search)?);
     timings.neighbours = lap();
 
+    let mut condition = None;
     let mut operators = match setup.construction {
         Construction::Volume(kind) => {
             let operators = build_volume_operators(kind, &cloud.points, domain, h, kernel)?;
@@ -183,6 +190,7 @@ pub fn build_operators<const D: usize>(
             }
             timings.boundary = Some(lap());
             let gradient = build_gradient(kind, kernel, &cloud.points, &graph, &v, h)?;
+            condition = local_condition(kind, kernel, &cloud.points, &graph, h)?;
             timings.gradient = lap();
             Operators::new(v, gradient, gamma)
         }
@@ -231,6 +239,8 @@ pub fn build_operators<const D: usize>(
         column_sum_defect: diagnostics.column_sum_defect,
         prop_2_3: diagnostics.prop_2_3,
         symmetry_defect: diagnostics.symmetry_defect,
+        max_local_condition: condition.map(|c| c.condition),
+        max_local_condition_node: condition.map(|c| c.node),
         timings,
     };
     Ok((cloud, operators, report))

@@ -1,0 +1,185 @@
+//! Issue 16 end to end: bad input exits 2 with the cause and where (node, size, path), and a
+//! failed write leaves the previous output intact.
+
+mod common;
+
+use common::meshless;
+use std::path::PathBuf;
+
+/// Runs and expects exit code 2 with every needle in the message.
+fn fails_with(args: &[&str], needles: &[&str]) -> String {
+    let out = meshless(args);
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    for needle in needles {
+        assert!(
+            stderr.contains(needle),
+            "{args:?}: expected {needle:?} in {stderr}"
+        );
+    }
+    stderr
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("meshless-robust-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn operators_refuses_a_cloud_node_outside_the_domain() {
+    let dir = temp_dir("outside");
+    let mut text = String::from("x,y\n");
+    for k in 0..400 {
+        let (i, j) = (k % 20, k / 20);
+        text.push_str(&format!(
+            "{},{}\n",
+            (i as f64 + 0.5) / 20.0,
+            (j as f64 + 0.5) / 20.0
+        ));
+    }
+    let inside = dir.join("inside.csv");
+    std::fs::write(&inside, &text).unwrap();
+    let ok = meshless(&["operators", "--cloud", inside.to_str().unwrap(), "--json"]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    for (y, distance) in [("1.000001", "1.000e-6"), ("3", "2.000e0")] {
+        let path = dir.join(format!("outside-{y}.csv"));
+        std::fs::write(&path, format!("{text}0.5,{y}\n")).unwrap();
+        fails_with(
+            &["operators", "--cloud", path.to_str().unwrap()],
+            &["node 400", distance, "outside the domain"],
+        );
+    }
+}
+
+#[test]
+fn requests_that_cannot_fit_exit_2_with_the_estimate() {
+    fails_with(
+        &["cloud", "--n", "100000000000"],
+        &[
+            "100000000000 nodes",
+            "needs about 4.4 TiB",
+            "above the limit",
+        ],
+    );
+    fails_with(
+        &["mesh", "--domain", "unit-square", "--size", "1e-7"],
+        &["triangulation of cell size 1e-7", "needs about", "PiB"],
+    );
+    fails_with(
+        &["mesh", "--domain", "disk", "--size", "1e-7"],
+        &["needs about", "above the limit"],
+    );
+    // The limit is overridable; a bad value is named.
+    let run = |limit: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_meshless"))
+            .args(["cloud", "--n", "100000"])
+            .env("MESHLESS_MEMORY_LIMIT", limit)
+            .output()
+            .unwrap()
+    };
+    let small = run("1MiB");
+    assert_eq!(small.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&small.stderr).contains("above the limit of 1.0 MiB"));
+    let bad = run("lots");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("MESHLESS_MEMORY_LIMIT"));
+    assert!(run("1GiB").status.success());
+}
+
+#[test]
+fn operators_reports_the_worst_local_condition() {
+    let run = |gradient: &str| {
+        common::json(&[
+            "operators",
+            "--n",
+            "900",
+            "--gradient",
+            gradient,
+            "--order",
+            "2",
+            "--json",
+        ])
+    };
+    let r = run("fmls");
+    let condition = r["max_local_condition"].as_f64().unwrap();
+    assert!(condition > 1.0 && condition < 1e8, "{condition}");
+    assert!(r["max_local_condition_node"].as_u64().is_some());
+    assert!(run("dmls")["max_local_condition"].as_f64().is_some());
+    let sph = common::json(&["operators", "--n", "900", "--gradient", "rsph1", "--json"]);
+    assert!(sph["max_local_condition"].is_null());
+}
+
+#[test]
+fn unwritable_outputs_exit_2_before_the_work_and_keep_previous_files() {
+    let dir = temp_dir("unwritable");
+    let regular = dir.join("regular-file");
+    std::fs::write(&regular, "not a directory").unwrap();
+    // The parent of the output is a regular file: no one, not even root, can create it. The
+    // 10¹¹-node request shows the check comes first (it would fail on memory otherwise).
+    let below_file = regular.join("cloud.csv");
+    fails_with(
+        &[
+            "cloud",
+            "--n",
+            "100000000000",
+            "--out",
+            below_file.to_str().unwrap(),
+        ],
+        &["cannot write to", "regular-file"],
+    );
+    fails_with(
+        &["cloud", "--png", "/proc/cloud.png"],
+        &["cannot write to /proc"],
+    );
+    fails_with(
+        &[
+            "mesh",
+            "--domain",
+            "unit-square",
+            "--size",
+            "1e-7",
+            "--out",
+            below_file.with_extension("vtu").to_str().unwrap(),
+        ],
+        &["cannot write to"],
+    );
+    // A valid output, then a failing run: the previous file is intact and no temporary is left.
+    let out = dir.join("cloud.csv");
+    let ok = meshless(&["cloud", "--n", "100", "--out", out.to_str().unwrap()]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let before = std::fs::read(&out).unwrap();
+    fails_with(
+        &[
+            "cloud",
+            "--n",
+            "100000000000",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &["needs about"],
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), before);
+    let png = dir.join("cloud.png");
+    let ok = meshless(&["cloud", "--n", "100", "--png", png.to_str().unwrap()]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    assert!(std::fs::metadata(&png).unwrap().len() > 100);
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp-"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
