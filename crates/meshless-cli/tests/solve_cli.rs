@@ -369,3 +369,20 @@ fn an_unstabilised_case_on_too_coarse_a_mesh_is_refused() {
         "{stderr}"
     );
 }
+
+/// Issue 16, class 9: an output directory that cannot be written is refused before the run,
+/// for `solve` and `study` alike (a path below a regular file fails even for root).
+#[test]
+fn an_unwritable_output_directory_is_refused_before_the_run() {
+    let dir = scratch("unwritable");
+    let blocker = dir.join("a-file");
+    std::fs::write(&blocker, "not a directory").unwrap();
+    let out = blocker.join("out");
+    let case = examples().join("study-efg-gauss.toml");
+    for command in ["solve", "study"] {
+        let run = meshless(&[command, s(&case), "--out", s(&out), "--quiet"]);
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{command}: {stderr}");
+        assert!(stderr.contains("a-file"), "{command}: {stderr}");
+    }
+}

@@ -126,3 +126,21 @@ fn non_finite_data_are_named_with_the_point() {
         "1/y is infinite on y = 0: {error}"
     );
 }
+
+/// Issue 16, class 1: a case whose cloud file has a node outside the box names the node.
+#[test]
+fn a_cloud_file_node_outside_the_domain_is_refused() {
+    let dir = std::env::temp_dir().join(format!("meshless-outside-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("outside.csv");
+    std::fs::write(&path, "x,y\n0.1,0.2\n0.5,1.25\n0.7,0.1\n").unwrap();
+    let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), PoissonSetup::exact("x"));
+    setup.cloud.file = Some(path);
+    match run::<2>(&setup, &Silent) {
+        Err(PdeError::Data(meshless::Error::NodeOutsideDomain { node, distance, .. })) => {
+            assert_eq!(node, 1);
+            assert!((distance - 0.25).abs() < 1e-12, "{distance}");
+        }
+        other => panic!("{other:?}"),
+    }
+}

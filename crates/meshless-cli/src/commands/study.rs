@@ -8,6 +8,7 @@ use super::plot::{convergence_plot, Curve};
 use super::progress::Bar;
 use anyhow::{Context, Result};
 use clap::Args;
+use meshless::io::atomic::{check_writable_dir, write_atomically};
 use meshless::pde::ErrorNorms;
 use meshless::study::{convergence, Rates, StudyReport};
 use std::path::PathBuf;
@@ -83,6 +84,11 @@ fn curves(report: &StudyReport) -> Vec<Curve> {
 /// Runs `meshless study`.
 pub fn run_study(args: &StudyArgs) -> Result<()> {
     let setup = case::read(&args.case)?;
+    let out = args.out.as_ref().filter(|_| setup.output.files);
+    if let Some(dir) = out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        check_writable_dir(dir)?;
+    }
     let (sizes, deltas) = (args.sizes.as_deref(), args.stabilisations.as_deref());
     let bar = Bar::new(args.quiet);
     let report = match setup.dimension() {
@@ -92,9 +98,8 @@ pub fn run_study(args: &StudyArgs) -> Result<()> {
     .with_context(|| format!("{}", args.case.display()))?;
     drop(bar);
     let json = serde_json::to_string_pretty(&report)?;
-    if let (Some(dir), true) = (&args.out, setup.output.files) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        std::fs::write(dir.join("study.json"), &json)?;
+    if let Some(dir) = out {
+        write_atomically(&dir.join("study.json"), |w| w.write_all(json.as_bytes()))?;
         let formulation = setup.discretisation.formulation;
         let title = match report.series.as_slice() {
             [one] => format!("{formulation:?}, δ = {}", one.stabilisation),

@@ -161,7 +161,9 @@ fn cloud<const D: usize>(setup: &Setup, domain: &Domain<D>) -> PdeResult<PointCl
                 ),
             });
         }
-        return Ok(crate::io::csv::read::<D>(path)?);
+        let cloud = crate::io::csv::read::<D>(path)?;
+        cloud.check_inside(domain)?;
+        return Ok(cloud);
     }
     let n = section.n();
     let interior = PointCloud::generate(domain, section.kind().kind(section.seed, 0.5), n)?;
