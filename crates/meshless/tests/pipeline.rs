@@ -144,3 +144,17 @@ fn a_cloud_file_node_outside_the_domain_is_refused() {
         other => panic!("{other:?}"),
     }
 }
+
+/// Issue 16, class 4: a pure Neumann problem (the constant is free) is refused with a clear
+/// error instead of being solved into an O(1) error with exit 0.
+#[test]
+fn a_pure_neumann_problem_is_refused() {
+    let problem = PoissonSetup::exact("x*y").with_neumann("x > -1");
+    let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), problem);
+    setup.cloud.n = Some(400);
+    setup.discretisation.stabilisation = 2.0;
+    match run::<2>(&setup, &Silent) {
+        Err(PdeError::PureNeumann { faces }) => assert!(faces > 0),
+        other => panic!("{other:?}"),
+    }
+}

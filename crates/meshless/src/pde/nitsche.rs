@@ -118,7 +118,8 @@ pub struct LinearSystem<const D: usize> {
 /// finite number or `δ < 0`; [`PdeError::SingularUnstabilisedSystem`] if `δ = 0` on a mesh too
 /// coarse for the cloud ([`MeshSampling::rank_bound`] below the number of nodes);
 /// [`PdeError::NonPositiveVolume`] if a nodal SFEM volume is not positive;
-/// [`PdeError::NonFiniteDatum`] if the source or a boundary datum is NaN or infinite where it
+/// [`PdeError::PureNeumann`] without a Dirichlet face (issue 16: refused rather than solved
+/// with a free constant); [`PdeError::NonFiniteDatum`] if the source or a boundary datum is NaN or infinite where it
 /// is evaluated.
 ///
 /// # Panics
@@ -147,6 +148,11 @@ pub fn assemble<const D: usize>(
     }
     let nodal_gradient = sampling.nodal_gradient_components();
     let faces = Faces::new(sampling, problem);
+    if faces.neumann.iter().all(|&n| n) {
+        return Err(PdeError::PureNeumann {
+            faces: faces.neumann.len(),
+        });
+    }
     let kappa = problem.diffusivity;
     let (bulk, flux, mut rhs) = match params.formulation {
         Formulation::NodalSfem => (
