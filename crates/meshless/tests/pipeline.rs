@@ -82,15 +82,21 @@ fn runs_refuse_bad_setups_by_key() {
     }
 }
 
+/// A set-up on the unit square whose nodes are the CSV `text`, written to a scratch file.
+fn with_cloud_file(name: &str, text: &str) -> Setup {
+    let dir = std::env::temp_dir().join(format!("meshless-pipeline-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), PoissonSetup::exact("x"));
+    setup.cloud.file = Some(path);
+    setup
+}
+
 /// Issue 16, class 7: a solve from a CSV cloud refuses duplicate nodes, as `operators` does.
 #[test]
 fn a_cloud_file_with_duplicate_nodes_is_refused() {
-    let dir = std::env::temp_dir().join(format!("meshless-pipeline-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("duplicate.csv");
-    std::fs::write(&path, "x,y\n0.1,0.2\n0.5,0.5\n0.7,0.1\n0.5,0.5\n").unwrap();
-    let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), PoissonSetup::exact("x"));
-    setup.cloud.file = Some(path);
+    let setup = with_cloud_file("duplicate.csv", "x,y\n0.1,0.2\n0.5,0.5\n0.7,0.1\n0.5,0.5\n");
     match run::<2>(&setup, &Silent) {
         Err(PdeError::Data(meshless::Error::DuplicateNode { first, second })) => {
             assert_eq!((first, second), (1, 3))
@@ -130,12 +136,7 @@ fn non_finite_data_are_named_with_the_point() {
 /// Issue 16, class 1: a case whose cloud file has a node outside the box names the node.
 #[test]
 fn a_cloud_file_node_outside_the_domain_is_refused() {
-    let dir = std::env::temp_dir().join(format!("meshless-outside-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("outside.csv");
-    std::fs::write(&path, "x,y\n0.1,0.2\n0.5,1.25\n0.7,0.1\n").unwrap();
-    let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), PoissonSetup::exact("x"));
-    setup.cloud.file = Some(path);
+    let setup = with_cloud_file("outside.csv", "x,y\n0.1,0.2\n0.5,1.25\n0.7,0.1\n");
     match run::<2>(&setup, &Silent) {
         Err(PdeError::Data(meshless::Error::NodeOutsideDomain { node, distance, .. })) => {
             assert_eq!(node, 1);
