@@ -136,26 +136,20 @@ impl Amg {
                 });
             }
             let inverse_diagonal: Vec<f64> = diagonal.iter().map(|d| 1.0 / d).collect();
+            // The coarsest level: solved densely.
+            let finish = |levels, current: &CsrMatrix| Amg {
+                levels,
+                coarse: pseudo_inverse(current),
+                coarse_nnz: current.nnz(),
+            };
             if n <= params.max_coarse || levels.len() + 1 >= params.max_levels {
-                let coarse = pseudo_inverse(&current);
-                let coarse_nnz = current.nnz();
-                return Ok(Amg {
-                    levels,
-                    coarse,
-                    coarse_nnz,
-                });
+                return Ok(finish(levels, &current));
             }
             let (aggregate, n_aggregates) = aggregate(&current, params.strength);
             let (t, b_coarse, coarse_width) = tentative(&aggregate, n_aggregates, &b, width);
             if t.n_cols() >= n {
                 // No coarsening (every node isolated): stop here.
-                let coarse = pseudo_inverse(&current);
-                let coarse_nnz = current.nnz();
-                return Ok(Amg {
-                    levels,
-                    coarse,
-                    coarse_nnz,
-                });
+                return Ok(finish(levels, &current));
             }
             let omega = 4.0 / (3.0 * spectral_radius(&current, &inverse_diagonal));
             let at = multiply(&current, &t);
