@@ -17,7 +17,7 @@ pub use exact::{
     ExpressionSolution, Predicate, SineProduct,
 };
 pub use nitsche::{assemble, Formulation, GalerkinFlux, LinearSystem, NitscheParams};
-pub use norms::{error_norms, ErrorNorms};
+pub use norms::{error_norms, ErrorNorms, SquaredSums};
 pub use run::{
     run, solve_sampled, Discretisation, EllipticProblem, RunReport, SampledSolution, Solution,
     Timings,

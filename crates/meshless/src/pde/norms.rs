@@ -20,6 +20,44 @@ pub struct ErrorNorms {
     pub h1_cloud: f64,
 }
 
+/// The two weighted sums of squares behind a relative norm: `Σ w (u − u_h)²` and `Σ w u²`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SquaredSums {
+    /// `Σ w (u − u_h)²`.
+    pub error: f64,
+    /// `Σ w u²`.
+    pub norm: f64,
+}
+
+impl From<(f64, f64)> for SquaredSums {
+    fn from((error, norm): (f64, f64)) -> Self {
+        SquaredSums { error, norm }
+    }
+}
+
+impl SquaredSums {
+    /// `(error / norm)^{1/2}`, or the absolute `error^{1/2}` for a zero norm.
+    fn relative(self) -> f64 {
+        if self.norm > 0.0 {
+            (self.error / self.norm).sqrt()
+        } else {
+            self.error.sqrt()
+        }
+    }
+}
+
+impl ErrorNorms {
+    /// The norms from their sums of squares (every problem, scalar or vector, reports through
+    /// this one rule).
+    pub fn from_sums(l2_cloud: SquaredSums, l2_mesh: SquaredSums, h1_cloud: SquaredSums) -> Self {
+        ErrorNorms {
+            l2_cloud: l2_cloud.relative(),
+            l2_mesh: l2_mesh.relative(),
+            h1_cloud: h1_cloud.relative(),
+        }
+    }
+}
+
 /// The error norms of the nodal values `u` on `points` against `exact`.
 ///
 /// # Panics
@@ -35,15 +73,8 @@ pub fn error_norms<const D: usize>(
 ) -> ErrorNorms {
     assert_eq!(points.len(), u.len(), "one value per node");
     assert_eq!(volumes.len(), u.len(), "one volume per node");
-    let ratio = |(error, norm): (f64, f64)| {
-        if norm > 0.0 {
-            (error / norm).sqrt()
-        } else {
-            error.sqrt()
-        }
-    };
     let add = |a: (f64, f64), b: (f64, f64)| (a.0 + b.0, a.1 + b.1);
-    let l2_cloud = ratio(
+    let l2_cloud = SquaredSums::from(
         (0..u.len())
             .into_par_iter()
             .map(|i| {
@@ -53,7 +84,7 @@ pub fn error_norms<const D: usize>(
             .reduce(|| (0.0, 0.0), add),
     );
     let reconstruction = sampling.cell_values.mul_vec(u);
-    let l2_mesh = ratio(
+    let l2_mesh = SquaredSums::from(
         (0..sampling.n_cells())
             .into_par_iter()
             .map(|c| {
@@ -64,7 +95,7 @@ pub fn error_norms<const D: usize>(
             .reduce(|| (0.0, 0.0), add),
     );
     let components: Vec<Vec<f64>> = nodal_gradient.iter().map(|a| a.mul_vec(u)).collect();
-    let h1_cloud = ratio(
+    let h1_cloud = SquaredSums::from(
         (0..u.len())
             .into_par_iter()
             .map(|i| {
@@ -77,9 +108,5 @@ pub fn error_norms<const D: usize>(
             })
             .reduce(|| (0.0, 0.0), add),
     );
-    ErrorNorms {
-        l2_cloud,
-        l2_mesh,
-        h1_cloud,
-    }
+    ErrorNorms::from_sums(l2_cloud, l2_mesh, h1_cloud)
 }

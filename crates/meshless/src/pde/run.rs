@@ -76,6 +76,25 @@ pub struct Discretisation<const D: usize> {
     pub seconds: [f64; 3],
 }
 
+/// Refuses a support radius at least the diameter of the domain's bounding box: every support
+/// would then hold every node, and the system would be dense and its operators meaningless
+/// (issue 16, class 4).
+fn check_support_fits<const D: usize>(h: f64, domain: &Domain<D>) -> PdeResult<()> {
+    let (lower, upper) = domain.bounding_box();
+    let diameter = (upper - lower).norm();
+    if h >= diameter {
+        return Err(PdeError::InvalidSetup {
+            key: "smoothing".into(),
+            message: format!(
+                "the support radius h = {h} is not smaller than the domain's diameter \
+                 {diameter}: every support would cover the whole domain (a dense, meaningless \
+                 system); give a smaller `h` or `factor`, or more nodes"
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// The mesh builders of a space dimension (2 and 3 are the dimensions with builders).
 pub trait MeshBuilders<const D: usize> {
     /// The mesh of the builder of `section` for the box `[lower, upper]`, where
@@ -119,6 +138,7 @@ where
         let points = cloud.points;
         let rule = setup.smoothing.rule(D)?;
         let h = rule.radius::<D>(domain.measure(), points.len());
+        check_support_fits(h, &domain)?;
         let cloud_s = start.elapsed().as_secs_f64();
 
         progress.report(Progress::Phase("mesh"));
