@@ -119,13 +119,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             disc.points.len(),
             disc.h,
             disc.sampling.n_cells(),
-            errors.l2_cloud,
-            errors.l2_mesh,
+            errors.l2_cloud.expect("a non-zero exact solution"),
+            errors.l2_mesh.expect("a non-zero exact solution"),
             defect
         );
         hs.push(disc.h);
-        cloud.push(errors.l2_cloud);
-        mesh_errors.push(errors.l2_mesh);
+        cloud.push(errors.l2_cloud.expect("a non-zero exact solution"));
+        mesh_errors.push(errors.l2_mesh.expect("a non-zero exact solution"));
     }
     let show = |r: Option<f64>| r.map_or("-".to_string(), |r| format!("{r:.2}"));
     println!(

@@ -121,7 +121,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "errors",
             t.errors_s,
             format!(
-                "L² cloud {:.3e}, L² mesh {:.3e}, H¹ cloud {:.3e}",
+                "relative L² cloud {:?}, L² mesh {:?}, H¹ cloud {:?}",
                 errors.l2_cloud, errors.l2_mesh, errors.h1_cloud
             ),
         ),

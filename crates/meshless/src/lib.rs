@@ -25,14 +25,14 @@
 //! setup.cloud.n = Some(900);
 //! setup.discretisation.stabilisation = 2.0;
 //! let square = run::<2>(&setup, &Silent)?;
-//! assert!(square.report.errors.unwrap().l2_cloud < 0.05);
+//! assert!(square.report.errors.unwrap().l2_cloud.unwrap() < 0.05);
 //!
 //! // The same in the unit cube.
 //! setup.domain.corners = vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0];
 //! setup.problem = PoissonSetup::exact("x * y * z");
 //! setup.mesh = MeshSetup::cells_per_node(1.0);
 //! let cube = run::<3>(&setup, &Silent)?;
-//! assert!(cube.report.errors.unwrap().l2_cloud < 0.05);
+//! assert!(cube.report.errors.unwrap().l2_cloud.unwrap() < 0.05);
 //! # Ok::<(), meshless::pde::PdeError>(())
 //! ```
 //!

@@ -19,7 +19,7 @@ fn a_setup_runs_in_two_and_three_dimensions() {
     let solution = run::<2>(&square, &Silent).unwrap();
     let errors = solution.report.errors.unwrap();
     assert!(
-        errors.l2_cloud < 1e-10 && errors.l2_mesh < 1e-10,
+        errors.l2_cloud.unwrap() < 1e-10 && errors.l2_mesh.unwrap() < 1e-10,
         "{errors:?}"
     );
     assert_eq!(solution.values.len(), solution.report.n_nodes);
@@ -35,7 +35,7 @@ fn a_setup_runs_in_two_and_three_dimensions() {
     assert_eq!((report.dimension, report.solver.kind), (3, "cg"));
     let errors = report.errors.unwrap();
     assert!(
-        errors.l2_cloud < 1e-8 && errors.h1_cloud < 1e-8,
+        errors.l2_cloud.unwrap() < 1e-8 && errors.h1_cloud.unwrap() < 1e-8,
         "{errors:?}"
     );
 }
@@ -60,7 +60,11 @@ fn a_study_reports_every_run_and_its_progress() {
     let rate = report.rates.l2_cloud.unwrap();
     assert!(rate > 1.5, "second-order EFG (Fig. 4.5), got h^{rate:.2}");
     let h: Vec<f64> = report.runs.iter().map(|r| r.h).collect();
-    let e: Vec<f64> = report.runs.iter().map(|r| r.errors.unwrap().l2_cloud).collect();
+    let e: Vec<f64> = report
+        .runs
+        .iter()
+        .map(|r| r.errors.unwrap().absolute.l2_cloud)
+        .collect();
     assert_eq!(meshless::study::log_log_slope(&h, &e), Some(rate));
 }
 
@@ -146,16 +150,65 @@ fn a_cloud_file_node_outside_the_domain_is_refused() {
     }
 }
 
-/// Issue 16, class 4: a pure Neumann problem (the constant is free) is refused with a clear
-/// error instead of being solved into an O(1) error with exit 0.
+/// Issue 16, class 4: a pure Neumann problem (the constant is free) is solved with the zero
+/// mean `Σ V_i u_i = 0` and its error measured against the exact solution with the constant
+/// fixed the same way: it converges at second order, as the Dirichlet problem does.
 #[test]
-fn a_pure_neumann_problem_is_refused() {
-    let problem = PoissonSetup::exact("x*y").with_neumann("x > -1");
-    let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), problem);
-    setup.cloud.n = Some(400);
-    setup.discretisation.stabilisation = 2.0;
-    match run::<2>(&setup, &Silent) {
-        Err(PdeError::PureNeumann { faces }) => assert!(faces > 0),
-        other => panic!("{other:?}"),
-    }
+fn a_pure_neumann_problem_is_solved_with_zero_mean() {
+    let exact = "cos(PI*x)*cos(2*PI*y) + x*y + 3";
+    let solved = |neumann: &str, n: usize| {
+        let mut setup = Setup::new(
+            MeshSetup::cells_per_node(2.0),
+            PoissonSetup::exact(exact).with_neumann(neumann),
+        );
+        setup.cloud.n = Some(n);
+        setup.discretisation.stabilisation = 2.0;
+        run::<2>(&setup, &Silent).unwrap()
+    };
+    let (coarse, fine) = (solved("x > -1", 900), solved("x > -1", 3600));
+    assert!(solved("x < -1", 900).report.mean_constraint.is_none());
+    let constraint = coarse.report.mean_constraint.expect("a pure Neumann run says so");
+    assert_eq!(constraint.constraint, "zero-mean");
+    assert!(constraint.data_defect < 1e-6, "{constraint:?}");
+    let mean = |u: &[f64]| u.iter().sum::<f64>() / u.len() as f64;
+    assert!(mean(&coarse.values).abs() < 0.05, "a zero-mean solution");
+    let exact = coarse.exact.as_ref().unwrap();
+    assert!(
+        mean(exact).abs() < 0.05,
+        "the exact values have their mean removed too"
+    );
+    let error = |s: &meshless::pde::Solution<2>| s.report.errors.unwrap().l2_cloud.unwrap();
+    let rate = (error(&coarse) / error(&fine)).log2();
+    assert!(
+        error(&fine) < 3e-3 && rate > 1.8,
+        "{} → {}",
+        error(&coarse),
+        error(&fine)
+    );
+}
+
+/// Issue 16, class 6: no error is divided by a norm of round-off size. A constant exact
+/// solution has a zero gradient, so its relative H¹ error is `null` while its relative L² error
+/// and every absolute error are reported; an exact solution below the floor everywhere has no
+/// relative error at all.
+#[test]
+fn near_zero_exact_solutions_report_absolute_errors_only() {
+    let solved = |exact: &str| {
+        let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), PoissonSetup::exact(exact));
+        setup.cloud.n = Some(400);
+        setup.discretisation.stabilisation = 2.0;
+        run::<2>(&setup, &Silent).unwrap().report.errors.unwrap()
+    };
+    let constant = solved("2");
+    assert!(constant.l2_cloud.unwrap() < 1e-10, "{constant:?}");
+    assert_eq!(constant.h1_cloud, None, "{constant:?}");
+    assert!(constant.absolute.h1_cloud < 1e-9, "{constant:?}");
+    let tiny = solved("(x + y)/10^20");
+    assert_eq!(
+        (tiny.l2_cloud, tiny.l2_mesh, tiny.h1_cloud),
+        (None, None, None)
+    );
+    assert!(tiny.absolute.l2_cloud < 1e-25, "{tiny:?}");
+    let json = serde_json::to_value(tiny).unwrap();
+    assert!(json["l2_cloud"].is_null() && json["absolute"]["l2_cloud"].is_number());
 }

@@ -66,13 +66,6 @@ pub enum PdeError {
         position: Vec<f64>,
         value: f64,
     },
-    /// No boundary face is Dirichlet: the solution is defined up to a constant, which Nitsche's
-    /// method leaves free, so the system is singular.
-    #[error(
-        "the Neumann part covers the whole boundary ({faces} faces): the solution is defined \
-         only up to a constant; give a Dirichlet part (e.g. narrow `problem.neumann`)"
-    )]
-    PureNeumann { faces: usize },
     /// A run of a refinement study failed.
     #[error("cloud size {n}, δ = {stabilisation}: {source}")]
     StudyRun {

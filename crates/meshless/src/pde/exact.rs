@@ -36,6 +36,28 @@ impl<const D: usize> ExactSolution<D> for Affine<D> {
     }
 }
 
+/// `u − c`: an exact solution with its constant fixed another way (the zero mean of a pure
+/// Neumann problem, [`super::run::MeanConstraint`]).
+#[derive(Clone, Copy)]
+pub struct Shifted<'a, const D: usize> {
+    /// `u`.
+    pub exact: &'a dyn ExactSolution<D>,
+    /// `c`.
+    pub shift: f64,
+}
+
+impl<const D: usize> ExactSolution<D> for Shifted<'_, D> {
+    fn value(&self, x: &Point<D>) -> f64 {
+        self.exact.value(x) - self.shift
+    }
+    fn gradient(&self, x: &Point<D>) -> Point<D> {
+        self.exact.gradient(x)
+    }
+    fn laplacian(&self, x: &Point<D>) -> f64 {
+        self.exact.laplacian(x)
+    }
+}
+
 /// The thesis's test field (4.10): `u(x) = Π_a sin(k_a x_a)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SineProduct<const D: usize> {

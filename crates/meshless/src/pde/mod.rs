@@ -14,13 +14,13 @@ pub mod setup;
 pub use error::{PdeError, PdeResult};
 pub use exact::{
     Affine, BoundaryExpression, CoordinateExpression, ExactSolution, ExpressionError,
-    ExpressionSolution, Predicate, SineProduct,
+    ExpressionSolution, Predicate, Shifted, SineProduct,
 };
 pub use nitsche::{assemble, Formulation, GalerkinFlux, LinearSystem, NitscheParams};
-pub use norms::{error_norms, ErrorNorms, SquaredSums};
+pub use norms::{error_norms, AbsoluteErrors, ErrorNorms, SquaredSums, RELATIVE_NORM_FLOOR};
 pub use run::{
-    run, solve_sampled, Discretisation, EllipticProblem, RunReport, SampledSolution, Solution,
-    Timings,
+    run, solve_sampled, Discretisation, EllipticProblem, MeanConstraint, RunReport,
+    SampledSolution, Solution, Timings,
 };
 pub use setup::{FormulationName, Setup};
 

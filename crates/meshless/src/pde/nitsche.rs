@@ -108,6 +108,10 @@ pub struct LinearSystem<const D: usize> {
     pub volumes: Vec<f64>,
     /// The nodal SFEM gradient components `A_ij` (also used by the discrete H¹ norm).
     pub nodal_gradient: [CsrMatrix; D],
+    /// Pure Neumann: the constants are the null space of `K` (`K 1 = 0` by the partition of
+    /// unity) and the solve fixes them by the zero mean `Σ_i V_i u_i = 0`
+    /// ([`super::run::solve_sampled`]).
+    pub floating_constant: bool,
 }
 
 /// Assembles the Nitsche system of `problem` on the cloud `points` sampled on `sampling`:
@@ -118,8 +122,7 @@ pub struct LinearSystem<const D: usize> {
 /// finite number or `δ < 0`; [`PdeError::SingularUnstabilisedSystem`] if `δ = 0` on a mesh too
 /// coarse for the cloud ([`MeshSampling::rank_bound`] below the number of nodes);
 /// [`PdeError::NonPositiveVolume`] if a nodal SFEM volume is not positive;
-/// [`PdeError::PureNeumann`] without a Dirichlet face (issue 16: refused rather than solved
-/// with a free constant); [`PdeError::NonFiniteDatum`] if the source or a boundary datum is NaN or infinite where it
+/// [`PdeError::NonFiniteDatum`] if the source or a boundary datum is NaN or infinite where it
 /// is evaluated.
 ///
 /// # Panics
@@ -148,11 +151,7 @@ pub fn assemble<const D: usize>(
     }
     let nodal_gradient = sampling.nodal_gradient_components();
     let faces = Faces::new(sampling, problem);
-    if faces.neumann.iter().all(|&n| n) {
-        return Err(PdeError::PureNeumann {
-            faces: faces.neumann.len(),
-        });
-    }
+    let floating_constant = faces.neumann.iter().all(|&n| n);
     let kappa = problem.diffusivity;
     let (bulk, flux, mut rhs) = match params.formulation {
         Formulation::NodalSfem => (
@@ -188,6 +187,7 @@ pub fn assemble<const D: usize>(
         rhs,
         volumes,
         nodal_gradient,
+        floating_constant,
     })
 }
 

@@ -1,59 +1,94 @@
-//! Relative error norms of a nodal solution against an exact one.
+//! Relative and absolute error norms of a nodal solution against an exact one (sums in a
+//! fixed order: bit-identical for any number of threads).
 
 use super::ExactSolution;
 use crate::ops::sfem::MeshSampling;
 use crate::sparse::CsrMatrix;
+use crate::sum::deterministic_reduce;
 use crate::Point;
-use rayon::prelude::*;
 
-/// Relative errors of a discrete solution.
+/// Relative errors of a discrete solution, and the absolute errors behind them.
+///
+/// A relative norm is `null` (`None`) when the exact solution's norm is below
+/// [`RELATIVE_NORM_FLOOR`]: dividing by a norm of round-off size gives numbers like 10¹⁶ that
+/// mean nothing (issue 16, class 6). The absolute errors are always reported.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ErrorNorms {
     /// Cloud-integrated relative L² error (4.11):
     /// `(Σ_i V_i (u(x_i) − u_i)² / Σ_i V_i u(x_i)²)^{1/2}`.
-    pub l2_cloud: f64,
+    pub l2_cloud: Option<f64>,
     /// Mesh-integrated relative L² error of the MLS reconstruction (4.16) with the one-point
     /// centroid rule: `(Σ_c V(c) (u(x_c) − ⟨u⟩(x_c))² / Σ_c V(c) u(x_c)²)^{1/2}`.
-    pub l2_mesh: f64,
+    pub l2_mesh: Option<f64>,
     /// Relative discrete H¹ semi-norm with the nodal SFEM gradient `∇_i u = V_i⁻¹ Σ_j A_ij u_j`:
     /// `(Σ_i V_i ‖∇u(x_i) − ∇_i u‖² / Σ_i V_i ‖∇u(x_i)‖²)^{1/2}`.
+    pub h1_cloud: Option<f64>,
+    /// The numerators alone: `(Σ w (u − u_h)²)^{1/2}` of each norm.
+    pub absolute: AbsoluteErrors,
+}
+
+/// Absolute errors: the numerators of [`ErrorNorms`], in the units of `u` (times
+/// `|Ω|^{1/2}`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct AbsoluteErrors {
+    pub l2_cloud: f64,
+    pub l2_mesh: f64,
     pub h1_cloud: f64,
 }
 
-/// The two weighted sums of squares behind a relative norm: `Σ w (u − u_h)²` and `Σ w u²`.
+/// The smallest root-mean-square of the exact field, `(Σ w u² / Σ w)^{1/2}`, by which an error
+/// is divided: below it (in the units of `u`, or of `∇u` for the H¹ norm) the exact field is
+/// taken to be zero and only the absolute error is reported.
+pub const RELATIVE_NORM_FLOOR: f64 = 1e-12;
+
+/// The three weighted sums behind a relative norm: `Σ w (u − u_h)²`, `Σ w u²` and `Σ w`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SquaredSums {
     /// `Σ w (u − u_h)²`.
     pub error: f64,
     /// `Σ w u²`.
     pub norm: f64,
+    /// `Σ w`.
+    pub weight: f64,
 }
 
-impl From<(f64, f64)> for SquaredSums {
-    fn from((error, norm): (f64, f64)) -> Self {
-        SquaredSums { error, norm }
-    }
-}
-
-impl SquaredSums {
-    /// `(error / norm)^{1/2}`, or the absolute `error^{1/2}` for a zero norm.
-    fn relative(self) -> f64 {
-        if self.norm > 0.0 {
-            (self.error / self.norm).sqrt()
-        } else {
-            self.error.sqrt()
+impl From<(f64, f64, f64)> for SquaredSums {
+    fn from((error, norm, weight): (f64, f64, f64)) -> Self {
+        SquaredSums {
+            error,
+            norm,
+            weight,
         }
     }
 }
 
+impl SquaredSums {
+    /// `(error / norm)^{1/2}`, or `None` if the exact field's root mean square
+    /// `(norm / weight)^{1/2}` is below [`RELATIVE_NORM_FLOOR`].
+    fn relative(self) -> Option<f64> {
+        let floor = RELATIVE_NORM_FLOOR * RELATIVE_NORM_FLOOR * self.weight;
+        (self.norm > floor && self.norm > 0.0).then(|| (self.error / self.norm).sqrt())
+    }
+
+    /// `error^{1/2}`.
+    fn absolute(self) -> f64 {
+        self.error.sqrt()
+    }
+}
+
 impl ErrorNorms {
-    /// The norms from their sums of squares (every problem, scalar or vector, reports through
-    /// this one rule).
+    /// The norms from their sums (every problem, scalar or vector, reports through this one
+    /// rule).
     pub fn from_sums(l2_cloud: SquaredSums, l2_mesh: SquaredSums, h1_cloud: SquaredSums) -> Self {
         ErrorNorms {
             l2_cloud: l2_cloud.relative(),
             l2_mesh: l2_mesh.relative(),
             h1_cloud: h1_cloud.relative(),
+            absolute: AbsoluteErrors {
+                l2_cloud: l2_cloud.absolute(),
+                l2_mesh: l2_mesh.absolute(),
+                h1_cloud: h1_cloud.absolute(),
+            },
         }
     }
 }
@@ -73,40 +108,33 @@ pub fn error_norms<const D: usize>(
 ) -> ErrorNorms {
     assert_eq!(points.len(), u.len(), "one value per node");
     assert_eq!(volumes.len(), u.len(), "one volume per node");
-    let add = |a: (f64, f64), b: (f64, f64)| (a.0 + b.0, a.1 + b.1);
-    let l2_cloud = SquaredSums::from(
-        (0..u.len())
-            .into_par_iter()
-            .map(|i| {
-                let e = exact.value(&points[i]);
-                (volumes[i] * (e - u[i]).powi(2), volumes[i] * e * e)
-            })
-            .reduce(|| (0.0, 0.0), add),
-    );
+    let sums = |n: usize, term: &(dyn Fn(usize) -> (f64, f64, f64) + Sync)| {
+        let add = |a: (f64, f64, f64), b: (f64, f64, f64)| (a.0 + b.0, a.1 + b.1, a.2 + b.2);
+        SquaredSums::from(deterministic_reduce(n, (0.0, 0.0, 0.0), term, add))
+    };
+    let l2_cloud = sums(u.len(), &|i| {
+        let e = exact.value(&points[i]);
+        (
+            volumes[i] * (e - u[i]).powi(2),
+            volumes[i] * e * e,
+            volumes[i],
+        )
+    });
     let reconstruction = sampling.cell_values.mul_vec(u);
-    let l2_mesh = SquaredSums::from(
-        (0..sampling.n_cells())
-            .into_par_iter()
-            .map(|c| {
-                let e = exact.value(&sampling.cell_centroids[c]);
-                let v = sampling.cell_volumes[c];
-                (v * (e - reconstruction[c]).powi(2), v * e * e)
-            })
-            .reduce(|| (0.0, 0.0), add),
-    );
+    let l2_mesh = sums(sampling.n_cells(), &|c| {
+        let e = exact.value(&sampling.cell_centroids[c]);
+        let v = sampling.cell_volumes[c];
+        (v * (e - reconstruction[c]).powi(2), v * e * e, v)
+    });
     let components: Vec<Vec<f64>> = nodal_gradient.iter().map(|a| a.mul_vec(u)).collect();
-    let h1_cloud = SquaredSums::from(
-        (0..u.len())
-            .into_par_iter()
-            .map(|i| {
-                let g = exact.gradient(&points[i]);
-                let discrete = Point::<D>::from_fn(|a, _| components[a][i] / volumes[i]);
-                (
-                    volumes[i] * (g - discrete).norm_squared(),
-                    volumes[i] * g.norm_squared(),
-                )
-            })
-            .reduce(|| (0.0, 0.0), add),
-    );
+    let h1_cloud = sums(u.len(), &|i| {
+        let g = exact.gradient(&points[i]);
+        let discrete = Point::<D>::from_fn(|a, _| components[a][i] / volumes[i]);
+        (
+            volumes[i] * (g - discrete).norm_squared(),
+            volumes[i] * g.norm_squared(),
+            volumes[i],
+        )
+    });
     ErrorNorms::from_sums(l2_cloud, l2_mesh, h1_cloud)
 }

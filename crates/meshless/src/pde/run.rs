@@ -6,7 +6,7 @@
 //! set-up and returns a typed [`RunReport`] with the fields ([`Solution`]). Every front end
 //! (CLI, examples, tests, Python) calls these rather than re-writing the chain.
 
-use super::exact::ExactSolution;
+use super::exact::{ExactSolution, Shifted};
 use super::nitsche::finite;
 use super::setup::{MeshBuilder, MeshSetup, Setup};
 use super::{
@@ -22,6 +22,7 @@ use crate::mesh::{structured, Mesh, MeshError};
 use crate::ops::sfem::MeshSampling;
 use crate::progress::{Progress, ProgressSink};
 use crate::solve::{solve, SolveInfo, SolverParams};
+use crate::sum::deterministic_sum;
 use crate::Point;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -297,6 +298,8 @@ pub struct SampledSolution<const D: usize> {
     pub values: Vec<f64>,
     /// The solver's report.
     pub solver: SolveInfo,
+    /// How the free constant of a pure Neumann problem was fixed (`None` otherwise).
+    pub mean_constraint: Option<MeanConstraint>,
     /// Wall seconds of the assembly and the solve.
     pub seconds: [f64; 2],
 }
@@ -339,13 +342,75 @@ pub fn solve_sampled<const D: usize, P: EllipticProblem<D>>(
     let assembly_s = phase.elapsed().as_secs_f64();
     progress.report(Progress::Phase("solve"));
     let phase = Instant::now();
-    let (values, info) = solve(&system.matrix, &system.rhs, solver)?;
+    let (values, info, mean_constraint) = if system.floating_constant {
+        let (values, info, constraint) = solve_zero_mean(&system, solver)?;
+        (values, info, Some(constraint))
+    } else {
+        let (values, info) = solve(&system.matrix, &system.rhs, solver)?;
+        (values, info, None)
+    };
     Ok(SampledSolution {
         system,
         values,
         solver: info,
+        mean_constraint,
         seconds: [assembly_s, phase.elapsed().as_secs_f64()],
     })
+}
+
+/// The constant of a pure Neumann problem, fixed by the zero mean `Σ_i V_i u_i = 0`
+/// (issue 16, class 4); errors are measured against the exact solution with its own mean
+/// removed the same way.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MeanConstraint {
+    /// Always `"zero-mean"`: `Σ_i V_i u_i = 0`.
+    pub constraint: &'static str,
+    /// The discrete compatibility defect of the data, `|Σ_i b_i| / Σ_i |b_i|` (zero for data
+    /// that satisfy `∫ s + ∫ g = 0` exactly); the part of `b` along the constants is removed
+    /// before the solve.
+    pub data_defect: f64,
+}
+
+/// Solves a pure Neumann system `K u = b` with `K 1 = 0`: `b` is projected onto the range of
+/// `K` (`b − 1 (1·b)/n`, the orthogonal complement of the constants), one node is pinned to
+/// zero (the reduced matrix is SPD, so every solver applies, and the pinned row holds by
+/// `1ᵀ K = 0`), and the constant is then shifted to `Σ_i V_i u_i = 0`.
+///
+/// # Errors
+/// The solver's ([`PdeError::Solve`]).
+fn solve_zero_mean<const D: usize>(
+    system: &LinearSystem<D>,
+    solver: &SolverParams,
+) -> PdeResult<(Vec<f64>, SolveInfo, MeanConstraint)> {
+    let n = system.rhs.len();
+    let sum = deterministic_sum(n, |i| system.rhs[i]);
+    let magnitude: f64 = system.rhs.iter().map(|b| b.abs()).sum();
+    let data_defect = if magnitude > 0.0 {
+        sum.abs() / magnitude
+    } else {
+        0.0
+    };
+    let pin = 0;
+    let mut rhs: Vec<f64> = system.rhs.iter().map(|b| b - sum / n as f64).collect();
+    rhs[pin] = 0.0;
+    let matrix = system.matrix.pinned(pin);
+    let (mut values, info) = solve(&matrix, &rhs, solver)?;
+    let mean = volume_mean(&values, &system.volumes);
+    values.iter_mut().for_each(|u| *u -= mean);
+    Ok((
+        values,
+        info,
+        MeanConstraint {
+            constraint: "zero-mean",
+            data_defect,
+        },
+    ))
+}
+
+/// The volume-weighted mean `Σ_i V_i u_i / Σ_i V_i`.
+fn volume_mean(u: &[f64], volumes: &[f64]) -> f64 {
+    deterministic_sum(u.len(), |i| volumes[i] * u[i])
+        / deterministic_sum(volumes.len(), |i| volumes[i])
 }
 
 /// Wall time of each phase, in seconds.
@@ -372,6 +437,9 @@ pub struct RunReport {
     pub stabilisation: f64,
     /// `null` when the set-up has no exact solution.
     pub errors: Option<ErrorNorms>,
+    /// Present for a pure Neumann problem: how its constant was fixed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mean_constraint: Option<MeanConstraint>,
     pub solver: SolveInfo,
     pub timings: Timings,
 }
@@ -423,9 +491,8 @@ where
 
     progress.report(Progress::Phase("errors"));
     let phase = Instant::now();
-    let exact_at = |x: &[Point<D>]| {
+    let exact_at = |x: &[Point<D>], exact: Option<&dyn ExactSolution<D>>| {
         exact
-            .as_deref()
             .map(|u| {
                 x.iter()
                     .map(|x| finite("exact solution", x, u.value(x)))
@@ -433,11 +500,25 @@ where
             })
             .transpose()
     };
-    let exact_values = exact_at(&disc.points)?;
-    let exact_cells = exact_at(&disc.sampling.cell_centroids)?;
-    let errors = exact
-        .as_deref()
-        .map(|u| solved.errors(&disc.sampling, &disc.points, u));
+    let given = exact.as_deref().map(|u| u as &dyn ExactSolution<D>);
+    let mut exact_values = exact_at(&disc.points, given)?;
+    // A pure Neumann solution has zero mean: compare with the exact one fixed the same way.
+    let shifted = match (&exact_values, &solved.mean_constraint) {
+        (Some(values), Some(_)) => given.map(|u| Shifted {
+            exact: u,
+            shift: volume_mean(values, &solved.system.volumes),
+        }),
+        _ => None,
+    };
+    let exact = match &shifted {
+        Some(u) => Some(u as &dyn ExactSolution<D>),
+        None => given,
+    };
+    if shifted.is_some() {
+        exact_values = exact_at(&disc.points, exact)?;
+    }
+    let exact_cells = exact_at(&disc.sampling.cell_centroids, exact)?;
+    let errors = exact.map(|u| solved.errors(&disc.sampling, &disc.points, u));
     let reconstruction = disc.sampling.cell_values.mul_vec(&solved.values);
     let errors_s = phase.elapsed().as_secs_f64();
 
@@ -452,6 +533,7 @@ where
         nnz: solved.system.matrix.nnz(),
         stabilisation: params.stabilisation,
         errors,
+        mean_constraint: solved.mean_constraint,
         solver: solved.solver,
         timings: Timings {
             cloud_s,

@@ -101,6 +101,38 @@ impl CsrMatrix {
         }
     }
 
+    /// The square matrix with row and column `p` replaced by the unit vector `e_p` scaled by
+    /// `|M_pp|` (or 1 if that is zero): the system it gives fixes `x_p = b_p / |M_pp|` and keeps
+    /// the other rows' coupling to the rest. Pinning one node of a symmetric semi-definite
+    /// matrix whose null space is the constants leaves it definite.
+    ///
+    /// # Panics
+    /// If the matrix is not square or `p` is out of range.
+    #[track_caller]
+    pub fn pinned(&self, p: usize) -> Self {
+        assert_eq!(self.n_rows(), self.n_cols, "a square matrix");
+        assert!(p < self.n_cols, "pinned row {p} out of {}", self.n_cols);
+        let scale = match self.get(p, p).abs() {
+            d if d > 0.0 => d,
+            _ => 1.0,
+        };
+        let rows = (0..self.n_rows())
+            .map(|r| {
+                if r == p {
+                    return vec![(p as u32, scale)];
+                }
+                let (columns, values) = self.row(r);
+                columns
+                    .iter()
+                    .zip(values)
+                    .filter(|(&j, _)| j as usize != p)
+                    .map(|(&j, &v)| (j, v))
+                    .collect()
+            })
+            .collect();
+        CsrMatrix::from_rows(self.n_cols, rows)
+    }
+
     /// Number of rows.
     pub fn n_rows(&self) -> usize {
         self.offsets.len() - 1

@@ -44,14 +44,16 @@ fn errors(run: &RunReport) -> ErrorNorms {
         .expect("convergence() checks that the set-up has an exact solution")
 }
 
-/// The least-squares rates of `runs` against their support radii.
+/// The least-squares rates of `runs` against their support radii, fitted to the absolute errors
+/// (defined for every exact solution, and equal to the relative errors' up to the variation of
+/// the exact norm's quadrature between runs).
 pub fn fit_rates<'a>(runs: impl IntoIterator<Item = &'a RunReport>) -> Rates {
     let (h, e): (Vec<f64>, Vec<ErrorNorms>) = runs.into_iter().map(|r| (r.h, errors(r))).unzip();
     let rate = |f: fn(&ErrorNorms) -> f64| log_log_slope(&h, &e.iter().map(f).collect::<Vec<_>>());
     Rates {
-        l2_cloud: rate(|e| e.l2_cloud),
-        l2_mesh: rate(|e| e.l2_mesh),
-        h1_cloud: rate(|e| e.h1_cloud),
+        l2_cloud: rate(|e| e.absolute.l2_cloud),
+        l2_mesh: rate(|e| e.absolute.l2_mesh),
+        h1_cloud: rate(|e| e.absolute.h1_cloud),
     }
 }
 
