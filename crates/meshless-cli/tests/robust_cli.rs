@@ -183,3 +183,61 @@ fn unwritable_outputs_exit_2_before_the_work_and_keep_previous_files() {
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
+
+/// Issue 16, class 10: every numeric option is checked for range and finiteness, and the
+/// message names the option and the accepted range; conflicting options are refused.
+#[test]
+fn numeric_options_out_of_range_name_the_option_and_the_range() {
+    for (args, needles) in [
+        (
+            &["cloud", "--kind", "jittered", "--jitter", "10"][..],
+            &["--jitter", "[0, 1]"][..],
+        ),
+        (&["cloud", "--jitter", "NaN"], &["--jitter", "[0, 1]"]),
+        (&["cloud", "--n", "0"], &["--n", "at least 1"]),
+        (
+            &["cloud", "--kind", "blue-noise", "--stokes-target", "-1"],
+            &["--stokes-target", "(0, ∞)"],
+        ),
+        (
+            &["operators", "--correct", "--stokes-target", "-0.5"],
+            &["--stokes-target", "(0, ∞)"],
+        ),
+        (&["operators", "--stokes-target", "0.5"], &["--correct"]),
+        (
+            &["operators", "--support-factor", "inf"],
+            &["--support-factor", "(0, ∞)"],
+        ),
+        (&["operators", "--h-factor", "0"], &["--h-factor", "(0, ∞)"]),
+        (
+            &["operators", "--sweep", "100,0"],
+            &["--sweep", "at least 1"],
+        ),
+        (
+            &["operators", "--sweep", "400,400"],
+            &["--sweep", "400 twice"],
+        ),
+        (
+            &["operators", "--order", "3", "--gradient", "fmls"],
+            &["--order", "1 or 2"],
+        ),
+        (
+            &["mesh", "--domain", "unit-square", "--size", "-0.1"],
+            &["--size", "(0, ∞)"],
+        ),
+        (
+            &["mesh", "--domain", "unit-square", "--min-angle", "45"],
+            &["--min-angle", "[0, 30]"],
+        ),
+        (
+            &["operators", "--cloud", "nodes.csv", "--kind", "random"],
+            &["--cloud", "--kind"],
+        ),
+        (
+            &["operators", "--cloud", "nodes.csv", "--n", "100"],
+            &["--cloud", "--n"],
+        ),
+    ] {
+        fails_with(args, needles);
+    }
+}

@@ -21,6 +21,13 @@ pub enum Error {
     /// A length parameter (smoothing length, spacing) is not a positive finite number.
     #[error("{name} must be a positive finite number, got {value}")]
     InvalidLength { name: &'static str, value: f64 },
+    /// A parameter lies outside its accepted range (stated as an interval, e.g. `[0, 1]`).
+    #[error("{name} must be in {range}, got {value}")]
+    OutOfRange {
+        name: &'static str,
+        value: f64,
+        range: &'static str,
+    },
     /// A node's neighbourhood cannot support the least-squares basis.
     #[error(
         "node {node} cannot support a basis of {basis_size} functions: it has {neighbours} \

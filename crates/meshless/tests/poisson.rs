@@ -69,7 +69,7 @@ fn patch_test_prop_4_1_reproduces_affine_fields() {
             let params = NitscheParams::new(formulation).with_stabilisation(delta);
             let errors = solve_case(&points, h, &sampling, &exact, &params);
             assert!(
-                errors.l2_cloud < 1e-10 && errors.l2_mesh < 1e-10,
+                errors.l2_cloud.unwrap() < 1e-10 && errors.l2_mesh.unwrap() < 1e-10,
                 "{formulation:?}, δ = {delta}: {errors:?}"
             );
         }
@@ -79,20 +79,23 @@ fn patch_test_prop_4_1_reproduces_affine_fields() {
     nodal_flux.galerkin_flux = GalerkinFlux::NodalReconstruction;
     let errors = solve_case(&points, h, &sampling, &exact, &nodal_flux);
     assert!(
-        errors.l2_cloud < 1e-10 && errors.l2_mesh < 1e-10,
+        errors.l2_cloud.unwrap() < 1e-10 && errors.l2_mesh.unwrap() < 1e-10,
         "Gauss MLS, nodal flux: {errors:?}"
     );
     // One-point FMLS violates the mixed Stokes condition (4.25) on a fixed mesh, so it does
     // not reproduce affine fields exactly.
     let fmls = NitscheParams::new(Formulation::Galerkin(CellGradientKind::OnePointFmls));
     let errors = solve_case(&points, h, &sampling, &exact, &fmls);
-    assert!(errors.l2_cloud > 1e-8, "FMLS: {errors:?}");
+    assert!(errors.l2_cloud.unwrap() > 1e-8, "FMLS: {errors:?}");
     // One-point DMLS violates it neither exactly nor asymptotically (digest §4): no patch test.
     for delta in [0.0, 10.0] {
         let dmls = NitscheParams::new(Formulation::Galerkin(CellGradientKind::OnePointDmls))
             .with_stabilisation(delta);
         let errors = solve_case(&points, h, &sampling, &exact, &dmls);
-        assert!(errors.l2_cloud > 1e-6, "DMLS, δ = {delta}: {errors:?}");
+        assert!(
+            errors.l2_cloud.unwrap() > 1e-6,
+            "DMLS, δ = {delta}: {errors:?}"
+        );
     }
 }
 
@@ -124,8 +127,8 @@ fn sweep_cloud(
         let (points, h, sampling) = setup_cloud(kind, n, m);
         let errors = solve_case(&points, h, &sampling, &exact, params);
         result.0.push(h);
-        result.1.push(errors.l2_cloud);
-        result.2.push(errors.l2_mesh);
+        result.1.push(errors.l2_cloud.unwrap());
+        result.2.push(errors.l2_mesh.unwrap());
     }
     result
 }

@@ -153,7 +153,9 @@ fn patch_test_prop_4_1_reproduces_affine_fields_in_3d() {
                 let params = NitscheParams::new(formulation).with_stabilisation(delta);
                 let errors = solve_case(&points, h, &sampling, &exact, &params);
                 assert!(
-                    errors.l2_cloud < 1e-10 && errors.l2_mesh < 1e-10 && errors.h1_cloud < 1e-10,
+                    errors.l2_cloud.unwrap() < 1e-10
+                        && errors.l2_mesh.unwrap() < 1e-10
+                        && errors.h1_cloud.unwrap() < 1e-10,
                     "{kind:?}, {formulation:?}, δ = {delta}: {errors:?}"
                 );
             }
@@ -161,7 +163,10 @@ fn patch_test_prop_4_1_reproduces_affine_fields_in_3d() {
         // One-point FMLS violates the mixed Stokes condition (4.25) on a fixed mesh.
         let fmls = NitscheParams::new(Formulation::Galerkin(CellGradientKind::OnePointFmls));
         let errors = solve_case(&points, h, &sampling, &exact, &fmls);
-        assert!(errors.l2_cloud > 1e-8, "{kind:?}, FMLS: {errors:?}");
+        assert!(
+            errors.l2_cloud.unwrap() > 1e-8,
+            "{kind:?}, FMLS: {errors:?}"
+        );
     }
 }
 
@@ -206,8 +211,8 @@ fn gauss_mls_galerkin_converges_at_second_order_in_3d() {
                 &exact,
             );
             hs.push(h);
-            cloud_errors.push(errors.l2_cloud);
-            mesh_errors.push(errors.l2_mesh);
+            cloud_errors.push(errors.l2_cloud.unwrap());
+            mesh_errors.push(errors.l2_mesh.unwrap());
         }
         let rate = log_log_slope(&hs, &cloud_errors).unwrap();
         let mesh_rate = log_log_slope(&hs, &mesh_errors).unwrap();
@@ -247,5 +252,5 @@ fn too_coarse_unstabilised_meshes_are_refused_in_3d() {
         &exact,
         &gauss.with_stabilisation(2.0),
     );
-    assert!(errors.l2_cloud < 1e-10, "{errors:?}");
+    assert!(errors.l2_cloud.unwrap() < 1e-10, "{errors:?}");
 }

@@ -1,6 +1,6 @@
 //! `meshless cloud`: generate a point cloud, report its quality, write it as CSV.
 
-use super::common::{default_boundary_nodes, CloudArgs};
+use super::common::{count, default_boundary_nodes, positive, CloudArgs};
 use super::progress::Bar;
 use anyhow::{bail, Result};
 use clap::Args;
@@ -14,10 +14,10 @@ pub struct CloudCommand {
     #[command(flatten)]
     pub cloud: CloudArgs,
     /// Append a row of N evenly spaced boundary nodes (0: automatic size).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = count)]
     pub boundary_row: Option<usize>,
     /// Blue noise: stop the placement once the Stokes error is at most this.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = positive, allow_negative_numbers = true)]
     pub stokes_target: f64,
     /// Write the nodes to this CSV file.
     #[arg(long)]

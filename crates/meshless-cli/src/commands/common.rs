@@ -86,6 +86,42 @@ pub fn by_name<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> 
     T::deserialize(StrDeserializer::<Error>::new(text)).map_err(|e| e.to_string())
 }
 
+/// A clap value parser for a finite number `> 0` (clap names the option in its error).
+pub fn positive(text: &str) -> Result<f64, String> {
+    in_range(text, "(0, ∞)", |x| x > 0.0)
+}
+
+/// A clap value parser for a jitter amplitude in `[0, 1]` half-spacings.
+pub fn unit_interval(text: &str) -> Result<f64, String> {
+    in_range(text, "[0, 1]", |x| (0.0..=1.0).contains(&x))
+}
+
+/// A clap value parser for a triangle angle bound in `[0, 30]` degrees.
+pub fn angle_bound(text: &str) -> Result<f64, String> {
+    in_range(text, "[0, 30] degrees", |x| (0.0..=30.0).contains(&x))
+}
+
+/// A clap value parser for a count `≥ 1`.
+pub fn count(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(format!("{e} (expected a whole number ≥ 1)")),
+    }
+}
+
+/// A finite number satisfying `accept`, or an error stating the accepted range.
+fn in_range(text: &str, range: &str, accept: impl Fn(f64) -> bool) -> Result<f64, String> {
+    let value: f64 = text
+        .parse()
+        .map_err(|e| format!("{e} (expected a number in {range})"))?;
+    if value.is_finite() && accept(value) {
+        Ok(value)
+    } else {
+        Err(format!("must be a finite number in {range}"))
+    }
+}
+
 /// How to obtain the nodes: generated in a domain, or read from a CSV file.
 #[derive(Debug, Clone, Args)]
 pub struct CloudArgs {
@@ -97,13 +133,13 @@ pub struct CloudArgs {
     #[arg(long, value_parser = by_name::<Placement>, default_value = "halton")]
     pub kind: Placement,
     /// Number of interior nodes.
-    #[arg(long, default_value_t = 2500)]
+    #[arg(long, default_value_t = 2500, value_parser = count)]
     pub n: usize,
     /// Seed of random and jittered clouds; Halton skips this many points.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Jitter amplitude in half-spacings (jittered clouds).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_parser = unit_interval)]
     pub jitter: f64,
     /// Motionless confinement layers around the domain (blue noise).
     #[arg(long, default_value_t = 2)]
@@ -112,7 +148,7 @@ pub struct CloudArgs {
     #[arg(long)]
     pub dim: Option<usize>,
     /// Read the nodes from a CSV file (header x,y[,z]) instead of generating them.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["kind", "n", "seed", "jitter", "layers"])]
     pub cloud: Option<PathBuf>,
     /// No progress bar (blue-noise placement steps).
     #[arg(long)]

@@ -1,6 +1,7 @@
 //! `meshless mesh`: build a mesh of a named domain or import a gmsh file, report its size and
 //! quality, optionally write it to `.vtu`.
 
+use super::common::{angle_bound, positive};
 use anyhow::{bail, Context, Result};
 use clap::{ArgGroup, Args};
 use meshless::io::vtk::{write_mesh, Field, FieldValues};
@@ -24,10 +25,10 @@ pub struct MeshArgs {
     #[arg(long)]
     input: Option<PathBuf>,
     /// Target cell size h.
-    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true, value_parser = positive)]
     size: f64,
     /// Smallest triangle angle in degrees for 2-D triangulations (at most 30).
-    #[arg(long, default_value_t = 25.0)]
+    #[arg(long, default_value_t = 25.0, allow_negative_numbers = true, value_parser = angle_bound)]
     min_angle: f64,
     /// Write the mesh (with cell volume and quality fields) to this .vtu file.
     #[arg(long)]
@@ -120,9 +121,6 @@ fn build(args: &MeshArgs) -> Result<MeshReport> {
         };
     }
     let name = args.domain.as_deref().expect("clap requires --domain or --input");
-    if !(args.size > 0.0 && args.size.is_finite()) {
-        bail!("--size must be a positive number, got {}", args.size);
-    }
     let params = TriangulationParams::with_size(args.size).with_min_angle(args.min_angle);
     let planar = match name {
         "unit-square" => PlanarDomain::Box { lower: Point::<2>::zeros(), upper: Point::<2>::new(1.0, 1.0) },

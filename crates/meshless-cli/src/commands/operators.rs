@@ -1,7 +1,7 @@
 //! `meshless operators`: build a triple (volumes, boundary, gradient) and report its consistency
 //! and compatibility, for one cloud or a refinement sweep (thesis Fig. 2.4 / Fig. 4.12).
 
-use super::common::{by_name, CloudArgs};
+use super::common::{by_name, count, positive, CloudArgs};
 use super::progress::Bar;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
@@ -111,11 +111,11 @@ pub struct OperatorsCommand {
     pub kernel: Kernel,
     /// Support radius h = F (|Ω|/(ω_D n))^{1/D}, about F^D neighbours (the convention of case
     /// files' `[smoothing] factor`).
-    #[arg(long, value_name = "F", conflicts_with = "h_factor")]
+    #[arg(long, value_name = "F", conflicts_with = "h_factor", value_parser = positive, allow_negative_numbers = true)]
     pub support_factor: Option<f64>,
     /// Support radius h = F_s (|Ω|/n)^{1/D}, F_s node spacings (default: 4/√π ≈ 2.26 in 2-D,
     /// i.e. support factor 4, about 16 neighbours; 2.0 in 3-D, about 33).
-    #[arg(long, value_name = "F_S")]
+    #[arg(long, value_name = "F_S", value_parser = positive, allow_negative_numbers = true)]
     pub h_factor: Option<f64>,
     /// Nodal volumes.
     #[arg(long, value_enum, default_value = "uniform")]
@@ -124,7 +124,7 @@ pub struct OperatorsCommand {
     #[arg(long, value_enum, default_value = "row")]
     pub boundary: BoundaryArg,
     /// Size of the boundary row (default: |∂Ω| / s^{D−1} for the mean spacing s).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = count)]
     pub boundary_nodes: Option<usize>,
     /// Project Γ onto the affine set of Prop. 2.3 for the chosen volumes.
     #[arg(long)]
@@ -137,16 +137,16 @@ pub struct OperatorsCommand {
     #[arg(long)]
     pub correct: bool,
     /// Partial correction: stop once the Stokes error is at most this (with --correct).
-    #[arg(long, value_name = "X")]
+    #[arg(long, value_name = "X", requires = "correct", value_parser = positive, allow_negative_numbers = true)]
     pub stokes_target: Option<f64>,
     /// Solver of the correction system.
     #[arg(long, value_enum, default_value = "direct")]
     pub solver: SolverArg,
     /// Blue-noise clouds (--kind blue-noise): Stokes error at which the placement stops.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = positive, allow_negative_numbers = true)]
     pub placement_target: f64,
     /// Comma-separated interior node counts of a refinement sweep.
-    #[arg(long, value_delimiter = ',', value_name = "N,N,…")]
+    #[arg(long, value_delimiter = ',', value_name = "N,N,…", value_parser = count)]
     pub sweep: Option<Vec<usize>>,
     /// Print a JSON report instead of a table.
     #[arg(long)]
@@ -295,6 +295,9 @@ fn run_in<const D: usize>(command: &OperatorsCommand, domain: &Domain<D>) -> Res
     };
     if sizes.len() < 2 {
         bail!("--sweep needs at least two node counts");
+    }
+    if let Some(n) = sizes.iter().find(|&&n| sizes.iter().filter(|&&m| m == n).count() > 1) {
+        bail!("--sweep lists {n} twice: the growth rate is fitted over distinct clouds");
     }
     let runs: Vec<Report> = sizes.iter().map(|&n| build(n)).collect::<Result<_>>()?;
     let column =

@@ -110,7 +110,7 @@ fn draw_convergence_plot(path: &Path, title: &str, curves: &[Curve]) -> Result<(
         chart
             .configure_mesh()
             .x_desc("h (support radius)")
-            .y_desc("relative error")
+            .y_desc("absolute error")
             .x_labels(8)
             .x_label_formatter(&|log_h| format!("{:.3}", 10f64.powf(*log_h)))
             .y_label_formatter(&|e| format!("{e:.0e}"))

@@ -36,8 +36,16 @@ pub fn print_run(report: &RunReport) {
         "{:?} in {}-D (δ = {})",
         report.formulation, report.dimension, report.stabilisation
     );
-    let error = |e: Option<f64>| e.map_or("- (no exact)".to_string(), |e| format!("{e:.4e}"));
-    let rows: [(&str, String); 11] = [
+    let error = |e: Option<Option<f64>>| match e {
+        None => "- (no exact)".to_string(),
+        Some(None) => "- (exact ≈ 0)".to_string(),
+        Some(Some(e)) => format!("{e:.4e}"),
+    };
+    let absolute = |e: Option<f64>| e.map_or("-".to_string(), |e| format!("{e:.4e}"));
+    let constant = report
+        .mean_constraint
+        .map_or("-".to_string(), |c| c.constraint.to_string());
+    let rows: [(&str, String); 13] = [
         ("n_nodes", report.n_nodes.to_string()),
         ("h", format!("{:.5}", report.h)),
         ("n_cells", report.n_cells.to_string()),
@@ -45,6 +53,11 @@ pub fn print_run(report: &RunReport) {
         ("l2_cloud", error(report.errors.map(|e| e.l2_cloud))),
         ("l2_mesh", error(report.errors.map(|e| e.l2_mesh))),
         ("h1_cloud", error(report.errors.map(|e| e.h1_cloud))),
+        (
+            "l2_abs",
+            absolute(report.errors.map(|e| e.absolute.l2_cloud)),
+        ),
+        ("constant", constant),
         ("solver", report.solver.kind.to_string()),
         ("iterations", report.solver.iterations.to_string()),
         ("residual", format!("{:.2e}", report.solver.residual)),

@@ -35,7 +35,7 @@ pub struct StudyArgs {
     quiet: bool,
 }
 
-/// A norm's name, its value in a run and its rate.
+/// A norm's name, its absolute value in a run (the value its rate is fitted to) and its rate.
 type Norm = (
     &'static str,
     fn(&ErrorNorms) -> f64,
@@ -45,9 +45,9 @@ type Norm = (
 /// The plotted curves: the three norms for a single `δ`, the two L² norms of each `δ` otherwise.
 fn curves(report: &StudyReport) -> Vec<Curve> {
     let norms: [Norm; 3] = [
-        ("L² cloud", |e| e.l2_cloud, |r| r.l2_cloud),
-        ("L² mesh", |e| e.l2_mesh, |r| r.l2_mesh),
-        ("H¹ cloud", |e| e.h1_cloud, |r| r.h1_cloud),
+        ("L² cloud", |e| e.absolute.l2_cloud, |r| r.l2_cloud),
+        ("L² mesh", |e| e.absolute.l2_mesh, |r| r.l2_mesh),
+        ("H¹ cloud", |e| e.absolute.h1_cloud, |r| r.h1_cloud),
     ];
     let several = report.series.len() > 1;
     let shown = if several { &norms[..2] } else { &norms[..] };
@@ -115,17 +115,18 @@ pub fn run_study(args: &StudyArgs) -> Result<()> {
         "{:>6} {:>9} {:>9} {:>9} {:>11} {:>11} {:>11} {:>10} {:>9}",
         "δ", "n_nodes", "h", "n_cells", "l2_cloud", "l2_mesh", "h1_cloud", "solver", "total_s"
     );
+    let relative = |e: Option<f64>| e.map_or("-".to_string(), |e| format!("{e:.4e}"));
     for r in &report.runs {
         let e = r.errors.expect("a study measures errors");
         println!(
-            "{:>6} {:>9} {:>9.5} {:>9} {:>11.4e} {:>11.4e} {:>11.4e} {:>10} {:>9.3}",
+            "{:>6} {:>9} {:>9.5} {:>9} {:>11} {:>11} {:>11} {:>10} {:>9.3}",
             r.stabilisation,
             r.n_nodes,
             r.h,
             r.n_cells,
-            e.l2_cloud,
-            e.l2_mesh,
-            e.h1_cloud,
+            relative(e.l2_cloud),
+            relative(e.l2_mesh),
+            relative(e.h1_cloud),
             r.solver.kind,
             r.timings.total_s
         );

@@ -69,7 +69,7 @@ impl<const D: usize> PointCloud<D> {
     /// close in space are close in memory (see [`morton_order`]).
     ///
     /// # Errors
-    /// [`Error::EmptyCloud`] if `n == 0`; [`Error::InvalidLength`] for a jitter amplitude
+    /// [`Error::EmptyCloud`] if `n == 0`; [`Error::OutOfRange`] for a jitter amplitude
     /// outside `[0, 1]`; [`Error::MemoryLimit`] if the cloud cannot fit in memory
     /// ([`crate::memory`]).
     pub fn generate(domain: &Domain<D>, kind: CloudKind, n: usize) -> Result<Self> {
@@ -120,9 +120,10 @@ impl<const D: usize> PointCloud<D> {
             CloudKind::Cartesian => lattice(domain, n, |_| 0.0),
             CloudKind::Jittered { amplitude, seed } => {
                 if !(0.0..=1.0).contains(&amplitude) {
-                    return Err(Error::InvalidLength {
+                    return Err(Error::OutOfRange {
                         name: "jitter amplitude",
                         value: amplitude,
+                        range: "[0, 1]",
                     });
                 }
                 let mut rng = SplitMix64::new(seed);

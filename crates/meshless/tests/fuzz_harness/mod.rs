@@ -13,14 +13,19 @@ use meshless::mesh::gmsh::GmshMesh;
 use meshless::pde::exact::{
     BoundaryExpression, CoordinateExpression, ExactSolution, ExpressionSolution, Predicate,
 };
+use meshless::pde::Setup;
 use meshless::Point;
 
 /// A harness: feeds one input to a reader.
 pub type Harness = fn(&[u8]);
 
 /// Every target: its name (the corpus directory) and its harness.
-pub const TARGETS: [(&str, Harness); 3] =
-    [("csv", csv), ("gmsh", gmsh), ("expression", expression)];
+pub const TARGETS: [(&str, Harness); 4] = [
+    ("csv", csv),
+    ("gmsh", gmsh),
+    ("expression", expression),
+    ("case", case),
+];
 
 /// `io::csv::parse` in 1, 2 and 3 dimensions.
 pub fn csv(data: &[u8]) {
@@ -66,5 +71,25 @@ pub fn expression(data: &[u8]) {
     }
     if let Ok(p) = Predicate::<3>::parse(text) {
         let _ = p.holds(&x);
+    }
+}
+
+/// A TOML case file read into the typed [`Setup`] (as `meshless solve` reads it), validated,
+/// and its problem's expressions parsed in the set-up's dimension.
+pub fn case(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let Ok(setup) = toml::from_str::<Setup>(text) else {
+        return;
+    };
+    if setup.validate().is_err() {
+        return;
+    }
+    let _ = serde_json::to_string(&setup);
+    match setup.dimension() {
+        2 => drop(setup.problem.parse::<2>()),
+        3 => drop(setup.problem.parse::<3>()),
+        d => panic!("validate() accepted a {d}-D set-up"),
     }
 }
