@@ -146,7 +146,7 @@ fn bad_input_exits_with_code_2_and_says_why() {
         &["operators", "--n", "400", "--h-factor", "0.6"],
         "neighbour(s)",
     );
-    fails_with(&["cloud", "--n", "0"], "empty");
+    fails_with(&["cloud", "--n", "0"], "at least 1");
     fails_with(
         &["operators", "--dim", "3", "--domain", "disk"],
         "domain is 2-dimensional",
@@ -278,7 +278,7 @@ fn voronoi_volume_gradient_is_compatible() {
 fn inconsistent_options_exit_with_code_2() {
     fails_with(
         &["operators", "--stokes-target", "1"],
-        "--stokes-target applies to --correct",
+        "required arguments were not provided:\n  --correct",
     );
     fails_with(
         &["operators", "--gradient", "volume"],

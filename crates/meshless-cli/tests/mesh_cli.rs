@@ -148,7 +148,7 @@ fn bad_input_exits_with_code_2_and_says_why() {
         (&["mesh", "--domain", "moon"][..], "unknown domain `moon`"),
         (
             &["mesh", "--domain", "disk", "--size", "-1"][..],
-            "--size must be a positive number",
+            "invalid value '-1' for '--size <SIZE>': must be a finite number in (0, ∞)",
         ),
         (&["mesh", "--domain", "box:0,0,1"][..], "needs four numbers"),
         (&["mesh", "--domain", "box:1,0,0,1"][..], "x0 < x1"),

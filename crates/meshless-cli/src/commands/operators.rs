@@ -175,9 +175,6 @@ impl OperatorsCommand {
                 self.volumes
             );
         }
-        if self.stokes_target.is_some() && !self.correct {
-            bail!("--stokes-target applies to --correct");
-        }
         let gradient = |kind| Construction::Gradient(kind);
         Ok(match self.gradient {
             GradientArg::Sph => gradient(GradientKind::Sph),
