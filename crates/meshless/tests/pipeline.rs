@@ -212,3 +212,22 @@ fn near_zero_exact_solutions_report_absolute_errors_only() {
     let json = serde_json::to_value(tiny).unwrap();
     assert!(json["l2_cloud"].is_null() && json["absolute"]["l2_cloud"].is_number());
 }
+
+/// Every case file in `examples/` (scripts and the README run them) reads into a valid set-up.
+#[test]
+fn every_example_case_file_is_a_valid_setup() {
+    let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&examples).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let text = std::fs::read_to_string(&path).unwrap();
+            let mut setup: Setup =
+                toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            setup.resolve_paths(&examples);
+            setup.validate().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            count += 1;
+        }
+    }
+    assert!(count >= 8, "{count} examples");
+}
