@@ -995,3 +995,18 @@ fn rkhs_domain_sibson_functions_are_the_augmented_rkhs_shape_functions() {
         assert!((sum - 1.0).abs() < 1e-10, "{x}: Σφ = {sum}");
     }
 }
+
+/// The seed of a blue-noise cloud is the Halton start it is optimised from: another seed gives
+/// another cloud, the same seed the same one.
+#[test]
+fn blue_noise_follows_its_seed() {
+    let domain = Domain::<2>::unit_box();
+    let cloud = |skip: u64| {
+        let mut params = BlueNoiseParams::default();
+        params.halton_skip = skip;
+        params.placement.stokes_target = 1.0;
+        blue_noise(&domain, 100, &params, &Silent).unwrap().interior.points
+    };
+    assert_eq!(cloud(7), cloud(7));
+    assert_ne!(cloud(0), cloud(7));
+}

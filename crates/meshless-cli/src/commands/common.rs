@@ -201,6 +201,7 @@ impl CloudArgs {
             (Some(path), _) => (meshless::io::csv::read(path)?, None),
             (None, Placement::BlueNoise) => {
                 let mut params = BlueNoiseParams::default();
+                params.halton_skip = self.seed;
                 params.layers = self.layers;
                 params.placement.stokes_target = placement_target;
                 let blue = blue_noise(domain, n, &params, progress)?;

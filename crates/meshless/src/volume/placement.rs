@@ -193,11 +193,14 @@ pub struct BlueNoiseParams {
     pub kernel: Kernel,
     /// Stopping and step rules.
     pub placement: PlacementParams,
+    /// Halton points skipped by the starting cloud (the seed of a blue-noise cloud).
+    pub halton_skip: u64,
 }
 
 impl Default for BlueNoiseParams {
     fn default() -> Self {
         BlueNoiseParams {
+            halton_skip: 0,
             layers: 2,
             smoothing_ratio: 2.5,
             kernel: Kernel::WendlandC2,
@@ -271,7 +274,10 @@ pub fn blue_noise<const D: usize>(
             value: params.smoothing_ratio,
         });
     }
-    let interior = PointCloud::generate(domain, CloudKind::Halton { skip: 0 }, n)?;
+    let start = CloudKind::Halton {
+        skip: params.halton_skip,
+    };
+    let interior = PointCloud::generate(domain, start, n)?;
     let spacing = (domain.measure() / n as f64).powf(1.0 / D as f64);
     let layers = confinement_layers(domain, spacing, params.layers);
     let h = params.smoothing_ratio * spacing;
