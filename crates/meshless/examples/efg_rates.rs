@@ -120,12 +120,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             disc.h,
             disc.sampling.n_cells(),
             errors.l2_cloud,
-            errors.l2_mesh,
+            errors.l2_mesh.unwrap(),
             defect
         );
         hs.push(disc.h);
         cloud.push(errors.l2_cloud);
-        mesh_errors.push(errors.l2_mesh);
+        mesh_errors.push(errors.l2_mesh.unwrap());
     }
     let show = |r: Option<f64>| r.map_or("-".to_string(), |r| format!("{r:.2}"));
     println!(

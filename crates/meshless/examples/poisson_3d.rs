@@ -17,7 +17,7 @@
 //! It runs the library pipeline ([`meshless::pde::run`]) and prints one line per phase (wall
 //! seconds) and the relative errors.
 
-use meshless::pde::setup::{FormulationName, MeshBuilder, MeshSetup, PoissonSetup};
+use meshless::pde::setup::{DomainSetup, FormulationName, MeshBuilder, MeshSetup, PoissonSetup};
 use meshless::pde::{run, Setup};
 use meshless::progress::Silent;
 use meshless::solve::SolverKind;
@@ -75,7 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let problem = PoissonSetup::exact("sin(PI*x) * sin(PI*y) * sin(PI*z)").with_neumann("z >= 0.5");
     let mut setup = Setup::new(mesh, problem);
-    setup.domain.corners = vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+    setup.domain = DomainSetup::new_box(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
     setup.cloud.n = Some(n);
     setup.cloud.boundary_nodes = Some(n_boundary);
     setup.smoothing.spacing_factor = Some(factor);
@@ -122,7 +122,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             t.errors_s,
             format!(
                 "L² cloud {:.3e}, L² mesh {:.3e}, H¹ cloud {:.3e}",
-                errors.l2_cloud, errors.l2_mesh, errors.h1_cloud
+                errors.l2_cloud,
+                errors.l2_mesh.unwrap_or(f64::NAN),
+                errors.h1_cloud
             ),
         ),
         ("total", t.total_s, String::new()),

@@ -148,6 +148,13 @@ pub enum Error {
         condition: f64,
         limit: f64,
     },
+    /// A crack segment that does not lie in its domain.
+    #[error("crack {crack} at {position:?}: {reason}; a crack must lie inside the domain")]
+    CrackOutsideDomain {
+        crack: usize,
+        position: Vec<f64>,
+        reason: String,
+    },
     /// An output directory that cannot be written.
     #[error("cannot write to {path}: {message}")]
     NotWritable { path: String, message: String },

@@ -14,7 +14,7 @@
 //! assembles the Nitsche system, solves it and measures the errors:
 //!
 //! ```
-//! use meshless::pde::setup::{MeshSetup, PoissonSetup};
+//! use meshless::pde::setup::{DomainSetup, MeshSetup, PoissonSetup};
 //! use meshless::pde::{run, Setup};
 //! use meshless::progress::Silent;
 //!
@@ -28,9 +28,9 @@
 //! assert!(square.report.errors.unwrap().l2_cloud < 0.05);
 //!
 //! // The same in the unit cube.
-//! setup.domain.corners = vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+//! setup.domain = DomainSetup::new_box(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
 //! setup.problem = PoissonSetup::exact("x * y * z");
-//! setup.mesh = MeshSetup::cells_per_node(1.0);
+//! setup.mesh = Some(MeshSetup::cells_per_node(1.0));
 //! let cube = run::<3>(&setup, &Silent)?;
 //! assert!(cube.report.errors.unwrap().l2_cloud < 0.05);
 //! # Ok::<(), meshless::pde::PdeError>(())

@@ -1,7 +1,7 @@
 //! The library pipeline without the CLI: a typed set-up run in 2-D and 3-D, the refinement
 //! study, and the set-up errors that name their key.
 
-use meshless::pde::setup::{MeshSetup, PoissonSetup};
+use meshless::pde::setup::{DomainSetup, MeshSetup, PoissonSetup};
 use meshless::pde::{run, PdeError, Setup};
 use meshless::progress::{Progress, Silent};
 use meshless::study::convergence;
@@ -19,7 +19,7 @@ fn a_setup_runs_in_two_and_three_dimensions() {
     let solution = run::<2>(&square, &Silent).unwrap();
     let errors = solution.report.errors.unwrap();
     assert!(
-        errors.l2_cloud < 1e-10 && errors.l2_mesh < 1e-10,
+        errors.l2_cloud < 1e-10 && errors.l2_mesh.unwrap() < 1e-10,
         "{errors:?}"
     );
     assert_eq!(solution.values.len(), solution.report.n_nodes);
@@ -29,7 +29,7 @@ fn a_setup_runs_in_two_and_three_dimensions() {
         MeshSetup::cells_per_node(1.0),
         PoissonSetup::exact("1 + x - 2*y + 3*z").with_neumann("z >= 0.5"),
     );
-    cube.domain.corners = vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+    cube.domain = DomainSetup::new_box(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
     cube.cloud.n = Some(600);
     let report = run::<3>(&cube, &Silent).unwrap().report;
     assert_eq!((report.dimension, report.solver.kind), (3, "cg"));

@@ -69,7 +69,7 @@ fn patch_test_prop_4_1_reproduces_affine_fields() {
             let params = NitscheParams::new(formulation).with_stabilisation(delta);
             let errors = solve_case(&points, h, &sampling, &exact, &params);
             assert!(
-                errors.l2_cloud < 1e-10 && errors.l2_mesh < 1e-10,
+                errors.l2_cloud < 1e-10 && errors.l2_mesh.unwrap() < 1e-10,
                 "{formulation:?}, δ = {delta}: {errors:?}"
             );
         }
@@ -79,7 +79,7 @@ fn patch_test_prop_4_1_reproduces_affine_fields() {
     nodal_flux.galerkin_flux = GalerkinFlux::NodalReconstruction;
     let errors = solve_case(&points, h, &sampling, &exact, &nodal_flux);
     assert!(
-        errors.l2_cloud < 1e-10 && errors.l2_mesh < 1e-10,
+        errors.l2_cloud < 1e-10 && errors.l2_mesh.unwrap() < 1e-10,
         "Gauss MLS, nodal flux: {errors:?}"
     );
     // One-point FMLS violates the mixed Stokes condition (4.25) on a fixed mesh, so it does
@@ -125,7 +125,7 @@ fn sweep_cloud(
         let errors = solve_case(&points, h, &sampling, &exact, params);
         result.0.push(h);
         result.1.push(errors.l2_cloud);
-        result.2.push(errors.l2_mesh);
+        result.2.push(errors.l2_mesh.unwrap());
     }
     result
 }

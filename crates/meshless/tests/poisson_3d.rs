@@ -153,7 +153,9 @@ fn patch_test_prop_4_1_reproduces_affine_fields_in_3d() {
                 let params = NitscheParams::new(formulation).with_stabilisation(delta);
                 let errors = solve_case(&points, h, &sampling, &exact, &params);
                 assert!(
-                    errors.l2_cloud < 1e-10 && errors.l2_mesh < 1e-10 && errors.h1_cloud < 1e-10,
+                    errors.l2_cloud < 1e-10
+                        && errors.l2_mesh.unwrap() < 1e-10
+                        && errors.h1_cloud < 1e-10,
                     "{kind:?}, {formulation:?}, δ = {delta}: {errors:?}"
                 );
             }
@@ -207,7 +209,7 @@ fn gauss_mls_galerkin_converges_at_second_order_in_3d() {
             );
             hs.push(h);
             cloud_errors.push(errors.l2_cloud);
-            mesh_errors.push(errors.l2_mesh);
+            mesh_errors.push(errors.l2_mesh.unwrap());
         }
         let rate = log_log_slope(&hs, &cloud_errors).unwrap();
         let mesh_rate = log_log_slope(&hs, &mesh_errors).unwrap();

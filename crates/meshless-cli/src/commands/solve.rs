@@ -43,7 +43,13 @@ pub fn print_run(report: &RunReport) {
         ("n_cells", report.n_cells.to_string()),
         ("nnz", report.nnz.to_string()),
         ("l2_cloud", error(report.errors.map(|e| e.l2_cloud))),
-        ("l2_mesh", error(report.errors.map(|e| e.l2_mesh))),
+        (
+            "l2_mesh",
+            match report.errors {
+                Some(e) => e.l2_mesh.map_or("- (no mesh)".into(), |e| format!("{e:.4e}")),
+                None => error(None),
+            },
+        ),
         ("h1_cloud", error(report.errors.map(|e| e.h1_cloud))),
         ("solver", report.solver.kind.to_string()),
         ("iterations", report.solver.iterations.to_string()),

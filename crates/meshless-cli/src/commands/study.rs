@@ -38,16 +38,16 @@ pub struct StudyArgs {
 /// A norm's name, its value in a run and its rate.
 type Norm = (
     &'static str,
-    fn(&ErrorNorms) -> f64,
+    fn(&ErrorNorms) -> Option<f64>,
     fn(&Rates) -> Option<f64>,
 );
 
 /// The plotted curves: the three norms for a single `δ`, the two L² norms of each `δ` otherwise.
 fn curves(report: &StudyReport) -> Vec<Curve> {
     let norms: [Norm; 3] = [
-        ("L² cloud", |e| e.l2_cloud, |r| r.l2_cloud),
+        ("L² cloud", |e| Some(e.l2_cloud), |r| r.l2_cloud),
         ("L² mesh", |e| e.l2_mesh, |r| r.l2_mesh),
-        ("H¹ cloud", |e| e.h1_cloud, |r| r.h1_cloud),
+        ("H¹ cloud", |e| Some(e.h1_cloud), |r| r.h1_cloud),
     ];
     let several = report.series.len() > 1;
     let shown = if several { &norms[..2] } else { &norms[..] };
@@ -64,18 +64,22 @@ fn curves(report: &StudyReport) -> Vec<Curve> {
             shown
                 .iter()
                 .enumerate()
-                .map(move |(norm, (name, error, rate))| Curve {
-                    label: if several {
-                        format!("{name}, δ = {}", s.stabilisation)
-                    } else {
-                        name.to_string()
-                    },
-                    h: h.clone(),
-                    errors: of_delta.iter().map(error).collect(),
-                    rate: rate(&s.rates),
-                    // One colour per δ (cloud solid, mesh dashed), or one per norm for a single δ.
-                    colour: if several { index } else { norm },
-                    dashed: several && norm == 1,
+                // A norm the formulation does not measure (L² mesh without a mesh) is not drawn.
+                .filter_map(move |(norm, (name, error, rate))| {
+                    Some(Curve {
+                        label: if several {
+                            format!("{name}, δ = {}", s.stabilisation)
+                        } else {
+                            name.to_string()
+                        },
+                        h: h.clone(),
+                        errors: of_delta.iter().map(error).collect::<Option<_>>()?,
+                        rate: rate(&s.rates),
+                        // One colour per δ (cloud solid, mesh dashed), or one per norm for a
+                        // single δ.
+                        colour: if several { index } else { norm },
+                        dashed: several && norm == 1,
+                    })
                 })
         })
         .collect()
@@ -118,13 +122,13 @@ pub fn run_study(args: &StudyArgs) -> Result<()> {
     for r in &report.runs {
         let e = r.errors.expect("a study measures errors");
         println!(
-            "{:>6} {:>9} {:>9.5} {:>9} {:>11.4e} {:>11.4e} {:>11.4e} {:>10} {:>9.3}",
+            "{:>6} {:>9} {:>9.5} {:>9} {:>11.4e} {:>11} {:>11.4e} {:>10} {:>9.3}",
             r.stabilisation,
             r.n_nodes,
             r.h,
             r.n_cells,
             e.l2_cloud,
-            e.l2_mesh,
+            e.l2_mesh.map_or("-".into(), |m| format!("{m:.4e}")),
             e.h1_cloud,
             r.solver.kind,
             r.timings.total_s

@@ -1,11 +1,15 @@
-//! Domains `Ω ⊂ R^D`: axis-aligned boxes, balls and (in 2-D) polygons with holes.
+//! Domains `Ω ⊂ R^D`: axis-aligned boxes, balls and (in 2-D) polygons with holes, and crack
+//! segments inside 2-D domains ([`Crack`]).
 //!
-//! A [`Domain`] answers the questions the point-cloud constructions ask: membership, measure
-//! `|Ω|`, boundary measure `|∂Ω|`, the outward normal at a boundary point, and an evenly spaced
-//! sampling of `∂Ω` (a "boundary row", thesis §4.3.1) with outward normals and surface weights.
+//! A [`Domain`] answers the questions the point-cloud constructions ask: membership, signed
+//! distance, measure `|Ω|`, boundary measure `|∂Ω|`, the outward normal at a boundary point, the
+//! crossing of a segment with `∂Ω` (thesis eq. 4.39), and an evenly spaced sampling of `∂Ω` (a
+//! "boundary row", thesis §4.3.1) with outward normals and surface weights.
 
+mod crack;
 mod polygon;
 
+pub use crack::Crack;
 pub use polygon::Polygon;
 
 use crate::{Error, Point, Result};
@@ -105,6 +109,88 @@ impl<const D: usize> Domain<D> {
                 }
             }
         }
+    }
+
+    /// The signed distance to `∂Ω`: negative inside, zero on `∂Ω`, positive outside (for a
+    /// box, `max_a max(lower_a − x_a, x_a − upper_a)` inside; the Euclidean distance outside).
+    pub fn signed_distance(&self, x: &Point<D>) -> f64 {
+        match self {
+            Domain::Box { lower, upper } => {
+                let outside = self.distance_outside(x);
+                if outside > 0.0 {
+                    outside
+                } else {
+                    (0..D)
+                        .map(|a| (lower[a] - x[a]).max(x[a] - upper[a]))
+                        .fold(f64::NEG_INFINITY, f64::max)
+                }
+            }
+            Domain::Ball { centre, radius } => (x - centre).norm() - radius,
+            Domain::Polygon(polygon) => {
+                let p = [x[0], x[1]];
+                let distance = polygon.distance_to_boundary(p);
+                if polygon.contains(p) {
+                    -distance
+                } else {
+                    distance
+                }
+            }
+        }
+    }
+
+    /// The first crossing of the segment `p → q` with `∂Ω` at a parameter `t > after`:
+    /// `(t, n_b)` with `x_b = (1 − t) p + t q ∈ ∂Ω`, `t ≤ 1`, and the outward unit normal `n_b`
+    /// at `x_b` (thesis eq. 4.39), in closed form: for a box the first face plane
+    /// `x_a = lower_a` or `upper_a` met, for a ball the root of `|p + t d − c|² = r²`, for a
+    /// polygon the first edge met. `None` if the segment does not reach `∂Ω` after `after`.
+    pub fn boundary_crossing(
+        &self,
+        p: &Point<D>,
+        q: &Point<D>,
+        after: f64,
+    ) -> Option<(f64, Point<D>)> {
+        let d = q - p;
+        let crossing = match self {
+            Domain::Box { lower, upper } => {
+                let mut best: Option<(f64, Point<D>)> = None;
+                for a in 0..D {
+                    for (plane, sign) in [(lower[a], -1.0), (upper[a], 1.0)] {
+                        if d[a] == 0.0 {
+                            continue;
+                        }
+                        let t = (plane - p[a]) / d[a];
+                        let x = p + d * t;
+                        let on_face =
+                            (0..D).all(|b| b == a || (lower[b] <= x[b] && x[b] <= upper[b]));
+                        if t > after && t <= 1.0 && on_face && best.is_none_or(|b| t < b.0) {
+                            let mut normal = Point::zeros();
+                            normal[a] = sign;
+                            best = Some((t, normal));
+                        }
+                    }
+                }
+                best
+            }
+            Domain::Ball { centre, radius } => {
+                let (a, offset) = (d.norm_squared(), p - centre);
+                let b = d.dot(&offset);
+                let c = offset.norm_squared() - radius * radius;
+                let discriminant = b * b - a * c;
+                if a == 0.0 || discriminant < 0.0 {
+                    None
+                } else {
+                    let root = discriminant.sqrt();
+                    [(-b - root) / a, (-b + root) / a]
+                        .into_iter()
+                        .find(|&t| t > after && t <= 1.0)
+                        .map(|t| (t, (p + d * t - centre) / *radius))
+                }
+            }
+            Domain::Polygon(polygon) => polygon
+                .first_crossing([p[0], p[1]], [q[0], q[1]], after)
+                .map(|(t, n)| (t, Point::from_fn(|a, _| n[a]))),
+        };
+        crossing
     }
 
     /// The tolerance of [`Domain::check_contains`]: [`CONTAINMENT_TOLERANCE`] times the

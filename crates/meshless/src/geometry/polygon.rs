@@ -120,6 +120,31 @@ impl Polygon {
         [(b[1] - a[1]) / length, -(b[0] - a[0]) / length]
     }
 
+    /// The first crossing of the segment `p → q` with an edge after the parameter `after`:
+    /// `(t, n)` with `p + t (q − p)` on the edge, `t ∈ (after, 1]`, and `n` the edge's outward
+    /// unit normal. Each edge `a + s (b − a)` is solved in closed form,
+    /// `t = ((a − p) × (b − a)) / ((q − p) × (b − a))`, `s = ((a − p) × (q − p)) / ((q − p) × (b − a))`.
+    pub fn first_crossing(&self, p: [f64; 2], q: [f64; 2], after: f64) -> Option<(f64, [f64; 2])> {
+        let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
+        let d = [q[0] - p[0], q[1] - p[1]];
+        let mut best: Option<(f64, [f64; 2])> = None;
+        for (a, b) in self.edges() {
+            let e = [b[0] - a[0], b[1] - a[1]];
+            let denominator = cross(d, e);
+            if denominator == 0.0 {
+                continue; // parallel: a grazing segment does not cross
+            }
+            let w = [a[0] - p[0], a[1] - p[1]];
+            let t = cross(w, e) / denominator;
+            let s = cross(w, d) / denominator;
+            if t > after && t <= 1.0 && (0.0..=1.0).contains(&s) && best.is_none_or(|b| t < b.0) {
+                let length = e[0].hypot(e[1]);
+                best = Some((t, [e[1] / length, -e[0] / length]));
+            }
+        }
+        best
+    }
+
     /// Bounding box of the outer loop.
     pub fn bounding_box(&self) -> ([f64; 2], [f64; 2]) {
         let mut lo = [f64::INFINITY; 2];

@@ -73,6 +73,14 @@ pub enum PdeError {
          only up to a constant; give a Dirichlet part (e.g. narrow `problem.neumann`)"
     )]
     PureNeumann { faces: usize },
+    /// No boundary node of the weak form with boundary nodes is Dirichlet: the solution is
+    /// defined only up to a constant.
+    #[error(
+        "no boundary node is Dirichlet ({boundary_nodes} boundary nodes, all Neumann): the \
+         solution is defined only up to a constant; narrow `problem.neumann` so that it leaves \
+         some boundary nodes Dirichlet"
+    )]
+    NoDirichletNode { boundary_nodes: usize },
     /// A run of a refinement study failed.
     #[error("cloud size {n}, δ = {stabilisation}: {source}")]
     StudyRun {

@@ -2,7 +2,8 @@
 //! Neumann parts of the boundary (thesis §4.1–4.2), its nodal and Galerkin Nitsche
 //! discretisations ([`nitsche`]), manufactured solutions ([`exact`]), error norms
 //! ([`norms`]), and the pipeline every front end runs: a typed [`Setup`] ([`setup`]) and its
-//! [`run`] ([`mod@run`]).
+//! [`run`] ([`mod@run`]); and the classical weak form with nodes on the boundary ([`weak`],
+//! Def. 4.3).
 
 pub mod error;
 pub mod exact;
@@ -10,6 +11,7 @@ pub mod nitsche;
 pub mod norms;
 pub mod run;
 pub mod setup;
+pub mod weak;
 
 pub use error::{PdeError, PdeResult};
 pub use exact::{
@@ -17,7 +19,7 @@ pub use exact::{
     ExpressionSolution, Predicate, SineProduct,
 };
 pub use nitsche::{assemble, Formulation, GalerkinFlux, LinearSystem, NitscheParams};
-pub use norms::{error_norms, ErrorNorms, SquaredSums};
+pub use norms::{cloud_sums, error_norms, ErrorNorms, SquaredSums};
 pub use run::{
     run, solve_sampled, Discretisation, EllipticProblem, RunReport, SampledSolution, Solution,
     Timings,

@@ -13,8 +13,9 @@ pub struct ErrorNorms {
     /// `(Σ_i V_i (u(x_i) − u_i)² / Σ_i V_i u(x_i)²)^{1/2}`.
     pub l2_cloud: f64,
     /// Mesh-integrated relative L² error of the MLS reconstruction (4.16) with the one-point
-    /// centroid rule: `(Σ_c V(c) (u(x_c) − ⟨u⟩(x_c))² / Σ_c V(c) u(x_c)²)^{1/2}`.
-    pub l2_mesh: f64,
+    /// centroid rule: `(Σ_c V(c) (u(x_c) − ⟨u⟩(x_c))² / Σ_c V(c) u(x_c)²)^{1/2}`; `None` for a
+    /// formulation without an integration mesh (the weak form with boundary nodes).
+    pub l2_mesh: Option<f64>,
     /// Relative discrete H¹ semi-norm with the nodal SFEM gradient `∇_i u = V_i⁻¹ Σ_j A_ij u_j`:
     /// `(Σ_i V_i ‖∇u(x_i) − ∇_i u‖² / Σ_i V_i ‖∇u(x_i)‖²)^{1/2}`.
     pub h1_cloud: f64,
@@ -49,16 +50,21 @@ impl SquaredSums {
 impl ErrorNorms {
     /// The norms from their sums of squares (every problem, scalar or vector, reports through
     /// this one rule).
-    pub fn from_sums(l2_cloud: SquaredSums, l2_mesh: SquaredSums, h1_cloud: SquaredSums) -> Self {
+    pub fn from_sums(
+        l2_cloud: SquaredSums,
+        l2_mesh: Option<SquaredSums>,
+        h1_cloud: SquaredSums,
+    ) -> Self {
         ErrorNorms {
             l2_cloud: l2_cloud.relative(),
-            l2_mesh: l2_mesh.relative(),
+            l2_mesh: l2_mesh.map(SquaredSums::relative),
             h1_cloud: h1_cloud.relative(),
         }
     }
 }
 
-/// The error norms of the nodal values `u` on `points` against `exact`.
+/// The error norms of the nodal values `u` on `points` against `exact`: those of
+/// [`cloud_sums`] and the mesh-integrated L² error of the reconstruction on `sampling`.
 ///
 /// # Panics
 /// If the lengths of `points`, `u`, `volumes` and the gradient rows disagree.
@@ -71,18 +77,7 @@ pub fn error_norms<const D: usize>(
     u: &[f64],
     exact: &dyn ExactSolution<D>,
 ) -> ErrorNorms {
-    assert_eq!(points.len(), u.len(), "one value per node");
-    assert_eq!(volumes.len(), u.len(), "one volume per node");
-    let add = |a: (f64, f64), b: (f64, f64)| (a.0 + b.0, a.1 + b.1);
-    let l2_cloud = SquaredSums::from(
-        (0..u.len())
-            .into_par_iter()
-            .map(|i| {
-                let e = exact.value(&points[i]);
-                (volumes[i] * (e - u[i]).powi(2), volumes[i] * e * e)
-            })
-            .reduce(|| (0.0, 0.0), add),
-    );
+    let (l2_cloud, h1_cloud) = cloud_sums(volumes, nodal_gradient, points, u, exact);
     let reconstruction = sampling.cell_values.mul_vec(u);
     let l2_mesh = SquaredSums::from(
         (0..sampling.n_cells())
@@ -91,6 +86,37 @@ pub fn error_norms<const D: usize>(
                 let e = exact.value(&sampling.cell_centroids[c]);
                 let v = sampling.cell_volumes[c];
                 (v * (e - reconstruction[c]).powi(2), v * e * e)
+            })
+            .reduce(|| (0.0, 0.0), add),
+    );
+    ErrorNorms::from_sums(l2_cloud, Some(l2_mesh), h1_cloud)
+}
+
+fn add(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0 + b.0, a.1 + b.1)
+}
+
+/// The sums of squares of the cloud-integrated L² error (4.11) and of the discrete H¹
+/// semi-norm error with `∇_i u = V_i⁻¹ Σ_j A_ij u_j` (see [`ErrorNorms`]).
+///
+/// # Panics
+/// If the lengths of `points`, `u`, `volumes` and the gradient rows disagree.
+#[track_caller]
+pub fn cloud_sums<const D: usize>(
+    volumes: &[f64],
+    nodal_gradient: &[CsrMatrix; D],
+    points: &[Point<D>],
+    u: &[f64],
+    exact: &dyn ExactSolution<D>,
+) -> (SquaredSums, SquaredSums) {
+    assert_eq!(points.len(), u.len(), "one value per node");
+    assert_eq!(volumes.len(), u.len(), "one volume per node");
+    let l2_cloud = SquaredSums::from(
+        (0..u.len())
+            .into_par_iter()
+            .map(|i| {
+                let e = exact.value(&points[i]);
+                (volumes[i] * (e - u[i]).powi(2), volumes[i] * e * e)
             })
             .reduce(|| (0.0, 0.0), add),
     );
@@ -108,5 +134,5 @@ pub fn error_norms<const D: usize>(
             })
             .reduce(|| (0.0, 0.0), add),
     );
-    ErrorNorms::from_sums(l2_cloud, l2_mesh, h1_cloud)
+    (l2_cloud, h1_cloud)
 }

@@ -9,9 +9,10 @@
 use super::exact::ExactSolution;
 use super::nitsche::finite;
 use super::setup::{MeshBuilder, MeshSetup, Setup};
+use super::weak::assemble_weak;
 use super::{
-    assemble, error_norms, ErrorNorms, FormulationName, LinearSystem, NitscheParams, PdeError,
-    PdeResult, PoissonProblem,
+    assemble, cloud_sums, error_norms, ErrorNorms, FormulationName, LinearSystem, NitscheParams,
+    PdeError, PdeResult, PoissonProblem,
 };
 use crate::cloud::{default_boundary_nodes, PointCloud};
 use crate::geometry::Domain;
@@ -19,6 +20,11 @@ use crate::io::vtk::{write_mesh, write_point_cloud, Field, FieldValues};
 use crate::mesh::delaunay::{triangulate, PlanarDomain, TriangulationParams};
 use crate::mesh::gmsh::GmshMesh;
 use crate::mesh::{structured, Mesh, MeshError};
+use crate::neighbors::NeighborSearch;
+use crate::ops::correction::CorrectionError;
+use crate::ops::pipeline::{
+    build_operators, BoundaryRule, Construction, NodalVolumes, OperatorSetup,
+};
 use crate::ops::sfem::MeshSampling;
 use crate::progress::{Progress, ProgressSink};
 use crate::solve::{solve, SolveInfo, SolverParams};
@@ -131,8 +137,8 @@ where
         assert_eq!(setup.dimension(), D, "a {D}-D set-up");
         let start = Instant::now();
         progress.report(Progress::Phase("cloud"));
-        let (lower, upper) = setup.domain.corners::<D>();
-        let domain = Domain::new_box(lower, upper)?;
+        let domain = setup.domain.domain::<D>()?;
+        let (lower, upper) = domain.bounding_box();
         let cloud = cloud(setup, &domain)?;
         cloud.validate()?;
         let points = cloud.points;
@@ -143,7 +149,10 @@ where
 
         progress.report(Progress::Phase("mesh"));
         let phase = Instant::now();
-        let section = &setup.mesh;
+        let section = setup.mesh.as_ref().ok_or_else(|| PdeError::InvalidSetup {
+            key: "mesh".into(),
+            message: "this formulation integrates on a mesh: add a [mesh] table".into(),
+        })?;
         let mesh = match &section.file {
             Some(path) => read_mesh(path)?,
             None => {
@@ -170,6 +179,26 @@ where
 /// The nodes of `setup`: read from its file, or generated with a boundary row.
 fn cloud<const D: usize>(setup: &Setup, domain: &Domain<D>) -> PdeResult<PointCloud<D>> {
     let section = &setup.cloud;
+    let interior = interior_cloud(setup, domain)?;
+    if section.file.is_some() {
+        return Ok(interior);
+    }
+    let n = interior.n_nodes();
+    let row = section
+        .boundary_nodes
+        .unwrap_or_else(|| default_boundary_nodes(domain, n));
+    Ok(if row > 0 {
+        interior.with_boundary_row(domain, row)?
+    } else {
+        interior
+    })
+}
+
+/// The nodes of `setup` without a boundary row: read from its file (checked to lie in the
+/// domain), or generated in `domain` by rejection from a covering sequence or lattice of its
+/// bounding box.
+fn interior_cloud<const D: usize>(setup: &Setup, domain: &Domain<D>) -> PdeResult<PointCloud<D>> {
+    let section = &setup.cloud;
     if let Some(path) = &section.file {
         let dimension = crate::io::csv::dimension(path)?;
         if dimension != D {
@@ -185,16 +214,8 @@ fn cloud<const D: usize>(setup: &Setup, domain: &Domain<D>) -> PdeResult<PointCl
         cloud.check_inside(domain)?;
         return Ok(cloud);
     }
-    let n = section.n();
-    let interior = PointCloud::generate(domain, section.kind().kind(section.seed, 0.5), n)?;
-    let row = section
-        .boundary_nodes
-        .unwrap_or_else(|| default_boundary_nodes(domain, n));
-    Ok(if row > 0 {
-        interior.with_boundary_row(domain, row)?
-    } else {
-        interior
-    })
+    let kind = section.kind().kind(section.seed, 0.5);
+    Ok(PointCloud::generate(domain, kind, section.n())?)
 }
 
 /// The cell size of a builder: `size`, or the one giving `cells_per_node · n_nodes` cells of
@@ -370,6 +391,10 @@ pub struct RunReport {
     pub n_cells: usize,
     pub nnz: usize,
     pub stabilisation: f64,
+    /// The Stokes error `‖∇*1‖_{L²(C)}` of the nodal operators (the weak form with boundary
+    /// nodes; absent for the mesh formulations).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stokes_error: Option<f64>,
     /// `null` when the set-up has no exact solution.
     pub errors: Option<ErrorNorms>,
     pub solver: SolveInfo,
@@ -387,9 +412,10 @@ pub struct Solution<const D: usize> {
     pub values: Vec<f64>,
     /// The exact solution at the nodes, if the set-up has one.
     pub exact: Option<Vec<f64>>,
-    /// The integration mesh.
-    pub mesh: Mesh<D>,
-    /// The MLS reconstruction `⟨u⟩(x_c)` at the cell centroids (what `l2_mesh` integrates).
+    /// The integration mesh (`None` for the weak form with boundary nodes).
+    pub mesh: Option<Mesh<D>>,
+    /// The MLS reconstruction `⟨u⟩(x_c)` at the cell centroids (what `l2_mesh` integrates;
+    /// empty without a mesh).
     pub reconstruction: Vec<f64>,
     /// The exact solution at the cell centroids, if the set-up has one.
     pub exact_cells: Option<Vec<f64>>,
@@ -408,6 +434,9 @@ where
 {
     let start = Instant::now();
     setup.validate()?;
+    if setup.discretisation.is_weak() {
+        return run_weak(setup, progress, start);
+    }
     let disc = Discretisation::<D>::build(setup, progress)?;
     let (exact, problem) = setup.problem.parse::<D>()?;
     let params = setup.discretisation.nitsche();
@@ -451,6 +480,7 @@ where
         n_cells: disc.mesh.n_cells(),
         nnz: solved.system.matrix.nnz(),
         stabilisation: params.stabilisation,
+        stokes_error: None,
         errors,
         solver: solved.solver,
         timings: Timings {
@@ -468,16 +498,136 @@ where
         points: disc.points,
         values: solved.values,
         exact: exact_values,
-        mesh: disc.mesh,
+        mesh: Some(disc.mesh),
         reconstruction,
         exact_cells,
     })
 }
 
+/// The weak form with boundary nodes ([`super::weak`]): the interior cloud, the nodal triple
+/// of [`build_operators`] (uniform volumes, the boundary row projected onto Prop. 2.3, the
+/// gradient and its correction), assembly, solve and the cloud error norms.
+fn run_weak<const D: usize>(
+    setup: &Setup,
+    progress: &dyn ProgressSink,
+    start: Instant,
+) -> PdeResult<Solution<D>> {
+    progress.report(Progress::Phase("cloud"));
+    let domain = setup.domain.domain::<D>()?;
+    let interior = interior_cloud(setup, &domain)?;
+    let row = setup
+        .cloud
+        .boundary_nodes
+        .unwrap_or_else(|| default_boundary_nodes(&domain, interior.n_nodes()));
+    let rule = setup.smoothing.rule(D)?;
+    check_support_fits(
+        rule.radius::<D>(domain.measure(), interior.n_nodes() + row),
+        &domain,
+    )?;
+    let disc = &setup.discretisation;
+    let operator_setup = OperatorSetup {
+        construction: Construction::Gradient(disc.gradient_kind()),
+        kernel: disc.kernel,
+        volumes: NodalVolumes::Uniform,
+        boundary: BoundaryRule::Row {
+            nodes: Some(row),
+            project: true,
+        },
+        smoothing: rule,
+        search: NeighborSearch::default(),
+        correction: disc.correction_params(),
+    };
+    let cloud_s = start.elapsed().as_secs_f64();
+
+    progress.report(Progress::Phase("operators"));
+    let phase = Instant::now();
+    let (cloud, operators, operators_report) = build_operators(&operator_setup, interior, &domain)
+        .map_err(|e| match e {
+            CorrectionError::Data(e) => PdeError::Data(e),
+            CorrectionError::Solve(e) => PdeError::Solve(e),
+        })?;
+    cloud.validate()?;
+    let h = operators_report.h;
+    let operators_s = phase.elapsed().as_secs_f64();
+
+    progress.report(Progress::Phase("assembly"));
+    let phase = Instant::now();
+    let (exact, problem) = setup.problem.parse::<D>()?;
+    let taylor = disc.taylor();
+    let system = assemble_weak(
+        &operators,
+        &cloud.points,
+        &cloud.boundary,
+        h,
+        &problem,
+        &taylor,
+    )?;
+    let assembly_s = phase.elapsed().as_secs_f64();
+    progress.report(Progress::Phase("solve"));
+    let phase = Instant::now();
+    let (values, solver) = solve(&system.matrix, &system.rhs, &setup.solver.params(D))?;
+    let solve_s = phase.elapsed().as_secs_f64();
+
+    progress.report(Progress::Phase("errors"));
+    let phase = Instant::now();
+    let exact_values = exact
+        .as_deref()
+        .map(|u| {
+            cloud
+                .points
+                .iter()
+                .map(|x| finite("exact solution", x, u.value(x)))
+                .collect::<PdeResult<Vec<f64>>>()
+        })
+        .transpose()?;
+    let errors = exact.as_deref().map(|u| {
+        let (l2, h1) = cloud_sums(
+            &system.volumes,
+            &system.nodal_gradient,
+            &cloud.points,
+            &values,
+            u,
+        );
+        ErrorNorms::from_sums(l2, None, h1)
+    });
+    let errors_s = phase.elapsed().as_secs_f64();
+    let report = RunReport {
+        formulation: disc.formulation,
+        dimension: D,
+        n_nodes: cloud.n_nodes(),
+        h,
+        n_cells: 0,
+        nnz: system.matrix.nnz(),
+        stabilisation: taylor.delta,
+        stokes_error: Some(operators_report.stokes_error),
+        errors,
+        solver,
+        timings: Timings {
+            cloud_s,
+            mesh_s: 0.0,
+            shape_functions_s: operators_s,
+            assembly_s,
+            solve_s,
+            errors_s,
+            total_s: start.elapsed().as_secs_f64(),
+        },
+    };
+    Ok(Solution {
+        report,
+        points: cloud.points,
+        values,
+        exact: exact_values,
+        mesh: None,
+        reconstruction: Vec::new(),
+        exact_cells: None,
+    })
+}
+
 impl<const D: usize> Solution<D> {
     /// Writes `solution.vtu` (the nodes with the `solution` field, and `exact` and `error`
-    /// when there is an exact solution) and `reconstruction.vtu` (the integration mesh with the
-    /// same fields as cell data, the reconstruction at the centroids) into `dir`, which must
+    /// when there is an exact solution) and, when there is an integration mesh,
+    /// `reconstruction.vtu` (the mesh with the same fields as cell data, the reconstruction at
+    /// the centroids) into `dir`, which must
     /// exist. Returns the paths written.
     ///
     /// # Errors
@@ -490,10 +640,13 @@ impl<const D: usize> Solution<D> {
             &self.points,
             &fields(&self.values, self.exact.as_deref(), &error),
         )?;
+        let Some(mesh) = &self.mesh else {
+            return Ok(vec![nodes]);
+        };
         let cells = dir.join("reconstruction.vtu");
         let error = difference(&self.reconstruction, self.exact_cells.as_deref());
         let cell_fields = fields(&self.reconstruction, self.exact_cells.as_deref(), &error);
-        write_mesh(&cells, &self.mesh, &[], &cell_fields)?;
+        write_mesh(&cells, mesh, &[], &cell_fields)?;
         Ok(vec![nodes, cells])
     }
 }

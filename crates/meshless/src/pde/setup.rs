@@ -13,9 +13,13 @@ use super::exact::{
     BoundaryExpression, CoordinateExpression, ExactSolution, ExpressionSolution, Predicate,
 };
 use super::nitsche::{Formulation, GalerkinFlux, NitscheParams};
+use super::weak::TaylorParams;
 use super::{BoundaryFlux, PdeError, PdeResult, PoissonProblem, ScalarField};
 use crate::cloud::Placement;
+use crate::geometry::{Crack, Domain};
 use crate::kernel::{Kernel, Weight};
+use crate::ops::construction::GradientKind;
+use crate::ops::correction::CorrectionParams;
 use crate::ops::sfem::CellGradientKind;
 use crate::smoothing::{default_solve_factor, SmoothingRule};
 use crate::solve::{SolverKind, SolverParams};
@@ -37,8 +41,10 @@ pub struct Setup {
     /// The support-radius rule.
     #[serde(default)]
     pub smoothing: SmoothingSetup,
-    /// The integration mesh.
-    pub mesh: MeshSetup,
+    /// The integration mesh (the Nitsche formulations; the weak form with boundary nodes has
+    /// none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<MeshSetup>,
     /// Formulation, penalty, stabilisation and shape functions.
     #[serde(default)]
     pub discretisation: DiscretisationSetup,
@@ -55,45 +61,184 @@ pub struct Setup {
     pub study: Option<StudySetup>,
 }
 
-/// The domain.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// The domain: exactly one of `box`, `ball` and `polygon` (default: the unit square), with
+/// `holes` for a polygon and `cracks` for any 2-D domain.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DomainSetup {
     /// Lower and upper corners, `[x0, y0, x1, y1]` in 2-D or `[x0, y0, z0, x1, y1, z1]` in
-    /// 3-D (default: the unit square).
-    #[serde(rename = "box", default = "unit_square")]
-    pub corners: Vec<f64>,
+    /// 3-D.
+    #[serde(rename = "box", default, skip_serializing_if = "Option::is_none")]
+    pub corners: Option<Vec<f64>>,
+    /// A disk or ball, `{ center = [...], radius = r }`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ball: Option<BallSetup>,
+    /// The outer loop of a polygon, `[[x, y], ...]` (2-D).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polygon: Option<Vec<[f64; 2]>>,
+    /// Holes of the polygon, `[[[x, y], ...], ...]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub holes: Vec<Vec<[f64; 2]>>,
+    /// Crack segments `[x0, y0, x1, y1]` inside a 2-D domain.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cracks: Vec<[f64; 4]>,
 }
 
-impl Default for DomainSetup {
-    fn default() -> Self {
-        DomainSetup {
-            corners: unit_square(),
-        }
-    }
-}
-
-fn unit_square() -> Vec<f64> {
-    vec![0.0, 0.0, 1.0, 1.0]
+/// A ball `{ center = [...], radius = r }`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BallSetup {
+    /// The centre, two or three coordinates.
+    pub center: Vec<f64>,
+    /// The radius.
+    pub radius: f64,
 }
 
 impl DomainSetup {
-    /// The space dimension: half the number of corner coordinates.
-    pub fn dimension(&self) -> usize {
-        self.corners.len() / 2
+    /// The box `[lower, upper]` given as `[x0, y0, (z0,) x1, y1, (z1)]`.
+    pub fn new_box(corners: Vec<f64>) -> Self {
+        DomainSetup {
+            corners: Some(corners),
+            ..DomainSetup::default()
+        }
     }
 
-    /// The lower and upper corners.
-    ///
-    /// # Panics
-    /// If the box does not have `2 D` coordinates (checked by [`Setup::validate`]).
-    pub fn corners<const D: usize>(&self) -> (Point<D>, Point<D>) {
-        assert_eq!(self.corners.len(), 2 * D, "a {D}-D box");
-        (
-            Point::from_fn(|a, _| self.corners[a]),
-            Point::from_fn(|a, _| self.corners[D + a]),
-        )
+    /// The space dimension: half the number of box coordinates, the length of a ball's
+    /// centre, 2 for a polygon (or the default unit square).
+    pub fn dimension(&self) -> usize {
+        match (&self.corners, &self.ball) {
+            (Some(corners), _) => corners.len() / 2,
+            (None, Some(ball)) => ball.center.len(),
+            (None, None) => 2,
+        }
     }
+
+    /// Whether the domain is a box (the only shape the mesh builders take).
+    pub fn is_box(&self) -> bool {
+        self.ball.is_none() && self.polygon.is_none()
+    }
+
+    /// The domain, checked (the dimension must be `D`).
+    ///
+    /// # Errors
+    /// [`PdeError::InvalidSetup`] naming the `domain.*` key: no or several shapes, a box of
+    /// the wrong length or with a lower corner not below the upper one, a bad ball, a
+    /// polygon that is not one, holes without a polygon, cracks in 3-D or not inside `Ω`.
+    pub fn domain<const D: usize>(&self) -> PdeResult<Domain<D>> {
+        let given: Vec<&str> = [
+            ("box", self.corners.is_some()),
+            ("ball", self.ball.is_some()),
+            ("polygon", self.polygon.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(key, given)| given.then_some(key))
+        .collect();
+        if given.len() > 1 {
+            return Err(invalid(
+                "domain",
+                format!(
+                    "give exactly one of `box`, `ball` and `polygon`, got {}",
+                    given.join(" and ")
+                ),
+            ));
+        }
+        if !self.holes.is_empty() && self.polygon.is_none() {
+            return Err(invalid(
+                "domain.holes",
+                "holes are cut out of a `polygon`; give one",
+            ));
+        }
+        if self.dimension() != D {
+            return Err(invalid(
+                "domain",
+                format!("a {D}-D domain was expected, got {}-D", self.dimension()),
+            ));
+        }
+        let shape = |key: &'static str| move |e: crate::Error| invalid(format!("domain.{key}"), e);
+        let domain = match (&self.corners, &self.ball, &self.polygon) {
+            (Some(corners), _, _) => {
+                if corners.len() != 4 && corners.len() != 6 {
+                    return Err(invalid(
+                        "domain.box",
+                        format!(
+                            "give [x0, y0, x1, y1] or [x0, y0, z0, x1, y1, z1], got {} numbers",
+                            corners.len()
+                        ),
+                    ));
+                }
+                Domain::new_box(
+                    Point::from_fn(|a, _| corners[a]),
+                    Point::from_fn(|a, _| corners[D + a]),
+                )
+                .map_err(shape("box"))?
+            }
+            (None, Some(ball), _) => {
+                if ball.center.len() != 2 && ball.center.len() != 3 {
+                    return Err(invalid(
+                        "domain.ball.center",
+                        format!("give 2 or 3 coordinates, got {}", ball.center.len()),
+                    ));
+                }
+                if ball.center.iter().any(|c| !c.is_finite()) {
+                    return Err(invalid(
+                        "domain.ball.center",
+                        format!("must be finite, got {:?}", ball.center),
+                    ));
+                }
+                Domain::new_ball(Point::from_fn(|a, _| ball.center[a]), ball.radius)
+                    .map_err(shape("ball.radius"))?
+            }
+            (None, None, Some(outer)) => polygon::<D>(outer, &self.holes)?,
+            (None, None, None) => Domain::unit_box(),
+        };
+        if !self.cracks.is_empty() {
+            match domain_2d(&domain) {
+                Some(planar) => {
+                    for (k, c) in self.cracks.iter().enumerate() {
+                        let point = |x: f64, y: f64| Point::<2>::new(x, y);
+                        Crack::new(k, point(c[0], c[1]), point(c[2], c[3]), &planar)
+                            .map_err(shape("cracks"))?;
+                    }
+                }
+                None => {
+                    return Err(invalid(
+                        "domain.cracks",
+                        "cracks are segments of a 2-D domain",
+                    ))
+                }
+            }
+        }
+        Ok(domain)
+    }
+}
+
+/// The 2-D view of a `D`-dimensional domain (`None` unless `D = 2`).
+fn domain_2d<const D: usize>(domain: &Domain<D>) -> Option<Domain<2>> {
+    (D == 2).then(|| match domain {
+        Domain::Box { lower, upper } => Domain::Box {
+            lower: Point::<2>::new(lower[0], lower[1]),
+            upper: Point::<2>::new(upper[0], upper[1]),
+        },
+        Domain::Ball { centre, radius } => Domain::Ball {
+            centre: Point::<2>::new(centre[0], centre[1]),
+            radius: *radius,
+        },
+        Domain::Polygon(p) => Domain::Polygon(p.clone()),
+    })
+}
+
+/// The polygon `outer` with `holes` as a `D`-dimensional domain (`D` is 2, checked before).
+fn polygon<const D: usize>(outer: &[[f64; 2]], holes: &[Vec<[f64; 2]>]) -> PdeResult<Domain<D>> {
+    let polygon = crate::geometry::Polygon::new(outer.to_vec(), holes.to_vec()).map_err(|e| {
+        let key = match e {
+            crate::Error::PolygonTooFewVertices { ring: 0, .. }
+            | crate::Error::NonFinitePolygonVertex { ring: 0, .. }
+            | crate::Error::ZeroAreaPolygon { ring: 0 } => "domain.polygon",
+            _ => "domain.holes",
+        };
+        invalid(key, e)
+    })?;
+    Ok(Domain::Polygon(polygon))
 }
 
 /// The nodes: generated (`kind`, `n`, `seed`, `boundary_nodes`) or read from a CSV `file`.
@@ -249,18 +394,58 @@ pub enum FormulationName {
     EfgFmls,
     /// EFG with one-point DMLS cell gradients (4.22); fails the patch test.
     EfgDmls,
+    /// The classical weak form with nodes on the boundary (Def. 4.3, [`super::weak`]): nodal
+    /// operators, no mesh.
+    WeakBoundaryNodes,
 }
 
 impl FormulationName {
-    /// The formulation it names.
-    pub fn formulation(self) -> Formulation {
+    /// The Nitsche formulation it names (`None` for the weak form with boundary nodes).
+    pub fn formulation(self) -> Option<Formulation> {
         match self {
-            FormulationName::NodalSfem => Formulation::NodalSfem,
-            FormulationName::EfgGauss => Formulation::Galerkin(CellGradientKind::GaussMls),
-            FormulationName::EfgFmls => Formulation::Galerkin(CellGradientKind::OnePointFmls),
-            FormulationName::EfgDmls => Formulation::Galerkin(CellGradientKind::OnePointDmls),
+            FormulationName::NodalSfem => Some(Formulation::NodalSfem),
+            FormulationName::EfgGauss => Some(Formulation::Galerkin(CellGradientKind::GaussMls)),
+            FormulationName::EfgFmls => Some(Formulation::Galerkin(CellGradientKind::OnePointFmls)),
+            FormulationName::EfgDmls => Some(Formulation::Galerkin(CellGradientKind::OnePointDmls)),
+            FormulationName::WeakBoundaryNodes => None,
         }
     }
+}
+
+/// The nodal gradient of the weak form with boundary nodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum NodalGradientName {
+    /// Plain SPH (2.44).
+    Sph,
+    /// SPH renormalised to order 0 (2.49).
+    Rsph0,
+    /// SPH renormalised to order 1 (2.25–2.26).
+    Rsph1,
+    /// Linear DMLS (Def. D.5) with the `weight` of the discretisation.
+    Dmls,
+}
+
+/// The least-norm correction of the weak form with boundary nodes: `"none"`, `"full"`, or a
+/// number, the Stokes error `‖∇*1‖` at which a partial correction stops (§4.3.2, Fig. 4.13).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum CorrectionSetup {
+    /// `none` or `full`.
+    Named(CorrectionName),
+    /// A Stokes-error target.
+    StokesTarget(f64),
+}
+
+/// The named corrections.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CorrectionName {
+    /// The gradient as constructed.
+    None,
+    /// Full compatibility (Def. 2.22).
+    Full,
 }
 
 /// The least-squares weight of the MLS shape functions.
@@ -300,6 +485,18 @@ pub struct DiscretisationSetup {
     /// The Nitsche flux of the EFG formulations (`owner-cell` or `nodal-reconstruction`).
     #[serde(default)]
     pub flux: GalerkinFlux,
+    /// The nodal gradient of `weak-boundary-nodes` (default `dmls`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gradient: Option<NodalGradientName>,
+    /// The correction of `weak-boundary-nodes` (default `none`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub correction: Option<CorrectionSetup>,
+    /// `δ` of the Taylor edge stabilisation (4.33)–(4.34) of `weak-boundary-nodes` (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub taylor_delta: Option<f64>,
+    /// `α` of the Taylor stabilisation weights (4.34) (default 20).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub taylor_alpha: Option<f64>,
 }
 
 impl Default for DiscretisationSetup {
@@ -312,6 +509,10 @@ impl Default for DiscretisationSetup {
             weight: WeightName::default(),
             order: 1,
             flux: GalerkinFlux::default(),
+            gradient: None,
+            correction: None,
+            taylor_delta: None,
+            taylor_alpha: None,
         }
     }
 }
@@ -338,12 +539,70 @@ impl DiscretisationSetup {
     }
 
     /// The Nitsche parameters.
+    ///
+    /// # Panics
+    /// For `weak-boundary-nodes`, which is not a Nitsche formulation.
     pub fn nitsche(&self) -> NitscheParams {
-        let mut params = NitscheParams::new(self.formulation.formulation())
-            .with_stabilisation(self.stabilisation);
+        let formulation = self.formulation.formulation().expect("a Nitsche formulation");
+        let mut params = NitscheParams::new(formulation).with_stabilisation(self.stabilisation);
         params.penalty = self.penalty;
         params.galerkin_flux = self.flux;
         params
+    }
+
+    /// Whether this is the weak form with boundary nodes.
+    pub fn is_weak(&self) -> bool {
+        self.formulation == FormulationName::WeakBoundaryNodes
+    }
+
+    /// The stabilisation coefficient that a study sweeps: `taylor_delta` for the weak form
+    /// with boundary nodes, `stabilisation` otherwise.
+    pub fn stabilisation(&self) -> f64 {
+        if self.is_weak() {
+            self.taylor_delta.unwrap_or(0.0)
+        } else {
+            self.stabilisation
+        }
+    }
+
+    /// Sets the coefficient of [`DiscretisationSetup::stabilisation`].
+    pub fn set_stabilisation(&mut self, delta: f64) {
+        if self.is_weak() {
+            self.taylor_delta = Some(delta);
+        } else {
+            self.stabilisation = delta;
+        }
+    }
+
+    /// The Taylor stabilisation of the weak form with boundary nodes.
+    pub fn taylor(&self) -> TaylorParams {
+        let mut taylor = TaylorParams::new(self.taylor_delta.unwrap_or(0.0));
+        taylor.alpha = self.taylor_alpha.unwrap_or(TaylorParams::DEFAULT_ALPHA);
+        taylor
+    }
+
+    /// The gradient construction of the weak form with boundary nodes.
+    pub fn gradient_kind(&self) -> GradientKind {
+        match self.gradient.unwrap_or(NodalGradientName::Dmls) {
+            NodalGradientName::Sph => GradientKind::Sph,
+            NodalGradientName::Rsph0 => GradientKind::Rsph0,
+            NodalGradientName::Rsph1 => GradientKind::Rsph1,
+            NodalGradientName::Dmls => GradientKind::Dmls {
+                order: 1,
+                singular: self.weight == WeightName::Singular,
+            },
+        }
+    }
+
+    /// The correction of the weak form with boundary nodes (`None`: uncorrected).
+    pub fn correction_params(&self) -> Option<CorrectionParams> {
+        match self.correction? {
+            CorrectionSetup::Named(CorrectionName::None) => None,
+            CorrectionSetup::Named(CorrectionName::Full) => Some(CorrectionParams::default()),
+            CorrectionSetup::StokesTarget(target) => {
+                Some(CorrectionParams::default().with_stokes_target(Some(target)))
+            }
+        }
     }
 }
 
@@ -485,7 +744,7 @@ impl Setup {
             domain: DomainSetup::default(),
             cloud: CloudSetup::default(),
             smoothing: SmoothingSetup::default(),
-            mesh,
+            mesh: Some(mesh),
             discretisation: DiscretisationSetup::default(),
             problem,
             solver: SolverSetup::default(),
@@ -502,7 +761,8 @@ impl Setup {
     /// Makes relative file paths (`cloud.file`, `mesh.file`) relative to `base`, the directory
     /// of the case file.
     pub fn resolve_paths(&mut self, base: &Path) {
-        for file in [&mut self.cloud.file, &mut self.mesh.file].into_iter().flatten() {
+        let mesh_file = self.mesh.as_mut().and_then(|m| m.file.as_mut());
+        for file in [self.cloud.file.as_mut(), mesh_file].into_iter().flatten() {
             if file.is_relative() {
                 *file = base.join(&*file);
             }
@@ -515,27 +775,16 @@ impl Setup {
     /// # Errors
     /// [`PdeError::InvalidSetup`] or [`PdeError::Expression`] naming the key.
     pub fn validate(&self) -> PdeResult<()> {
-        let corners = &self.domain.corners;
         let d = self.dimension();
-        if corners.len() != 4 && corners.len() != 6 {
-            return Err(invalid(
-                "domain.box",
-                format!(
-                    "give [x0, y0, x1, y1] or [x0, y0, z0, x1, y1, z1], got {} numbers",
-                    corners.len()
-                ),
-            ));
-        }
-        let ordered = |a: usize| {
-            corners[a] < corners[d + a] && corners[a].is_finite() && corners[d + a].is_finite()
-        };
-        if !(0..d).all(ordered) {
-            return Err(invalid(
-                "domain.box",
-                format!(
-                    "each lower corner coordinate must be below the upper one, got {corners:?}"
-                ),
-            ));
+        match d {
+            2 => self.domain.domain::<2>().map(drop)?,
+            3 => self.domain.domain::<3>().map(drop)?,
+            _ => {
+                return Err(invalid(
+                    "domain",
+                    format!("the dimension must be 2 or 3, got {d}"),
+                ))
+            }
         }
         self.validate_cloud()?;
         self.smoothing.rule(d)?;
@@ -582,7 +831,33 @@ impl Setup {
     }
 
     fn validate_mesh(&self) -> PdeResult<()> {
-        let mesh = &self.mesh;
+        let weak = self.discretisation.is_weak();
+        let mesh =
+            match (&self.mesh, weak) {
+                (Some(_), true) => return Err(invalid(
+                    "mesh",
+                    "the weak form with boundary nodes integrates on the cloud, not on a mesh; \
+                     remove the [mesh] table",
+                )),
+                (None, true) => return Ok(()),
+                (None, false) => {
+                    return Err(invalid(
+                        "mesh",
+                        format!(
+                            "the formulation {:?} integrates on a mesh: add a [mesh] table",
+                            self.discretisation.formulation
+                        ),
+                    ))
+                }
+                (Some(mesh), false) => mesh,
+            };
+        if !self.domain.is_box() {
+            return Err(invalid(
+                "domain",
+                "the mesh formulations take a `box` domain; a ball or a polygon needs \
+                 `formulation = \"weak-boundary-nodes\"`",
+            ));
+        }
         if mesh.file.is_some() {
             return Ok(());
         }
@@ -644,10 +919,80 @@ impl Setup {
             ));
         }
         check_delta("discretisation.stabilisation", disc.stabilisation)?;
+        self.validate_weak()?;
         if !(1..=2).contains(&disc.order) {
             return Err(invalid(
                 "discretisation.order",
                 format!("the MLS order must be 1 or 2, got {}", disc.order),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The keys of the weak form with boundary nodes: only with it, in range, and not the
+    /// Nitsche-only `stabilisation`; cracks and a cloud without a boundary row refused.
+    fn validate_weak(&self) -> PdeResult<()> {
+        let disc = &self.discretisation;
+        let weak_keys = [
+            ("gradient", disc.gradient.is_some()),
+            ("correction", disc.correction.is_some()),
+            ("taylor_delta", disc.taylor_delta.is_some()),
+            ("taylor_alpha", disc.taylor_alpha.is_some()),
+        ];
+        if !disc.is_weak() {
+            return match weak_keys.iter().find(|(_, given)| *given) {
+                Some((key, _)) => Err(invalid(
+                    format!("discretisation.{key}"),
+                    "only for `formulation = \"weak-boundary-nodes\"`",
+                )),
+                None => Ok(()),
+            };
+        }
+        if disc.stabilisation != 0.0 {
+            return Err(invalid(
+                "discretisation.stabilisation",
+                "the weak form with boundary nodes is stabilised by `taylor_delta` (4.33)",
+            ));
+        }
+        if let Some(delta) = disc.taylor_delta {
+            check_delta("discretisation.taylor_delta", delta)?;
+        }
+        if let Some(alpha) = disc.taylor_alpha {
+            if !(alpha > 0.0 && alpha.is_finite()) {
+                return Err(invalid(
+                    "discretisation.taylor_alpha",
+                    format!("must be a positive number, got {alpha}"),
+                ));
+            }
+        }
+        if let Some(CorrectionSetup::StokesTarget(target)) = disc.correction {
+            if !(target > 0.0 && target.is_finite()) {
+                return Err(invalid(
+                    "discretisation.correction",
+                    format!(
+                        "a Stokes-error target must be a positive number (or \"none\", \
+                         \"full\"), got {target}"
+                    ),
+                ));
+            }
+        }
+        if disc.order != 1 {
+            return Err(invalid(
+                "discretisation.order",
+                "the weak form with boundary nodes uses linear gradients (order 1)",
+            ));
+        }
+        if !self.domain.cracks.is_empty() {
+            return Err(invalid(
+                "domain.cracks",
+                "cracks need the traversing-edge trace formulation (thesis §4.3.4), which is \
+                 not implemented yet; the weak form with boundary nodes has no crack faces",
+            ));
+        }
+        if self.cloud.boundary_nodes == Some(0) {
+            return Err(invalid(
+                "cloud.boundary_nodes",
+                "the weak form with boundary nodes needs a boundary row",
             ));
         }
         Ok(())
@@ -876,11 +1221,11 @@ mod tests {
         s.cloud.n = Some(100);
         assert_eq!(key_of(&s), "cloud.n");
         let mut s = minimal();
-        s.mesh.cells_per_node = Some(2.0);
+        s.mesh.as_mut().unwrap().cells_per_node = Some(2.0);
         assert_eq!(key_of(&s), "mesh");
         let mut s = minimal();
-        s.mesh.size = None;
-        s.mesh.cells_per_node = Some(0.0);
+        s.mesh.as_mut().unwrap().size = None;
+        s.mesh.as_mut().unwrap().cells_per_node = Some(0.0);
         assert_eq!(key_of(&s), "mesh.cells_per_node");
         let mut s = minimal();
         s.solver.tolerance = 10.0;

@@ -50,7 +50,11 @@ pub fn fit_rates<'a>(runs: impl IntoIterator<Item = &'a RunReport>) -> Rates {
     let rate = |f: fn(&ErrorNorms) -> f64| log_log_slope(&h, &e.iter().map(f).collect::<Vec<_>>());
     Rates {
         l2_cloud: rate(|e| e.l2_cloud),
-        l2_mesh: rate(|e| e.l2_mesh),
+        l2_mesh: e
+            .iter()
+            .map(|e| e.l2_mesh)
+            .collect::<Option<Vec<f64>>>()
+            .and_then(|v| log_log_slope(&h, &v)),
         h1_cloud: rate(|e| e.h1_cloud),
     }
 }
@@ -87,7 +91,7 @@ where
             message: "a convergence study needs an exact solution to measure errors".into(),
         });
     }
-    let default_deltas = [setup.discretisation.stabilisation];
+    let default_deltas = [setup.discretisation.stabilisation()];
     let deltas = deltas
         .or_else(|| study.and_then(|s| s.stabilisations.as_deref()))
         .unwrap_or(&default_deltas);
@@ -105,7 +109,7 @@ where
             });
             let mut one = setup.clone();
             one.cloud.n = Some(n);
-            one.discretisation.stabilisation = delta;
+            one.discretisation.set_stabilisation(delta);
             let solved = run::<D>(&one, progress).map_err(|e| PdeError::StudyRun {
                 n,
                 stabilisation: delta,
