@@ -386,3 +386,87 @@ fn an_unwritable_output_directory_is_refused_before_the_run() {
         assert!(stderr.contains("a-file"), "{command}: {stderr}");
     }
 }
+
+/// The Fig. 4.11 contract example (weak form with boundary nodes, corrected DMLS) at reduced
+/// size: `rates.l2_cloud` as for every study, no mesh error, the Stokes error per run.
+#[test]
+fn the_weak_form_example_runs_at_reduced_size() {
+    let out = scratch("weak");
+    let case = examples().join("study-weak-corrected.toml");
+    let report = json(&[
+        "study",
+        s(&case),
+        "--sizes",
+        "900,2500",
+        "--stabilisations",
+        "0",
+        "--json",
+        "--out",
+        s(&out),
+    ]);
+    let rate = report["rates"]["l2_cloud"].as_f64().unwrap();
+    assert!(rate > 1.5, "{report}");
+    assert!(report["rates"]["l2_mesh"].is_null(), "{report}");
+    for run in report["runs"].as_array().unwrap() {
+        assert_eq!(run["formulation"], "weak-boundary-nodes");
+        assert!(run["errors"]["l2_mesh"].is_null() && run["n_cells"] == 0);
+        assert!(run["stokes_error"].as_f64().unwrap() < 1e-8, "{run}");
+    }
+    assert!(out.join("convergence.png").metadata().unwrap().len() > 0);
+}
+
+/// `[domain]` in a case file: a disk `ball = { center, radius }` and a polygon with a hole
+/// solve an affine solution exactly with the corrected weak form; two shapes, a crack leaving
+/// the domain and a mesh formulation on a disk are errors naming the key.
+#[test]
+fn case_file_domains_solve_and_bad_ones_name_the_key() {
+    let dir = scratch("domains");
+    let case = |domain: &str, discretisation: &str| {
+        format!(
+            "[domain]\n{domain}\n[cloud]\nn = 600\n[discretisation]\n{discretisation}\n\
+             [problem]\nexact = \"1 + x - 2*y\"\n"
+        )
+    };
+    let weak = "formulation = \"weak-boundary-nodes\"\ngradient = \"rsph1\"\ncorrection = \"full\"";
+    for (name, domain) in [
+        ("disk", "ball = { center = [0.5, 0.5], radius = 0.4 }"),
+        (
+            "holed",
+            "polygon = [[0, 0], [1, 0], [1, 1], [0, 1]]\n\
+             holes = [[[0.4, 0.4], [0.6, 0.4], [0.6, 0.6], [0.4, 0.6]]]",
+        ),
+    ] {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, case(domain, weak)).unwrap();
+        let report = json(&["solve", s(&path), "--json", "--out", s(&dir.join(name))]);
+        assert!(report["errors"]["l2_cloud"].as_f64().unwrap() < 1e-10, "{name}: {report}");
+        assert!(dir.join(name).join("solution.vtu").exists());
+    }
+    for (name, domain, discretisation, key) in [
+        (
+            "two-shapes",
+            "box = [0, 0, 1, 1]\nball = { center = [0.5, 0.5], radius = 0.4 }",
+            weak,
+            "domain:",
+        ),
+        (
+            "crack-out",
+            "box = [0, 0, 1, 1]\ncracks = [[0.5, 0.5, 1.5, 0.5]]",
+            weak,
+            "domain.cracks",
+        ),
+        (
+            "mesh-disk",
+            "ball = { center = [0.5, 0.5], radius = 0.4 }\n[mesh]\nsize = 0.05",
+            "formulation = \"efg-gauss\"",
+            "domain:",
+        ),
+    ] {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, case(domain, discretisation)).unwrap();
+        let out = meshless(&["solve", s(&path)]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+        assert!(stderr.contains(key), "{name}: {stderr}");
+    }
+}
