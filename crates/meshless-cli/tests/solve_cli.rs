@@ -439,7 +439,10 @@ fn case_file_domains_solve_and_bad_ones_name_the_key() {
         let path = dir.join(format!("{name}.toml"));
         std::fs::write(&path, case(domain, weak)).unwrap();
         let report = json(&["solve", s(&path), "--json", "--out", s(&dir.join(name))]);
-        assert!(report["errors"]["l2_cloud"].as_f64().unwrap() < 1e-10, "{name}: {report}");
+        assert!(
+            report["errors"]["l2_cloud"].as_f64().unwrap() < 1e-10,
+            "{name}: {report}"
+        );
         assert!(dir.join(name).join("solution.vtu").exists());
     }
     for (name, domain, discretisation, key) in [

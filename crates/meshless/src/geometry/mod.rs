@@ -150,7 +150,7 @@ impl<const D: usize> Domain<D> {
         after: f64,
     ) -> Option<(f64, Point<D>)> {
         let d = q - p;
-        let crossing = match self {
+        match self {
             Domain::Box { lower, upper } => {
                 let mut best: Option<(f64, Point<D>)> = None;
                 for a in 0..D {
@@ -189,8 +189,7 @@ impl<const D: usize> Domain<D> {
             Domain::Polygon(polygon) => polygon
                 .first_crossing([p[0], p[1]], [q[0], q[1]], after)
                 .map(|(t, n)| (t, Point::from_fn(|a, _| n[a]))),
-        };
-        crossing
+        }
     }
 
     /// The tolerance of [`Domain::check_contains`]: [`CONTAINMENT_TOLERANCE`] times the

@@ -176,6 +176,9 @@ fn eliminate(matrix: &CsrMatrix, fixed: &[bool]) -> CsrMatrix {
     CsrMatrix::from_rows(matrix.n_cols(), rows)
 }
 
+/// One row of the Taylor defect operator `R`: `(column, coefficient)` pairs.
+type EdgeRow = Vec<(u32, f64)>;
+
 /// The Taylor edge stabilisation (4.33)–(4.34), `S = Rᵀ diag(w) R`: one row of `R` per edge
 /// `(i, j)`, `j ∈ N(i) ∖ {i}` (the gradient's pattern), holding the Taylor defect
 /// `ρ_ij(u) = u_j − u_i − (x_j − x_i) · V_i⁻¹ Σ_k A_ik u_k`, and
@@ -192,7 +195,7 @@ pub fn taylor_stabilisation<const D: usize>(
     let a = &operators.gradient;
     let v = &operators.volumes;
     let floor = (h / taylor.alpha).powi(2);
-    let (rows, weights): (Vec<Vec<Vec<(u32, f64)>>>, Vec<Vec<f64>>) = (0..points.len())
+    let (rows, weights): (Vec<Vec<EdgeRow>>, Vec<Vec<f64>>) = (0..points.len())
         .into_par_iter()
         .map(|i| {
             let (columns, coefficients) = a.row(i);
