@@ -349,6 +349,10 @@ fn bad_domains_and_weak_form_keys_name_their_key() {
     s.domain.ball = None;
     s.mesh = None;
     assert_eq!(invalid_key(s.validate()), "mesh");
+    // A mesh formulation does not silently ignore cracks either.
+    s.mesh = Some(MeshSetup::cells_per_node(1.0));
+    s.domain.cracks = vec![[0.2, 0.5, 0.6, 0.5]];
+    assert_eq!(invalid_key(s.validate()), "domain.cracks");
 }
 
 /// Plain SPH is not linearly consistent, so it cannot be corrected: a typed error.

@@ -930,7 +930,8 @@ impl Setup {
     }
 
     /// The keys of the weak form with boundary nodes: only with it, in range, and not the
-    /// Nitsche-only `stabilisation`; cracks and a cloud without a boundary row refused.
+    /// Nitsche-only `stabilisation`; a cloud without a boundary row refused; cracks refused by
+    /// every formulation (none has crack faces yet).
     fn validate_weak(&self) -> PdeResult<()> {
         let disc = &self.discretisation;
         let weak_keys = [
@@ -939,6 +940,13 @@ impl Setup {
             ("taylor_delta", disc.taylor_delta.is_some()),
             ("taylor_alpha", disc.taylor_alpha.is_some()),
         ];
+        if !self.domain.cracks.is_empty() {
+            return Err(invalid(
+                "domain.cracks",
+                "cracks need the traversing-edge trace formulation (thesis §4.3.4), which is \
+                 not implemented yet; no formulation here has crack faces",
+            ));
+        }
         if !disc.is_weak() {
             return match weak_keys.iter().find(|(_, given)| *given) {
                 Some((key, _)) => Err(invalid(
@@ -980,13 +988,6 @@ impl Setup {
             return Err(invalid(
                 "discretisation.order",
                 "the weak form with boundary nodes uses linear gradients (order 1)",
-            ));
-        }
-        if !self.domain.cracks.is_empty() {
-            return Err(invalid(
-                "domain.cracks",
-                "cracks need the traversing-edge trace formulation (thesis §4.3.4), which is \
-                 not implemented yet; the weak form with boundary nodes has no crack faces",
             ));
         }
         if self.cloud.boundary_nodes == Some(0) {
