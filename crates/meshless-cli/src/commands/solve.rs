@@ -51,7 +51,13 @@ pub fn print_run(report: &RunReport) {
         ("n_cells", report.n_cells.to_string()),
         ("nnz", report.nnz.to_string()),
         ("l2_cloud", error(report.errors.map(|e| e.l2_cloud))),
-        ("l2_mesh", error(report.errors.map(|e| e.l2_mesh))),
+        (
+            "l2_mesh",
+            match report.errors {
+                Some(e) if e.absolute.l2_mesh.is_none() => "- (no mesh)".into(),
+                errors => error(errors.map(|e| e.l2_mesh)),
+            },
+        ),
         ("h1_cloud", error(report.errors.map(|e| e.h1_cloud))),
         (
             "l2_abs",

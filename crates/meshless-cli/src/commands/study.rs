@@ -38,16 +38,16 @@ pub struct StudyArgs {
 /// A norm's name, its absolute value in a run (the value its rate is fitted to) and its rate.
 type Norm = (
     &'static str,
-    fn(&ErrorNorms) -> f64,
+    fn(&ErrorNorms) -> Option<f64>,
     fn(&Rates) -> Option<f64>,
 );
 
 /// The plotted curves: the three norms for a single `δ`, the two L² norms of each `δ` otherwise.
 fn curves(report: &StudyReport) -> Vec<Curve> {
     let norms: [Norm; 3] = [
-        ("L² cloud", |e| e.absolute.l2_cloud, |r| r.l2_cloud),
+        ("L² cloud", |e| Some(e.absolute.l2_cloud), |r| r.l2_cloud),
         ("L² mesh", |e| e.absolute.l2_mesh, |r| r.l2_mesh),
-        ("H¹ cloud", |e| e.absolute.h1_cloud, |r| r.h1_cloud),
+        ("H¹ cloud", |e| Some(e.absolute.h1_cloud), |r| r.h1_cloud),
     ];
     let several = report.series.len() > 1;
     let shown = if several { &norms[..2] } else { &norms[..] };
@@ -64,18 +64,22 @@ fn curves(report: &StudyReport) -> Vec<Curve> {
             shown
                 .iter()
                 .enumerate()
-                .map(move |(norm, (name, error, rate))| Curve {
-                    label: if several {
-                        format!("{name}, δ = {}", s.stabilisation)
-                    } else {
-                        name.to_string()
-                    },
-                    h: h.clone(),
-                    errors: of_delta.iter().map(error).collect(),
-                    rate: rate(&s.rates),
-                    // One colour per δ (cloud solid, mesh dashed), or one per norm for a single δ.
-                    colour: if several { index } else { norm },
-                    dashed: several && norm == 1,
+                // A norm the formulation does not measure (L² mesh without a mesh) is not drawn.
+                .filter_map(move |(norm, (name, error, rate))| {
+                    Some(Curve {
+                        label: if several {
+                            format!("{name}, δ = {}", s.stabilisation)
+                        } else {
+                            name.to_string()
+                        },
+                        h: h.clone(),
+                        errors: of_delta.iter().map(error).collect::<Option<_>>()?,
+                        rate: rate(&s.rates),
+                        // One colour per δ (cloud solid, mesh dashed), or one per norm for a
+                        // single δ.
+                        colour: if several { index } else { norm },
+                        dashed: several && norm == 1,
+                    })
                 })
         })
         .collect()

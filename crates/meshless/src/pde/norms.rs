@@ -18,7 +18,8 @@ pub struct ErrorNorms {
     /// `(Σ_i V_i (u(x_i) − u_i)² / Σ_i V_i u(x_i)²)^{1/2}`.
     pub l2_cloud: Option<f64>,
     /// Mesh-integrated relative L² error of the MLS reconstruction (4.16) with the one-point
-    /// centroid rule: `(Σ_c V(c) (u(x_c) − ⟨u⟩(x_c))² / Σ_c V(c) u(x_c)²)^{1/2}`.
+    /// centroid rule: `(Σ_c V(c) (u(x_c) − ⟨u⟩(x_c))² / Σ_c V(c) u(x_c)²)^{1/2}`; also `None`
+    /// for a formulation without an integration mesh (the weak form with boundary nodes).
     pub l2_mesh: Option<f64>,
     /// Relative discrete H¹ semi-norm with the nodal SFEM gradient `∇_i u = V_i⁻¹ Σ_j A_ij u_j`:
     /// `(Σ_i V_i ‖∇u(x_i) − ∇_i u‖² / Σ_i V_i ‖∇u(x_i)‖²)^{1/2}`.
@@ -32,7 +33,8 @@ pub struct ErrorNorms {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct AbsoluteErrors {
     pub l2_cloud: f64,
-    pub l2_mesh: f64,
+    /// `None` without an integration mesh.
+    pub l2_mesh: Option<f64>,
     pub h1_cloud: f64,
 }
 
@@ -78,22 +80,27 @@ impl SquaredSums {
 
 impl ErrorNorms {
     /// The norms from their sums (every problem, scalar or vector, reports through this one
-    /// rule).
-    pub fn from_sums(l2_cloud: SquaredSums, l2_mesh: SquaredSums, h1_cloud: SquaredSums) -> Self {
+    /// rule); `l2_mesh` is `None` without an integration mesh.
+    pub fn from_sums(
+        l2_cloud: SquaredSums,
+        l2_mesh: Option<SquaredSums>,
+        h1_cloud: SquaredSums,
+    ) -> Self {
         ErrorNorms {
             l2_cloud: l2_cloud.relative(),
-            l2_mesh: l2_mesh.relative(),
+            l2_mesh: l2_mesh.and_then(SquaredSums::relative),
             h1_cloud: h1_cloud.relative(),
             absolute: AbsoluteErrors {
                 l2_cloud: l2_cloud.absolute(),
-                l2_mesh: l2_mesh.absolute(),
+                l2_mesh: l2_mesh.map(SquaredSums::absolute),
                 h1_cloud: h1_cloud.absolute(),
             },
         }
     }
 }
 
-/// The error norms of the nodal values `u` on `points` against `exact`.
+/// The error norms of the nodal values `u` on `points` against `exact`: those of
+/// [`cloud_sums`] and the mesh-integrated L² error of the reconstruction on `sampling`.
 ///
 /// # Panics
 /// If the lengths of `points`, `u`, `volumes` and the gradient rows disagree.
@@ -106,12 +113,37 @@ pub fn error_norms<const D: usize>(
     u: &[f64],
     exact: &dyn ExactSolution<D>,
 ) -> ErrorNorms {
+    let (l2_cloud, h1_cloud) = cloud_sums(volumes, nodal_gradient, points, u, exact);
+    let reconstruction = sampling.cell_values.mul_vec(u);
+    let l2_mesh = sums(sampling.n_cells(), &|c| {
+        let e = exact.value(&sampling.cell_centroids[c]);
+        let v = sampling.cell_volumes[c];
+        (v * (e - reconstruction[c]).powi(2), v * e * e, v)
+    });
+    ErrorNorms::from_sums(l2_cloud, Some(l2_mesh), h1_cloud)
+}
+
+/// `Σ_{i<n} term(i)` of the three sums of [`SquaredSums`], in a fixed order.
+fn sums(n: usize, term: &(dyn Fn(usize) -> (f64, f64, f64) + Sync)) -> SquaredSums {
+    let add = |a: (f64, f64, f64), b: (f64, f64, f64)| (a.0 + b.0, a.1 + b.1, a.2 + b.2);
+    SquaredSums::from(deterministic_reduce(n, (0.0, 0.0, 0.0), term, add))
+}
+
+/// The sums of the cloud-integrated L² error (4.11) and of the discrete H¹ semi-norm error
+/// with `∇_i u = V_i⁻¹ Σ_j A_ij u_j` (see [`ErrorNorms`]).
+///
+/// # Panics
+/// If the lengths of `points`, `u`, `volumes` and the gradient rows disagree.
+#[track_caller]
+pub fn cloud_sums<const D: usize>(
+    volumes: &[f64],
+    nodal_gradient: &[CsrMatrix; D],
+    points: &[Point<D>],
+    u: &[f64],
+    exact: &dyn ExactSolution<D>,
+) -> (SquaredSums, SquaredSums) {
     assert_eq!(points.len(), u.len(), "one value per node");
     assert_eq!(volumes.len(), u.len(), "one volume per node");
-    let sums = |n: usize, term: &(dyn Fn(usize) -> (f64, f64, f64) + Sync)| {
-        let add = |a: (f64, f64, f64), b: (f64, f64, f64)| (a.0 + b.0, a.1 + b.1, a.2 + b.2);
-        SquaredSums::from(deterministic_reduce(n, (0.0, 0.0, 0.0), term, add))
-    };
     let l2_cloud = sums(u.len(), &|i| {
         let e = exact.value(&points[i]);
         (
@@ -119,12 +151,6 @@ pub fn error_norms<const D: usize>(
             volumes[i] * e * e,
             volumes[i],
         )
-    });
-    let reconstruction = sampling.cell_values.mul_vec(u);
-    let l2_mesh = sums(sampling.n_cells(), &|c| {
-        let e = exact.value(&sampling.cell_centroids[c]);
-        let v = sampling.cell_volumes[c];
-        (v * (e - reconstruction[c]).powi(2), v * e * e, v)
     });
     let components: Vec<Vec<f64>> = nodal_gradient.iter().map(|a| a.mul_vec(u)).collect();
     let h1_cloud = sums(u.len(), &|i| {
@@ -136,5 +162,5 @@ pub fn error_norms<const D: usize>(
             volumes[i],
         )
     });
-    ErrorNorms::from_sums(l2_cloud, l2_mesh, h1_cloud)
+    (l2_cloud, h1_cloud)
 }
