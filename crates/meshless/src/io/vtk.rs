@@ -1,9 +1,11 @@
 //! VTK XML unstructured-grid (`.vtu`) export of meshes and point clouds with named point and
 //! cell fields (ParaView and meshio read them), and a reader of the counts for round trips.
-//! Points and vectors of `R^N`, `N < 3`, are padded with zeros to three components.
+//! Points and vectors of `R^N`, `N < 3`, are padded with zeros to three components, tensors to
+//! 3 × 3.
 
 use crate::mesh::Mesh;
 use crate::{Error, Point, Result};
+use nalgebra::SMatrix;
 use std::path::Path;
 use vtkio::model::{
     Attribute, Attributes, ByteOrder, CellType, Cells, DataSet, UnstructuredGridPiece, Version,
@@ -17,6 +19,8 @@ pub enum FieldValues<'a, const N: usize> {
     Scalar(&'a [f64]),
     /// One vector of `R^N` per entity.
     Vector(&'a [Point<N>]),
+    /// One `N × N` tensor per entity (written as 3 × 3, zero-padded).
+    Tensor(&'a [SMatrix<f64, N, N>]),
 }
 
 impl<const N: usize> FieldValues<'_, N> {
@@ -24,6 +28,7 @@ impl<const N: usize> FieldValues<'_, N> {
         match self {
             Self::Scalar(v) => v.len(),
             Self::Vector(v) => v.len(),
+            Self::Tensor(v) => v.len(),
         }
     }
 
@@ -31,6 +36,7 @@ impl<const N: usize> FieldValues<'_, N> {
         match self {
             Self::Scalar(v) => Attribute::scalars(name, 1).with_data(v.to_vec()),
             Self::Vector(v) => Attribute::vectors(name).with_data(padded(v)),
+            Self::Tensor(v) => Attribute::tensors(name).with_data(padded_tensors(v)),
         }
     }
 }
@@ -42,6 +48,22 @@ pub struct Field<'a, const N: usize> {
     pub name: &'a str,
     /// The values.
     pub values: FieldValues<'a, N>,
+}
+
+fn padded_tensors<const N: usize>(tensors: &[SMatrix<f64, N, N>]) -> Vec<f64> {
+    tensors
+        .iter()
+        .flat_map(|t| {
+            (0..9).map(move |kl| {
+                let (k, l) = (kl / 3, kl % 3);
+                if k < N && l < N {
+                    t[(k, l)]
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect()
 }
 
 fn padded<const N: usize>(points: &[Point<N>]) -> Vec<f64> {

@@ -1,8 +1,12 @@
 //! Manufactured solutions: a field with its gradient and Laplacian, from which the source
-//! `s = −κ Δu`, the Dirichlet data `u_D = u` and the Neumann flux `g = κ ∇u · n` follow.
+//! `s = −κ Δu`, the Dirichlet data `u_D = u` and the Neumann flux `g = κ ∇u · n` follow; and a
+//! displacement with its gradient and second derivatives, from which the body force
+//! `f = −∇·σ(u)` and the traction `σ(u) n` of linear elasticity follow
+//! ([`super::elasticity::Material`]).
 
 use crate::Point;
 use exmex::{Differentiate, Express, FlatEx};
+use nalgebra::SMatrix;
 
 /// An exact solution `u` of a scalar problem.
 pub trait ExactSolution<const D: usize>: Sync {
@@ -291,6 +295,108 @@ impl<const D: usize> ExactSolution<D> for ExpressionSolution<D> {
     }
 }
 
+/// An exact displacement `u: R^D → R^D` of an elasticity problem.
+pub trait ExactDisplacement<const D: usize>: Sync {
+    /// `u(x)`.
+    fn displacement(&self, x: &Point<D>) -> Point<D>;
+    /// The gradient `∇u(x)` with entry `(k, l) = ∂_k u_l` (thesis 4.51).
+    fn gradient(&self, x: &Point<D>) -> SMatrix<f64, D, D>;
+    /// The Hessian of each component: entry `(k, m)` of element `l` is `∂_k ∂_m u_l`.
+    fn hessians(&self, x: &Point<D>) -> [SMatrix<f64, D, D>; D];
+}
+
+/// The affine displacement `u(x) = M x + b` (constant strain), reproduced exactly by a scheme
+/// that passes the patch test; a skew `M` is an infinitesimal rigid-body motion (zero strain).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AffineDisplacement<const D: usize> {
+    /// `M`, so that `∂_k u_l = M_lk`.
+    pub matrix: SMatrix<f64, D, D>,
+    /// `b = u(0)`.
+    pub offset: Point<D>,
+}
+
+impl<const D: usize> ExactDisplacement<D> for AffineDisplacement<D> {
+    fn displacement(&self, x: &Point<D>) -> Point<D> {
+        self.matrix * x + self.offset
+    }
+    fn gradient(&self, _: &Point<D>) -> SMatrix<f64, D, D> {
+        self.matrix.transpose()
+    }
+    fn hessians(&self, _: &Point<D>) -> [SMatrix<f64, D, D>; D] {
+        [SMatrix::zeros(); D]
+    }
+}
+
+/// An exact displacement given as one expression per component, with its first and second
+/// derivatives derived symbolically (`None` where an expression does not depend on a
+/// coordinate).
+///
+/// The expressions live on the heap (`Vec`): exmex expressions are large, and `D³` of them
+/// inline overflow a thread's stack.
+#[derive(Debug, Clone)]
+pub struct DisplacementExpression<const D: usize> {
+    components: Vec<CoordinateExpression<D>>,
+    /// `first[D l + k] = ∂_k u_l`.
+    first: Vec<Option<CoordinateExpression<D>>>,
+    /// `second[D (D l + k) + m] = ∂_m ∂_k u_l`.
+    second: Vec<Option<CoordinateExpression<D>>>,
+}
+
+impl<const D: usize> DisplacementExpression<D> {
+    /// Parses the `D` component expressions and differentiates each twice.
+    ///
+    /// # Errors
+    /// As [`CoordinateExpression::parse`] and [`CoordinateExpression::partial`].
+    ///
+    /// # Panics
+    /// If `texts` does not hold `D` expressions (the set-up checks the count and names the key).
+    #[track_caller]
+    pub fn parse(texts: &[String]) -> Result<Self, ExpressionError> {
+        assert_eq!(texts.len(), D, "{D} displacement components");
+        let components = texts
+            .iter()
+            .map(|t| CoordinateExpression::parse(t))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut first = Vec::with_capacity(D * D);
+        let mut second = Vec::with_capacity(D * D * D);
+        for u_l in &components {
+            for k in 0..D {
+                let derivative = u_l.partial(k)?;
+                for m in 0..D {
+                    second.push(match &derivative {
+                        Some(d) => d.partial(m)?,
+                        None => None,
+                    });
+                }
+                first.push(derivative);
+            }
+        }
+        Ok(DisplacementExpression {
+            components,
+            first,
+            second,
+        })
+    }
+}
+
+fn evaluated<const D: usize>(expression: &Option<CoordinateExpression<D>>, x: &Point<D>) -> f64 {
+    expression.as_ref().map_or(0.0, |e| e.evaluate(x))
+}
+
+impl<const D: usize> ExactDisplacement<D> for DisplacementExpression<D> {
+    fn displacement(&self, x: &Point<D>) -> Point<D> {
+        Point::from_fn(|l, _| self.components[l].evaluate(x))
+    }
+    fn gradient(&self, x: &Point<D>) -> SMatrix<f64, D, D> {
+        SMatrix::from_fn(|k, l| evaluated(&self.first[D * l + k], x))
+    }
+    fn hessians(&self, x: &Point<D>) -> [SMatrix<f64, D, D>; D] {
+        std::array::from_fn(|l| {
+            SMatrix::from_fn(|k, m| evaluated(&self.second[D * (D * l + k) + m], x))
+        })
+    }
+}
+
 /// A half-space predicate `expression OP threshold` with `OP ∈ {<, <=, >, >=}`, e.g. `y >= 0.5`:
 /// how case files name a part of the boundary.
 #[derive(Debug, Clone)]
@@ -373,6 +479,31 @@ mod tests {
             Point::<2>::new(0.0, 4.0)
         );
         assert_eq!(only_y.laplacian(&Point::<2>::new(3.0, 2.0)), 2.0);
+    }
+
+    /// Finite-difference check of the symbolic first and second derivatives of a displacement.
+    #[test]
+    fn displacement_derivatives_match_finite_differences() {
+        let texts = ["sin(x)*y^2".to_string(), "exp(x*y) + y".to_string()];
+        let u = DisplacementExpression::<2>::parse(&texts).unwrap();
+        let x = Point::<2>::new(0.3, 0.7);
+        let eps = 1e-5;
+        let shifted =
+            |k: usize, s: f64| x + Point::<2>::from_fn(|a, _| if a == k { s } else { 0.0 });
+        let g = u.gradient(&x);
+        let h = u.hessians(&x);
+        for k in 0..2 {
+            let du = (u.displacement(&shifted(k, eps)) - u.displacement(&shifted(k, -eps)))
+                / (2.0 * eps);
+            let dg = (u.gradient(&shifted(k, eps)) - u.gradient(&shifted(k, -eps))) / (2.0 * eps);
+            for l in 0..2 {
+                assert!((du[l] - g[(k, l)]).abs() < 1e-8, "∂_{k} u_{l}");
+                for m in 0..2 {
+                    // dg(m, l) = ∂_k ∂_m u_l.
+                    assert!((dg[(m, l)] - h[l][(k, m)]).abs() < 1e-7, "∂_{k}∂_{m} u_{l}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -1,9 +1,11 @@
 //! Elliptic problems on point clouds: the Poisson problem `−∇·(κ∇u) = s` with Dirichlet and
 //! Neumann parts of the boundary (thesis §4.1–4.2), its nodal and Galerkin Nitsche
-//! discretisations ([`nitsche`]), manufactured solutions ([`exact`]), error norms
+//! discretisations ([`nitsche`]), linear elasticity on the same discretisations
+//! ([`elasticity`], §4.1.3), manufactured solutions ([`exact`]), error norms
 //! ([`norms`]), and the pipeline every front end runs: a typed [`Setup`] ([`setup`]) and its
 //! [`run`] ([`mod@run`]).
 
+pub mod elasticity;
 pub mod error;
 pub mod exact;
 pub mod nitsche;
@@ -11,18 +13,19 @@ pub mod norms;
 pub mod run;
 pub mod setup;
 
+pub use elasticity::{ElasticityProblem, Material, Plane, StressFields};
 pub use error::{PdeError, PdeResult};
 pub use exact::{
-    Affine, BoundaryExpression, CoordinateExpression, ExactSolution, ExpressionError,
-    ExpressionSolution, Predicate, SineProduct,
+    Affine, AffineDisplacement, BoundaryExpression, CoordinateExpression, DisplacementExpression,
+    ExactDisplacement, ExactSolution, ExpressionError, ExpressionSolution, Predicate, SineProduct,
 };
 pub use nitsche::{assemble, Formulation, GalerkinFlux, LinearSystem, NitscheParams};
-pub use norms::{error_norms, ErrorNorms, SquaredSums};
+pub use norms::{displacement_error_norms, error_norms, ErrorNorms, SquaredSums};
 pub use run::{
     run, solve_sampled, Discretisation, EllipticProblem, RunReport, SampledSolution, Solution,
     Timings,
 };
-pub use setup::{FormulationName, Setup};
+pub use setup::{ElasticitySetup, FormulationName, ProblemSetup, Setup};
 
 use crate::Point;
 

@@ -137,22 +137,15 @@ pub fn assemble<const D: usize>(
         sampling.n_nodes(),
         "one point per sampled node"
     );
-    check_parameters(sampling, h, problem.diffusivity, params)?;
-    let volumes = sampling.volumes();
-    if let Some(i) = volumes.iter().position(|v| v.is_nan() || *v <= 0.0) {
-        return Err(PdeError::NonPositiveVolume {
-            node: i,
-            position: points[i].as_slice().to_vec(),
-            volume: volumes[i],
-        });
-    }
+    check_parameters(
+        sampling,
+        h,
+        ("the diffusivity", problem.diffusivity),
+        params,
+    )?;
+    let volumes = nodal_volumes(sampling, points)?;
     let nodal_gradient = sampling.nodal_gradient_components();
-    let faces = Faces::new(sampling, problem);
-    if faces.neumann.iter().all(|&n| n) {
-        return Err(PdeError::PureNeumann {
-            faces: faces.neumann.len(),
-        });
-    }
+    let faces = Faces::new(sampling, &problem.is_neumann)?;
     let kappa = problem.diffusivity;
     let (bulk, flux, mut rhs) = match params.formulation {
         Formulation::NodalSfem => (
@@ -174,7 +167,15 @@ pub fn assemble<const D: usize>(
         }
     };
     let gamma = params.penalty / h;
-    let mut matrix = nitsche_terms(sampling, &faces, &bulk, &flux, gamma);
+    let phi_faces = &sampling.boundary_values;
+    let mut matrix = nitsche_terms(
+        phi_faces,
+        &faces.dirichlet(),
+        &faces.areas,
+        &bulk,
+        &flux,
+        gamma,
+    );
     if params.stabilisation > 0.0 {
         let stabilisation = stabilisation(sampling, &volumes, params.stabilisation, h);
         matrix = matrix.linear_combination(1.0, &stabilisation, 1.0);
@@ -191,17 +192,18 @@ pub fn assemble<const D: usize>(
     })
 }
 
-/// Checks the positive parameters, `δ ≥ 0`, and that an unstabilised system can be regular.
-fn check_parameters<const D: usize>(
+/// Checks that `h`, the penalty and the material `modulus` (name, value) are positive, that
+/// `δ ≥ 0`, and that an unstabilised system can be regular.
+pub(super) fn check_parameters<const D: usize>(
     sampling: &MeshSampling<D>,
     h: f64,
-    diffusivity: f64,
+    modulus: (&'static str, f64),
     params: &NitscheParams,
 ) -> PdeResult<()> {
     for (name, value) in [
         ("h", h),
         ("the penalty coefficient", params.penalty),
-        ("the diffusivity", diffusivity),
+        modulus,
     ] {
         if !(value > 0.0 && value.is_finite()) {
             return Err(PdeError::InvalidParameter {
@@ -232,23 +234,58 @@ fn check_parameters<const D: usize>(
     Ok(())
 }
 
+/// The SFEM nodal volumes (2.77), each checked positive.
+///
+/// # Errors
+/// [`PdeError::NonPositiveVolume`] naming the first node whose volume is not positive.
+pub(super) fn nodal_volumes<const D: usize>(
+    sampling: &MeshSampling<D>,
+    points: &[Point<D>],
+) -> PdeResult<Vec<f64>> {
+    let volumes = sampling.volumes();
+    if let Some(i) = volumes.iter().position(|v| v.is_nan() || *v <= 0.0) {
+        return Err(PdeError::NonPositiveVolume {
+            node: i,
+            position: points[i].as_slice().to_vec(),
+            volume: volumes[i],
+        });
+    }
+    Ok(volumes)
+}
+
 /// The boundary faces split into `∂Ω_N` and `∂Ω_D`, with their scalar areas `|Γ(F)|`.
-struct Faces {
-    neumann: Vec<bool>,
-    areas: Vec<f64>,
+pub(super) struct Faces {
+    /// Whether each face is on `∂Ω_N`.
+    pub neumann: Vec<bool>,
+    /// `|Γ(F)|` for each face.
+    pub areas: Vec<f64>,
 }
 
 impl Faces {
-    fn new<const D: usize>(sampling: &MeshSampling<D>, problem: &PoissonProblem<'_, D>) -> Self {
+    /// The faces of `sampling`, assigned to `∂Ω_N` where `is_neumann` holds at the centroid.
+    ///
+    /// # Errors
+    /// [`PdeError::PureNeumann`] without a Dirichlet face (issue 16: refused rather than solved
+    /// with a free constant or rigid motion).
+    pub fn new<const D: usize>(
+        sampling: &MeshSampling<D>,
+        is_neumann: &dyn Fn(&Point<D>) -> bool,
+    ) -> PdeResult<Self> {
         let faces = &sampling.boundary_faces;
-        Faces {
-            neumann: faces.iter().map(|f| (problem.is_neumann)(&f.centroid)).collect(),
-            areas: faces.iter().map(|f| f.vector_area.norm()).collect(),
+        let neumann: Vec<bool> = faces.iter().map(|f| is_neumann(&f.centroid)).collect();
+        if neumann.iter().all(|&n| n) {
+            return Err(PdeError::PureNeumann {
+                faces: neumann.len(),
+            });
         }
+        Ok(Faces {
+            neumann,
+            areas: faces.iter().map(|f| f.vector_area.norm()).collect(),
+        })
     }
 
     /// `[D]`: 1 on Dirichlet faces, 0 on Neumann faces.
-    fn dirichlet(&self) -> Vec<f64> {
+    pub fn dirichlet(&self) -> Vec<f64> {
         self.neumann.iter().map(|&n| if n { 0.0 } else { 1.0 }).collect()
     }
 }
@@ -364,22 +401,20 @@ fn face_components<const D: usize>(sampling: &MeshSampling<D>, a: usize) -> Vec<
     sampling.boundary_faces.iter().map(|f| f.vector_area[a]).collect()
 }
 
-/// `K_bulk − Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ`.
-fn nitsche_terms<const D: usize>(
-    sampling: &MeshSampling<D>,
-    faces: &Faces,
+/// `K_bulk − Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ`, with one row of `Φ` (face values), of `F`
+/// (fluxes) and of `[D]` and `|Γ|` per boundary datum: per face for a scalar unknown, per face
+/// and component for a vector one.
+pub(super) fn nitsche_terms(
+    phi_faces: &CsrMatrix,
+    dirichlet: &[f64],
+    areas: &[f64],
     bulk: &CsrMatrix,
     flux: &CsrMatrix,
     gamma: f64,
 ) -> CsrMatrix {
-    let phi_faces = &sampling.boundary_values;
-    let dirichlet = faces.dirichlet();
-    let consistency = CsrMatrix::weighted_gram(phi_faces, &dirichlet, flux);
-    let penalty_weights: Vec<f64> = dirichlet
-        .iter()
-        .zip(&faces.areas)
-        .map(|(d, s)| gamma * d * s)
-        .collect();
+    let consistency = CsrMatrix::weighted_gram(phi_faces, dirichlet, flux);
+    let penalty_weights: Vec<f64> =
+        dirichlet.iter().zip(areas).map(|(d, s)| gamma * d * s).collect();
     let penalty = CsrMatrix::weighted_gram(phi_faces, &penalty_weights, phi_faces);
     bulk.linear_combination(1.0, &consistency, -1.0)
         .linear_combination(1.0, &consistency.transpose(), -1.0)
@@ -387,7 +422,7 @@ fn nitsche_terms<const D: usize>(
 }
 
 /// Stabilisation (4.15) `S = (I − Φ_C)ᵀ diag(δ V_i / h²) (I − Φ_C)`.
-fn stabilisation<const D: usize>(
+pub(super) fn stabilisation<const D: usize>(
     sampling: &MeshSampling<D>,
     volumes: &[f64],
     delta: f64,
@@ -426,9 +461,25 @@ fn boundary_rhs<const D: usize>(
             dirichlet_values[k] = u_d;
         }
     }
-    let boundary = sampling.boundary_values.transpose_mul_vec(&face_data);
-    let transposed = flux.transpose_mul_vec(&dirichlet_values);
-    Ok(boundary.iter().zip(&transposed).map(|(g, t)| g - t).collect())
+    Ok(boundary_terms(
+        &sampling.boundary_values,
+        flux,
+        &face_data,
+        &dirichlet_values,
+    ))
+}
+
+/// `Φᵀ d − Fᵀ u_D`: the boundary part of `b` from the face data `d` (`|Γ| g` on Neumann rows,
+/// `γ |Γ| u_D` on Dirichlet rows) and the Dirichlet values `u_D` (0 on Neumann rows).
+pub(super) fn boundary_terms(
+    phi_faces: &CsrMatrix,
+    flux: &CsrMatrix,
+    face_data: &[f64],
+    dirichlet_values: &[f64],
+) -> Vec<f64> {
+    let boundary = phi_faces.transpose_mul_vec(face_data);
+    let transposed = flux.transpose_mul_vec(dirichlet_values);
+    boundary.iter().zip(&transposed).map(|(g, t)| g - t).collect()
 }
 
 fn sum(mut terms: impl Iterator<Item = CsrMatrix>) -> CsrMatrix {

@@ -1,6 +1,6 @@
 //! Relative error norms of a nodal solution against an exact one.
 
-use super::ExactSolution;
+use super::exact::{ExactDisplacement, ExactSolution};
 use crate::ops::sfem::MeshSampling;
 use crate::sparse::CsrMatrix;
 use crate::Point;
@@ -58,6 +58,16 @@ impl ErrorNorms {
     }
 }
 
+impl std::ops::Add for SquaredSums {
+    type Output = SquaredSums;
+    fn add(self, other: SquaredSums) -> SquaredSums {
+        SquaredSums {
+            error: self.error + other.error,
+            norm: self.norm + other.norm,
+        }
+    }
+}
+
 /// The error norms of the nodal values `u` on `points` against `exact`.
 ///
 /// # Panics
@@ -71,6 +81,65 @@ pub fn error_norms<const D: usize>(
     u: &[f64],
     exact: &dyn ExactSolution<D>,
 ) -> ErrorNorms {
+    let [l2_cloud, l2_mesh, h1_cloud] = field_sums(
+        sampling,
+        volumes,
+        nodal_gradient,
+        points,
+        u,
+        &|x| exact.value(x),
+        &|x| exact.gradient(x),
+    );
+    ErrorNorms::from_sums(l2_cloud, l2_mesh, h1_cloud)
+}
+
+/// The error norms of a displacement `u` (`D` components per node, interleaved) against
+/// `exact`: each sum of squares of [`ErrorNorms`] summed over the components, i.e. with the
+/// Euclidean norm of the displacement and the Frobenius norm of its gradient.
+///
+/// # Panics
+/// If `u.len() != D points.len()` or the other lengths disagree.
+#[track_caller]
+pub fn displacement_error_norms<const D: usize>(
+    sampling: &MeshSampling<D>,
+    volumes: &[f64],
+    nodal_gradient: &[CsrMatrix; D],
+    points: &[Point<D>],
+    u: &[f64],
+    exact: &dyn ExactDisplacement<D>,
+) -> ErrorNorms {
+    assert_eq!(u.len(), D * points.len(), "{D} values per node");
+    let [l2_cloud, l2_mesh, h1_cloud] = (0..D)
+        .map(|l| {
+            let component: Vec<f64> = u.iter().skip(l).step_by(D).copied().collect();
+            field_sums(
+                sampling,
+                volumes,
+                nodal_gradient,
+                points,
+                &component,
+                &|x| exact.displacement(x)[l],
+                &|x| exact.gradient(x).column(l).into_owned(),
+            )
+        })
+        .fold([SquaredSums::default(); 3], |total, sums| {
+            std::array::from_fn(|k| total[k] + sums[k])
+        });
+    ErrorNorms::from_sums(l2_cloud, l2_mesh, h1_cloud)
+}
+
+/// The sums of squares `[l2_cloud, l2_mesh, h1_cloud]` of one scalar field `u` against the
+/// exact `value` and `gradient`.
+#[track_caller]
+fn field_sums<const D: usize>(
+    sampling: &MeshSampling<D>,
+    volumes: &[f64],
+    nodal_gradient: &[CsrMatrix; D],
+    points: &[Point<D>],
+    u: &[f64],
+    value: &(dyn Fn(&Point<D>) -> f64 + Sync),
+    gradient: &(dyn Fn(&Point<D>) -> Point<D> + Sync),
+) -> [SquaredSums; 3] {
     assert_eq!(points.len(), u.len(), "one value per node");
     assert_eq!(volumes.len(), u.len(), "one volume per node");
     let add = |a: (f64, f64), b: (f64, f64)| (a.0 + b.0, a.1 + b.1);
@@ -78,7 +147,7 @@ pub fn error_norms<const D: usize>(
         (0..u.len())
             .into_par_iter()
             .map(|i| {
-                let e = exact.value(&points[i]);
+                let e = value(&points[i]);
                 (volumes[i] * (e - u[i]).powi(2), volumes[i] * e * e)
             })
             .reduce(|| (0.0, 0.0), add),
@@ -88,7 +157,7 @@ pub fn error_norms<const D: usize>(
         (0..sampling.n_cells())
             .into_par_iter()
             .map(|c| {
-                let e = exact.value(&sampling.cell_centroids[c]);
+                let e = value(&sampling.cell_centroids[c]);
                 let v = sampling.cell_volumes[c];
                 (v * (e - reconstruction[c]).powi(2), v * e * e)
             })
@@ -99,7 +168,7 @@ pub fn error_norms<const D: usize>(
         (0..u.len())
             .into_par_iter()
             .map(|i| {
-                let g = exact.gradient(&points[i]);
+                let g = gradient(&points[i]);
                 let discrete = Point::<D>::from_fn(|a, _| components[a][i] / volumes[i]);
                 (
                     volumes[i] * (g - discrete).norm_squared(),
@@ -108,5 +177,5 @@ pub fn error_norms<const D: usize>(
             })
             .reduce(|| (0.0, 0.0), add),
     );
-    ErrorNorms::from_sums(l2_cloud, l2_mesh, h1_cloud)
+    [l2_cloud, l2_mesh, h1_cloud]
 }

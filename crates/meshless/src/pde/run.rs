@@ -2,16 +2,17 @@
 //! cloud → support radius → integration mesh → MLS sampling → assembly → solve → errors.
 //!
 //! [`Discretisation::build`] makes the first four from a [`Setup`]; [`solve_sampled`] runs the
-//! algebra of any [`EllipticProblem`] on it; [`run`] does both for the Poisson problem of a
-//! set-up and returns a typed [`RunReport`] with the fields ([`Solution`]). Every front end
+//! algebra of any [`EllipticProblem`] on it; [`run`] does both for the problem of a set-up
+//! (Poisson or elasticity) and returns a typed [`RunReport`] with the fields ([`Solution`]). Every front end
 //! (CLI, examples, tests, Python) calls these rather than re-writing the chain.
 
-use super::exact::ExactSolution;
+use super::elasticity::{self, ElasticityProblem, Material, StressFields};
+use super::exact::{ExactDisplacement, ExactSolution};
 use super::nitsche::finite;
-use super::setup::{MeshBuilder, MeshSetup, Setup};
+use super::setup::{MeshBuilder, MeshSetup, ProblemSetup, Setup};
 use super::{
-    assemble, error_norms, ErrorNorms, FormulationName, LinearSystem, NitscheParams, PdeError,
-    PdeResult, PoissonProblem,
+    assemble, displacement_error_norms, error_norms, ErrorNorms, FormulationName, LinearSystem,
+    NitscheParams, PdeError, PdeResult, PoissonProblem,
 };
 use crate::cloud::{default_boundary_nodes, PointCloud};
 use crate::geometry::Domain;
@@ -23,6 +24,7 @@ use crate::ops::sfem::MeshSampling;
 use crate::progress::{Progress, ProgressSink};
 use crate::solve::{solve, SolveInfo, SolverParams};
 use crate::Point;
+use nalgebra::SMatrix;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -58,6 +60,20 @@ impl<const D: usize> EllipticProblem<D> for PoissonProblem<'_, D> {
         params: &NitscheParams,
     ) -> PdeResult<LinearSystem<D>> {
         assemble(sampling, points, h, self, params)
+    }
+}
+
+impl<const D: usize> EllipticProblem<D> for ElasticityProblem<'_, D> {
+    const COMPONENTS: usize = D;
+
+    fn assemble(
+        &self,
+        sampling: &MeshSampling<D>,
+        points: &[Point<D>],
+        h: f64,
+        params: &NitscheParams,
+    ) -> PdeResult<LinearSystem<D>> {
+        elasticity::assemble(sampling, points, h, self, params)
     }
 }
 
@@ -320,6 +336,25 @@ impl<const D: usize> SampledSolution<D> {
     }
 }
 
+impl<const D: usize> SampledSolution<D> {
+    /// The error norms of a displacement against `exact` ([`displacement_error_norms`]).
+    pub fn displacement_errors(
+        &self,
+        sampling: &MeshSampling<D>,
+        points: &[Point<D>],
+        exact: &dyn ExactDisplacement<D>,
+    ) -> ErrorNorms {
+        displacement_error_norms(
+            sampling,
+            &self.system.volumes,
+            &self.system.nodal_gradient,
+            points,
+            &self.values,
+            exact,
+        )
+    }
+}
+
 /// Assembles and solves `problem` on a sampled cloud.
 ///
 /// # Errors
@@ -360,9 +395,21 @@ pub struct Timings {
     pub total_s: f64,
 }
 
+/// The PDE a run solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum ProblemKind {
+    /// `−∇·(κ∇u) = s`.
+    Poisson,
+    /// `−∇·σ(u) = f`.
+    Elasticity,
+}
+
 /// The report of one run (its JSON keys are stable: scripts read them).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunReport {
+    pub problem: ProblemKind,
     pub formulation: FormulationName,
     pub dimension: usize,
     pub n_nodes: usize,
@@ -383,9 +430,11 @@ pub struct Solution<const D: usize> {
     pub report: RunReport,
     /// The nodes.
     pub points: Vec<Point<D>>,
-    /// The nodal values.
+    /// Unknowns per node: 1 (Poisson) or `D` (elasticity, a displacement).
+    pub components: usize,
+    /// The nodal values, `components` per node, interleaved.
     pub values: Vec<f64>,
-    /// The exact solution at the nodes, if the set-up has one.
+    /// The exact solution at the nodes, if the set-up has one (laid out as `values`).
     pub exact: Option<Vec<f64>>,
     /// The integration mesh.
     pub mesh: Mesh<D>,
@@ -393,9 +442,48 @@ pub struct Solution<const D: usize> {
     pub reconstruction: Vec<f64>,
     /// The exact solution at the cell centroids, if the set-up has one.
     pub exact_cells: Option<Vec<f64>>,
+    /// The stress at the nodes (elasticity).
+    pub stress: Option<StressFields<D>>,
 }
 
-/// Runs the Poisson problem of `setup` in `D` dimensions.
+/// The exact solution of a run, scalar or vector.
+#[derive(Clone, Copy)]
+enum Exact<'a, const D: usize> {
+    Scalar(&'a dyn ExactSolution<D>),
+    Displacement(&'a dyn ExactDisplacement<D>),
+}
+
+impl<const D: usize> Exact<'_, D> {
+    /// The exact values at `points`, interleaved as the unknowns.
+    fn at(&self, points: &[Point<D>]) -> PdeResult<Vec<f64>> {
+        let mut values = Vec::with_capacity(points.len());
+        for x in points {
+            match self {
+                Exact::Scalar(u) => values.push(finite("exact solution", x, u.value(x))?),
+                Exact::Displacement(u) => {
+                    for value in u.displacement(x).iter() {
+                        values.push(finite("exact solution", x, *value)?);
+                    }
+                }
+            }
+        }
+        Ok(values)
+    }
+
+    fn errors(
+        &self,
+        solved: &SampledSolution<D>,
+        sampling: &MeshSampling<D>,
+        points: &[Point<D>],
+    ) -> ErrorNorms {
+        match self {
+            Exact::Scalar(u) => solved.errors(sampling, points, *u),
+            Exact::Displacement(u) => solved.displacement_errors(sampling, points, *u),
+        }
+    }
+}
+
+/// Runs the problem of `setup` (Poisson or elasticity) in `D` dimensions.
 ///
 /// # Errors
 /// [`Setup::validate`]'s, [`Discretisation::build`]'s and [`solve_sampled`]'s.
@@ -409,10 +497,34 @@ where
     let start = Instant::now();
     setup.validate()?;
     let disc = Discretisation::<D>::build(setup, progress)?;
-    let (exact, problem) = setup.problem.parse::<D>()?;
+    match &setup.problem {
+        ProblemSetup::Poisson(poisson) => {
+            let (exact, problem) = poisson.parse::<D>()?;
+            let exact = exact.as_deref().map(|u| Exact::Scalar(u));
+            finish(setup, disc, &problem, exact, None, start, progress)
+        }
+        ProblemSetup::Elasticity(elasticity) => {
+            let (exact, problem) = elasticity.parse::<D>()?;
+            let exact = exact.as_deref().map(|u| Exact::Displacement(u));
+            let material = Some(problem.material);
+            finish(setup, disc, &problem, exact, material, start, progress)
+        }
+    }
+}
+
+/// Solves `problem` on `disc` and measures it: the part of [`run`] every problem shares.
+fn finish<const D: usize, P: EllipticProblem<D>>(
+    setup: &Setup,
+    disc: Discretisation<D>,
+    problem: &P,
+    exact: Option<Exact<'_, D>>,
+    material: Option<Material>,
+    start: Instant,
+    progress: &dyn ProgressSink,
+) -> PdeResult<Solution<D>> {
     let params = setup.discretisation.nitsche();
     let solved = solve_sampled(
-        &problem,
+        problem,
         &disc.sampling,
         &disc.points,
         disc.h,
@@ -423,27 +535,24 @@ where
 
     progress.report(Progress::Phase("errors"));
     let phase = Instant::now();
-    let exact_at = |x: &[Point<D>]| {
-        exact
-            .as_deref()
-            .map(|u| {
-                x.iter()
-                    .map(|x| finite("exact solution", x, u.value(x)))
-                    .collect::<PdeResult<Vec<f64>>>()
-            })
-            .transpose()
-    };
-    let exact_values = exact_at(&disc.points)?;
-    let exact_cells = exact_at(&disc.sampling.cell_centroids)?;
-    let errors = exact
-        .as_deref()
-        .map(|u| solved.errors(&disc.sampling, &disc.points, u));
-    let reconstruction = disc.sampling.cell_values.mul_vec(&solved.values);
+    let exact_values = exact.map(|u| u.at(&disc.points)).transpose()?;
+    let exact_cells = exact.map(|u| u.at(&disc.sampling.cell_centroids)).transpose()?;
+    let errors = exact.map(|u| u.errors(&solved, &disc.sampling, &disc.points));
+    let reconstruction = disc
+        .sampling
+        .cell_values
+        .kron_identity(P::COMPONENTS)
+        .mul_vec(&solved.values);
+    let stress = material.map(|m| StressFields::at_nodes(&m, &solved.system, &solved.values));
     let errors_s = phase.elapsed().as_secs_f64();
 
     let [cloud_s, mesh_s, shape_functions_s] = disc.seconds;
     let [assembly_s, solve_s] = solved.seconds;
     let report = RunReport {
+        problem: match setup.problem {
+            ProblemSetup::Poisson(_) => ProblemKind::Poisson,
+            ProblemSetup::Elasticity(_) => ProblemKind::Elasticity,
+        },
         formulation: setup.discretisation.formulation,
         dimension: D,
         n_nodes: disc.points.len(),
@@ -466,64 +575,84 @@ where
     Ok(Solution {
         report,
         points: disc.points,
+        components: P::COMPONENTS,
         values: solved.values,
         exact: exact_values,
         mesh: disc.mesh,
         reconstruction,
         exact_cells,
+        stress,
     })
 }
 
 impl<const D: usize> Solution<D> {
-    /// Writes `solution.vtu` (the nodes with the `solution` field, and `exact` and `error`
-    /// when there is an exact solution) and `reconstruction.vtu` (the integration mesh with the
-    /// same fields as cell data, the reconstruction at the centroids) into `dir`, which must
-    /// exist. Returns the paths written.
+    /// Writes `solution.vtu` (the nodes with the `solution` field — `displacement`, a vector,
+    /// for elasticity, with `stress` (tensor), `von_mises` and `principal_stress` (largest
+    /// first) — and `exact` and `error` when there is an exact solution) and
+    /// `reconstruction.vtu` (the integration mesh with the solution, exact and error fields as
+    /// cell data, the reconstruction at the centroids) into `dir`, which must exist. Returns the
+    /// paths written.
     ///
     /// # Errors
     /// [`PdeError::Data`] with the I/O failure.
     pub fn write_vtu(&self, dir: &Path) -> PdeResult<Vec<PathBuf>> {
         let nodes = dir.join("solution.vtu");
-        let error = difference(&self.values, self.exact.as_deref());
-        write_point_cloud(
-            &nodes,
-            &self.points,
-            &fields(&self.values, self.exact.as_deref(), &error),
-        )?;
+        let mut node_arrays = self.arrays(&self.values, self.exact.as_deref());
+        if let Some(stress) = &self.stress {
+            node_arrays.push(("stress", Array::Tensor(stress.stress.clone())));
+            node_arrays.push(("von_mises", Array::Scalar(stress.von_mises.clone())));
+            node_arrays.push(("principal_stress", Array::Vector(stress.principal.clone())));
+        }
+        write_point_cloud(&nodes, &self.points, &fields(&node_arrays))?;
         let cells = dir.join("reconstruction.vtu");
-        let error = difference(&self.reconstruction, self.exact_cells.as_deref());
-        let cell_fields = fields(&self.reconstruction, self.exact_cells.as_deref(), &error);
-        write_mesh(&cells, &self.mesh, &[], &cell_fields)?;
+        let cell_arrays = self.arrays(&self.reconstruction, self.exact_cells.as_deref());
+        write_mesh(&cells, &self.mesh, &[], &fields(&cell_arrays))?;
         Ok(vec![nodes, cells])
     }
-}
 
-/// `values − exact`, empty without an exact solution.
-fn difference(values: &[f64], exact: Option<&[f64]>) -> Vec<f64> {
-    exact.map_or_else(Vec::new, |e| {
-        values.iter().zip(e).map(|(u, e)| u - e).collect()
-    })
-}
-
-/// The `solution` field, and `exact` and `error` when `exact` is known.
-fn fields<'a, const D: usize>(
-    values: &'a [f64],
-    exact: Option<&'a [f64]>,
-    error: &'a [f64],
-) -> Vec<Field<'a, D>> {
-    let mut fields = vec![Field {
-        name: "solution",
-        values: FieldValues::Scalar(values),
-    }];
-    if let Some(exact) = exact {
-        fields.push(Field {
-            name: "exact",
-            values: FieldValues::Scalar(exact),
-        });
-        fields.push(Field {
-            name: "error",
-            values: FieldValues::Scalar(error),
-        });
+    /// The solution, and `exact` and `error = values − exact` when `exact` is known, as scalars
+    /// or (`D` components) vectors.
+    fn arrays(&self, values: &[f64], exact: Option<&[f64]>) -> Vec<(&'static str, Array<D>)> {
+        let array = |v: Vec<f64>| {
+            if self.components == 1 {
+                Array::Scalar(v)
+            } else {
+                Array::Vector(v.chunks(D).map(Point::from_column_slice).collect())
+            }
+        };
+        let name = if self.components == 1 {
+            "solution"
+        } else {
+            "displacement"
+        };
+        let mut arrays = vec![(name, array(values.to_vec()))];
+        if let Some(exact) = exact {
+            let error = values.iter().zip(exact).map(|(u, e)| u - e).collect();
+            arrays.push(("exact", array(exact.to_vec())));
+            arrays.push(("error", array(error)));
+        }
+        arrays
     }
-    fields
+}
+
+/// An owned array of one value per node or cell.
+enum Array<const D: usize> {
+    Scalar(Vec<f64>),
+    Vector(Vec<Point<D>>),
+    Tensor(Vec<SMatrix<f64, D, D>>),
+}
+
+/// The named arrays as VTK fields.
+fn fields<'a, const D: usize>(arrays: &'a [(&'static str, Array<D>)]) -> Vec<Field<'a, D>> {
+    arrays
+        .iter()
+        .map(|(name, array)| Field {
+            name,
+            values: match array {
+                Array::Scalar(v) => FieldValues::Scalar(v),
+                Array::Vector(v) => FieldValues::Vector(v),
+                Array::Tensor(v) => FieldValues::Tensor(v),
+            },
+        })
+        .collect()
 }

@@ -9,8 +9,10 @@
 //! EFG with Gauss-MLS cell gradients, `γ = 10/h`, no stabilisation, linear MLS with the Wendland
 //! C2 weight, and the direct solver in 2-D, CG in 3-D.
 
+use super::elasticity::{ElasticityProblem, Material, Plane, TractionField, VectorField};
 use super::exact::{
-    BoundaryExpression, CoordinateExpression, ExactSolution, ExpressionSolution, Predicate,
+    BoundaryExpression, CoordinateExpression, DisplacementExpression, ExactDisplacement,
+    ExactSolution, ExpressionSolution, Predicate,
 };
 use super::nitsche::{Formulation, GalerkinFlux, NitscheParams};
 use super::{BoundaryFlux, PdeError, PdeResult, PoissonProblem, ScalarField};
@@ -20,7 +22,7 @@ use crate::ops::sfem::CellGradientKind;
 use crate::smoothing::{default_solve_factor, SmoothingRule};
 use crate::solve::{SolverKind, SolverParams};
 use crate::Point;
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -42,8 +44,8 @@ pub struct Setup {
     /// Formulation, penalty, stabilisation and shape functions.
     #[serde(default)]
     pub discretisation: DiscretisationSetup,
-    /// The PDE data.
-    pub problem: PoissonSetup,
+    /// The PDE data (`kind = "poisson"`, the default, or `"elasticity"`).
+    pub problem: ProblemSetup,
     /// The linear solver.
     #[serde(default)]
     pub solver: SolverSetup,
@@ -347,6 +349,268 @@ impl DiscretisationSetup {
     }
 }
 
+/// The `[problem]` table: its `kind` (`poisson` when left out) selects the schema of the
+/// other keys.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ProblemSetup {
+    /// `kind = "poisson"`.
+    Poisson(PoissonSetup),
+    /// `kind = "elasticity"`.
+    Elasticity(ElasticitySetup),
+}
+
+/// The `[problem]` table with its `kind` tag, as serde reads and writes it.
+#[derive(Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+enum TaggedProblem<P, E> {
+    Poisson(P),
+    Elasticity(E),
+}
+
+impl<'de> Deserialize<'de> for ProblemSetup {
+    fn deserialize<De: Deserializer<'de>>(deserializer: De) -> Result<Self, De::Error> {
+        use serde::de::Error;
+        let mut table = serde_json::Map::deserialize(deserializer)?;
+        table.entry("kind").or_insert_with(|| "poisson".into());
+        let tagged = TaggedProblem::<PoissonSetup, ElasticitySetup>::deserialize(
+            serde_json::Value::Object(table),
+        )
+        .map_err(De::Error::custom)?;
+        Ok(match tagged {
+            TaggedProblem::Poisson(p) => ProblemSetup::Poisson(p),
+            TaggedProblem::Elasticity(e) => ProblemSetup::Elasticity(e),
+        })
+    }
+}
+
+impl Serialize for ProblemSetup {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            // Without a tag, as before elasticity existed.
+            ProblemSetup::Poisson(p) => p.serialize(serializer),
+            ProblemSetup::Elasticity(e) => {
+                TaggedProblem::<(), _>::Elasticity(e).serialize(serializer)
+            }
+        }
+    }
+}
+
+impl From<PoissonSetup> for ProblemSetup {
+    fn from(p: PoissonSetup) -> Self {
+        ProblemSetup::Poisson(p)
+    }
+}
+
+impl From<ElasticitySetup> for ProblemSetup {
+    fn from(e: ElasticitySetup) -> Self {
+        ProblemSetup::Elasticity(e)
+    }
+}
+
+impl ProblemSetup {
+    /// Whether the problem has an exact solution (to measure errors against).
+    pub fn has_exact(&self) -> bool {
+        match self {
+            ProblemSetup::Poisson(p) => p.exact.is_some(),
+            ProblemSetup::Elasticity(e) => e.exact.is_some(),
+        }
+    }
+
+    /// Parses the problem's expressions in `d` dimensions (2 or 3), to check them.
+    fn validate(&self, d: usize) -> PdeResult<()> {
+        match (self, d) {
+            (ProblemSetup::Poisson(p), 2) => p.parse::<2>().map(drop),
+            (ProblemSetup::Poisson(p), _) => p.parse::<3>().map(drop),
+            (ProblemSetup::Elasticity(e), 2) => e.parse::<2>().map(drop),
+            (ProblemSetup::Elasticity(e), _) => e.parse::<3>().map(drop),
+        }
+    }
+}
+
+/// Linear elasticity `−∇·σ(u) = f`, `σ = λ tr(ε) I + 2μ ε`, `u = u_D` on `∂Ω_D`, `σ n = t` on
+/// `∂Ω_N` ([`super::elasticity`]): vector data are arrays of `D` expressions, one per
+/// component; an `exact` displacement gives the others by symbolic differentiation (each
+/// explicit key overrides the derived one).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ElasticitySetup {
+    /// Young's modulus `Y > 0`.
+    pub young: f64,
+    /// Poisson's ratio `ν ∈ (−1, 1/2)`.
+    pub poisson: f64,
+    /// The 2-D law, `stress` (default, the thesis's 4.56) or `strain`; not allowed in 3-D.
+    pub plane: Option<Plane>,
+    /// The exact displacement, `D` expressions in `x, y[, z]`.
+    pub exact: Option<Vec<String>>,
+    /// The body force `f`, `D` expressions in `x, y[, z]`.
+    pub body_force: Option<Vec<String>>,
+    /// The prescribed displacement `u_D`, `D` expressions in `x, y[, z]`.
+    pub dirichlet_data: Option<Vec<String>>,
+    /// The traction `t`, `D` expressions in `x, y[, z]` and `nx, ny[, nz]`.
+    pub neumann_data: Option<Vec<String>>,
+    /// The traction part of the boundary, e.g. `y >= 0.5` (default: none, all Dirichlet).
+    pub neumann: Option<String>,
+}
+
+impl ElasticitySetup {
+    /// The plane-stress (in 2-D) problem of `young` and `poisson` whose exact displacement is
+    /// `exact`, Dirichlet everywhere.
+    pub fn exact(young: f64, poisson: f64, exact: &[&str]) -> Self {
+        ElasticitySetup {
+            young,
+            poisson,
+            plane: None,
+            exact: Some(exact.iter().map(|e| e.to_string()).collect()),
+            body_force: None,
+            dirichlet_data: None,
+            neumann_data: None,
+            neumann: None,
+        }
+    }
+
+    /// The same with the traction part `predicate` (e.g. `y >= 0.5`).
+    pub fn with_neumann(mut self, predicate: &str) -> Self {
+        self.neumann = Some(predicate.to_string());
+        self
+    }
+}
+
+/// The exact displacement (if any) of an elasticity set-up and its problem data.
+pub type ParsedElasticity<const D: usize> = (
+    Option<Arc<DisplacementExpression<D>>>,
+    ElasticityProblem<'static, D>,
+);
+
+/// Checks that the array of key `problem.{key}` has one expression per component.
+fn check_components<const D: usize>(key: &str, texts: &[String]) -> PdeResult<()> {
+    if texts.len() == D {
+        Ok(())
+    } else {
+        Err(invalid(
+            format!("problem.{key}"),
+            format!(
+                "give {D} expressions, one per displacement component, got {}",
+                texts.len()
+            ),
+        ))
+    }
+}
+
+impl ElasticitySetup {
+    /// The material, the expressions parsed, and every datum given or derivable.
+    ///
+    /// # Errors
+    /// [`PdeError::InvalidSetup`] for a bad material ([`Material::new`]), `plane` in 3-D, an
+    /// array of the wrong length or a missing datum; [`PdeError::Expression`] for an
+    /// expression that does not parse.
+    pub fn parse<const D: usize>(&self) -> PdeResult<ParsedElasticity<D>> {
+        if D == 3 && self.plane.is_some() {
+            return Err(invalid(
+                "problem.plane",
+                "plane stress or strain is a 2-D law; remove `plane` in 3-D",
+            ));
+        }
+        let material = Material::new(self.young, self.poisson, D, self.plane.unwrap_or_default())?;
+        let expression = |key: &'static str| {
+            move |source| PdeError::Expression {
+                key: format!("problem.{key}"),
+                source,
+            }
+        };
+        let exact = match &self.exact {
+            Some(texts) => {
+                check_components::<D>("exact", texts)?;
+                let parsed = DisplacementExpression::<D>::parse(texts);
+                Some(Arc::new(parsed.map_err(expression("exact"))?))
+            }
+            None => None,
+        };
+        let vector = |key: &'static str, texts: &Option<Vec<String>>| {
+            texts
+                .as_deref()
+                .map(|texts| {
+                    check_components::<D>(key, texts)?;
+                    texts
+                        .iter()
+                        .map(|t| CoordinateExpression::<D>::parse(t))
+                        .collect::<Result<Vec<_>, _>>()
+                        .map_err(expression(key))
+                })
+                .transpose()
+        };
+        let body_force = vector("body_force", &self.body_force)?;
+        let dirichlet = vector("dirichlet_data", &self.dirichlet_data)?;
+        let traction = self
+            .neumann_data
+            .as_deref()
+            .map(|texts| {
+                check_components::<D>("neumann_data", texts)?;
+                texts
+                    .iter()
+                    .map(|t| BoundaryExpression::<D>::parse(t))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(expression("neumann_data"))
+            })
+            .transpose()?;
+        let part = self
+            .neumann
+            .as_deref()
+            .map(Predicate::<D>::parse)
+            .transpose()
+            .map_err(expression("neumann"))?;
+        if traction.is_some() && part.is_none() {
+            return Err(invalid(
+                "problem.neumann_data",
+                "given but no traction part: add `neumann = \"<predicate>\"`",
+            ));
+        }
+
+        let missing = |key: &str| {
+            invalid(
+                format!("problem.{key}"),
+                "needed when there is no `exact` displacement to derive it from",
+            )
+        };
+        let evaluate = |e: Vec<CoordinateExpression<D>>| -> VectorField<'static, D> {
+            Box::new(move |x| Point::from_fn(|l, _| e[l].evaluate(x)))
+        };
+        let body_force: VectorField<'static, D> = match (body_force, &exact) {
+            (Some(f), _) => evaluate(f),
+            (None, Some(u)) => {
+                let u = Arc::clone(u);
+                Box::new(move |x| material.body_force(&u.hessians(x)))
+            }
+            (None, None) => return Err(missing("body_force")),
+        };
+        let dirichlet: VectorField<'static, D> = match (dirichlet, &exact) {
+            (Some(g), _) => evaluate(g),
+            (None, Some(u)) => {
+                let u = Arc::clone(u);
+                Box::new(move |x| u.displacement(x))
+            }
+            (None, None) => return Err(missing("dirichlet_data")),
+        };
+        let traction: TractionField<'static, D> = match (traction, &exact) {
+            (Some(t), _) => Box::new(move |x, n| Point::from_fn(|l, _| t[l].evaluate(x, n))),
+            (None, Some(u)) => {
+                let u = Arc::clone(u);
+                Box::new(move |x, n| material.stress(&u.gradient(x)) * n)
+            }
+            (None, None) if part.is_some() => return Err(missing("neumann_data")),
+            (None, None) => Box::new(|_, _| Point::zeros()),
+        };
+        let problem = ElasticityProblem {
+            material,
+            body_force,
+            dirichlet,
+            traction,
+            is_neumann: Box::new(move |x| part.as_ref().is_some_and(|p| p.holds(x))),
+        };
+        Ok((exact, problem))
+    }
+}
+
 /// The PDE `−∇·(κ∇u) = s`, `u = u_D` on `∂Ω_D`, `κ∇u·n = g` on `∂Ω_N`: either an exact
 /// solution from which `s`, `u_D` and `g` are derived symbolically, or the data given
 /// explicitly (each explicit key overrides the derived one; without `exact` no error can be
@@ -480,14 +744,14 @@ fn invalid(key: impl Into<String>, message: impl ToString) -> PdeError {
 impl Setup {
     /// A set-up with the given mesh and problem and every other table at its default (the unit
     /// square; change `domain.corners` for a 3-D box).
-    pub fn new(mesh: MeshSetup, problem: PoissonSetup) -> Self {
+    pub fn new(mesh: MeshSetup, problem: impl Into<ProblemSetup>) -> Self {
         Setup {
             domain: DomainSetup::default(),
             cloud: CloudSetup::default(),
             smoothing: SmoothingSetup::default(),
             mesh,
             discretisation: DiscretisationSetup::default(),
-            problem,
+            problem: problem.into(),
             solver: SolverSetup::default(),
             output: OutputSetup::default(),
             study: None,
@@ -541,10 +805,7 @@ impl Setup {
         self.smoothing.rule(d)?;
         self.validate_mesh()?;
         self.validate_discretisation()?;
-        match d {
-            2 => self.problem.parse::<2>().map(drop)?,
-            _ => self.problem.parse::<3>().map(drop)?,
-        }
+        self.problem.validate(d)?;
         self.validate_solver()?;
         if let Some(study) = &self.study {
             study.validate()?;
@@ -889,7 +1150,7 @@ mod tests {
         s.discretisation.order = 3;
         assert_eq!(key_of(&s), "discretisation.order");
         let mut s = minimal();
-        s.problem.exact = Some("sin(".into());
+        s.problem = PoissonSetup::exact("sin(").into();
         assert_eq!(key_of(&s), "problem.exact");
         let mut s = minimal();
         s.study = Some(StudySetup {

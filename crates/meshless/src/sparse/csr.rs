@@ -250,6 +250,39 @@ impl CsrMatrix {
         Self::from_rows(self.n_cols, rows)
     }
 
+    /// `M ⊗ I_d`, the matrix acting on `d`-component fields stored node by node: entry
+    /// `(d r + l, d j + l) = M_rj` for every component `l < d`.
+    pub fn kron_identity(&self, d: usize) -> Self {
+        let rows = (0..self.n_rows() * d)
+            .map(|rl| {
+                let (r, l) = (rl / d, rl % d);
+                let (columns, values) = self.row(r);
+                columns
+                    .iter()
+                    .zip(values)
+                    .map(|(&j, &v)| ((d * j as usize + l) as u32, v))
+                    .collect()
+            })
+            .collect();
+        Self::from_rows(self.n_cols * d, rows)
+    }
+
+    /// `M` applied to component `l` of a `d`-component field stored node by node: entry
+    /// `(r, d j + l) = M_rj`, so that `(M_l u)_r = Σ_j M_rj u_{j,l}`.
+    ///
+    /// # Panics
+    /// If `l ≥ d`.
+    #[track_caller]
+    pub fn on_component(&self, d: usize, l: usize) -> Self {
+        assert!(l < d, "component {l} of {d}");
+        let mut spread = self.clone();
+        spread.n_cols = self.n_cols * d;
+        for j in &mut spread.indices {
+            *j = (d * *j as usize + l) as u32;
+        }
+        spread
+    }
+
     /// `diag(s) M`: row `r` scaled by `s[r]`.
     ///
     /// # Panics
@@ -367,6 +400,19 @@ mod tests {
             1.0,
         );
         assert_eq!(fused, separate);
+    }
+
+    #[test]
+    fn component_expansions_act_on_interleaved_fields() {
+        let m = CsrMatrix::from_rows(3, vec![vec![(0, 1.0), (2, 2.0)], vec![(1, 3.0)]]);
+        // u = (u_0, u_1, u_2) with two components each, stored node by node.
+        let u = [1.0, 10.0, 2.0, 20.0, 3.0, 30.0];
+        let expanded = m.kron_identity(2);
+        assert_eq!((expanded.n_rows(), expanded.n_cols()), (4, 6));
+        assert_eq!(expanded.mul_vec(&u), vec![7.0, 70.0, 6.0, 60.0]);
+        let second = m.on_component(2, 1);
+        assert_eq!((second.n_rows(), second.n_cols()), (2, 6));
+        assert_eq!(second.mul_vec(&u), vec![70.0, 60.0]);
     }
 
     #[test]

@@ -81,7 +81,7 @@ where
         }
     })?;
     check_sizes(sizes)?;
-    if setup.problem.exact.is_none() {
+    if !setup.problem.has_exact() {
         return Err(PdeError::InvalidSetup {
             key: "problem.exact".into(),
             message: "a convergence study needs an exact solution to measure errors".into(),
