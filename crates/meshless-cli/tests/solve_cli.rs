@@ -386,3 +386,93 @@ fn an_unwritable_output_directory_is_refused_before_the_run() {
         assert!(stderr.contains("a-file"), "{command}: {stderr}");
     }
 }
+
+/// Issue 13 contract: both elasticity examples run at a reduced size; `solve` writes the
+/// displacement, stress tensor, von Mises and principal stresses; `study --json` reports
+/// `rates.l2_cloud` and `rates.h1_cloud`.
+#[test]
+fn the_elasticity_examples_solve_and_converge_at_reduced_size() {
+    let out = scratch("elasticity");
+    let square = examples().join("elasticity-square.toml");
+    let report = json(&[
+        "solve",
+        s(&square),
+        "--n",
+        "400",
+        "--json",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(report["problem"], "elasticity");
+    assert!(
+        report["errors"]["l2_cloud"].as_f64().unwrap() < 0.05,
+        "{report}"
+    );
+    let summary = meshless::io::vtk::read_summary(out.join("solution.vtu")).unwrap();
+    for field in [
+        "displacement",
+        "exact",
+        "error",
+        "stress",
+        "von_mises",
+        "principal_stress",
+    ] {
+        assert!(
+            summary.point_fields.iter().any(|f| f == field),
+            "{field} in {:?}",
+            summary.point_fields
+        );
+    }
+    let study = json(&["study", s(&square), "--sizes", "300,700,1500", "--json"]);
+    let (l2, h1) = (
+        study["rates"]["l2_cloud"].as_f64().unwrap(),
+        study["rates"]["h1_cloud"].as_f64().unwrap(),
+    );
+    assert!(
+        l2 > 1.7 && h1 > 0.9,
+        "measured 2.03 and 1.37 over 500–4000 nodes: {l2}, {h1}"
+    );
+
+    let cube = examples().join("elasticity-cube.toml");
+    let study = json(&["study", s(&cube), "--sizes", "300,800", "--json"]);
+    assert_eq!(study["runs"][0]["dimension"], 3);
+    let l2 = study["rates"]["l2_cloud"].as_f64().unwrap();
+    assert!(l2 > 1.0, "measured 2.26 over 500–4000 nodes: {l2}");
+    assert!(
+        study["rates"]["h1_cloud"].as_f64().unwrap() > 0.5,
+        "{study}"
+    );
+}
+
+/// Bad elasticity data in a case file exit with code 2 naming the key.
+#[test]
+fn malformed_elasticity_cases_name_the_key() {
+    let dir = scratch("bad-elasticity");
+    let good = std::fs::read_to_string(examples().join("elasticity-square.toml")).unwrap();
+    for (text, key) in [
+        (
+            good.replace("poisson = 0.3", "poisson = 0.5"),
+            "problem.poisson",
+        ),
+        (good.replace("young = 1.0", "young = -1.0"), "problem.young"),
+        (
+            good.replace("exact = [\"sin(PI*x) * cos(PI*y)\", ", "exact = ["),
+            "problem.exact",
+        ),
+        (
+            good.replace("plane = \"stress\"", "plane = \"shell\""),
+            "shell",
+        ),
+        (
+            good.replace("young = 1.0", "diffusivity = 1.0"),
+            "diffusivity",
+        ),
+    ] {
+        let path = dir.join("bad.toml");
+        std::fs::write(&path, &text).unwrap();
+        let out = meshless(&["solve", s(&path)]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{key}: {stderr}");
+        assert!(stderr.contains(key), "{key}: {stderr}");
+    }
+}

@@ -3,10 +3,10 @@
 //! vector solution, and the set-up errors that name their key.
 
 use meshless::pde::elasticity::{self, ElasticityProblem};
-use meshless::pde::setup::{ElasticitySetup, FormulationName, MeshSetup};
+use meshless::pde::setup::{ElasticitySetup, FormulationName, MeshSetup, PoissonSetup};
 use meshless::pde::{
-    run, AffineDisplacement, Discretisation, GalerkinFlux, Material, PdeError, Plane, Setup,
-    Solution,
+    run, AffineDisplacement, Discretisation, GalerkinFlux, Material, PdeError, Plane, ProblemSetup,
+    Setup, Solution,
 };
 use meshless::progress::Silent;
 use meshless::study::convergence;
@@ -102,4 +102,191 @@ fn a_rigid_body_motion_gives_zero_stress() {
     .with_neumann("y >= 0.5");
     let solution = run::<3>(&cube(problem, 300), &Silent).unwrap();
     assert!(stress_defect(&solution, &SMatrix::zeros()) < 1e-10);
+}
+
+/// The nodal Nitsche form with the classical SFEM operators (Def. 4.1) is compatible too and
+/// passes the same patch test; one-point FMLS (4.21) satisfies the mixed Stokes condition only
+/// asymptotically, so it reproduces the affine field only to quadrature accuracy.
+#[test]
+fn the_patch_test_with_the_other_formulations() {
+    let exact = ["0.3*x - 0.2*y", "1 + 0.5*x + 0.4*y"];
+    let problem = ElasticitySetup::exact(1.0, 0.3, &exact).with_neumann("y >= 0.5");
+    let mut setup = square(problem, 300);
+    setup.discretisation.formulation = FormulationName::NodalSfem;
+    let errors = run::<2>(&setup, &Silent).unwrap().report.errors.unwrap();
+    assert!(
+        errors.l2_cloud < 1e-10 && errors.h1_cloud < 1e-10,
+        "{errors:?}"
+    );
+    setup.discretisation.formulation = FormulationName::EfgFmls;
+    let errors = run::<2>(&setup, &Silent).unwrap().report.errors.unwrap();
+    // As for Poisson (tests/poisson.rs): 2 % here, 10 % for the scalar patch test on the same
+    // cloud and mesh; it falls with the cell size (Fig. 4.5).
+    assert!(
+        errors.l2_cloud > 1e-8 && errors.l2_cloud < 0.1,
+        "FMLS: a quadrature error, not round-off: {errors:?}"
+    );
+}
+
+/// The assembled matrix is symmetric (symmetric Nitsche, eqs. 4.8–4.9) for every formulation,
+/// flux and with stabilisation, to `1e-12` relative to its largest entry.
+#[test]
+fn the_assembled_matrix_is_symmetric() {
+    let mut setup = square(
+        ElasticitySetup::exact(3.0, 0.2, &["x*y", "sin(x)"]).with_neumann("x >= 0.5"),
+        300,
+    );
+    setup.discretisation.stabilisation = 5.0;
+    let disc = Discretisation::<2>::build(&setup, &Silent).unwrap();
+    let exact = AffineDisplacement::<2> {
+        matrix: SMatrix::<f64, 2, 2>::new(0.1, 0.2, 0.3, 0.4),
+        offset: Point::<2>::new(1.0, 2.0),
+    };
+    let material = Material::new(3.0, 0.2, 2, Plane::Strain).unwrap();
+    let problem = ElasticityProblem::manufactured(&exact, material, |x| x[0] >= 0.5);
+    for formulation in [
+        FormulationName::EfgGauss,
+        FormulationName::EfgFmls,
+        FormulationName::NodalSfem,
+    ] {
+        for flux in [GalerkinFlux::OwnerCell, GalerkinFlux::NodalReconstruction] {
+            setup.discretisation.formulation = formulation;
+            setup.discretisation.flux = flux;
+            let system = elasticity::assemble(
+                &disc.sampling,
+                &disc.points,
+                disc.h,
+                &problem,
+                &setup.discretisation.nitsche(),
+            )
+            .unwrap();
+            assert_eq!(system.matrix.n_rows(), 2 * disc.points.len());
+            assert_eq!(system.rhs.len(), 2 * disc.points.len());
+            assert!(
+                system.matrix.is_symmetric(1e-12),
+                "{formulation:?}, {flux:?}"
+            );
+        }
+    }
+}
+
+/// Convergence on a smooth manufactured displacement in 2-D, plane stress, tractions on the top
+/// half: the EFG Gauss-MLS Nitsche rates of the Poisson test (Fig. 4.5) carry over to the
+/// vector problem. Measured 2.03 (L²) and 1.37 (H¹) over 500–4000 nodes
+/// (`examples/elasticity-square.toml`); here over three small clouds.
+#[test]
+fn a_manufactured_displacement_converges_in_two_dimensions() {
+    let problem = ElasticitySetup::exact(
+        1.0,
+        0.3,
+        &["sin(PI*x) * cos(PI*y)", "x*y + sin(2*PI*x) * sin(PI*y)"],
+    )
+    .with_neumann("y >= 0.5");
+    let mut setup = Setup::new(MeshSetup::cells_per_node(2.5), problem);
+    setup.smoothing.factor = Some(4.0);
+    setup.discretisation.stabilisation = 10.0;
+    let report = convergence::<2>(&setup, Some(&[300, 700, 1500]), None, &Silent).unwrap();
+    let (l2, h1) = (
+        report.rates.l2_cloud.unwrap(),
+        report.rates.h1_cloud.unwrap(),
+    );
+    assert!(l2 >= 1.7, "L² rate {l2}");
+    assert!(h1 >= 0.9, "H¹ rate {h1}");
+    let finest = report.runs.last().unwrap().errors.unwrap();
+    assert!(finest.l2_cloud < 5e-3, "{finest:?}");
+}
+
+fn key_of(setup: &Setup) -> String {
+    match setup.validate() {
+        Err(PdeError::InvalidSetup { key, .. }) | Err(PdeError::Expression { key, .. }) => key,
+        other => panic!("expected an invalid set-up, got {other:?}"),
+    }
+}
+
+/// Bad material values, arrays of the wrong length, a 2-D law in 3-D, unparsable or missing
+/// data: each an error naming its key.
+#[test]
+fn bad_elasticity_setups_name_their_key() {
+    let good = || ElasticitySetup::exact(1.0, 0.3, &["x", "y"]);
+    let with = |change: fn(&mut ElasticitySetup)| {
+        let mut problem = good();
+        change(&mut problem);
+        square(problem, 100)
+    };
+    square(good(), 100).validate().unwrap();
+    assert_eq!(key_of(&with(|p| p.poisson = 0.5)), "problem.poisson");
+    assert_eq!(key_of(&with(|p| p.poisson = -1.0)), "problem.poisson");
+    assert_eq!(key_of(&with(|p| p.young = 0.0)), "problem.young");
+    assert_eq!(key_of(&with(|p| p.young = -2.0)), "problem.young");
+    assert_eq!(
+        key_of(&with(|p| p.exact = Some(vec!["x".into(); 3]))),
+        "problem.exact"
+    );
+    assert_eq!(
+        key_of(&with(|p| p.exact = Some(vec!["x".into(), "sin(".into()]))),
+        "problem.exact"
+    );
+    assert_eq!(
+        key_of(&with(|p| p.body_force = Some(vec!["1".into()]))),
+        "problem.body_force"
+    );
+    assert_eq!(
+        key_of(&with(
+            |p| p.neumann_data = Some(vec!["nx".into(), "ny".into()])
+        )),
+        "problem.neumann_data"
+    );
+    assert_eq!(
+        key_of(&with(|p| {
+            p.exact = None;
+            p.dirichlet_data = Some(vec!["0".into(), "0".into()]);
+        })),
+        "problem.body_force"
+    );
+    let mut solid = cube(ElasticitySetup::exact(1.0, 0.3, &["x", "y", "z"]), 100);
+    solid.validate().unwrap();
+    if let ProblemSetup::Elasticity(p) = &mut solid.problem {
+        p.plane = Some(Plane::Strain);
+    }
+    assert_eq!(key_of(&solid), "problem.plane");
+}
+
+/// Traction on the whole boundary leaves the rigid-body motions free: refused, not solved.
+#[test]
+fn a_pure_traction_problem_is_refused() {
+    let problem = ElasticitySetup::exact(1.0, 0.3, &["x", "y"]).with_neumann("x > -1");
+    let err = run::<2>(&square(problem, 200), &Silent).unwrap_err();
+    assert!(matches!(err, PdeError::PureNeumann { .. }), "{err}");
+}
+
+/// The `[problem]` table picks its schema by `kind` (Poisson when absent), refuses the keys of
+/// the other kind, and round-trips.
+#[test]
+fn the_problem_kind_selects_the_schema() {
+    let parse = |problem: &str| {
+        serde_json::from_str::<Setup>(&format!(
+            r#"{{"mesh": {{"cells_per_node": 2.0}}, "problem": {problem}}}"#
+        ))
+    };
+    let elastic = parse(
+        r#"{"kind": "elasticity", "young": 2, "poisson": 0.25, "plane": "strain",
+            "exact": ["x", "0"], "neumann": "y >= 0.5"}"#,
+    )
+    .unwrap();
+    let ProblemSetup::Elasticity(e) = &elastic.problem else {
+        panic!("{elastic:?}")
+    };
+    assert_eq!((e.young, e.plane), (2.0, Some(Plane::Strain)));
+    let back: Setup = serde_json::from_str(&serde_json::to_string(&elastic).unwrap()).unwrap();
+    assert_eq!(back, elastic);
+    let poisson = parse(r#"{"exact": "x*y"}"#).unwrap();
+    assert_eq!(poisson.problem, PoissonSetup::exact("x*y").into());
+    let wrong_key =
+        parse(r#"{"kind": "elasticity", "young": 1, "poisson": 0.3, "diffusivity": 1}"#)
+            .unwrap_err()
+            .to_string();
+    assert!(wrong_key.contains("diffusivity"), "{wrong_key}");
+    let wrong_kind = parse(r#"{"kind": "plasticity"}"#).unwrap_err().to_string();
+    assert!(wrong_kind.contains("plasticity"), "{wrong_kind}");
+    assert!(parse(r#"{"young": 1, "poisson": 0.3}"#).is_err());
 }
