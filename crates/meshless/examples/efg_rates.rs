@@ -80,7 +80,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         MeshRule::CellsPerNode(r) => MeshSetup::cells_per_node(r),
     };
     let problem = PoissonSetup::exact("sin(4*PI*x) * sin(8*PI*y)").with_neumann("y >= 0.5");
-    let mut setup = Setup::new(mesh, problem);
+    let mut setup = Setup::new(mesh, problem.clone());
     setup.discretisation.formulation = formulation;
     setup.discretisation.kernel = kernel;
     setup.discretisation.stabilisation = delta;
@@ -101,7 +101,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         setup.cloud.n = Some(n);
         setup.validate()?;
         let disc = Discretisation::<2>::build(&setup, &Silent)?;
-        let (exact, problem) = setup.problem.parse::<2>()?;
+        let (exact, problem) = problem.parse::<2>()?;
         let exact = exact.expect("the set-up has an exact solution");
         let solved = solve_sampled(
             &problem,

@@ -29,7 +29,7 @@
 //!
 //! // The same in the unit cube.
 //! setup.domain.corners = vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0];
-//! setup.problem = PoissonSetup::exact("x * y * z");
+//! setup.problem = PoissonSetup::exact("x * y * z").into();
 //! setup.mesh = MeshSetup::cells_per_node(1.0);
 //! let cube = run::<3>(&setup, &Silent)?;
 //! assert!(cube.report.errors.unwrap().l2_cloud < 0.05);
