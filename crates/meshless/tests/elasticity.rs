@@ -290,3 +290,48 @@ fn the_problem_kind_selects_the_schema() {
     assert!(wrong_kind.contains("plasticity"), "{wrong_kind}");
     assert!(parse(r#"{"young": 1, "poisson": 0.3}"#).is_err());
 }
+
+/// The rigid-body modes handed to AMG have zero strain under the nodal gradient (so they span
+/// the kernel of the bulk stiffness), and AMG with them solves a 3-D case to the same errors
+/// as the direct solver.
+#[test]
+fn amg_solves_elasticity_with_the_rigid_body_modes() {
+    let exact = ["sin(PI*x) * z", "x * y", "0.1 * sin(PI*z)"];
+    let mut setup = cube(
+        ElasticitySetup::exact(1.0, 0.25, &exact).with_neumann("z >= 0.5"),
+        400,
+    );
+    setup.discretisation.stabilisation = 10.0;
+    let direct = run::<3>(&setup, &Silent).unwrap();
+    setup.solver.kind = Some(meshless::solve::SolverKind::Amg);
+    let amg = run::<3>(&setup, &Silent).unwrap();
+    assert_eq!(amg.report.solver.kind, "amg");
+    let (d, a) = (
+        direct.report.errors.unwrap().l2_cloud,
+        amg.report.errors.unwrap().l2_cloud,
+    );
+    assert!((d - a).abs() < 1e-6 * d, "direct {d}, amg {a}");
+
+    let disc = Discretisation::<3>::build(&setup, &Silent).unwrap();
+    let zero = AffineDisplacement::<3> {
+        matrix: SMatrix::zeros(),
+        offset: Point::<3>::zeros(),
+    };
+    let material = Material::new(1.0, 0.25, 3, Plane::Stress).unwrap();
+    let problem = ElasticityProblem::manufactured(&zero, material, |x| x[2] >= 0.5);
+    let system = elasticity::assemble(
+        &disc.sampling,
+        &disc.points,
+        disc.h,
+        &problem,
+        &setup.discretisation.nitsche(),
+    )
+    .unwrap();
+    let modes = elasticity::rigid_body_modes(&disc.points);
+    assert_eq!(modes.len(), 6);
+    for mode in &modes {
+        let stress = elasticity::StressFields::at_nodes(&material, &system, mode);
+        let largest = stress.stress.iter().map(|s| s.norm()).fold(0.0, f64::max);
+        assert!(largest < 1e-10, "{largest}");
+    }
+}

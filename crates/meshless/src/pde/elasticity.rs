@@ -150,6 +150,27 @@ pub fn principal_stresses<const D: usize>(sigma: &SMatrix<f64, D, D>) -> Point<D
     Point::from_fn(|a, _| values[a])
 }
 
+/// The infinitesimal rigid-body motions of the cloud, interleaved: the `D` translations `e_l`
+/// and the `D(D−1)/2` rotations `u_a = −(x − x̄)_b`, `u_b = (x − x̄)_a` (`a < b`) about the
+/// centroid `x̄` — the kernel of the bulk stiffness, the near null space AMG needs.
+pub fn rigid_body_modes<const D: usize>(points: &[Point<D>]) -> Vec<Vec<f64>> {
+    let centroid = points.iter().sum::<Point<D>>() / points.len().max(1) as f64;
+    let mut modes: Vec<Vec<f64>> = (0..D)
+        .map(|l| (0..D * points.len()).map(|r| f64::from(r % D == l)).collect())
+        .collect();
+    for a in 0..D {
+        for b in a + 1..D {
+            let mut mode = vec![0.0; D * points.len()];
+            for (i, x) in points.iter().enumerate() {
+                mode[D * i + a] = -(x[b] - centroid[b]);
+                mode[D * i + b] = x[a] - centroid[a];
+            }
+            modes.push(mode);
+        }
+    }
+    modes
+}
+
 /// Data of `−∇·σ(u) = f` in `Ω`, `u = u_D` on `∂Ω_D`, `σ(u) n = t` on `∂Ω_N` (4.6).
 pub struct ElasticityProblem<'a, const D: usize> {
     /// The material.

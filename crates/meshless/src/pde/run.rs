@@ -22,7 +22,7 @@ use crate::mesh::gmsh::GmshMesh;
 use crate::mesh::{structured, Mesh, MeshError};
 use crate::ops::sfem::MeshSampling;
 use crate::progress::{Progress, ProgressSink};
-use crate::solve::{solve, SolveInfo, SolverParams};
+use crate::solve::{solve_near_null, SolveInfo, SolverParams};
 use crate::Point;
 use nalgebra::SMatrix;
 use serde::Serialize;
@@ -47,6 +47,12 @@ pub trait EllipticProblem<const D: usize> {
         h: f64,
         params: &NitscheParams,
     ) -> PdeResult<LinearSystem<D>>;
+
+    /// The near null space of the operator without boundary conditions, given to the AMG
+    /// solver: the constants (one vector of `COMPONENTS` values per node).
+    fn near_null_space(&self, points: &[Point<D>]) -> Vec<Vec<f64>> {
+        vec![vec![1.0; Self::COMPONENTS * points.len()]]
+    }
 }
 
 impl<const D: usize> EllipticProblem<D> for PoissonProblem<'_, D> {
@@ -74,6 +80,11 @@ impl<const D: usize> EllipticProblem<D> for ElasticityProblem<'_, D> {
         params: &NitscheParams,
     ) -> PdeResult<LinearSystem<D>> {
         elasticity::assemble(sampling, points, h, self, params)
+    }
+
+    /// The rigid-body motions ([`elasticity::rigid_body_modes`]).
+    fn near_null_space(&self, points: &[Point<D>]) -> Vec<Vec<f64>> {
+        elasticity::rigid_body_modes(points)
     }
 }
 
@@ -374,7 +385,8 @@ pub fn solve_sampled<const D: usize, P: EllipticProblem<D>>(
     let assembly_s = phase.elapsed().as_secs_f64();
     progress.report(Progress::Phase("solve"));
     let phase = Instant::now();
-    let (values, info) = solve(&system.matrix, &system.rhs, solver)?;
+    let near_null = problem.near_null_space(points);
+    let (values, info) = solve_near_null(&system.matrix, &system.rhs, solver, &near_null)?;
     Ok(SampledSolution {
         system,
         values,

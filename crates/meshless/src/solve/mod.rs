@@ -47,7 +47,8 @@ pub enum SolverKind {
     /// Jacobi-preconditioned BiCGStab (general matrices).
     Bicgstab,
     /// Conjugate gradients preconditioned by smoothed-aggregation algebraic multigrid with the
-    /// constants as near null space ([`amg`]; SPD matrices).
+    /// constants, or the near null space given to [`solve_near_null`] (the rigid-body motions
+    /// of elasticity), as near null space ([`amg`]; SPD matrices).
     Amg,
 }
 
@@ -161,7 +162,7 @@ impl SolveError {
     }
 }
 
-/// Solves `K x = b`.
+/// Solves `K x = b` (with the constants as the near null space of [`SolverKind::Amg`]).
 ///
 /// # Errors
 /// [`SolveError`] when the factorisation fails, a Krylov method does not reach
@@ -174,6 +175,25 @@ pub fn solve(
     k: &CsrMatrix,
     b: &[f64],
     params: &SolverParams,
+) -> Result<(Vec<f64>, SolveInfo), SolveError> {
+    solve_near_null(k, b, params, &[vec![1.0; b.len()]])
+}
+
+/// Solves `K x = b`, giving [`SolverKind::Amg`] the near-null vectors `near_null` (the
+/// other methods ignore them).
+///
+/// # Errors
+/// As [`solve`].
+///
+/// # Panics
+/// If `K` is not square, `b` does not match it, or (for AMG) `near_null` is empty or a vector
+/// has the wrong length.
+#[track_caller]
+pub fn solve_near_null(
+    k: &CsrMatrix,
+    b: &[f64],
+    params: &SolverParams,
+    near_null: &[Vec<f64>],
 ) -> Result<(Vec<f64>, SolveInfo), SolveError> {
     assert_eq!(k.n_rows(), k.n_cols(), "a square matrix");
     assert_eq!(b.len(), k.n_rows(), "one right-hand side entry per row");
@@ -208,7 +228,7 @@ pub fn solve(
             (s.x, "bicgstab", s.iterations)
         }
         SolverKind::Amg => {
-            let amg = AmgPreconditioner::new(k, &[vec![1.0; b.len()]], &params.amg)?;
+            let amg = AmgPreconditioner::new(k, near_null, &params.amg)?;
             let s = conjugate_gradient(k, &amg, b, &krylov).map_err(|e| e.relative_to(norm_b))?;
             hierarchy = Some((amg.amg.n_levels(), amg.amg.operator_complexity()));
             (s.x, "amg", s.iterations)
