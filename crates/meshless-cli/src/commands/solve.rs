@@ -1,6 +1,7 @@
-//! `meshless solve CASE.toml`: solve one Poisson case, print the error table (or JSON) and
-//! write `solution.vtu` (the nodes) and `reconstruction.vtu` (the integration mesh) with the
-//! solution field, and the exact solution and the error when the case has an exact solution.
+//! `meshless solve CASE.toml`: solve one Poisson or elasticity case, print the error table (or
+//! JSON) and write `solution.vtu` (the nodes) and `reconstruction.vtu` (the integration mesh)
+//! with the solution (or displacement and stress) fields, and the exact solution and the error
+//! when the case has an exact solution.
 
 use super::case;
 use super::progress::Bar;
@@ -33,8 +34,8 @@ pub struct SolveArgs {
 /// Prints one run as a table.
 pub fn print_run(report: &RunReport) {
     println!(
-        "{:?} in {}-D (δ = {})",
-        report.formulation, report.dimension, report.stabilisation
+        "{:?}, {:?} in {}-D (δ = {})",
+        report.problem, report.formulation, report.dimension, report.stabilisation
     );
     let error = |e: Option<f64>| e.map_or("- (no exact)".to_string(), |e| format!("{e:.4e}"));
     let rows: [(&str, String); 11] = [
