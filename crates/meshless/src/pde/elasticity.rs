@@ -14,7 +14,7 @@
 //! - Nitsche flux, one row per face and component: `(F u)_{F,l} = Σ_k Γ_k(F) (R S^{kl} u)_F`,
 //!   `σ Γ(F)` at the face, where `R` takes `V_p σ_p` to the face: the owner cell
 //!   (`R_{F,c(F)} = 1/V(c(F))`), or the nodal reconstruction `Φ_F diag(1/V_i) Φ_C^ᵀ` (EFG
-//!   with [`GalerkinFlux::NodalReconstruction`]), or `Φ_F diag(1/V_i)` (nodal form);
+//!   with [`super::GalerkinFlux::NodalReconstruction`]), or `Φ_F diag(1/V_i)` (nodal form);
 //! - `K + (−Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ)` with `Φ = Φ_F ⊗ I_D` and the penalty
 //!   `γ = c (λ + 2μ)/h`: the Poisson one `c/h` scaled by the P-wave modulus, the largest
 //!   eigenvalue of `H` on symmetric tensors, as coercivity needs (digest §(c) \[INF\]);
@@ -25,11 +25,10 @@
 
 use super::exact::ExactDisplacement;
 use super::nitsche::{
-    boundary_terms, check_parameters, finite, nitsche_terms, nodal_volumes, stabilisation, Faces,
+    boundary_terms, cell_to_face, check_parameters, finite, nitsche_terms, nodal_to_face,
+    nodal_volumes, stabilisation, Faces,
 };
-use super::{
-    Formulation, GalerkinFlux, LinearSystem, NitscheParams, PdeError, PdeResult, PointPredicate,
-};
+use super::{Formulation, LinearSystem, NitscheParams, PdeError, PdeResult, PointPredicate};
 use crate::ops::sfem::MeshSampling;
 use crate::sparse::CsrMatrix;
 use crate::Point;
@@ -232,7 +231,7 @@ pub fn assemble<const D: usize>(
         Formulation::NodalSfem => (
             nodal_gradient.clone(),
             volumes.clone(),
-            scaled_columns(&sampling.boundary_values, &reciprocals(&volumes)),
+            nodal_to_face(sampling, &volumes),
             nodal_body_force(points, &volumes, problem)?,
         ),
         Formulation::Galerkin(kind) => (
@@ -344,38 +343,6 @@ impl<const D: usize> StrainOperators<D> {
             }
         }
         flux.expect("D ≥ 1")
-    }
-}
-
-/// `M diag(s)`.
-fn scaled_columns(m: &CsrMatrix, s: &[f64]) -> CsrMatrix {
-    m.transpose().scale_rows(s).transpose()
-}
-
-fn reciprocals(values: &[f64]) -> Vec<f64> {
-    values.iter().map(|v| 1.0 / v).collect()
-}
-
-/// `R` of the EFG fluxes: from `V(c) σ_c` at the cells to `σ` at the boundary faces.
-fn cell_to_face<const D: usize>(
-    sampling: &MeshSampling<D>,
-    volumes: &[f64],
-    flux: GalerkinFlux,
-) -> CsrMatrix {
-    match flux {
-        GalerkinFlux::OwnerCell => {
-            let rows = sampling
-                .boundary_faces
-                .iter()
-                .map(|f| vec![(f.cell as u32, 1.0 / sampling.cell_volumes[f.cell])])
-                .collect();
-            CsrMatrix::from_rows(sampling.n_cells(), rows)
-        }
-        GalerkinFlux::NodalReconstruction => CsrMatrix::weighted_gram(
-            &sampling.boundary_values.transpose(),
-            &reciprocals(volumes),
-            &sampling.cell_values.transpose(),
-        ),
     }
 }
 

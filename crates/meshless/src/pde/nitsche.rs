@@ -31,7 +31,6 @@ use super::{PdeError, PdeResult};
 use crate::ops::sfem::{CellGradientKind, MeshSampling};
 use crate::sparse::CsrMatrix;
 use crate::Point;
-use rayon::prelude::*;
 
 /// Which discretisation of the Nitsche form to assemble.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -150,7 +149,12 @@ pub fn assemble<const D: usize>(
     let (bulk, flux, mut rhs) = match params.formulation {
         Formulation::NodalSfem => (
             nodal_bulk(&nodal_gradient, &volumes, kappa),
-            nodal_flux(sampling, &nodal_gradient, &volumes, kappa),
+            scalar_flux(
+                sampling,
+                &nodal_gradient,
+                &nodal_to_face(sampling, &volumes),
+                kappa,
+            ),
             points
                 .iter()
                 .zip(&volumes)
@@ -161,7 +165,12 @@ pub fn assemble<const D: usize>(
             let gradient = sampling.cell_gradient(kind);
             (
                 galerkin_bulk(sampling, &gradient, kappa),
-                galerkin_flux(sampling, &gradient, &volumes, kappa, params.galerkin_flux),
+                scalar_flux(
+                    sampling,
+                    &gradient,
+                    &cell_to_face(sampling, &volumes, params.galerkin_flux),
+                    kappa,
+                ),
                 galerkin_source(sampling, problem)?,
             )
         }
@@ -301,21 +310,6 @@ fn nodal_bulk<const D: usize>(
     CsrMatrix::weighted_gram_sum(&pairs, &weights)
 }
 
-/// Nodal flux: `(F u)_F = Σ_i φ_i(x_F) Γ(F) · κ ∇_i u`.
-fn nodal_flux<const D: usize>(
-    sampling: &MeshSampling<D>,
-    nodal_gradient: &[CsrMatrix; D],
-    volumes: &[f64],
-    kappa: f64,
-) -> CsrMatrix {
-    let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
-    let phi_faces_t = sampling.boundary_values.transpose();
-    sum(nodal_gradient.iter().enumerate().map(|(a, grad)| {
-        CsrMatrix::weighted_gram(&phi_faces_t, &weights, grad)
-            .scale_rows(&face_components(sampling, a))
-    }))
-}
-
 /// Galerkin bulk (4.19): `K_jk = Σ_c κ A_{c,j} · A_{c,k} / V(c)`.
 fn galerkin_bulk<const D: usize>(
     sampling: &MeshSampling<D>,
@@ -327,41 +321,59 @@ fn galerkin_bulk<const D: usize>(
     CsrMatrix::weighted_gram_sum(&pairs, &weights)
 }
 
-/// The Galerkin Nitsche flux of [`GalerkinFlux`].
-fn galerkin_flux<const D: usize>(
+/// The scalar Nitsche flux `(F u)_F = κ Γ(F) · (R G u)_F`, with `G` the gradient (one matrix
+/// per component, rows the integration points `p`, `(G u)_p = V_p ∇u(p)`) and `R` the
+/// restriction of `V_p ∇u(p)` to `∇u` at the faces ([`nodal_to_face`], [`cell_to_face`]).
+fn scalar_flux<const D: usize>(
     sampling: &MeshSampling<D>,
     gradient: &[CsrMatrix; D],
-    volumes: &[f64],
+    restriction: &CsrMatrix,
     kappa: f64,
+) -> CsrMatrix {
+    let restriction_t = restriction.transpose();
+    let ones = vec![kappa; restriction.n_cols()];
+    sum(gradient.iter().enumerate().map(|(a, grad)| {
+        CsrMatrix::weighted_gram(&restriction_t, &ones, grad)
+            .scale_rows(&face_components(sampling, a))
+    }))
+}
+
+/// `R` of the nodal form, `Φ_F diag(1/V_i)`: `∇u(x_F) = Σ_i φ_i(x_F) ∇_i u`, the SFEM
+/// boundary operator (2.79) with the nodal flux in the left slot.
+pub(super) fn nodal_to_face<const D: usize>(
+    sampling: &MeshSampling<D>,
+    volumes: &[f64],
+) -> CsrMatrix {
+    let reciprocals: Vec<f64> = volumes.iter().map(|v| 1.0 / v).collect();
+    sampling
+        .boundary_values
+        .transpose()
+        .scale_rows(&reciprocals)
+        .transpose()
+}
+
+/// `R` of the EFG fluxes ([`GalerkinFlux`]), from `V(c) ∇u(c)` at the cells to `∇u` at the
+/// boundary faces: the owner cell, `R_{F,c(F)} = 1/V(c(F))`, or the nodal field of identity
+/// (4.23) reconstructed at the face, `R = Φ_F diag(1/V_i) Φ_Cᵀ`.
+pub(super) fn cell_to_face<const D: usize>(
+    sampling: &MeshSampling<D>,
+    volumes: &[f64],
     flux: GalerkinFlux,
 ) -> CsrMatrix {
     match flux {
         GalerkinFlux::OwnerCell => {
             let rows = sampling
                 .boundary_faces
-                .par_iter()
-                .map(|f| {
-                    let mut row = Vec::new();
-                    for (a, grad) in gradient.iter().enumerate() {
-                        let scale = kappa * f.vector_area[a] / sampling.cell_volumes[f.cell];
-                        let (columns, values) = grad.row(f.cell);
-                        row.extend(columns.iter().zip(values).map(|(&k, v)| (k, scale * v)));
-                    }
-                    row
-                })
+                .iter()
+                .map(|f| vec![(f.cell as u32, 1.0 / sampling.cell_volumes[f.cell])])
                 .collect();
-            CsrMatrix::from_rows(sampling.n_nodes(), rows)
+            CsrMatrix::from_rows(sampling.n_cells(), rows)
         }
-        GalerkinFlux::NodalReconstruction => {
-            let ones = vec![1.0; sampling.n_cells()];
-            let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
-            let phi_faces_t = sampling.boundary_values.transpose();
-            sum(gradient.iter().enumerate().map(|(a, grad)| {
-                let nodal = CsrMatrix::weighted_gram(&sampling.cell_values, &ones, grad);
-                CsrMatrix::weighted_gram(&phi_faces_t, &weights, &nodal)
-                    .scale_rows(&face_components(sampling, a))
-            }))
-        }
+        GalerkinFlux::NodalReconstruction => CsrMatrix::weighted_gram(
+            &sampling.boundary_values.transpose(),
+            &volumes.iter().map(|v| 1.0 / v).collect::<Vec<f64>>(),
+            &sampling.cell_values.transpose(),
+        ),
     }
 }
 
