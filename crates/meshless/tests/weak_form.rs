@@ -71,7 +71,7 @@ fn the_corrected_weak_form_passes_the_patch_test_and_the_uncorrected_does_not() 
             for delta in [0.0, 0.05] {
                 let mut setup = weak(AFFINE, gradient, FULL);
                 setup.cloud.n = Some(900);
-                setup.problem.neumann = neumann.map(String::from);
+                *setup.problem.neumann_mut() = neumann.map(String::from);
                 setup.discretisation.taylor_delta = Some(delta);
                 let report = solve(&setup);
                 let errors = report.errors.unwrap();
@@ -112,7 +112,7 @@ fn the_patch_test_holds_on_a_disk_and_on_a_polygon_with_a_hole() {
     };
     holed.cloud.n = Some(900);
     // Neumann on the hole, Dirichlet on the outer square.
-    holed.problem.neumann = Some("(x - 0.5)^2 + (y - 0.5)^2 < 0.05".into());
+    *holed.problem.neumann_mut() = Some("(x - 0.5)^2 + (y - 0.5)^2 < 0.05".into());
     for setup in [disk, holed] {
         let report = solve(&setup);
         assert!(l2(&report) < 1e-10, "{:?}: {report:?}", setup.domain);
@@ -239,7 +239,7 @@ fn the_taylor_stabilisation_is_symmetric_and_vanishes_on_affine_fields() {
 fn a_dirichlet_part_that_selects_no_boundary_node_is_refused() {
     let mut setup = weak(AFFINE, NodalGradientName::Dmls, FULL);
     setup.cloud.n = Some(400);
-    setup.problem.neumann = Some("x > -1".into());
+    *setup.problem.neumann_mut() = Some("x > -1".into());
     match run::<2>(&setup, &Silent) {
         Err(PdeError::NoDirichletNode { boundary_nodes }) => assert!(boundary_nodes > 0),
         other => panic!("expected NoDirichletNode, got {other:?}"),

@@ -66,6 +66,14 @@ pub enum PdeError {
         position: Vec<f64>,
         value: f64,
     },
+    /// Elasticity with tractions on the whole boundary: the displacement is defined only up to
+    /// a rigid-body motion.
+    #[error(
+        "the traction part covers the whole boundary ({faces} faces): the displacement is \
+         defined only up to a rigid-body motion; give a Dirichlet part (e.g. narrow \
+         `problem.neumann`)"
+    )]
+    PureTraction { faces: usize },
     /// No boundary node of the weak form with boundary nodes is Dirichlet: the solution is
     /// defined only up to a constant.
     #[error(

@@ -31,7 +31,6 @@ use super::{PdeError, PdeResult};
 use crate::ops::sfem::{CellGradientKind, MeshSampling};
 use crate::sparse::CsrMatrix;
 use crate::Point;
-use rayon::prelude::*;
 
 /// Which discretisation of the Nitsche form to assemble.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -140,23 +139,26 @@ pub fn assemble<const D: usize>(
         sampling.n_nodes(),
         "one point per sampled node"
     );
-    check_parameters(sampling, h, problem.diffusivity, params)?;
-    let volumes = sampling.volumes();
-    if let Some(i) = volumes.iter().position(|v| v.is_nan() || *v <= 0.0) {
-        return Err(PdeError::NonPositiveVolume {
-            node: i,
-            position: points[i].as_slice().to_vec(),
-            volume: volumes[i],
-        });
-    }
+    check_parameters(
+        sampling,
+        h,
+        ("the diffusivity", problem.diffusivity),
+        params,
+    )?;
+    let volumes = nodal_volumes(sampling, points)?;
     let nodal_gradient = sampling.nodal_gradient_components();
-    let faces = Faces::new(sampling, problem);
-    let floating_constant = faces.neumann.iter().all(|&n| n);
+    let faces = Faces::new(sampling, &problem.is_neumann);
+    let floating_constant = faces.all_neumann();
     let kappa = problem.diffusivity;
     let (bulk, flux, mut rhs) = match params.formulation {
         Formulation::NodalSfem => (
             nodal_bulk(&nodal_gradient, &volumes, kappa),
-            nodal_flux(sampling, &nodal_gradient, &volumes, kappa),
+            scalar_flux(
+                sampling,
+                &nodal_gradient,
+                &nodal_to_face(sampling, &volumes),
+                kappa,
+            ),
             points
                 .iter()
                 .zip(&volumes)
@@ -167,13 +169,26 @@ pub fn assemble<const D: usize>(
             let gradient = sampling.cell_gradient(kind);
             (
                 galerkin_bulk(sampling, &gradient, kappa),
-                galerkin_flux(sampling, &gradient, &volumes, kappa, params.galerkin_flux),
+                scalar_flux(
+                    sampling,
+                    &gradient,
+                    &cell_to_face(sampling, &volumes, params.galerkin_flux),
+                    kappa,
+                ),
                 galerkin_source(sampling, problem)?,
             )
         }
     };
     let gamma = params.penalty / h;
-    let mut matrix = nitsche_terms(sampling, &faces, &bulk, &flux, gamma);
+    let phi_faces = &sampling.boundary_values;
+    let mut matrix = nitsche_terms(
+        phi_faces,
+        &faces.dirichlet(),
+        &faces.areas,
+        &bulk,
+        &flux,
+        gamma,
+    );
     if params.stabilisation > 0.0 {
         let stabilisation = stabilisation(sampling, &volumes, params.stabilisation, h);
         matrix = matrix.linear_combination(1.0, &stabilisation, 1.0);
@@ -191,17 +206,18 @@ pub fn assemble<const D: usize>(
     })
 }
 
-/// Checks the positive parameters, `δ ≥ 0`, and that an unstabilised system can be regular.
-fn check_parameters<const D: usize>(
+/// Checks that `h`, the penalty and the material `modulus` (name, value) are positive, that
+/// `δ ≥ 0`, and that an unstabilised system can be regular.
+pub(super) fn check_parameters<const D: usize>(
     sampling: &MeshSampling<D>,
     h: f64,
-    diffusivity: f64,
+    modulus: (&'static str, f64),
     params: &NitscheParams,
 ) -> PdeResult<()> {
     for (name, value) in [
         ("h", h),
         ("the penalty coefficient", params.penalty),
-        ("the diffusivity", diffusivity),
+        modulus,
     ] {
         if !(value > 0.0 && value.is_finite()) {
             return Err(PdeError::InvalidParameter {
@@ -232,23 +248,53 @@ fn check_parameters<const D: usize>(
     Ok(())
 }
 
+/// The SFEM nodal volumes (2.77), each checked positive.
+///
+/// # Errors
+/// [`PdeError::NonPositiveVolume`] naming the first node whose volume is not positive.
+pub(super) fn nodal_volumes<const D: usize>(
+    sampling: &MeshSampling<D>,
+    points: &[Point<D>],
+) -> PdeResult<Vec<f64>> {
+    let volumes = sampling.volumes();
+    if let Some(i) = volumes.iter().position(|v| v.is_nan() || *v <= 0.0) {
+        return Err(PdeError::NonPositiveVolume {
+            node: i,
+            position: points[i].as_slice().to_vec(),
+            volume: volumes[i],
+        });
+    }
+    Ok(volumes)
+}
+
 /// The boundary faces split into `∂Ω_N` and `∂Ω_D`, with their scalar areas `|Γ(F)|`.
-struct Faces {
-    neumann: Vec<bool>,
-    areas: Vec<f64>,
+pub(super) struct Faces {
+    /// Whether each face is on `∂Ω_N`.
+    pub neumann: Vec<bool>,
+    /// `|Γ(F)|` for each face.
+    pub areas: Vec<f64>,
 }
 
 impl Faces {
-    fn new<const D: usize>(sampling: &MeshSampling<D>, problem: &PoissonProblem<'_, D>) -> Self {
+    /// The faces of `sampling`, assigned to `∂Ω_N` where `is_neumann` holds at the centroid.
+    pub fn new<const D: usize>(
+        sampling: &MeshSampling<D>,
+        is_neumann: &dyn Fn(&Point<D>) -> bool,
+    ) -> Self {
         let faces = &sampling.boundary_faces;
         Faces {
-            neumann: faces.iter().map(|f| (problem.is_neumann)(&f.centroid)).collect(),
+            neumann: faces.iter().map(|f| is_neumann(&f.centroid)).collect(),
             areas: faces.iter().map(|f| f.vector_area.norm()).collect(),
         }
     }
 
+    /// No face is Dirichlet: the Neumann part is the whole boundary.
+    pub fn all_neumann(&self) -> bool {
+        self.neumann.iter().all(|&n| n)
+    }
+
     /// `[D]`: 1 on Dirichlet faces, 0 on Neumann faces.
-    fn dirichlet(&self) -> Vec<f64> {
+    pub fn dirichlet(&self) -> Vec<f64> {
         self.neumann.iter().map(|&n| if n { 0.0 } else { 1.0 }).collect()
     }
 }
@@ -264,21 +310,6 @@ fn nodal_bulk<const D: usize>(
     CsrMatrix::weighted_gram_sum(&pairs, &weights)
 }
 
-/// Nodal flux: `(F u)_F = Σ_i φ_i(x_F) Γ(F) · κ ∇_i u`.
-fn nodal_flux<const D: usize>(
-    sampling: &MeshSampling<D>,
-    nodal_gradient: &[CsrMatrix; D],
-    volumes: &[f64],
-    kappa: f64,
-) -> CsrMatrix {
-    let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
-    let phi_faces_t = sampling.boundary_values.transpose();
-    sum(nodal_gradient.iter().enumerate().map(|(a, grad)| {
-        CsrMatrix::weighted_gram(&phi_faces_t, &weights, grad)
-            .scale_rows(&face_components(sampling, a))
-    }))
-}
-
 /// Galerkin bulk (4.19): `K_jk = Σ_c κ A_{c,j} · A_{c,k} / V(c)`.
 fn galerkin_bulk<const D: usize>(
     sampling: &MeshSampling<D>,
@@ -290,41 +321,59 @@ fn galerkin_bulk<const D: usize>(
     CsrMatrix::weighted_gram_sum(&pairs, &weights)
 }
 
-/// The Galerkin Nitsche flux of [`GalerkinFlux`].
-fn galerkin_flux<const D: usize>(
+/// The scalar Nitsche flux `(F u)_F = κ Γ(F) · (R G u)_F`, with `G` the gradient (one matrix
+/// per component, rows the integration points `p`, `(G u)_p = V_p ∇u(p)`) and `R` the
+/// restriction of `V_p ∇u(p)` to `∇u` at the faces ([`nodal_to_face`], [`cell_to_face`]).
+fn scalar_flux<const D: usize>(
     sampling: &MeshSampling<D>,
     gradient: &[CsrMatrix; D],
-    volumes: &[f64],
+    restriction: &CsrMatrix,
     kappa: f64,
+) -> CsrMatrix {
+    let restriction_t = restriction.transpose();
+    let ones = vec![kappa; restriction.n_cols()];
+    sum(gradient.iter().enumerate().map(|(a, grad)| {
+        CsrMatrix::weighted_gram(&restriction_t, &ones, grad)
+            .scale_rows(&face_components(sampling, a))
+    }))
+}
+
+/// `R` of the nodal form, `Φ_F diag(1/V_i)`: `∇u(x_F) = Σ_i φ_i(x_F) ∇_i u`, the SFEM
+/// boundary operator (2.79) with the nodal flux in the left slot.
+pub(super) fn nodal_to_face<const D: usize>(
+    sampling: &MeshSampling<D>,
+    volumes: &[f64],
+) -> CsrMatrix {
+    let reciprocals: Vec<f64> = volumes.iter().map(|v| 1.0 / v).collect();
+    sampling
+        .boundary_values
+        .transpose()
+        .scale_rows(&reciprocals)
+        .transpose()
+}
+
+/// `R` of the EFG fluxes ([`GalerkinFlux`]), from `V(c) ∇u(c)` at the cells to `∇u` at the
+/// boundary faces: the owner cell, `R_{F,c(F)} = 1/V(c(F))`, or the nodal field of identity
+/// (4.23) reconstructed at the face, `R = Φ_F diag(1/V_i) Φ_Cᵀ`.
+pub(super) fn cell_to_face<const D: usize>(
+    sampling: &MeshSampling<D>,
+    volumes: &[f64],
     flux: GalerkinFlux,
 ) -> CsrMatrix {
     match flux {
         GalerkinFlux::OwnerCell => {
             let rows = sampling
                 .boundary_faces
-                .par_iter()
-                .map(|f| {
-                    let mut row = Vec::new();
-                    for (a, grad) in gradient.iter().enumerate() {
-                        let scale = kappa * f.vector_area[a] / sampling.cell_volumes[f.cell];
-                        let (columns, values) = grad.row(f.cell);
-                        row.extend(columns.iter().zip(values).map(|(&k, v)| (k, scale * v)));
-                    }
-                    row
-                })
+                .iter()
+                .map(|f| vec![(f.cell as u32, 1.0 / sampling.cell_volumes[f.cell])])
                 .collect();
-            CsrMatrix::from_rows(sampling.n_nodes(), rows)
+            CsrMatrix::from_rows(sampling.n_cells(), rows)
         }
-        GalerkinFlux::NodalReconstruction => {
-            let ones = vec![1.0; sampling.n_cells()];
-            let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
-            let phi_faces_t = sampling.boundary_values.transpose();
-            sum(gradient.iter().enumerate().map(|(a, grad)| {
-                let nodal = CsrMatrix::weighted_gram(&sampling.cell_values, &ones, grad);
-                CsrMatrix::weighted_gram(&phi_faces_t, &weights, &nodal)
-                    .scale_rows(&face_components(sampling, a))
-            }))
-        }
+        GalerkinFlux::NodalReconstruction => CsrMatrix::weighted_gram(
+            &sampling.boundary_values.transpose(),
+            &volumes.iter().map(|v| 1.0 / v).collect::<Vec<f64>>(),
+            &sampling.cell_values.transpose(),
+        ),
     }
 }
 
@@ -364,22 +413,20 @@ fn face_components<const D: usize>(sampling: &MeshSampling<D>, a: usize) -> Vec<
     sampling.boundary_faces.iter().map(|f| f.vector_area[a]).collect()
 }
 
-/// `K_bulk − Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ`.
-fn nitsche_terms<const D: usize>(
-    sampling: &MeshSampling<D>,
-    faces: &Faces,
+/// `K_bulk − Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ`, with one row of `Φ` (face values), of `F`
+/// (fluxes) and of `[D]` and `|Γ|` per boundary datum: per face for a scalar unknown, per face
+/// and component for a vector one.
+pub(super) fn nitsche_terms(
+    phi_faces: &CsrMatrix,
+    dirichlet: &[f64],
+    areas: &[f64],
     bulk: &CsrMatrix,
     flux: &CsrMatrix,
     gamma: f64,
 ) -> CsrMatrix {
-    let phi_faces = &sampling.boundary_values;
-    let dirichlet = faces.dirichlet();
-    let consistency = CsrMatrix::weighted_gram(phi_faces, &dirichlet, flux);
-    let penalty_weights: Vec<f64> = dirichlet
-        .iter()
-        .zip(&faces.areas)
-        .map(|(d, s)| gamma * d * s)
-        .collect();
+    let consistency = CsrMatrix::weighted_gram(phi_faces, dirichlet, flux);
+    let penalty_weights: Vec<f64> =
+        dirichlet.iter().zip(areas).map(|(d, s)| gamma * d * s).collect();
     let penalty = CsrMatrix::weighted_gram(phi_faces, &penalty_weights, phi_faces);
     bulk.linear_combination(1.0, &consistency, -1.0)
         .linear_combination(1.0, &consistency.transpose(), -1.0)
@@ -387,7 +434,7 @@ fn nitsche_terms<const D: usize>(
 }
 
 /// Stabilisation (4.15) `S = (I − Φ_C)ᵀ diag(δ V_i / h²) (I − Φ_C)`.
-fn stabilisation<const D: usize>(
+pub(super) fn stabilisation<const D: usize>(
     sampling: &MeshSampling<D>,
     volumes: &[f64],
     delta: f64,
@@ -426,9 +473,25 @@ fn boundary_rhs<const D: usize>(
             dirichlet_values[k] = u_d;
         }
     }
-    let boundary = sampling.boundary_values.transpose_mul_vec(&face_data);
-    let transposed = flux.transpose_mul_vec(&dirichlet_values);
-    Ok(boundary.iter().zip(&transposed).map(|(g, t)| g - t).collect())
+    Ok(boundary_terms(
+        &sampling.boundary_values,
+        flux,
+        &face_data,
+        &dirichlet_values,
+    ))
+}
+
+/// `Φᵀ d − Fᵀ u_D`: the boundary part of `b` from the face data `d` (`|Γ| g` on Neumann rows,
+/// `γ |Γ| u_D` on Dirichlet rows) and the Dirichlet values `u_D` (0 on Neumann rows).
+pub(super) fn boundary_terms(
+    phi_faces: &CsrMatrix,
+    flux: &CsrMatrix,
+    face_data: &[f64],
+    dirichlet_values: &[f64],
+) -> Vec<f64> {
+    let boundary = phi_faces.transpose_mul_vec(face_data);
+    let transposed = flux.transpose_mul_vec(dirichlet_values);
+    boundary.iter().zip(&transposed).map(|(g, t)| g - t).collect()
 }
 
 fn sum(mut terms: impl Iterator<Item = CsrMatrix>) -> CsrMatrix {

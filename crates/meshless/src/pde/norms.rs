@@ -1,7 +1,7 @@
 //! Relative and absolute error norms of a nodal solution against an exact one (sums in a
 //! fixed order: bit-identical for any number of threads).
 
-use super::ExactSolution;
+use super::exact::{ExactDisplacement, ExactSolution};
 use crate::ops::sfem::MeshSampling;
 use crate::sparse::CsrMatrix;
 use crate::sum::deterministic_reduce;
@@ -99,6 +99,17 @@ impl ErrorNorms {
     }
 }
 
+impl std::ops::Add for SquaredSums {
+    type Output = SquaredSums;
+    fn add(self, other: SquaredSums) -> SquaredSums {
+        SquaredSums {
+            error: self.error + other.error,
+            norm: self.norm + other.norm,
+            weight: self.weight + other.weight,
+        }
+    }
+}
+
 /// The error norms of the nodal values `u` on `points` against `exact`: those of
 /// [`cloud_sums`] and the mesh-integrated L² error of the reconstruction on `sampling`.
 ///
@@ -114,19 +125,75 @@ pub fn error_norms<const D: usize>(
     exact: &dyn ExactSolution<D>,
 ) -> ErrorNorms {
     let (l2_cloud, h1_cloud) = cloud_sums(volumes, nodal_gradient, points, u, exact);
-    let reconstruction = sampling.cell_values.mul_vec(u);
-    let l2_mesh = sums(sampling.n_cells(), &|c| {
-        let e = exact.value(&sampling.cell_centroids[c]);
-        let v = sampling.cell_volumes[c];
-        (v * (e - reconstruction[c]).powi(2), v * e * e, v)
-    });
+    let l2_mesh = mesh_sums(sampling, u, &|x| exact.value(x));
     ErrorNorms::from_sums(l2_cloud, Some(l2_mesh), h1_cloud)
+}
+
+/// The error norms of a displacement `u` (`D` components per node, interleaved) against
+/// `exact`: each sum of [`ErrorNorms`] summed over the components, i.e. with the Euclidean
+/// norm of the displacement and the Frobenius norm of its gradient (the weights are those of
+/// one component).
+///
+/// # Panics
+/// If `u.len() != D points.len()` or the other lengths disagree.
+#[track_caller]
+pub fn displacement_error_norms<const D: usize>(
+    sampling: &MeshSampling<D>,
+    volumes: &[f64],
+    nodal_gradient: &[CsrMatrix; D],
+    points: &[Point<D>],
+    u: &[f64],
+    exact: &dyn ExactDisplacement<D>,
+) -> ErrorNorms {
+    assert_eq!(u.len(), D * points.len(), "{D} values per node");
+    let per_component: Vec<[SquaredSums; 3]> = (0..D)
+        .map(|l| {
+            let component: Vec<f64> = u.iter().skip(l).step_by(D).copied().collect();
+            let value = |x: &Point<D>| exact.displacement(x)[l];
+            let gradient = |x: &Point<D>| exact.gradient(x).column(l).into_owned();
+            let (l2_cloud, h1_cloud) = field_sums(
+                volumes,
+                nodal_gradient,
+                points,
+                &component,
+                &value,
+                &gradient,
+            );
+            [l2_cloud, mesh_sums(sampling, &component, &value), h1_cloud]
+        })
+        .collect();
+    let total = |k: usize| {
+        let mut sum = per_component[0][k];
+        for sums in &per_component[1..] {
+            sum = sum + sums[k];
+        }
+        SquaredSums {
+            weight: per_component[0][k].weight,
+            ..sum
+        }
+    };
+    ErrorNorms::from_sums(total(0), Some(total(1)), total(2))
 }
 
 /// `Σ_{i<n} term(i)` of the three sums of [`SquaredSums`], in a fixed order.
 fn sums(n: usize, term: &(dyn Fn(usize) -> (f64, f64, f64) + Sync)) -> SquaredSums {
     let add = |a: (f64, f64, f64), b: (f64, f64, f64)| (a.0 + b.0, a.1 + b.1, a.2 + b.2);
     SquaredSums::from(deterministic_reduce(n, (0.0, 0.0, 0.0), term, add))
+}
+
+/// The sums of the mesh-integrated L² error of the reconstruction `⟨u⟩(x_c)` (4.16) against
+/// the exact `value`.
+fn mesh_sums<const D: usize>(
+    sampling: &MeshSampling<D>,
+    u: &[f64],
+    value: &(dyn Fn(&Point<D>) -> f64 + Sync),
+) -> SquaredSums {
+    let reconstruction = sampling.cell_values.mul_vec(u);
+    sums(sampling.n_cells(), &|c| {
+        let e = value(&sampling.cell_centroids[c]);
+        let v = sampling.cell_volumes[c];
+        (v * (e - reconstruction[c]).powi(2), v * e * e, v)
+    })
 }
 
 /// The sums of the cloud-integrated L² error (4.11) and of the discrete H¹ semi-norm error
@@ -142,10 +209,30 @@ pub fn cloud_sums<const D: usize>(
     u: &[f64],
     exact: &dyn ExactSolution<D>,
 ) -> (SquaredSums, SquaredSums) {
+    field_sums(
+        volumes,
+        nodal_gradient,
+        points,
+        u,
+        &|x| exact.value(x),
+        &|x| exact.gradient(x),
+    )
+}
+
+/// [`cloud_sums`] of one scalar field against its exact `value` and `gradient`.
+#[track_caller]
+fn field_sums<const D: usize>(
+    volumes: &[f64],
+    nodal_gradient: &[CsrMatrix; D],
+    points: &[Point<D>],
+    u: &[f64],
+    value: &(dyn Fn(&Point<D>) -> f64 + Sync),
+    gradient: &(dyn Fn(&Point<D>) -> Point<D> + Sync),
+) -> (SquaredSums, SquaredSums) {
     assert_eq!(points.len(), u.len(), "one value per node");
     assert_eq!(volumes.len(), u.len(), "one volume per node");
     let l2_cloud = sums(u.len(), &|i| {
-        let e = exact.value(&points[i]);
+        let e = value(&points[i]);
         (
             volumes[i] * (e - u[i]).powi(2),
             volumes[i] * e * e,
@@ -154,7 +241,7 @@ pub fn cloud_sums<const D: usize>(
     });
     let components: Vec<Vec<f64>> = nodal_gradient.iter().map(|a| a.mul_vec(u)).collect();
     let h1_cloud = sums(u.len(), &|i| {
-        let g = exact.gradient(&points[i]);
+        let g = gradient(&points[i]);
         let discrete = Point::<D>::from_fn(|a, _| components[a][i] / volumes[i]);
         (
             volumes[i] * (g - discrete).norm_squared(),

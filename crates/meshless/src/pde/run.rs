@@ -2,17 +2,18 @@
 //! cloud → support radius → integration mesh → MLS sampling → assembly → solve → errors.
 //!
 //! [`Discretisation::build`] makes the first four from a [`Setup`]; [`solve_sampled`] runs the
-//! algebra of any [`EllipticProblem`] on it; [`run`] does both for the Poisson problem of a
-//! set-up and returns a typed [`RunReport`] with the fields ([`Solution`]). Every front end
+//! algebra of any [`EllipticProblem`] on it; [`run`] does both for the problem of a set-up
+//! (Poisson or elasticity) and returns a typed [`RunReport`] with the fields ([`Solution`]). Every front end
 //! (CLI, examples, tests, Python) calls these rather than re-writing the chain.
 
-use super::exact::{ExactSolution, Shifted};
+use super::elasticity::{self, ElasticityProblem, Material, StressFields};
+use super::exact::{ExactDisplacement, ExactSolution, Shifted};
 use super::nitsche::finite;
-use super::setup::{MeshBuilder, MeshSetup, Setup};
+use super::setup::{MeshBuilder, MeshSetup, ProblemSetup, Setup};
 use super::weak::assemble_weak;
 use super::{
-    assemble, cloud_sums, error_norms, ErrorNorms, FormulationName, LinearSystem, NitscheParams,
-    PdeError, PdeResult, PoissonProblem,
+    assemble, cloud_sums, displacement_error_norms, error_norms, ErrorNorms, FormulationName,
+    LinearSystem, NitscheParams, PdeError, PdeResult, PoissonProblem,
 };
 use crate::cloud::{default_boundary_nodes, PointCloud};
 use crate::geometry::Domain;
@@ -27,9 +28,10 @@ use crate::ops::pipeline::{
 };
 use crate::ops::sfem::MeshSampling;
 use crate::progress::{Progress, ProgressSink};
-use crate::solve::{solve, SolveInfo, SolverParams};
+use crate::solve::{solve, solve_near_null, SolveInfo, SolverParams};
 use crate::sum::deterministic_sum;
 use crate::Point;
+use nalgebra::SMatrix;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -52,6 +54,12 @@ pub trait EllipticProblem<const D: usize> {
         h: f64,
         params: &NitscheParams,
     ) -> PdeResult<LinearSystem<D>>;
+
+    /// The near null space of the operator without boundary conditions, given to the AMG
+    /// solver: the constants (one vector of `COMPONENTS` values per node).
+    fn near_null_space(&self, points: &[Point<D>]) -> Vec<Vec<f64>> {
+        vec![vec![1.0; Self::COMPONENTS * points.len()]]
+    }
 }
 
 impl<const D: usize> EllipticProblem<D> for PoissonProblem<'_, D> {
@@ -65,6 +73,25 @@ impl<const D: usize> EllipticProblem<D> for PoissonProblem<'_, D> {
         params: &NitscheParams,
     ) -> PdeResult<LinearSystem<D>> {
         assemble(sampling, points, h, self, params)
+    }
+}
+
+impl<const D: usize> EllipticProblem<D> for ElasticityProblem<'_, D> {
+    const COMPONENTS: usize = D;
+
+    fn assemble(
+        &self,
+        sampling: &MeshSampling<D>,
+        points: &[Point<D>],
+        h: f64,
+        params: &NitscheParams,
+    ) -> PdeResult<LinearSystem<D>> {
+        elasticity::assemble(sampling, points, h, self, params)
+    }
+
+    /// The rigid-body motions ([`elasticity::rigid_body_modes`]).
+    fn near_null_space(&self, points: &[Point<D>]) -> Vec<Vec<f64>> {
+        elasticity::rigid_body_modes(points)
     }
 }
 
@@ -344,6 +371,25 @@ impl<const D: usize> SampledSolution<D> {
     }
 }
 
+impl<const D: usize> SampledSolution<D> {
+    /// The error norms of a displacement against `exact` ([`displacement_error_norms`]).
+    pub fn displacement_errors(
+        &self,
+        sampling: &MeshSampling<D>,
+        points: &[Point<D>],
+        exact: &dyn ExactDisplacement<D>,
+    ) -> ErrorNorms {
+        displacement_error_norms(
+            sampling,
+            &self.system.volumes,
+            &self.system.nodal_gradient,
+            points,
+            &self.values,
+            exact,
+        )
+    }
+}
+
 /// Assembles and solves `problem` on a sampled cloud.
 ///
 /// # Errors
@@ -363,11 +409,12 @@ pub fn solve_sampled<const D: usize, P: EllipticProblem<D>>(
     let assembly_s = phase.elapsed().as_secs_f64();
     progress.report(Progress::Phase("solve"));
     let phase = Instant::now();
+    let near_null = problem.near_null_space(points);
     let (values, info, mean_constraint) = if system.floating_constant {
         let (values, info, constraint) = solve_zero_mean(&system, solver)?;
         (values, info, Some(constraint))
     } else {
-        let (values, info) = solve(&system.matrix, &system.rhs, solver)?;
+        let (values, info) = solve_near_null(&system.matrix, &system.rhs, solver, &near_null)?;
         (values, info, None)
     };
     Ok(SampledSolution {
@@ -446,9 +493,21 @@ pub struct Timings {
     pub total_s: f64,
 }
 
+/// The PDE a run solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum ProblemKind {
+    /// `−∇·(κ∇u) = s`.
+    Poisson,
+    /// `−∇·σ(u) = f`.
+    Elasticity,
+}
+
 /// The report of one run (its JSON keys are stable: scripts read them).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunReport {
+    pub problem: ProblemKind,
     pub formulation: FormulationName,
     pub dimension: usize,
     pub n_nodes: usize,
@@ -476,9 +535,11 @@ pub struct Solution<const D: usize> {
     pub report: RunReport,
     /// The nodes.
     pub points: Vec<Point<D>>,
-    /// The nodal values.
+    /// Unknowns per node: 1 (Poisson) or `D` (elasticity, a displacement).
+    pub components: usize,
+    /// The nodal values, `components` per node, interleaved.
     pub values: Vec<f64>,
-    /// The exact solution at the nodes, if the set-up has one.
+    /// The exact solution at the nodes, if the set-up has one (laid out as `values`).
     pub exact: Option<Vec<f64>>,
     /// The integration mesh (`None` for the weak form with boundary nodes).
     pub mesh: Option<Mesh<D>>,
@@ -487,9 +548,48 @@ pub struct Solution<const D: usize> {
     pub reconstruction: Vec<f64>,
     /// The exact solution at the cell centroids, if the set-up has one.
     pub exact_cells: Option<Vec<f64>>,
+    /// The stress at the nodes (elasticity).
+    pub stress: Option<StressFields<D>>,
 }
 
-/// Runs the Poisson problem of `setup` in `D` dimensions.
+/// The exact solution of a run, scalar or vector.
+#[derive(Clone, Copy)]
+enum Exact<'a, const D: usize> {
+    Scalar(&'a dyn ExactSolution<D>),
+    Displacement(&'a dyn ExactDisplacement<D>),
+}
+
+impl<const D: usize> Exact<'_, D> {
+    /// The exact values at `points`, interleaved as the unknowns.
+    fn at(&self, points: &[Point<D>]) -> PdeResult<Vec<f64>> {
+        let mut values = Vec::with_capacity(points.len());
+        for x in points {
+            match self {
+                Exact::Scalar(u) => values.push(finite("exact solution", x, u.value(x))?),
+                Exact::Displacement(u) => {
+                    for value in u.displacement(x).iter() {
+                        values.push(finite("exact solution", x, *value)?);
+                    }
+                }
+            }
+        }
+        Ok(values)
+    }
+
+    fn errors(
+        &self,
+        solved: &SampledSolution<D>,
+        sampling: &MeshSampling<D>,
+        points: &[Point<D>],
+    ) -> ErrorNorms {
+        match self {
+            Exact::Scalar(u) => solved.errors(sampling, points, *u),
+            Exact::Displacement(u) => solved.displacement_errors(sampling, points, *u),
+        }
+    }
+}
+
+/// Runs the problem of `setup` (Poisson or elasticity) in `D` dimensions.
 ///
 /// # Errors
 /// [`Setup::validate`]'s, [`Discretisation::build`]'s and [`solve_sampled`]'s.
@@ -506,10 +606,34 @@ where
         return run_weak(setup, progress, start);
     }
     let disc = Discretisation::<D>::build(setup, progress)?;
-    let (exact, problem) = setup.problem.parse::<D>()?;
+    match &setup.problem {
+        ProblemSetup::Poisson(poisson) => {
+            let (exact, problem) = poisson.parse::<D>()?;
+            let exact = exact.as_deref().map(|u| Exact::Scalar(u));
+            finish(setup, disc, &problem, exact, None, start, progress)
+        }
+        ProblemSetup::Elasticity(elasticity) => {
+            let (exact, problem) = elasticity.parse::<D>()?;
+            let exact = exact.as_deref().map(|u| Exact::Displacement(u));
+            let material = Some(problem.material);
+            finish(setup, disc, &problem, exact, material, start, progress)
+        }
+    }
+}
+
+/// Solves `problem` on `disc` and measures it: the part of [`run`] every problem shares.
+fn finish<const D: usize, P: EllipticProblem<D>>(
+    setup: &Setup,
+    disc: Discretisation<D>,
+    problem: &P,
+    exact: Option<Exact<'_, D>>,
+    material: Option<Material>,
+    start: Instant,
+    progress: &dyn ProgressSink,
+) -> PdeResult<Solution<D>> {
     let params = setup.discretisation.nitsche();
     let solved = solve_sampled(
-        &problem,
+        problem,
         &disc.sampling,
         &disc.points,
         disc.h,
@@ -520,40 +644,37 @@ where
 
     progress.report(Progress::Phase("errors"));
     let phase = Instant::now();
-    let exact_at = |x: &[Point<D>], exact: Option<&dyn ExactSolution<D>>| {
-        exact
-            .map(|u| {
-                x.iter()
-                    .map(|x| finite("exact solution", x, u.value(x)))
-                    .collect::<PdeResult<Vec<f64>>>()
-            })
-            .transpose()
-    };
-    let given = exact.as_deref().map(|u| u as &dyn ExactSolution<D>);
-    let mut exact_values = exact_at(&disc.points, given)?;
     // A pure Neumann solution has zero mean: compare with the exact one fixed the same way.
-    let shifted = match (&exact_values, &solved.mean_constraint) {
-        (Some(values), Some(_)) => given.map(|u| Shifted {
-            exact: u,
-            shift: volume_mean(values, &solved.system.volumes),
-        }),
-        _ => None,
+    let shifted;
+    let exact = match (exact, &solved.mean_constraint) {
+        (Some(Exact::Scalar(u)), Some(_)) => {
+            let values = Exact::Scalar(u).at(&disc.points)?;
+            shifted = Shifted {
+                exact: u,
+                shift: volume_mean(&values, &solved.system.volumes),
+            };
+            Some(Exact::Scalar(&shifted as &dyn ExactSolution<D>))
+        }
+        (exact, _) => exact,
     };
-    let exact = match &shifted {
-        Some(u) => Some(u as &dyn ExactSolution<D>),
-        None => given,
-    };
-    if shifted.is_some() {
-        exact_values = exact_at(&disc.points, exact)?;
-    }
-    let exact_cells = exact_at(&disc.sampling.cell_centroids, exact)?;
-    let errors = exact.map(|u| solved.errors(&disc.sampling, &disc.points, u));
-    let reconstruction = disc.sampling.cell_values.mul_vec(&solved.values);
+    let exact_values = exact.map(|u| u.at(&disc.points)).transpose()?;
+    let exact_cells = exact.map(|u| u.at(&disc.sampling.cell_centroids)).transpose()?;
+    let errors = exact.map(|u| u.errors(&solved, &disc.sampling, &disc.points));
+    let reconstruction = disc
+        .sampling
+        .cell_values
+        .kron_identity(P::COMPONENTS)
+        .mul_vec(&solved.values);
+    let stress = material.map(|m| StressFields::at_nodes(&m, &solved.system, &solved.values));
     let errors_s = phase.elapsed().as_secs_f64();
 
     let [cloud_s, mesh_s, shape_functions_s] = disc.seconds;
     let [assembly_s, solve_s] = solved.seconds;
     let report = RunReport {
+        problem: match setup.problem {
+            ProblemSetup::Poisson(_) => ProblemKind::Poisson,
+            ProblemSetup::Elasticity(_) => ProblemKind::Elasticity,
+        },
         formulation: setup.discretisation.formulation,
         dimension: D,
         n_nodes: disc.points.len(),
@@ -578,11 +699,13 @@ where
     Ok(Solution {
         report,
         points: disc.points,
+        components: P::COMPONENTS,
         values: solved.values,
         exact: exact_values,
         mesh: Some(disc.mesh),
         reconstruction,
         exact_cells,
+        stress,
     })
 }
 
@@ -634,7 +757,15 @@ fn run_weak<const D: usize>(
 
     progress.report(Progress::Phase("assembly"));
     let phase = Instant::now();
-    let (exact, problem) = setup.problem.parse::<D>()?;
+    let ProblemSetup::Poisson(poisson) = &setup.problem else {
+        return Err(PdeError::InvalidSetup {
+            key: "discretisation.formulation".into(),
+            message: "`weak-boundary-nodes` solves Poisson problems only; elasticity runs on \
+                      the mesh formulations"
+                .into(),
+        });
+    };
+    let (exact, problem) = poisson.parse::<D>()?;
     let taylor = disc.taylor();
     let system = assemble_weak(
         &operators,
@@ -674,6 +805,7 @@ fn run_weak<const D: usize>(
     });
     let errors_s = phase.elapsed().as_secs_f64();
     let report = RunReport {
+        problem: ProblemKind::Poisson,
         formulation: disc.formulation,
         dimension: D,
         n_nodes: cloud.n_nodes(),
@@ -700,66 +832,85 @@ fn run_weak<const D: usize>(
         points: cloud.points,
         values,
         exact: exact_values,
+        components: 1,
         mesh: None,
         reconstruction: Vec::new(),
         exact_cells: None,
+        stress: None,
     })
 }
 
 impl<const D: usize> Solution<D> {
-    /// Writes `solution.vtu` (the nodes with the `solution` field, and `exact` and `error`
-    /// when there is an exact solution) and, when there is an integration mesh,
-    /// `reconstruction.vtu` (the mesh with the same fields as cell data, the reconstruction at
-    /// the centroids) into `dir`, which must
-    /// exist. Returns the paths written.
+    /// Writes `solution.vtu` (the nodes with the `solution` field — `displacement`, a vector,
+    /// for elasticity, with `stress` (tensor), `von_mises` and `principal_stress` (largest
+    /// first) — and `exact` and `error` when there is an exact solution) and, when there is an
+    /// integration mesh, `reconstruction.vtu` (the mesh with the solution, exact and error
+    /// fields as cell data, the reconstruction at the centroids) into `dir`, which must exist.
+    /// Returns the paths written.
     ///
     /// # Errors
     /// [`PdeError::Data`] with the I/O failure.
     pub fn write_vtu(&self, dir: &Path) -> PdeResult<Vec<PathBuf>> {
         let nodes = dir.join("solution.vtu");
-        let error = difference(&self.values, self.exact.as_deref());
-        write_point_cloud(
-            &nodes,
-            &self.points,
-            &fields(&self.values, self.exact.as_deref(), &error),
-        )?;
+        let mut node_arrays = self.arrays(&self.values, self.exact.as_deref());
+        if let Some(stress) = &self.stress {
+            node_arrays.push(("stress", Array::Tensor(stress.stress.clone())));
+            node_arrays.push(("von_mises", Array::Scalar(stress.von_mises.clone())));
+            node_arrays.push(("principal_stress", Array::Vector(stress.principal.clone())));
+        }
+        write_point_cloud(&nodes, &self.points, &fields(&node_arrays))?;
         let Some(mesh) = &self.mesh else {
             return Ok(vec![nodes]);
         };
         let cells = dir.join("reconstruction.vtu");
-        let error = difference(&self.reconstruction, self.exact_cells.as_deref());
-        let cell_fields = fields(&self.reconstruction, self.exact_cells.as_deref(), &error);
-        write_mesh(&cells, mesh, &[], &cell_fields)?;
+        let cell_arrays = self.arrays(&self.reconstruction, self.exact_cells.as_deref());
+        write_mesh(&cells, mesh, &[], &fields(&cell_arrays))?;
         Ok(vec![nodes, cells])
     }
-}
 
-/// `values − exact`, empty without an exact solution.
-fn difference(values: &[f64], exact: Option<&[f64]>) -> Vec<f64> {
-    exact.map_or_else(Vec::new, |e| {
-        values.iter().zip(e).map(|(u, e)| u - e).collect()
-    })
-}
-
-/// The `solution` field, and `exact` and `error` when `exact` is known.
-fn fields<'a, const D: usize>(
-    values: &'a [f64],
-    exact: Option<&'a [f64]>,
-    error: &'a [f64],
-) -> Vec<Field<'a, D>> {
-    let mut fields = vec![Field {
-        name: "solution",
-        values: FieldValues::Scalar(values),
-    }];
-    if let Some(exact) = exact {
-        fields.push(Field {
-            name: "exact",
-            values: FieldValues::Scalar(exact),
-        });
-        fields.push(Field {
-            name: "error",
-            values: FieldValues::Scalar(error),
-        });
+    /// The solution, and `exact` and `error = values − exact` when `exact` is known, as scalars
+    /// or (`D` components) vectors.
+    fn arrays(&self, values: &[f64], exact: Option<&[f64]>) -> Vec<(&'static str, Array<D>)> {
+        let array = |v: Vec<f64>| {
+            if self.components == 1 {
+                Array::Scalar(v)
+            } else {
+                Array::Vector(v.chunks(D).map(Point::from_column_slice).collect())
+            }
+        };
+        let name = if self.components == 1 {
+            "solution"
+        } else {
+            "displacement"
+        };
+        let mut arrays = vec![(name, array(values.to_vec()))];
+        if let Some(exact) = exact {
+            let error = values.iter().zip(exact).map(|(u, e)| u - e).collect();
+            arrays.push(("exact", array(exact.to_vec())));
+            arrays.push(("error", array(error)));
+        }
+        arrays
     }
-    fields
+}
+
+/// An owned array of one value per node or cell.
+enum Array<const D: usize> {
+    Scalar(Vec<f64>),
+    Vector(Vec<Point<D>>),
+    Tensor(Vec<SMatrix<f64, D, D>>),
+}
+
+/// The named arrays as VTK fields.
+fn fields<'a, const D: usize>(arrays: &'a [(&'static str, Array<D>)]) -> Vec<Field<'a, D>> {
+    arrays
+        .iter()
+        .map(|(name, array)| Field {
+            name,
+            values: match array {
+                Array::Scalar(v) => FieldValues::Scalar(v),
+                Array::Vector(v) => FieldValues::Vector(v),
+                Array::Tensor(v) => FieldValues::Tensor(v),
+            },
+        })
+        .collect()
 }

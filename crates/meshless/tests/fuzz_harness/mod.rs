@@ -13,7 +13,7 @@ use meshless::mesh::gmsh::GmshMesh;
 use meshless::pde::exact::{
     BoundaryExpression, CoordinateExpression, ExactSolution, ExpressionSolution, Predicate,
 };
-use meshless::pde::Setup;
+use meshless::pde::{ProblemSetup, Setup};
 use meshless::Point;
 
 /// A harness: feeds one input to a reader.
@@ -87,9 +87,11 @@ pub fn case(data: &[u8]) {
         return;
     }
     let _ = serde_json::to_string(&setup);
-    match setup.dimension() {
-        2 => drop(setup.problem.parse::<2>()),
-        3 => drop(setup.problem.parse::<3>()),
-        d => panic!("validate() accepted a {d}-D set-up"),
+    match (setup.dimension(), &setup.problem) {
+        (2, ProblemSetup::Poisson(p)) => drop(p.parse::<2>()),
+        (3, ProblemSetup::Poisson(p)) => drop(p.parse::<3>()),
+        (2, ProblemSetup::Elasticity(e)) => drop(e.parse::<2>()),
+        (3, ProblemSetup::Elasticity(e)) => drop(e.parse::<3>()),
+        (d, _) => panic!("validate() accepted a {d}-D set-up"),
     }
 }

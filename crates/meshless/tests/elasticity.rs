@@ -1,0 +1,341 @@
+//! Linear elasticity on the library pipeline (thesis §4.1.3, Nitsche form 4.8–4.9): the patch
+//! test, rigid-body motions, symmetry of the assembled matrix, convergence on a manufactured
+//! vector solution, and the set-up errors that name their key.
+
+use meshless::pde::elasticity::{self, ElasticityProblem};
+use meshless::pde::setup::{
+    DomainSetup, ElasticitySetup, FormulationName, MeshSetup, PoissonSetup,
+};
+use meshless::pde::{
+    run, AffineDisplacement, Discretisation, GalerkinFlux, Material, PdeError, Plane, ProblemSetup,
+    Setup, Solution,
+};
+use meshless::progress::Silent;
+use meshless::study::convergence;
+use meshless::Point;
+use nalgebra::SMatrix;
+
+const CUBE: [f64; 6] = [0.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+
+/// A 2-D set-up of `problem` on `n` Halton nodes, two cells per node.
+fn square(problem: ElasticitySetup, n: usize) -> Setup {
+    let mut setup = Setup::new(MeshSetup::cells_per_node(2.0), problem);
+    setup.cloud.n = Some(n);
+    setup
+}
+
+/// A 3-D set-up of `problem` on `n` Halton nodes, one hexahedron per node, direct solver.
+fn cube(problem: ElasticitySetup, n: usize) -> Setup {
+    let mut setup = Setup::new(MeshSetup::cells_per_node(1.0), problem);
+    setup.domain = DomainSetup::new_box(CUBE.to_vec());
+    setup.cloud.n = Some(n);
+    setup.solver.kind = Some(meshless::solve::SolverKind::Direct);
+    setup
+}
+
+/// The largest `|σ_i − σ|` over the nodes, relative to `|σ|` (or absolute for `σ = 0`).
+fn stress_defect<const D: usize>(solution: &Solution<D>, expected: &SMatrix<f64, D, D>) -> f64 {
+    let stress = solution.stress.as_ref().expect("an elasticity run has stress");
+    let scale = expected.norm().max(1.0);
+    stress
+        .stress
+        .iter()
+        .map(|s| (s - expected).norm() / scale)
+        .fold(0.0, f64::max)
+}
+
+/// The patch test: an affine displacement (constant stress, tractions `σ n` on the Neumann
+/// part) is reproduced to round-off by EFG Gauss-MLS (exactly consistent, eq. 4.20) in 2-D
+/// (plane stress and plane strain) and 3-D, with both Nitsche fluxes.
+#[test]
+fn an_affine_displacement_is_reproduced_in_two_and_three_dimensions() {
+    let exact = ["0.1 + 0.3*x - 0.2*y", "-0.2 + 0.5*x + 0.4*y"];
+    for (plane, flux) in [
+        (Plane::Stress, GalerkinFlux::OwnerCell),
+        (Plane::Strain, GalerkinFlux::NodalReconstruction),
+    ] {
+        let mut problem = ElasticitySetup::exact(200.0, 0.3, &exact).with_neumann("y >= 0.5");
+        problem.plane = Some(plane);
+        let mut setup = square(problem, 300);
+        setup.discretisation.flux = flux;
+        let solution = run::<2>(&setup, &Silent).unwrap();
+        let errors = solution.report.errors.unwrap();
+        assert!(
+            errors.l2_cloud.unwrap() < 1e-10
+                && errors.h1_cloud.unwrap() < 1e-10
+                && errors.l2_mesh.unwrap() < 1e-10,
+            "{plane:?}, {flux:?}: {errors:?}"
+        );
+        let material = Material::new(200.0, 0.3, 2, plane).unwrap();
+        let gradient = SMatrix::<f64, 2, 2>::new(0.3, 0.5, -0.2, 0.4);
+        assert!(stress_defect(&solution, &material.stress(&gradient)) < 1e-9);
+    }
+
+    let exact = [
+        "0.3*x - 0.2*y + 0.1*z",
+        "0.5*x + 0.4*y - 0.3*z",
+        "1 - 0.1*x + 0.2*z",
+    ];
+    let problem = ElasticitySetup::exact(1.0, 0.25, &exact).with_neumann("z >= 0.5");
+    let solution = run::<3>(&cube(problem, 300), &Silent).unwrap();
+    let errors = solution.report.errors.unwrap();
+    assert!(
+        errors.l2_cloud.unwrap() < 1e-10 && errors.h1_cloud.unwrap() < 1e-10,
+        "{errors:?}"
+    );
+    assert_eq!(solution.values.len(), 3 * solution.report.n_nodes);
+}
+
+/// An infinitesimal rigid-body motion `u = b + W x` (`W` skew) has zero strain: the computed
+/// stress vanishes to round-off, with traction-free data on the Neumann part.
+#[test]
+fn a_rigid_body_motion_gives_zero_stress() {
+    let problem =
+        ElasticitySetup::exact(1.0, 0.3, &["0.5 - 0.2*y", "-1 + 0.2*x"]).with_neumann("x >= 0.5");
+    let solution = run::<2>(&square(problem, 300), &Silent).unwrap();
+    assert!(solution.report.errors.unwrap().l2_cloud.unwrap() < 1e-10);
+    assert!(stress_defect(&solution, &SMatrix::zeros()) < 1e-10);
+    let stress = solution.stress.unwrap();
+    assert!(stress.von_mises.iter().all(|&s| s < 1e-10));
+
+    let problem = ElasticitySetup::exact(
+        1.0,
+        0.3,
+        &["0.1 + 0.2*y - 0.1*z", "-0.2*x + 0.3*z", "0.1*x - 0.3*y"],
+    )
+    .with_neumann("y >= 0.5");
+    let solution = run::<3>(&cube(problem, 300), &Silent).unwrap();
+    assert!(stress_defect(&solution, &SMatrix::zeros()) < 1e-10);
+}
+
+/// The nodal Nitsche form with the classical SFEM operators (Def. 4.1) is compatible too and
+/// passes the same patch test; one-point FMLS (4.21) satisfies the mixed Stokes condition only
+/// asymptotically, so it reproduces the affine field only to quadrature accuracy.
+#[test]
+fn the_patch_test_with_the_other_formulations() {
+    let exact = ["0.3*x - 0.2*y", "1 + 0.5*x + 0.4*y"];
+    let problem = ElasticitySetup::exact(1.0, 0.3, &exact).with_neumann("y >= 0.5");
+    let mut setup = square(problem, 300);
+    setup.discretisation.formulation = FormulationName::NodalSfem;
+    let errors = run::<2>(&setup, &Silent).unwrap().report.errors.unwrap();
+    assert!(
+        errors.l2_cloud.unwrap() < 1e-10 && errors.h1_cloud.unwrap() < 1e-10,
+        "{errors:?}"
+    );
+    setup.discretisation.formulation = FormulationName::EfgFmls;
+    let errors = run::<2>(&setup, &Silent).unwrap().report.errors.unwrap();
+    // As for Poisson (tests/poisson.rs): 2 % here, 10 % for the scalar patch test on the same
+    // cloud and mesh; it falls with the cell size (Fig. 4.5).
+    assert!(
+        errors.l2_cloud.unwrap() > 1e-8 && errors.l2_cloud.unwrap() < 0.1,
+        "FMLS: a quadrature error, not round-off: {errors:?}"
+    );
+}
+
+/// The assembled matrix is symmetric (symmetric Nitsche, eqs. 4.8–4.9) for every formulation,
+/// flux and with stabilisation, to `1e-12` relative to its largest entry.
+#[test]
+fn the_assembled_matrix_is_symmetric() {
+    let mut setup = square(
+        ElasticitySetup::exact(3.0, 0.2, &["x*y", "sin(x)"]).with_neumann("x >= 0.5"),
+        300,
+    );
+    setup.discretisation.stabilisation = 5.0;
+    let disc = Discretisation::<2>::build(&setup, &Silent).unwrap();
+    let exact = AffineDisplacement::<2> {
+        matrix: SMatrix::<f64, 2, 2>::new(0.1, 0.2, 0.3, 0.4),
+        offset: Point::<2>::new(1.0, 2.0),
+    };
+    let material = Material::new(3.0, 0.2, 2, Plane::Strain).unwrap();
+    let problem = ElasticityProblem::manufactured(&exact, material, |x| x[0] >= 0.5);
+    for formulation in [
+        FormulationName::EfgGauss,
+        FormulationName::EfgFmls,
+        FormulationName::NodalSfem,
+    ] {
+        for flux in [GalerkinFlux::OwnerCell, GalerkinFlux::NodalReconstruction] {
+            setup.discretisation.formulation = formulation;
+            setup.discretisation.flux = flux;
+            let system = elasticity::assemble(
+                &disc.sampling,
+                &disc.points,
+                disc.h,
+                &problem,
+                &setup.discretisation.nitsche(),
+            )
+            .unwrap();
+            assert_eq!(system.matrix.n_rows(), 2 * disc.points.len());
+            assert_eq!(system.rhs.len(), 2 * disc.points.len());
+            assert!(
+                system.matrix.is_symmetric(1e-12),
+                "{formulation:?}, {flux:?}"
+            );
+        }
+    }
+}
+
+/// Convergence on a smooth manufactured displacement in 2-D, plane stress, tractions on the top
+/// half: the EFG Gauss-MLS Nitsche rates of the Poisson test (Fig. 4.5) carry over to the
+/// vector problem. Measured 2.03 (L²) and 1.37 (H¹) over 500–4000 nodes
+/// (`examples/elasticity-square.toml`); here over three small clouds.
+#[test]
+fn a_manufactured_displacement_converges_in_two_dimensions() {
+    let problem = ElasticitySetup::exact(
+        1.0,
+        0.3,
+        &["sin(PI*x) * cos(PI*y)", "x*y + sin(2*PI*x) * sin(PI*y)"],
+    )
+    .with_neumann("y >= 0.5");
+    let mut setup = Setup::new(MeshSetup::cells_per_node(2.5), problem);
+    setup.smoothing.factor = Some(4.0);
+    setup.discretisation.stabilisation = 10.0;
+    let report = convergence::<2>(&setup, Some(&[300, 700, 1500]), None, &Silent).unwrap();
+    let (l2, h1) = (
+        report.rates.l2_cloud.unwrap(),
+        report.rates.h1_cloud.unwrap(),
+    );
+    assert!(l2 >= 1.7, "L² rate {l2}");
+    assert!(h1 >= 0.9, "H¹ rate {h1}");
+    let finest = report.runs.last().unwrap().errors.unwrap();
+    assert!(finest.l2_cloud.unwrap() < 5e-3, "{finest:?}");
+}
+
+fn key_of(setup: &Setup) -> String {
+    match setup.validate() {
+        Err(PdeError::InvalidSetup { key, .. }) | Err(PdeError::Expression { key, .. }) => key,
+        other => panic!("expected an invalid set-up, got {other:?}"),
+    }
+}
+
+/// Bad material values, arrays of the wrong length, a 2-D law in 3-D, unparsable or missing
+/// data: each an error naming its key.
+#[test]
+fn bad_elasticity_setups_name_their_key() {
+    let good = || ElasticitySetup::exact(1.0, 0.3, &["x", "y"]);
+    let with = |change: fn(&mut ElasticitySetup)| {
+        let mut problem = good();
+        change(&mut problem);
+        square(problem, 100)
+    };
+    square(good(), 100).validate().unwrap();
+    assert_eq!(key_of(&with(|p| p.poisson = 0.5)), "problem.poisson");
+    assert_eq!(key_of(&with(|p| p.poisson = -1.0)), "problem.poisson");
+    assert_eq!(key_of(&with(|p| p.young = 0.0)), "problem.young");
+    assert_eq!(key_of(&with(|p| p.young = -2.0)), "problem.young");
+    assert_eq!(
+        key_of(&with(|p| p.exact = Some(vec!["x".into(); 3]))),
+        "problem.exact"
+    );
+    assert_eq!(
+        key_of(&with(|p| p.exact = Some(vec!["x".into(), "sin(".into()]))),
+        "problem.exact"
+    );
+    assert_eq!(
+        key_of(&with(|p| p.body_force = Some(vec!["1".into()]))),
+        "problem.body_force"
+    );
+    assert_eq!(
+        key_of(&with(
+            |p| p.neumann_data = Some(vec!["nx".into(), "ny".into()])
+        )),
+        "problem.neumann_data"
+    );
+    assert_eq!(
+        key_of(&with(|p| {
+            p.exact = None;
+            p.dirichlet_data = Some(vec!["0".into(), "0".into()]);
+        })),
+        "problem.body_force"
+    );
+    let mut solid = cube(ElasticitySetup::exact(1.0, 0.3, &["x", "y", "z"]), 100);
+    solid.validate().unwrap();
+    if let ProblemSetup::Elasticity(p) = &mut solid.problem {
+        p.plane = Some(Plane::Strain);
+    }
+    assert_eq!(key_of(&solid), "problem.plane");
+}
+
+/// Traction on the whole boundary leaves the rigid-body motions free: refused, not solved.
+#[test]
+fn a_pure_traction_problem_is_refused() {
+    let problem = ElasticitySetup::exact(1.0, 0.3, &["x", "y"]).with_neumann("x > -1");
+    let err = run::<2>(&square(problem, 200), &Silent).unwrap_err();
+    assert!(matches!(err, PdeError::PureTraction { .. }), "{err}");
+}
+
+/// The `[problem]` table picks its schema by `kind` (Poisson when absent), refuses the keys of
+/// the other kind, and round-trips.
+#[test]
+fn the_problem_kind_selects_the_schema() {
+    let parse = |problem: &str| {
+        serde_json::from_str::<Setup>(&format!(
+            r#"{{"mesh": {{"cells_per_node": 2.0}}, "problem": {problem}}}"#
+        ))
+    };
+    let elastic = parse(
+        r#"{"kind": "elasticity", "young": 2, "poisson": 0.25, "plane": "strain",
+            "exact": ["x", "0"], "neumann": "y >= 0.5"}"#,
+    )
+    .unwrap();
+    let ProblemSetup::Elasticity(e) = &elastic.problem else {
+        panic!("{elastic:?}")
+    };
+    assert_eq!((e.young, e.plane), (2.0, Some(Plane::Strain)));
+    let back: Setup = serde_json::from_str(&serde_json::to_string(&elastic).unwrap()).unwrap();
+    assert_eq!(back, elastic);
+    let poisson = parse(r#"{"exact": "x*y"}"#).unwrap();
+    assert_eq!(poisson.problem, PoissonSetup::exact("x*y").into());
+    let wrong_key =
+        parse(r#"{"kind": "elasticity", "young": 1, "poisson": 0.3, "diffusivity": 1}"#)
+            .unwrap_err()
+            .to_string();
+    assert!(wrong_key.contains("diffusivity"), "{wrong_key}");
+    let wrong_kind = parse(r#"{"kind": "plasticity"}"#).unwrap_err().to_string();
+    assert!(wrong_kind.contains("plasticity"), "{wrong_kind}");
+    assert!(parse(r#"{"young": 1, "poisson": 0.3}"#).is_err());
+}
+
+/// The rigid-body modes handed to AMG have zero strain under the nodal gradient (so they span
+/// the kernel of the bulk stiffness), and AMG with them solves a 3-D case to the same errors
+/// as the direct solver.
+#[test]
+fn amg_solves_elasticity_with_the_rigid_body_modes() {
+    let exact = ["sin(PI*x) * z", "x * y", "0.1 * sin(PI*z)"];
+    let mut setup = cube(
+        ElasticitySetup::exact(1.0, 0.25, &exact).with_neumann("z >= 0.5"),
+        400,
+    );
+    setup.discretisation.stabilisation = 10.0;
+    let direct = run::<3>(&setup, &Silent).unwrap();
+    setup.solver.kind = Some(meshless::solve::SolverKind::Amg);
+    let amg = run::<3>(&setup, &Silent).unwrap();
+    assert_eq!(amg.report.solver.kind, "amg");
+    let (d, a) = (
+        direct.report.errors.unwrap().l2_cloud.unwrap(),
+        amg.report.errors.unwrap().l2_cloud.unwrap(),
+    );
+    assert!((d - a).abs() < 1e-6 * d, "direct {d}, amg {a}");
+
+    let disc = Discretisation::<3>::build(&setup, &Silent).unwrap();
+    let zero = AffineDisplacement::<3> {
+        matrix: SMatrix::zeros(),
+        offset: Point::<3>::zeros(),
+    };
+    let material = Material::new(1.0, 0.25, 3, Plane::Stress).unwrap();
+    let problem = ElasticityProblem::manufactured(&zero, material, |x| x[2] >= 0.5);
+    let system = elasticity::assemble(
+        &disc.sampling,
+        &disc.points,
+        disc.h,
+        &problem,
+        &setup.discretisation.nitsche(),
+    )
+    .unwrap();
+    let modes = elasticity::rigid_body_modes(&disc.points);
+    assert_eq!(modes.len(), 6);
+    for mode in &modes {
+        let stress = elasticity::StressFields::at_nodes(&material, &system, mode);
+        let largest = stress.stress.iter().map(|s| s.norm()).fold(0.0, f64::max);
+        assert!(largest < 1e-10, "{largest}");
+    }
+}
