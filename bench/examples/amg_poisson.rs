@@ -3,7 +3,7 @@
 //! Dirichlet everywhere, `u = sin 4πx sin 8πy`) system of `N` Halton nodes plus a boundary row
 //! with one quadrilateral per node and `h = 2.6 / √n`.
 //!
-//! `cargo run --release -p meshless-bench --example amg_poisson -- laplacian M | efg N
+//! `cargo run --release -p meshless-bench --features hand-run --example amg_poisson -- laplacian M | efg N
 //! [SOLVER…]` with `SOLVER` among `amg` (default), `cg`, `direct`; prints one line of JSON per
 //! solver (iterations, levels, operator complexity, set-up and solve seconds). The environment
 //! variables `AMG_STRENGTH` and `AMG_SWEEPS` override the hierarchy's parameters. Expected runtime

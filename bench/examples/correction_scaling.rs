@@ -1,7 +1,7 @@
 //! One-shot scaling run of the least-norm correction (thesis Defs. 2.21–2.22) of an order-1
 //! singular-weight DMLS gradient on Halton clouds in the unit square, the Ch. 4 set-up.
 //!
-//! `cargo run --release -p meshless-bench --example correction_scaling -- SOLVER N [TARGET]`
+//! `cargo run --release -p meshless-bench --features hand-run --example correction_scaling -- SOLVER N [TARGET]`
 //! with `SOLVER` = `direct`, `cg` or `amg`, `N` interior nodes and an optional partial-correction
 //! Stokes target; prints one line of JSON. For `amg`, the environment variables `AMG_STRENGTH`
 //! and `AMG_SWEEPS` override the hierarchy's strength threshold and smoothing sweeps. Run it under `/usr/bin/time -v` for peak memory.

@@ -1,4 +1,4 @@
 #![no_main]
-#[path = "../../crates/meshless/tests/fuzz_harness/mod.rs"]
+#[path = "../../crates/meshless/tests/suite/fuzz_harness/mod.rs"]
 mod harness;
 libfuzzer_sys::fuzz_target!(|data: &[u8]| harness::expression(data));

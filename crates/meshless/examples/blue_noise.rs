@@ -8,7 +8,7 @@
 //! `h = 2.5 (|Ω|/n)^{1/2}`. Runtime: a few seconds for 2500 nodes (`--quick`: 400 nodes).
 //!
 //! ```text
-//! cargo run --release -p meshless --example blue_noise -- [--n 2500] [--targets 1,5e-3]
+//! cargo run --release -p meshless --features hand-run --example blue_noise -- [--n 2500] [--targets 1,5e-3]
 //!     [--ratio H_OVER_SPACING] [--out-dir DIR] [--quick]
 //! ```
 

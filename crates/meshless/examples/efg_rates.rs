@@ -10,7 +10,7 @@
 //! least-squares rates.
 //!
 //! ```text
-//! cargo run --release -p meshless --example efg_rates -- --formulation fmls --delta 10
+//! cargo run --release -p meshless --features hand-run --example efg_rates -- --formulation fmls --delta 10
 //!     [--kernel wendland-c2|wendland-c4|cubic-spline] [--mesh 500 | --cells-per-node 6]
 //!     [--sizes 900,2500,4900] [--penalty 10] [--flux owner-cell|nodal]
 //! ```

@@ -9,7 +9,7 @@
 //! mesh with about `cells` cells per node, `m` even so that `z = 1/2` lies on mesh faces.
 //!
 //! ```text
-//! cargo run --release -p meshless --example poisson_3d -- [--n 10000] [--mesh hex|tet]
+//! cargo run --release -p meshless --features hand-run --example poisson_3d -- [--n 10000] [--mesh hex|tet]
 //!     [--cells CELLS_PER_NODE] [--factor H_FACTOR] [--formulation gauss|fmls|dmls|sfem]
 //!     [--delta DELTA] [--solver direct|cg]
 //! ```

@@ -13,7 +13,7 @@ use meshless::pde::{
 use meshless::study::log_log_slope;
 use meshless::Point;
 
-mod poisson_common;
+use crate::poisson_common;
 use poisson_common::{solve_case, top_half};
 
 /// A Halton cloud of `n` nodes in the unit square plus a boundary row of `4 √n` nodes (without

@@ -124,7 +124,7 @@ fn the_patch_test_with_the_other_formulations() {
     );
     setup.discretisation.formulation = FormulationName::EfgFmls;
     let errors = run::<2>(&setup, &Silent).unwrap().report.errors.unwrap();
-    // As for Poisson (tests/poisson.rs): 2 % here, 10 % for the scalar patch test on the same
+    // As for Poisson (tests/suite/poisson.rs): 2 % here, 10 % for the scalar patch test on the same
     // cloud and mesh; it falls with the cell size (Fig. 4.5).
     assert!(
         errors.l2_cloud.unwrap() > 1e-8 && errors.l2_cloud.unwrap() < 0.1,

@@ -2,14 +2,12 @@
 //! few orders of magnitude above double round-off (1e-16 × the number of terms summed) unless
 //! a comment says otherwise.
 
-mod mesh {
-    pub mod common;
-    mod derivatives;
-    mod errors;
-    mod geometry;
-    mod gmsh;
-    mod quadrature;
-    mod structured;
-    mod topology;
-    mod vtk;
-}
+pub mod common;
+mod derivatives;
+mod errors;
+mod geometry;
+mod gmsh;
+mod quadrature;
+mod structured;
+mod topology;
+mod vtk;

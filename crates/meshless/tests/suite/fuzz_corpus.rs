@@ -2,7 +2,7 @@
 //! `fuzz/` on stable: every input that once crashed a reader, and a seed of valid files, must
 //! parse or fail with an error, never panic.
 
-mod fuzz_harness;
+use crate::fuzz_harness;
 
 use std::path::Path;
 

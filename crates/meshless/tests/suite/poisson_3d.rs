@@ -26,7 +26,7 @@ use meshless::solve::{solve, SolverKind, SolverParams};
 use meshless::study::log_log_slope;
 use meshless::Point;
 
-mod poisson_common;
+use crate::poisson_common;
 use poisson_common::{solve_case, top_half};
 
 /// The 3-D support-radius factor (module doc).

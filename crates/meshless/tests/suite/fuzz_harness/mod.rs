@@ -1,6 +1,6 @@
 //! The fuzz harnesses: one function per target, each feeding arbitrary bytes to a reader of the
 //! library and exercising what it returns. The fuzz targets in `fuzz/fuzz_targets/` include this
-//! file by path, and `tests/fuzz_corpus.rs` replays the checked-in corpus through the same
+//! file by path, and `tests/suite/fuzz_corpus.rs` replays the checked-in corpus through the same
 //! functions on stable, so a crash found once stays fixed.
 //!
 //! A harness may return errors freely; it must not panic, abort or hang. To add a target: a

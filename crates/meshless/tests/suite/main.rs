@@ -1,0 +1,21 @@
+//! The library's integration tests, one module per topic, in one test binary: every binary
+//! re-instantiates the library's dimension-generic code, so one binary compiles once what
+//! fourteen compiled fourteen times. Run one topic with `cargo test --release -p meshless
+//! --test suite <module>::`.
+
+mod correction;
+mod domains;
+mod elasticity;
+mod fuzz_corpus;
+mod fuzz_harness;
+mod mesh;
+mod operators;
+mod pipeline;
+mod poisson;
+mod poisson_3d;
+mod poisson_common;
+mod robustness;
+mod solvers;
+mod stokes_sweep;
+mod volume;
+mod weak_form;
