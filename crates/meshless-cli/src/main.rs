@@ -29,6 +29,8 @@ enum Command {
     Solve(commands::solve::SolveArgs),
     /// Run a case over a list of cloud sizes; report the table and rates; write convergence.png.
     Study(commands::study::StudyArgs),
+    /// Advect a cloud by a flow with ALE shifting; report the Stokes error against α and h.
+    Ale(commands::ale::AleArgs),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
         Command::Mesh(args) => commands::mesh::run(args),
         Command::Solve(args) => commands::solve::run_solve(&args),
         Command::Study(args) => commands::study::run_study(&args),
+        Command::Ale(args) => commands::ale::run_ale(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

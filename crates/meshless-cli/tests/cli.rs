@@ -308,3 +308,50 @@ fn inconsistent_options_exit_with_code_2() {
         "Prop. 2.3",
     );
 }
+
+/// Issue 14 contract: `meshless ale` on `examples/ale-shifting.toml` (here at a reduced size)
+/// reports `alpha_exponent` and `h_exponents` and writes the Fig. 3.5 pictures with `--out`.
+#[test]
+fn ale_reports_the_exponents_and_writes_the_pictures() {
+    let case = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/ale-shifting.toml");
+    let out = std::env::temp_dir().join(format!("meshless-ale-{}", std::process::id()));
+    let r = json(&[
+        "ale",
+        case.to_str().unwrap(),
+        "--sizes",
+        "64,144",
+        "--alphas",
+        "0.1,0.01,0",
+        "--json",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r["runs"].as_array().unwrap().len(), 6, "{r}");
+    assert!(r["alpha_exponent"].as_f64().unwrap() < 0.0, "{r}");
+    let h = &r["h_exponents"];
+    assert!(
+        h["0"].is_number() && h["0.1"].is_number() && h["0.01"].is_number(),
+        "{r}"
+    );
+    for name in ["start", "mid", "end"] {
+        assert!(out.join(format!("ale-n144-alpha0.1-{name}.png")).is_file());
+    }
+    assert!(out.join("ale-n64-alpha0-history.csv").is_file());
+    assert!(out.join("ale.json").is_file());
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn ale_refuses_a_bad_setting_by_its_key() {
+    let case = temp_file(
+        "ale-bad.toml",
+        "[ale]\ndimension = 2\nsizes = [100]\nalphas = [0.1, -1]\n",
+    );
+    fails_with(&["ale", case.to_str().unwrap()], "alphas");
+    let unknown = temp_file(
+        "ale-unknown.toml",
+        "[ale]\ndimension = 2\nsizes = [100]\nalphas = [0.1]\nspeed = 3\n",
+    );
+    fails_with(&["ale", unknown.to_str().unwrap()], "speed");
+}

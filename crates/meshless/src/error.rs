@@ -105,6 +105,9 @@ pub enum Error {
     /// A polygon loop of zero signed area.
     #[error("polygon loop {ring} (0 = outer loop, k = hole k) has zero area")]
     ZeroAreaPolygon { ring: usize },
+    /// A bad value of a setting outside the PDE set-up (e.g. the `[ale]` table), naming the key.
+    #[error("{key}: {message}")]
+    InvalidSetting { key: &'static str, message: String },
     /// A count (of nodes, of boundary nodes, …) below its minimum.
     #[error("{name} must be at least {minimum}, got {value}")]
     InvalidCount {

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod ale;
 pub mod case;
 pub mod cloud;
 pub mod common;

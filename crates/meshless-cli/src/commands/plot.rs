@@ -171,15 +171,28 @@ pub fn cloud_plot(
     lower: (f64, f64),
     upper: (f64, f64),
 ) -> Result<()> {
+    let dots: Vec<_> = (points.iter().map(|&p| (p, BLACK)))
+        .chain(highlighted.iter().map(|&p| (p, RED)))
+        .collect();
+    painted_cloud_plot(path, &dots, lower, upper)
+}
+
+/// Writes a picture of a 2-D cloud whose every dot has its own colour, in the square bounding
+/// box `[lower, upper]`, atomically.
+pub fn painted_cloud_plot(
+    path: &Path,
+    dots: &[((f64, f64), RGBColor)],
+    lower: (f64, f64),
+    upper: (f64, f64),
+) -> Result<()> {
     atomic_png(path, |temporary| {
-        draw_cloud_plot(temporary, points, highlighted, lower, upper)
+        draw_cloud_plot(temporary, dots, lower, upper)
     })
 }
 
 fn draw_cloud_plot(
     path: &Path,
-    points: &[(f64, f64)],
-    highlighted: &[(f64, f64)],
+    dots: &[((f64, f64), RGBColor)],
     lower: (f64, f64),
     upper: (f64, f64),
 ) -> Result<()> {
@@ -194,13 +207,13 @@ fn draw_cloud_plot(
             lower.1 - margin..lower.1 + side + margin,
         )
         .map_err(|e| anyhow!("{}: {e}", path.display()))?;
-    let radius =
-        ((2.0e5 / (points.len() + highlighted.len()).max(1) as f64).sqrt() as u32).clamp(1, 4);
-    for (set, colour) in [(points, BLACK), (highlighted, RED)] {
-        chart
-            .draw_series(set.iter().map(|&p| Circle::new(p, radius, colour.filled())))
-            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
-    }
+    let radius = ((2.0e5 / dots.len().max(1) as f64).sqrt() as u32).clamp(1, 4);
+    chart
+        .draw_series(
+            dots.iter()
+                .map(|&(p, colour)| Circle::new(p, radius, colour.filled())),
+        )
+        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
     root.present().map_err(|e| anyhow!("{}: {e}", path.display()))?;
     Ok(())
 }

@@ -12,6 +12,7 @@
 //! Compatibility is stationarity of the total volume: `V_j ∇*_j 1 = −∂V_tot/∂x_j|_Ω`
 //! (Cor. 3.12), which [`placement`] drives to zero by moving the nodes.
 
+pub mod ale;
 pub mod construction;
 pub mod determinant;
 pub mod placement;

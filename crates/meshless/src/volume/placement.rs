@@ -68,7 +68,7 @@ pub struct PlacementInfo {
 
 /// The Stokes error `(Σ_i |g_i|²/V_i)^{1/2}` over the first `n_movable` nodes, with
 /// `g = ∂V_tot/∂x = −V ∇*1`.
-fn stokes_error_of<const D: usize>(
+pub(crate) fn stokes_error_of<const D: usize>(
     volumes: &[f64],
     gradient: &[Point<D>],
     n_movable: usize,

@@ -5,6 +5,7 @@ use meshless::pde::setup::{DomainSetup, MeshSetup, PoissonSetup};
 use meshless::pde::{run, PdeError, Setup};
 use meshless::progress::{Progress, Silent};
 use meshless::study::convergence;
+use meshless::volume::ale::AleSetup;
 use std::sync::Mutex;
 
 /// The patch test (Prop. 4.1) through the whole pipeline: an affine field is reproduced to
@@ -213,7 +214,8 @@ fn near_zero_exact_solutions_report_absolute_errors_only() {
     assert!(json["l2_cloud"].is_null() && json["absolute"]["l2_cloud"].is_number());
 }
 
-/// Every case file in `examples/` (scripts and the README run them) reads into a valid set-up.
+/// Every case file in `examples/` (scripts and the README run them) reads into a valid set-up
+/// (an ALE set-up for `[ale]` files).
 #[test]
 fn every_example_case_file_is_a_valid_setup() {
     let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
@@ -222,6 +224,14 @@ fn every_example_case_file_is_a_valid_setup() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
             let text = std::fs::read_to_string(&path).unwrap();
+            let table: toml::Table = toml::from_str(&text).unwrap();
+            // `meshless ale` reads an `[ale]` table; every other command a PDE set-up.
+            if let Some(ale) = table.get("ale") {
+                let setup: AleSetup = ale.clone().try_into().unwrap();
+                setup.validate().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                count += 1;
+                continue;
+            }
             let mut setup: Setup =
                 toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             setup.resolve_paths(&examples);
