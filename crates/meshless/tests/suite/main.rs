@@ -3,6 +3,7 @@
 //! fourteen compiled fourteen times. Run one topic with `cargo test --release -p meshless
 //! --test suite <module>::`.
 
+mod ale;
 mod correction;
 mod domains;
 mod elasticity;
