@@ -9,7 +9,7 @@
 //!
 //! ## A Poisson problem in a dozen lines
 //!
-//! A typed [`pde::Setup`] (the schema of a TOML case file) describes the run; [`pde::run`]
+//! A typed [`pde::Setup`] (the schema of a TOML case file) describes the run; [`pde::run()`]
 //! builds the cloud, the support radius, the integration mesh and the MLS shape functions,
 //! assembles the Nitsche system, solves it and measures the errors:
 //!

@@ -25,7 +25,7 @@ impl<const D: usize> CellList<D> {
     /// Sorts `sources` into cells for queries of radius `radius`.
     ///
     /// # Errors
-    /// As [`super::check_inputs`]: [`crate::Error::EmptyCloud`],
+    /// As the graph constructors: [`crate::Error::EmptyCloud`],
     /// [`crate::Error::TooManyNodes`] beyond `u32::MAX` sources,
     /// [`crate::Error::InvalidLength`] for a radius that is zero, negative, NaN or infinite, and
     /// [`crate::Error::NonFiniteCoordinate`].

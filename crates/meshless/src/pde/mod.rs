@@ -3,7 +3,7 @@
 //! discretisations ([`nitsche`]), linear elasticity on the same discretisations
 //! ([`elasticity`], §4.1.3), manufactured solutions ([`exact`]), error norms
 //! ([`norms`]), and the pipeline every front end runs: a typed [`Setup`] ([`setup`]) and its
-//! [`run`] ([`mod@run`]); and the classical weak form with nodes on the boundary ([`weak`],
+//! [`run()`] ([`mod@run`]); and the classical weak form with nodes on the boundary ([`weak`],
 //! Def. 4.3).
 
 pub mod elasticity;

@@ -2,7 +2,7 @@
 //! discretisation, problem data, solver, outputs and an optional refinement study — as plain
 //! data that (de)serialises with serde. A TOML case file, a JSON document or a Python dict with
 //! the same schema all become a [`Setup`]; [`Setup::validate`] checks it and names the key of
-//! anything wrong; [`super::run`] runs it.
+//! anything wrong; [`super::run()`] runs it.
 //!
 //! Every table refuses unknown keys. Defaults are defined here once: a Halton cloud of 2 500
 //! nodes with a boundary row, the neighbour factor of [`crate::smoothing::default_solve_factor`],

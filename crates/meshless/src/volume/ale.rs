@@ -7,7 +7,7 @@
 //! `α` is applied as a per-step displacement, the way particle shifting is (Lind et al., whose
 //! Fickian shifting eq. 3.72 reinterprets): every step of length `Δt` moves node `i` by
 //! `α ∂V_tot/∂x_i` besides the advection, so the shifting rate is `α/Δt · ∂V_tot/∂x_i`
-//! **[INF]**. Read as a rate, the thesis's `α ∈ [10⁻³, 0.3]` would move a node of a 400-node
+//! **\[INF\]**. Read as a rate, the thesis's `α ∈ [10⁻³, 0.3]` would move a node of a 400-node
 //! cloud by less than 1 % of a spacing over the whole run; read per step, they span the range in
 //! which the time-averaged error falls as a power of `α` (Fig. 3.7), which is what the thesis
 //! shows.

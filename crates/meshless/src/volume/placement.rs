@@ -21,6 +21,7 @@ use crate::cloud::{CloudKind, PointCloud};
 use crate::geometry::Domain;
 use crate::kernel::Kernel;
 use crate::progress::{Progress, ProgressSink};
+use crate::sum::deterministic_reduce;
 use crate::{Error, Point, Result};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -143,16 +144,20 @@ pub fn optimise_placement<const D: usize>(
             Some(next) if next.volumes.iter().sum::<f64>() > total => {
                 // Barzilai–Borwein: with s = Δx = τ g_old and y = Δg, the step −s·s/s·y is
                 // the inverse of the curvature of V_tot along s (negative near a maximum).
-                let (ss, sy) = state.gradient[..n_movable]
-                    .par_iter()
-                    .zip(&next.gradient[..n_movable])
-                    .map(|(old, new)| {
+                // A fixed association: a work-stealing reduction would change the last bits of
+                // the step, and so the cloud, from one run to the next.
+                let (ss, sy) = deterministic_reduce(
+                    n_movable,
+                    (0.0, 0.0),
+                    |i| {
+                        let (old, new) = (state.gradient[i], next.gradient[i]);
                         (
                             old.norm_squared() * step * step,
                             old.dot(&(new - old)) * step,
                         )
-                    })
-                    .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+                    },
+                    |a, b| (a.0 + b.0, a.1 + b.1),
+                );
                 step = if sy < 0.0 {
                     (-ss / sy).min(4.0 * step)
                 } else {
