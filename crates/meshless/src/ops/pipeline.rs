@@ -64,6 +64,9 @@ pub enum BoundaryRule {
     /// boundary nodes with `Γ_i = (|∂Ω|/n_bou) n(x_i)` (4.32), optionally projected onto the
     /// conditions of Prop. 2.3.
     Row { nodes: Option<usize>, project: bool },
+    /// The boundary nodes the cloud already carries ([`PointCloud::boundary`], e.g. given by a
+    /// script) with `Γ_i = w_i n(x_i)` (4.32), optionally projected onto Prop. 2.3.
+    Given { project: bool },
     /// No boundary operator (`Γ = 0`).
     None,
 }
@@ -85,6 +88,50 @@ pub struct OperatorSetup {
     pub search: NeighborSearch,
     /// The least-norm correction, if any.
     pub correction: Option<CorrectionParams>,
+}
+
+impl OperatorSetup {
+    /// The edge weight of the least-norm correction: the gradient's own (singular for a
+    /// singular-weight DMLS gradient, which makes the corrected gradient Chiu's, Prop. 2.5;
+    /// the kernel profile otherwise).
+    pub fn correction_weight(&self) -> Weight {
+        match self.construction {
+            Construction::Gradient(GradientKind::Dmls { singular: true, .. }) => Weight::Singular,
+            _ => Weight::Regular(self.kernel),
+        }
+    }
+}
+
+impl OperatorsReport {
+    /// The report of `operators` after a change of the gradient (a correction `info` applied
+    /// after the build): its diagnostics on `points` recomputed, the rest kept.
+    pub fn after_correction<const D: usize>(
+        &self,
+        operators: &Operators<D>,
+        points: &[crate::Point<D>],
+        info: CorrectionInfo,
+    ) -> Self {
+        let diagnostics = diagnose(operators, points, self.h);
+        let Consistency {
+            order0,
+            order1,
+            order2,
+        } = diagnostics.consistency;
+        OperatorsReport {
+            correction: Some(info),
+            consistency: ReportedConsistency {
+                order0,
+                order1,
+                order2: self.consistency.order2.map(|_| order2),
+            },
+            dual_consistency: diagnostics.dual_consistency,
+            stokes_error: diagnostics.stokes_error,
+            column_sum_defect: diagnostics.column_sum_defect,
+            prop_2_3: diagnostics.prop_2_3,
+            symmetry_defect: diagnostics.symmetry_defect,
+            ..self.clone()
+        }
+    }
 }
 
 /// Wall seconds of each phase (`None` for a phase that did not run).
@@ -182,10 +229,14 @@ pub fn build_operators<const D: usize>(
             };
             timings.volumes = Some(lap());
             let mut gamma = match setup.boundary {
-                BoundaryRule::Row { .. } => boundary::boundary_row(&cloud),
+                BoundaryRule::Row { .. } | BoundaryRule::Given { .. } => {
+                    boundary::boundary_row(&cloud)
+                }
                 BoundaryRule::None => VecCsr::zeros(n_nodes),
             };
-            if let BoundaryRule::Row { project: true, .. } = setup.boundary {
+            if let BoundaryRule::Row { project: true, .. } | BoundaryRule::Given { project: true } =
+                setup.boundary
+            {
                 boundary::project_onto_prop_2_3(&mut gamma, &cloud.points, v.iter().sum())?;
             }
             timings.boundary = Some(lap());
@@ -198,13 +249,7 @@ pub fn build_operators<const D: usize>(
 
     let correction = match &setup.correction {
         Some(params) => {
-            // The correction weighs entries with the gradient's own weight.
-            let weight = match setup.construction {
-                Construction::Gradient(GradientKind::Dmls { singular: true, .. }) => {
-                    Weight::Singular
-                }
-                _ => Weight::Regular(kernel),
-            };
+            let weight = setup.correction_weight();
             let info = correct(&mut operators, &cloud.points, h, weight, params)?;
             timings.correction = Some(lap());
             Some(info)
