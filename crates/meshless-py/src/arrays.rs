@@ -6,10 +6,7 @@ use crate::errors::argument;
 use meshless::sparse::VecCsr;
 use meshless::Point;
 use numpy::ndarray::{Array2, ArrayView1};
-use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn,
-    PyUntypedArrayMethods,
-};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 
@@ -42,10 +39,7 @@ pub fn points<const D: usize>(
         )));
     }
     let view = array.as_array();
-    Ok(view
-        .outer_iter()
-        .map(|row| Point::from_fn(|a, _| row[a]))
-        .collect())
+    Ok(view.outer_iter().map(|row| Point::from_fn(|a, _| row[a])).collect())
 }
 
 /// A 1-D array of `n` numbers named `what`.
@@ -76,11 +70,7 @@ pub fn points_to_numpy<const D: usize>(
 
 /// Values laid out `components` per node as an `(n,)` array (one component) or an
 /// `(n, components)` array, moving the buffer (no copy).
-pub fn field_to_numpy(
-    py: Python<'_>,
-    values: Vec<f64>,
-    components: usize,
-) -> Bound<'_, PyAny> {
+pub fn field_to_numpy(py: Python<'_>, values: Vec<f64>, components: usize) -> Bound<'_, PyAny> {
     if components == 1 {
         values.into_pyarray(py).into_any()
     } else {

@@ -80,9 +80,7 @@ pub fn cloud<'py>(
         n: usize,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let domain = domain_in::<D>(setup)?;
-        let cloud = py
-            .detach(|| PointCloud::generate(&domain, kind, n))
-            .map_err(data)?;
+        let cloud = py.detach(|| PointCloud::generate(&domain, kind, n)).map_err(data)?;
         Ok(points_to_numpy(py, cloud.points))
     }
     match setup.dimension() {
@@ -112,7 +110,7 @@ pub fn cloud_quality<'py>(
         py.detach(|| {
             Ok::<_, meshless::Error>((cloud.separation_distance()?, cloud.fill_distance(&domain)?))
         })
-            .map_err(data)
+        .map_err(data)
     }
     let (separation, fill) = match d {
         2 => measure::<2>(py, &points, &setup)?,

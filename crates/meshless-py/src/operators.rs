@@ -105,16 +105,15 @@ fn construction(
         "dmls" => GradientKind::Dmls { order, singular },
         "fmls" => GradientKind::Fmls { order },
         "volume" => {
-            let kind = match (volumes, volume_function) {
-                ("sph", _) => VolumeKind::Sph,
-                (_, Some(kind)) => kind,
-                (_, None) => {
-                    return Err(argument(
+            let kind =
+                match (volumes, volume_function) {
+                    ("sph", _) => VolumeKind::Sph,
+                    (_, Some(kind)) => kind,
+                    (_, None) => return Err(argument(
                         "gradient \"volume\" needs a volume function: volumes=\"sph\", \"det\", \
                          \"det-affine\", \"voronoi\", \"rkhs\" or \"rkhs-implicit\"",
-                    ))
-                }
-            };
+                    )),
+                };
             return Ok((Construction::Volume(kind), NodalVolumes::Uniform));
         }
         _ => {
@@ -163,8 +162,7 @@ fn smoothing(
             ))
         }
     };
-    rule.validated()
-        .map_err(|e| argument(format!("{name}: {e}")))
+    rule.validated().map_err(|e| argument(format!("{name}: {e}")))
 }
 
 /// The boundary nodes `(indices, normals, weights)` given with the points.
@@ -268,7 +266,12 @@ pub fn operators<'py>(
     let d = dimension(&points, "points")?;
     let domain_setup = domain_setup(domain, Some(d))?;
     let (construction, nodal_volumes) = construction(gradient, order, weight, volumes)?;
-    let given = match (boundary, boundary_indices, boundary_normals, boundary_weights) {
+    let given = match (
+        boundary,
+        boundary_indices,
+        boundary_normals,
+        boundary_weights,
+    ) {
         ("given", Some(indices), Some(normals), Some(weights)) => Some(GivenBoundary {
             indices,
             normals,

@@ -21,8 +21,8 @@ fn setup(path: Option<&str>, json: Option<&str>, base: Option<&str>) -> PyResult
             let path = Path::new(path);
             let text = std::fs::read_to_string(path)
                 .map_err(|e| PyOSError::new_err(format!("reading {}: {e}", path.display())))?;
-            let mut setup: Setup = toml::from_str(&text)
-                .map_err(|e| argument(format!("{}: {e}", path.display())))?;
+            let mut setup: Setup =
+                toml::from_str(&text).map_err(|e| argument(format!("{}: {e}", path.display())))?;
             setup.resolve_paths(path.parent().unwrap_or(Path::new(".")));
             setup
                 .validate()
@@ -36,7 +36,9 @@ fn setup(path: Option<&str>, json: Option<&str>, base: Option<&str>) -> PyResult
             setup.validate().map_err(|e| pde(e, None))?;
             Ok(setup)
         }
-        _ => Err(argument("give exactly one of a case file path and a case dict")),
+        _ => Err(argument(
+            "give exactly one of a case file path and a case dict",
+        )),
     }
 }
 

@@ -86,6 +86,10 @@ def _csr_list(parts: Tuple[np.ndarray, np.ndarray, List[np.ndarray]]) -> List[An
     """The ``D`` components of a vector-valued operator as ``scipy.sparse.csr_array``s that
     share one pattern (``indptr`` and ``indices`` are the same arrays for every component)."""
     indptr, indices, data = parts
+    # The indices are the library's buffer: read-only, so that no scipy method changes it in
+    # place (copy a matrix to modify its pattern).
+    _read_only(indices)
+    _read_only(indptr)
     n = indptr.shape[0] - 1
     matrices = []
     for values in data:
@@ -93,8 +97,6 @@ def _csr_list(parts: Tuple[np.ndarray, np.ndarray, List[np.ndarray]]) -> List[An
         # The library's rows are sorted and free of duplicates.
         matrix.has_sorted_indices = True
         matrices.append(matrix)
-    _read_only(indices)
-    _read_only(indptr)
     return matrices
 
 
