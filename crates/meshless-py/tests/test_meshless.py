@@ -3,9 +3,9 @@ a Poisson run against the CLI, and the exceptions of bad input. Small sizes (sec
 
 import json
 import math
-import os
 import pathlib
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -287,3 +287,11 @@ def test_non_convergence_raises_solver_error():
     with pytest.raises(meshless.SolverError, match="did not converge"):
         meshless.solve_case(case)
     assert issubclass(meshless.SolverError, RuntimeError)
+
+
+@pytest.mark.parametrize("script", ["poisson_quickstart.py", "stokes_sweep.py", "heat_equation.py"])
+def test_examples_run(script, tmp_path):
+    path = ROOT / "examples" / "python" / script
+    out = subprocess.run([sys.executable, str(path), str(tmp_path / "plot.png")],
+                         check=True, capture_output=True, text=True, cwd=tmp_path).stdout
+    assert out.strip()
