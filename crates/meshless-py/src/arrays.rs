@@ -9,6 +9,7 @@ use numpy::ndarray::{Array2, ArrayView1};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyList;
+use rayon::prelude::*;
 
 /// The dimension `D` of an `(n, D)` array of `what` (2 or 3, `n ≥ 1`).
 ///
@@ -141,7 +142,7 @@ pub fn csr_parts<'py, const D: usize>(
     let values = operator.values();
     let components = py.detach(|| {
         (0..D)
-            .map(|k| values.iter().map(|a| a[k]).collect::<Vec<f64>>())
+            .map(|k| values.par_iter().map(|a| a[k]).collect::<Vec<f64>>())
             .collect::<Vec<_>>()
     });
     let data = PyList::empty(py);

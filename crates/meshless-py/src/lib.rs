@@ -12,6 +12,7 @@
 mod arrays;
 mod cloud;
 mod errors;
+mod mesh;
 mod operators;
 mod problems;
 
@@ -26,6 +27,7 @@ fn _meshless(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cloud::cloud_quality, m)?)?;
     m.add_function(wrap_pyfunction!(operators::operators, m)?)?;
     m.add_class::<operators::Operators>()?;
+    m.add_function(wrap_pyfunction!(mesh::read_msh, m)?)?;
     m.add_function(wrap_pyfunction!(problems::solve_case, m)?)?;
     m.add_function(wrap_pyfunction!(problems::study, m)?)?;
     Ok(())

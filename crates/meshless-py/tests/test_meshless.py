@@ -206,6 +206,42 @@ def test_elasticity_fields_are_vectors():
     assert report["errors"]["l2_cloud"] < 1e-9  # the affine patch test
 
 
+GMSH = ROOT / "crates" / "meshless" / "tests" / "fuzz_corpus" / "gmsh"
+
+
+def test_read_msh_gives_vertices_and_cells():
+    vertices, cells = meshless.read_msh(GMSH / "square.msh")
+    assert vertices.dtype == np.float64 and vertices.shape[1] == 2
+    assert set(cells) <= {"triangle", "quad"} and cells
+    for block in cells.values():
+        assert block.max() < vertices.shape[0]
+    # The cells tile the square: their areas add up to the bounding box's.
+    triangles = vertices[cells["triangle"]]
+    e1, e2 = triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]
+    area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum()
+    assert area == pytest.approx(np.prod(vertices.max(0) - vertices.min(0)), rel=1e-12)
+    volume_mesh, volume_cells = meshless.read_msh(GMSH / "cube_and_tet.msh")
+    assert volume_mesh.shape[1] == 3
+    assert {"tetra", "hexahedron"} & set(volume_cells)
+
+
+def test_meshio_round_trip():
+    meshio = pytest.importorskip("meshio")
+    vertices, cells = meshless.read_msh(GMSH / "square.msh")
+    mesh = meshless.to_meshio(vertices, cells)
+    assert isinstance(mesh, meshio.Mesh)
+    back, back_cells = meshless.from_meshio(mesh)
+    assert np.array_equal(back, vertices)
+    assert all(np.array_equal(back_cells[k], cells[k]) for k in cells)
+
+
+def test_bad_msh_raises():
+    with pytest.raises(ValueError):
+        meshless.read_msh(GMSH / "crash-header-data-size-overflow.msh")
+    with pytest.raises(OSError):
+        meshless.read_msh(GMSH / "missing.msh")
+
+
 # Bad input.
 
 def test_wrong_shaped_arrays_raise_value_error():

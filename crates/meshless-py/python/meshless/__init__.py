@@ -37,6 +37,9 @@ __all__ = [
     "cloud",
     "cloud_quality",
     "operators",
+    "read_msh",
+    "to_meshio",
+    "from_meshio",
     "solve_case",
     "study",
 ]
@@ -285,6 +288,33 @@ def operators(
         search,
     )
     return Operators(native)
+
+
+def read_msh(
+    path: Union[str, "os.PathLike[str]"], dim: Optional[int] = None
+) -> Tuple[np.ndarray, Dict[str, np.ndarray]]:
+    """Reads a gmsh ``.msh`` file (format 4.1) into the library's cell-tuple mesh (Ch. 1) and
+    returns ``(vertices, cells)``: an ``(n, dim)`` array and ``{"triangle": (m, 3) array, …}``
+    with meshio's cell names. A malformed file raises ``ValueError`` naming the line."""
+    return _meshless.read_msh(os.fspath(path), dim)
+
+
+def to_meshio(vertices: np.ndarray, cells: Dict[str, np.ndarray]) -> Any:
+    """A ``meshio.Mesh`` of vertices and cells (needs meshio)."""
+    import meshio
+
+    return meshio.Mesh(vertices, list(cells.items()))
+
+
+def from_meshio(mesh: Any, dim: Optional[int] = None) -> Tuple[np.ndarray, Dict[str, np.ndarray]]:
+    """``(vertices, cells)`` of a ``meshio.Mesh``, keeping the first ``dim`` coordinates
+    (default: drop a third coordinate that is zero everywhere), e.g. to use its vertices as a
+    cloud: ``meshless.operators(from_meshio(mesh)[0])``."""
+    points = np.asarray(mesh.points, dtype=np.float64)
+    if dim is None:
+        dim = 2 if points.shape[1] == 3 and not np.any(points[:, 2]) else points.shape[1]
+    cells = {block.type: np.asarray(block.data) for block in mesh.cells}
+    return np.ascontiguousarray(points[:, :dim]), cells
 
 
 Case = Union[str, "os.PathLike[str]", Dict[str, Any]]

@@ -65,6 +65,13 @@ def operators(
     project_boundary: bool = False,
     search: str = "cell-list",
 ) -> Operators: ...
+def read_msh(
+    path: Union[str, "os.PathLike[str]"], dim: Optional[int] = None
+) -> Tuple[Array, Dict[str, npt.NDArray[np.uint64]]]:
+    """Vertices and cells by meshio type of a gmsh `.msh` file."""
+
+def to_meshio(vertices: Array, cells: Dict[str, npt.NDArray[Any]]) -> Any: ...
+def from_meshio(mesh: Any, dim: Optional[int] = None) -> Tuple[Array, Dict[str, npt.NDArray[Any]]]: ...
 def solve_case(
     case: Case, n: Optional[int] = None, out: Optional[Union[str, "os.PathLike[str]"]] = None
 ) -> Tuple[Dict[str, Any], Dict[str, Array]]:

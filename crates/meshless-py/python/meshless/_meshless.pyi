@@ -66,6 +66,9 @@ def operators(
     boundary_weights: Optional[npt.NDArray[np.float64]] = None,
     search: str = "cell-list",
 ) -> Operators: ...
+def read_msh(
+    path: str, dim: Optional[int] = None
+) -> Tuple[npt.NDArray[np.float64], dict[str, npt.NDArray[np.uint64]]]: ...
 def solve_case(
     path: Optional[str] = None,
     json: Optional[str] = None,
