@@ -12,7 +12,10 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 export PATH="$PWD/$venv/bin:$PATH"
 python -m pip install --quiet -r crates/meshless-py/requirements-test.txt
-cargo build --release --quiet -p meshless-cli
+# The CLI as `cargo test --release --workspace` builds it (a no-op after that command): a
+# narrower `-p meshless-cli` resolves the dependencies' features differently and would
+# compile the library a second time.
+cargo test --release --workspace --no-run --quiet
 python -m pip install --quiet --no-build-isolation --no-deps --force-reinstall ./crates/meshless-py
 python -c "import meshless; print('meshless', meshless.__version__)"
 python -m pytest -q crates/meshless-py/tests "$@"
