@@ -36,7 +36,9 @@ impl GradientKind {
 }
 
 /// Builds the gradient `A` of the given kind with kernel profile `kernel` (the SPH kernel, or
-/// the regular least-squares weight).
+/// the regular least-squares weight). A row of `graph` without columns (a node without a
+/// gradient row, such as a boundary node of the trace formulation, thesis eq. 4.41) stays
+/// empty.
 ///
 /// # Errors
 /// As the individual constructions ([`dmls`], [`fmls`], [`renormalise_order1`]).

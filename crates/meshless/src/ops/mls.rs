@@ -64,6 +64,9 @@ pub fn dmls<const D: usize>(
         let basis = Basis::<D>::complete(order);
         let (m, start) = (basis.len(), basis.linear_start());
         VecCsr::try_from_rows(graph.clone(), |i, columns, out| {
+            if columns.is_empty() {
+                return Ok(()); // a node without a gradient row stays without one
+            }
             STENCIL.with_borrow_mut(|(roots, vandermonde, fit)| {
                 roots.clear();
                 vandermonde.reset(m);
@@ -131,6 +134,9 @@ pub fn dmls_singular<const D: usize>(
     check_lengths(points, graph, volumes);
     let basis = Basis::<D>::without_constant(order);
     VecCsr::try_from_rows(graph.clone(), |i, columns, out| {
+        if columns.is_empty() {
+            return Ok(()); // a node without a gradient row stays without one
+        }
         STENCIL.with_borrow_mut(|(roots, vandermonde, fit)| {
             let mut b = [0.0; MAX_BASIS];
             roots.clear();

@@ -43,6 +43,9 @@ pub fn sph_gradient<const D: usize>(
 /// [`Error::MissingDiagonal`] if a row of the graph lacks its diagonal entry.
 pub fn renormalise_order0<const D: usize>(gradient: &VecCsr<D>) -> Result<VecCsr<D>> {
     VecCsr::try_from_rows(gradient.graph().clone(), |i, columns, out| {
+        if columns.is_empty() {
+            return Ok(()); // a node without a gradient row stays without one
+        }
         let (_, values) = gradient.row(i);
         out.copy_from_slice(values);
         let k = diagonal_position(i, columns)?;
@@ -69,6 +72,9 @@ pub fn renormalise_order1<const D: usize>(
     assert_eq!(points.len(), gradient.n_rows(), "one gradient row per node");
     assert_eq!(volumes.len(), points.len(), "one volume per node");
     VecCsr::try_from_rows(gradient.graph().clone(), |i, columns, out| {
+        if columns.is_empty() {
+            return Ok(()); // a node without a gradient row stays without one
+        }
         let (_, values) = gradient.row(i);
         let mut m = SMatrix::<f64, D, D>::zeros();
         for (&k, a) in columns.iter().zip(values) {

@@ -82,6 +82,23 @@ pub enum PdeError {
          some boundary nodes Dirichlet"
     )]
     NoDirichletNode { boundary_nodes: usize },
+    /// An owner of the trace formulation whose condensation system (thesis §4.3.4, static
+    /// condensation of the trace unknowns) is singular: its interior neighbours and Dirichlet
+    /// nodes do not determine its gradient.
+    #[error(
+        "interior node {node} at {position:?} cannot condense its trace: the system of its \
+         {free_nodes} non-Dirichlet boundary nodes (of {boundary_nodes}) is singular (smallest \
+         singular value {smallest_singular_value:.3e}); its gradient rests on its own boundary \
+         nodes only — add interior nodes near it, increase h, or make that part of the \
+         boundary Dirichlet"
+    )]
+    SingularCondensation {
+        node: usize,
+        position: Vec<f64>,
+        boundary_nodes: usize,
+        free_nodes: usize,
+        smallest_singular_value: f64,
+    },
     /// A run of a refinement study failed.
     #[error("cloud size {n}, δ = {stabilisation}: {source}")]
     StudyRun {

@@ -4,7 +4,7 @@
 //! ([`elasticity`], §4.1.3), manufactured solutions ([`exact`]), error norms
 //! ([`norms`]), and the pipeline every front end runs: a typed [`Setup`] ([`setup`]) and its
 //! [`run`] ([`mod@run`]); and the classical weak form with nodes on the boundary ([`weak`],
-//! Def. 4.3).
+//! Def. 4.3), and the traversing-edge formulation with a discrete trace ([`trace`], §4.3.4).
 
 pub mod elasticity;
 pub mod error;
@@ -13,6 +13,7 @@ pub mod nitsche;
 pub mod norms;
 pub mod run;
 pub mod setup;
+pub mod trace;
 pub mod weak;
 
 pub use elasticity::{ElasticityProblem, Material, Plane, StressFields};

@@ -516,9 +516,15 @@ pub struct RunReport {
     pub nnz: usize,
     pub stabilisation: f64,
     /// The Stokes error `‖∇*1‖_{L²(C)}` of the nodal operators (the weak form with boundary
-    /// nodes; absent for the mesh formulations).
+    /// nodes; for the trace formulation its eq. 4.50; absent for the mesh formulations).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stokes_error: Option<f64>,
+    /// The interior nodes `|C̊|` (the unknowns) of the trace formulation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub n_interior: Option<usize>,
+    /// The boundary nodes `|∂C|` of the trace formulation (one per edge leaving `Ω`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub n_boundary_nodes: Option<usize>,
     /// `null` when the set-up has no exact solution.
     pub errors: Option<ErrorNorms>,
     /// Present for a pure Neumann problem: how its constant was fixed.
@@ -605,6 +611,9 @@ where
     if setup.discretisation.is_weak() {
         return run_weak(setup, progress, start);
     }
+    if setup.discretisation.is_trace() {
+        return run_trace(setup, progress, start);
+    }
     let disc = Discretisation::<D>::build(setup, progress)?;
     match &setup.problem {
         ProblemSetup::Poisson(poisson) => {
@@ -683,6 +692,8 @@ fn finish<const D: usize, P: EllipticProblem<D>>(
         nnz: solved.system.matrix.nnz(),
         stabilisation: params.stabilisation,
         stokes_error: None,
+        n_interior: None,
+        n_boundary_nodes: None,
         errors,
         mean_constraint: solved.mean_constraint,
         solver: solved.solver,
@@ -814,6 +825,8 @@ fn run_weak<const D: usize>(
         nnz: system.matrix.nnz(),
         stabilisation: taylor.delta,
         stokes_error: Some(operators_report.stokes_error),
+        n_interior: None,
+        n_boundary_nodes: None,
         errors,
         mean_constraint: None,
         solver,
@@ -831,6 +844,167 @@ fn run_weak<const D: usize>(
         report,
         points: cloud.points,
         values,
+        exact: exact_values,
+        components: 1,
+        mesh: None,
+        reconstruction: Vec::new(),
+        exact_cells: None,
+        stress: None,
+    })
+}
+
+/// The covering cloud of the trace formulation and its support radius: the set-up's file, or
+/// `cloud.n` interior nodes on average — the cloud kind on the domain's bounding box widened
+/// by `h` on every side (so that every edge leaving `Ω` is captured), with
+/// `n · |box| / |Ω|` nodes; `h` follows the smoothing rule for `n` nodes in `Ω` (for a file,
+/// for its nodes inside `Ω`).
+fn trace_cover<const D: usize>(
+    setup: &Setup,
+    domain: &Domain<D>,
+) -> PdeResult<(Vec<Point<D>>, f64)> {
+    let section = &setup.cloud;
+    let rule = setup.smoothing.rule(D)?;
+    let (cover, n) = match &section.file {
+        Some(path) => {
+            let dimension = crate::io::csv::dimension(path)?;
+            if dimension != D {
+                return Err(PdeError::InvalidSetup {
+                    key: "cloud.file".into(),
+                    message: format!(
+                        "{} holds {dimension}-D nodes but the domain is {D}-D",
+                        path.display()
+                    ),
+                });
+            }
+            let cover = crate::io::csv::read::<D>(path)?;
+            cover.validate()?;
+            let inside = cover
+                .points
+                .iter()
+                .filter(|x| domain.contains_with_margin(x, 0.0))
+                .count();
+            (cover.points, inside.max(1))
+        }
+        None => {
+            let n = section.n();
+            let h = rule.radius::<D>(domain.measure(), n);
+            let (lower, upper) = domain.bounding_box();
+            let margin = Point::<D>::repeat(h);
+            let cover_box = Domain::new_box(lower - margin, upper + margin)?;
+            let count = (n as f64 * cover_box.measure() / domain.measure()).ceil() as usize;
+            let kind = section.kind().kind(section.seed, 0.5);
+            (PointCloud::generate(&cover_box, kind, count)?.points, n)
+        }
+    };
+    let h = rule.radius::<D>(domain.measure(), n);
+    check_support_fits(h, domain)?;
+    Ok((cover, h))
+}
+
+/// The trace formulation ([`super::trace`]): the covering cloud clipped to the domain with a
+/// boundary node on every edge that leaves it, the nodal operators and their correction for
+/// (4.47), static condensation, assembly (4.45), solve, the interior error norms and the Stokes
+/// error (4.50). The solution holds the interior nodes, then the boundary nodes with their
+/// trace values.
+fn run_trace<const D: usize>(
+    setup: &Setup,
+    progress: &dyn ProgressSink,
+    start: Instant,
+) -> PdeResult<Solution<D>> {
+    use super::trace::{assemble_trace, error_sums, stokes_error, TraceCloud, TraceOperators};
+    progress.report(Progress::Phase("cloud"));
+    let ProblemSetup::Poisson(poisson) = &setup.problem else {
+        return Err(PdeError::InvalidSetup {
+            key: "discretisation.formulation".into(),
+            message: "`trace` solves Poisson problems only; elasticity runs on the mesh \
+                      formulations"
+                .into(),
+        });
+    };
+    let (exact, problem) = poisson.parse::<D>()?;
+    let domain = setup.domain.domain::<D>()?;
+    let (cover, h) = trace_cover(setup, &domain)?;
+    let cloud = TraceCloud::new(&cover, &domain, h, NeighborSearch::default())?;
+    let cloud_s = start.elapsed().as_secs_f64();
+
+    progress.report(Progress::Phase("operators"));
+    let phase = Instant::now();
+    let disc = &setup.discretisation;
+    let correction = disc.correction_params();
+    let operators = TraceOperators::new(
+        cloud,
+        &domain,
+        h,
+        disc.gradient_kind(),
+        disc.kernel,
+        correction.as_ref(),
+    )
+    .map_err(|e| match e {
+        CorrectionError::Data(e) => PdeError::Data(e),
+        CorrectionError::Solve(e) => PdeError::Solve(e),
+    })?;
+    let operators_s = phase.elapsed().as_secs_f64();
+
+    progress.report(Progress::Phase("assembly"));
+    let phase = Instant::now();
+    let taylor = disc.taylor();
+    let system = assemble_trace(&operators, h, &problem, &taylor)?;
+    let assembly_s = phase.elapsed().as_secs_f64();
+    progress.report(Progress::Phase("solve"));
+    let phase = Instant::now();
+    let (interior, solver) = solve(&system.matrix, &system.rhs, &setup.solver.params(D))?;
+    let solve_s = phase.elapsed().as_secs_f64();
+
+    progress.report(Progress::Phase("errors"));
+    let phase = Instant::now();
+    let points = operators.cloud.points.clone();
+    let exact_values = exact
+        .as_deref()
+        .map(|u| {
+            points
+                .iter()
+                .map(|x| finite("exact solution", x, u.value(x)))
+                .collect::<PdeResult<Vec<f64>>>()
+        })
+        .transpose()?;
+    let errors = exact.as_deref().map(|u| {
+        let (l2, h1) = error_sums(&operators, &system, &interior, &|x| u.value(x), &|x| {
+            u.gradient(x)
+        });
+        ErrorNorms::from_sums(l2, None, h1)
+    });
+    let stokes = stokes_error(&operators, &system);
+    let errors_s = phase.elapsed().as_secs_f64();
+    let cloud = &operators.cloud;
+    let report = RunReport {
+        problem: ProblemKind::Poisson,
+        formulation: disc.formulation,
+        dimension: D,
+        n_nodes: cloud.n_interior,
+        h,
+        n_cells: 0,
+        nnz: system.matrix.nnz(),
+        stabilisation: taylor.delta,
+        stokes_error: Some(stokes),
+        n_interior: Some(cloud.n_interior),
+        n_boundary_nodes: Some(cloud.n_boundary()),
+        errors,
+        mean_constraint: None,
+        solver,
+        timings: Timings {
+            cloud_s,
+            mesh_s: 0.0,
+            shape_functions_s: operators_s,
+            assembly_s,
+            solve_s,
+            errors_s,
+            total_s: start.elapsed().as_secs_f64(),
+        },
+    };
+    Ok(Solution {
+        report,
+        values: system.full_field(&interior),
+        points,
         exact: exact_values,
         components: 1,
         mesh: None,

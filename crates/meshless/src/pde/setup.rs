@@ -399,6 +399,10 @@ pub enum FormulationName {
     /// The classical weak form with nodes on the boundary (Def. 4.3, [`super::weak`]): nodal
     /// operators, no mesh.
     WeakBoundaryNodes,
+    /// The traversing-edge formulation with a discrete trace (§4.3.4, eq. 4.45,
+    /// [`super::trace`]): nodal operators on a clipped covering cloud, no boundary nodes
+    /// placed, no mesh.
+    Trace,
 }
 
 impl FormulationName {
@@ -409,7 +413,7 @@ impl FormulationName {
             FormulationName::EfgGauss => Some(Formulation::Galerkin(CellGradientKind::GaussMls)),
             FormulationName::EfgFmls => Some(Formulation::Galerkin(CellGradientKind::OnePointFmls)),
             FormulationName::EfgDmls => Some(Formulation::Galerkin(CellGradientKind::OnePointDmls)),
-            FormulationName::WeakBoundaryNodes => None,
+            FormulationName::WeakBoundaryNodes | FormulationName::Trace => None,
         }
     }
 }
@@ -557,10 +561,21 @@ impl DiscretisationSetup {
         self.formulation == FormulationName::WeakBoundaryNodes
     }
 
-    /// The stabilisation coefficient that a study sweeps: `taylor_delta` for the weak form
-    /// with boundary nodes, `stabilisation` otherwise.
+    /// Whether this is the traversing-edge trace formulation.
+    pub fn is_trace(&self) -> bool {
+        self.formulation == FormulationName::Trace
+    }
+
+    /// Whether this is a nodal formulation (no mesh; `gradient`, `correction` and the Taylor
+    /// keys): the weak form with boundary nodes or the trace formulation.
+    pub fn is_nodal(&self) -> bool {
+        self.is_weak() || self.is_trace()
+    }
+
+    /// The stabilisation coefficient that a study sweeps: `taylor_delta` for the nodal
+    /// formulations, `stabilisation` otherwise.
     pub fn stabilisation(&self) -> f64 {
-        if self.is_weak() {
+        if self.is_nodal() {
             self.taylor_delta.unwrap_or(0.0)
         } else {
             self.stabilisation
@@ -569,7 +584,7 @@ impl DiscretisationSetup {
 
     /// Sets the coefficient of [`DiscretisationSetup::stabilisation`].
     pub fn set_stabilisation(&mut self, delta: f64) {
-        if self.is_weak() {
+        if self.is_nodal() {
             self.taylor_delta = Some(delta);
         } else {
             self.stabilisation = delta;
@@ -1100,31 +1115,32 @@ impl Setup {
     }
 
     fn validate_mesh(&self) -> PdeResult<()> {
-        let weak = self.discretisation.is_weak();
-        let mesh =
-            match (&self.mesh, weak) {
-                (Some(_), true) => return Err(invalid(
+        let weak = self.discretisation.is_nodal();
+        let mesh = match (&self.mesh, weak) {
+            (Some(_), true) => {
+                return Err(invalid(
                     "mesh",
-                    "the weak form with boundary nodes integrates on the cloud, not on a mesh; \
-                     remove the [mesh] table",
-                )),
-                (None, true) => return Ok(()),
-                (None, false) => {
-                    return Err(invalid(
-                        "mesh",
-                        format!(
-                            "the formulation {:?} integrates on a mesh: add a [mesh] table",
-                            self.discretisation.formulation
-                        ),
-                    ))
-                }
-                (Some(mesh), false) => mesh,
-            };
+                    "the nodal formulations (`weak-boundary-nodes`, `trace`) integrate on the \
+                     cloud, not on a mesh; remove the [mesh] table",
+                ))
+            }
+            (None, true) => return Ok(()),
+            (None, false) => {
+                return Err(invalid(
+                    "mesh",
+                    format!(
+                        "the formulation {:?} integrates on a mesh: add a [mesh] table",
+                        self.discretisation.formulation
+                    ),
+                ))
+            }
+            (Some(mesh), false) => mesh,
+        };
         if !self.domain.is_box() {
             return Err(invalid(
                 "domain",
                 "the mesh formulations take a `box` domain; a ball or a polygon needs \
-                 `formulation = \"weak-boundary-nodes\"`",
+                 `formulation = \"weak-boundary-nodes\"` or `\"trace\"`",
             ));
         }
         if mesh.file.is_some() {
@@ -1216,11 +1232,11 @@ impl Setup {
                  not implemented yet; no formulation here has crack faces",
             ));
         }
-        if !disc.is_weak() {
+        if !disc.is_nodal() {
             return match weak_keys.iter().find(|(_, given)| *given) {
                 Some((key, _)) => Err(invalid(
                     format!("discretisation.{key}"),
-                    "only for `formulation = \"weak-boundary-nodes\"`",
+                    "only for `formulation = \"weak-boundary-nodes\"` or `\"trace\"`",
                 )),
                 None => Ok(()),
             };
@@ -1228,7 +1244,7 @@ impl Setup {
         if disc.stabilisation != 0.0 {
             return Err(invalid(
                 "discretisation.stabilisation",
-                "the weak form with boundary nodes is stabilised by `taylor_delta` (4.33)",
+                "the nodal formulations are stabilised by `taylor_delta` (4.33)",
             ));
         }
         if let Some(delta) = disc.taylor_delta {
@@ -1256,8 +1272,18 @@ impl Setup {
         if disc.order != 1 {
             return Err(invalid(
                 "discretisation.order",
-                "the weak form with boundary nodes uses linear gradients (order 1)",
+                "the nodal formulations use linear gradients (order 1)",
             ));
+        }
+        if disc.is_trace() {
+            if self.cloud.boundary_nodes.is_some() {
+                return Err(invalid(
+                    "cloud.boundary_nodes",
+                    "the trace formulation places its boundary nodes on the edges that leave \
+                     the domain (4.39); remove `boundary_nodes`",
+                ));
+            }
+            return Ok(());
         }
         if self.cloud.boundary_nodes == Some(0) {
             return Err(invalid(

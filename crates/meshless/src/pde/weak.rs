@@ -134,7 +134,8 @@ pub fn assemble_weak<const D: usize>(
     })
 }
 
-fn check_parameters(h: f64, diffusivity: f64, taylor: &TaylorParams) -> PdeResult<()> {
+/// Checks `h`, the diffusivity and the Taylor parameters (shared with [`super::trace`]).
+pub(crate) fn check_parameters(h: f64, diffusivity: f64, taylor: &TaylorParams) -> PdeResult<()> {
     for (name, value) in [
         ("h", h),
         ("the diffusivity", diffusivity),

@@ -1,0 +1,303 @@
+//! The traversing-edge formulation with a discrete trace (thesis §4.3.4, eqs. 4.35–4.50)
+//! through the library pipeline (`pde::run`, `study::convergence`): the patch test on the disk
+//! for both boundary-condition sets, the Stokes error of Fig. 4.18, the convergence of
+//! Fig. 4.20, the stabilisation of Fig. 4.21, and the refused inputs.
+
+use meshless::pde::setup::{
+    BallSetup, CorrectionName, CorrectionSetup, DomainSetup, FormulationName, MeshSetup,
+    NodalGradientName, PoissonSetup, WeightName,
+};
+use meshless::pde::{run, PdeError, RunReport, Setup};
+use meshless::progress::Silent;
+use meshless::study::{convergence, log_log_slope, StudyReport};
+
+/// The thesis's Poisson solution (4.10).
+const SINE: &str = "sin(4*PI*x) * sin(8*PI*y)";
+/// An affine solution for the patch test.
+const AFFINE: &str = "1 + 2*x - 3*y";
+const FULL: CorrectionSetup = CorrectionSetup::Named(CorrectionName::Full);
+const NONE: CorrectionSetup = CorrectionSetup::Named(CorrectionName::None);
+/// Fig. 4.17's right-hand set: Neumann everywhere except the 20° arc centred at angle 0,
+/// `x − 0.5 ≥ 0.4 cos 10°` on the circle.
+const ARC: &str = "x < 0.8939231012048832";
+
+/// The trace formulation on the disk `B((.5, .5), .4)` of Figs. 4.17–4.24: Halton cover,
+/// linear DMLS with the regular (kernel) weight, Dirichlet everywhere unless `neumann`. (The
+/// singular weight `((1 − q)/q)²` gives a boundary node that falls next to its owner an
+/// unbounded weight: uncorrected Stokes errors near 10⁴ instead of 20 at 644 nodes, and a
+/// correction whose round-off floor leaves the patch test at 1e-10.)
+fn trace(exact: &str, correction: CorrectionSetup, neumann: Option<&str>) -> Setup {
+    let mut setup = Setup::new(MeshSetup::cells_per_node(1.0), PoissonSetup::exact(exact));
+    setup.mesh = None;
+    setup.domain = DomainSetup {
+        ball: Some(BallSetup {
+            center: vec![0.5, 0.5],
+            radius: 0.4,
+        }),
+        ..DomainSetup::default()
+    };
+    let disc = &mut setup.discretisation;
+    disc.formulation = FormulationName::Trace;
+    disc.gradient = Some(NodalGradientName::Dmls);
+    disc.weight = WeightName::Regular;
+    disc.correction = Some(correction);
+    *setup.problem.neumann_mut() = neumann.map(String::from);
+    setup
+}
+
+fn l2(report: &RunReport) -> f64 {
+    report.errors.unwrap().l2_cloud.unwrap()
+}
+
+fn solve(setup: &Setup) -> RunReport {
+    run::<2>(setup, &Silent).unwrap().report
+}
+
+fn study(setup: &Setup, sizes: &[usize]) -> StudyReport {
+    convergence::<2>(setup, Some(sizes), None, &Silent).unwrap()
+}
+
+/// The trace formulation on `cover` (a CSV file of covering nodes) with support `h`.
+fn on_file(cover: &[[f64; 2]], h: f64, neumann: Option<&str>) -> Setup {
+    let path = std::env::temp_dir().join(format!("trace-cover-{}.csv", std::process::id()));
+    let mut text = String::from("x,y\n");
+    for p in cover {
+        text.push_str(&format!("{},{}\n", p[0], p[1]));
+    }
+    std::fs::write(&path, text).unwrap();
+    // Uncorrected: the correction system of a cover with an isolated node is singular.
+    let mut setup = trace(AFFINE, NONE, neumann);
+    setup.cloud.file = Some(path);
+    setup.smoothing.factor = None;
+    setup.smoothing.h = Some(h);
+    setup
+}
+
+/// The patch test: corrected for (4.47), the trace formulation reproduces an affine solution
+/// on the disk to round-off with Dirichlet data everywhere and with Neumann data everywhere
+/// except the 20° arc, with or without the Taylor term (which vanishes on affine fields);
+/// uncorrected, it does not. The RSPH1 gradient passes too.
+#[test]
+fn the_corrected_trace_formulation_passes_the_patch_test_and_the_uncorrected_does_not() {
+    for gradient in [NodalGradientName::Dmls, NodalGradientName::Rsph1] {
+        for neumann in [None, Some(ARC)] {
+            for delta in [0.0, 0.3] {
+                let mut setup = trace(AFFINE, FULL, neumann);
+                setup.discretisation.gradient = Some(gradient);
+                setup.cloud.n = Some(644);
+                setup.discretisation.taylor_delta = Some(delta);
+                let report = solve(&setup);
+                let errors = report.errors.unwrap();
+                eprintln!(
+                    "{gradient:?} {neumann:?} δ = {delta}: {errors:?} {:?}",
+                    report.stokes_error
+                );
+                assert!(
+                    errors.l2_cloud.unwrap() <= 1e-10 && errors.h1_cloud.unwrap() <= 1e-10,
+                    "{gradient:?}, {neumann:?}, δ = {delta}: {errors:?}"
+                );
+                assert!(report.stokes_error.unwrap() < 1e-8, "{report:?}");
+                assert!(report.n_boundary_nodes.unwrap() > 100, "{report:?}");
+            }
+            let mut uncorrected = trace(AFFINE, NONE, neumann);
+            uncorrected.discretisation.gradient = Some(gradient);
+            uncorrected.cloud.n = Some(644);
+            let report = solve(&uncorrected);
+            assert!(l2(&report) > 1e-3, "{gradient:?} uncorrected: {report:?}");
+            assert!(report.stokes_error.unwrap() > 1.0, "{report:?}");
+        }
+    }
+}
+
+/// The identities of the construction, on the operators and the condensed system directly:
+/// boundary nodes have empty gradient rows and lie on the circle; after correction the
+/// column sums are (4.47), `0` at interior nodes and `Γ_b` at boundary nodes, to round-off;
+/// the boundary weights satisfy Prop. 2.3; the condensed field `P u + q` satisfies the
+/// discrete trace (4.42) at the Neumann nodes and the Dirichlet datum at the others, for any
+/// interior values.
+#[test]
+fn the_trace_operators_satisfy_compatibility_and_the_trace_identity() {
+    use meshless::cloud::{CloudKind, PointCloud};
+    use meshless::geometry::Domain;
+    use meshless::kernel::Kernel;
+    use meshless::neighbors::NeighborSearch;
+    use meshless::ops::construction::GradientKind;
+    use meshless::ops::correction::CorrectionParams;
+    use meshless::pde::trace::{assemble_trace, TraceCloud, TraceOperators};
+    use meshless::pde::weak::TaylorParams;
+    use meshless::pde::{Affine, ExactSolution, PoissonProblem};
+    use meshless::Point;
+
+    let centre = Point::<2>::new(0.5, 0.5);
+    let disk = Domain::new_ball(centre, 0.4).unwrap();
+    let square = Domain::new_box(Point::<2>::new(0.0, 0.0), Point::<2>::new(1.0, 1.0)).unwrap();
+    let cover = PointCloud::generate(&square, CloudKind::Halton { skip: 0 }, 1277).unwrap();
+    let h = 0.055;
+    let cloud = TraceCloud::new(&cover.points, &disk, h, NeighborSearch::default()).unwrap();
+    // Fig. 4.17: 644 interior and 411 boundary nodes from a 1277-node Halton cover.
+    eprintln!(
+        "interior {} boundary {}",
+        cloud.n_interior,
+        cloud.n_boundary()
+    );
+    assert!(
+        (cloud.n_interior as f64 - 644.0).abs() < 20.0,
+        "{}",
+        cloud.n_interior
+    );
+    let n = cloud.n_interior;
+    for (k, x) in cloud.points[n..].iter().enumerate() {
+        assert!(
+            ((x - centre).norm() - 0.4).abs() < 1e-12,
+            "boundary node {k} off ∂Ω"
+        );
+        assert!(cloud.graph.row(n + k).is_empty());
+        assert!(cloud.graph.row(cloud.owners[k]).contains(&((n + k) as u32)));
+    }
+    let kind = GradientKind::Dmls {
+        order: 1,
+        singular: true,
+    };
+    let params = CorrectionParams::default();
+    let ops = TraceOperators::new(cloud, &disk, h, kind, Kernel::default(), Some(&params)).unwrap();
+    let volume: f64 = ops.volumes.iter().sum();
+    assert!((volume - disk.measure()).abs() < 1e-12 * volume);
+    let flux: Point<2> = ops.boundary.iter().sum();
+    assert!(flux.norm() < 1e-12, "Σ Γ_b = {flux}");
+    let sums = ops.gradient.column_sums();
+    let scale = volume.sqrt();
+    for (j, s) in sums.iter().enumerate() {
+        let target = if j < n {
+            Point::zeros()
+        } else {
+            ops.boundary[j - n]
+        };
+        assert!(
+            (s - target).norm() < 1e-9 * scale,
+            "column {j}: {s} vs {target}"
+        );
+    }
+
+    let exact = Affine {
+        slope: Point::<2>::new(2.0, -3.0),
+        offset: 1.0,
+    };
+    let problem =
+        PoissonProblem::manufactured(&exact, 1.0, |x: &Point<2>| x[0] < 0.8939231012048832);
+    let system = assemble_trace(&ops, h, &problem, &TaylorParams::new(0.0)).unwrap();
+    let interior: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+    let full = system.full_field(&interior);
+    let gradients = system.gradient_of(&interior, &ops.volumes[..n]);
+    let points = &ops.cloud.points;
+    for (k, &i) in ops.cloud.owners.iter().enumerate() {
+        let b = n + k;
+        let expected = if system.dirichlet[k] {
+            exact.value(&points[b])
+        } else {
+            full[i] + (points[b] - points[i]).dot(&gradients[i])
+        };
+        assert!(
+            (full[b] - expected).abs() < 1e-10,
+            "boundary node {b}: {} vs {expected}",
+            full[b]
+        );
+    }
+    assert!(system.dirichlet.contains(&true) && system.dirichlet.contains(&false));
+}
+
+/// Fig. 4.18: the Stokes error (4.50) of uncorrected DMLS on Halton clouds grows like h^-1
+/// (asserted: slope −1 ± 0.2).
+#[test]
+fn fig_4_18_the_uncorrected_stokes_error_grows_like_inverse_h() {
+    let setup = trace(SINE, NONE, None);
+    let report = study(&setup, &[600, 1200, 2400, 4800, 9600]);
+    let h: Vec<f64> = report.runs.iter().map(|r| r.h).collect();
+    let stokes: Vec<f64> = report.runs.iter().map(|r| r.stokes_error.unwrap()).collect();
+    let slope = log_log_slope(&h, &stokes).unwrap();
+    eprintln!("Fig. 4.18: Stokes errors {stokes:?}, slope {slope}");
+    assert!((slope + 1.0).abs() <= 0.2, "slope {slope}: {stokes:?}");
+}
+
+/// Fig. 4.20: corrected DMLS on the disk converges at second order for both
+/// boundary-condition sets (asserted: L² rate ≥ 1.8); Fig. 4.21: the Taylor stabilisation
+/// δ = 0.3 lowers the error (asserted at every size; factors printed).
+#[test]
+fn fig_4_20_and_4_21_corrected_dmls_converges_at_second_order_and_delta_helps() {
+    for neumann in [None, Some(ARC)] {
+        let mut setup = trace(SINE, FULL, neumann);
+        setup.study = None;
+        let report = convergence::<2>(
+            &setup,
+            Some(&[1200, 2400, 4800, 9600]),
+            Some(&[0.0, 0.3]),
+            &Silent,
+        )
+        .unwrap();
+        let plain: Vec<f64> = report.runs_of(0.0).map(l2).collect();
+        let stabilised: Vec<f64> = report.runs_of(0.3).map(l2).collect();
+        let rate = report.series[0].rates.l2_cloud.unwrap();
+        let factors: Vec<f64> = plain.iter().zip(&stabilised).map(|(p, s)| p / s).collect();
+        eprintln!(
+            "{neumann:?}: δ = 0 {plain:?} rate {rate}; δ = 0.3 {stabilised:?} rate {:?}; factors {factors:?}",
+            report.series[1].rates.l2_cloud
+        );
+        assert!(rate >= 1.8, "{neumann:?}: L² rate {rate}, {plain:?}");
+        assert!(factors.iter().all(|&f| f > 1.0), "{neumann:?}: {factors:?}");
+    }
+}
+
+/// Bad input: a Neumann part that covers every boundary node (the solution would be free up
+/// to a constant); an owner whose condensation system is singular, named with its position;
+/// a boundary row or a mesh given to the trace formulation; elasticity.
+#[test]
+fn bad_input_is_refused_with_what_and_where() {
+    let mut all_neumann = trace(AFFINE, FULL, Some("x < 2"));
+    all_neumann.cloud.n = Some(300);
+    match run::<2>(&all_neumann, &Silent) {
+        Err(PdeError::NoDirichletNode { boundary_nodes }) => assert!(boundary_nodes > 0),
+        other => panic!("expected NoDirichletNode, got {other:?}"),
+    }
+
+    // A lattice cover of spacing 0.02 with the interior nodes within h of (0.5, 0.895) removed
+    // but that one: its neighbours are all outside the disk, so its gradient rests on its own
+    // (Neumann) boundary nodes only.
+    let lonely = [0.5, 0.895];
+    let h = 0.05;
+    let mut cover = vec![lonely];
+    for a in 0..50 {
+        for b in 0..50 {
+            let p = [0.01 + 0.02 * a as f64, 0.01 + 0.02 * b as f64];
+            let inside = ((p[0] - 0.5f64).powi(2) + (p[1] - 0.5f64).powi(2)).sqrt() < 0.4;
+            let near = ((p[0] - lonely[0]).powi(2) + (p[1] - lonely[1]).powi(2)).sqrt() < h;
+            if !(inside && near) {
+                cover.push(p);
+            }
+        }
+    }
+    match run::<2>(&on_file(&cover, h, Some("y > 0.6")), &Silent) {
+        Err(e @ PdeError::SingularCondensation { .. }) => {
+            let PdeError::SingularCondensation { position, .. } = &e else {
+                unreachable!()
+            };
+            assert_eq!(position, &lonely.to_vec());
+            assert!(e.to_string().contains("0.895"), "{e}");
+        }
+        other => panic!("expected SingularCondensation, got {other:?}"),
+    }
+    // The same cloud with that part of the boundary Dirichlet solves.
+    let report = run::<2>(&on_file(&cover, h, Some("y < 0.6")), &Silent)
+        .unwrap()
+        .report;
+    assert!(l2(&report) < 0.5, "{report:?}");
+
+    let mut row = trace(AFFINE, FULL, None);
+    row.cloud.boundary_nodes = Some(40);
+    let mut meshed = trace(AFFINE, FULL, None);
+    meshed.mesh = Some(MeshSetup::cells_per_node(1.0));
+    for (setup, key) in [(row, "cloud.boundary_nodes"), (meshed, "mesh")] {
+        match run::<2>(&setup, &Silent) {
+            Err(PdeError::InvalidSetup { key: k, .. }) => assert_eq!(k, key),
+            other => panic!("expected {key} refused, got {other:?}"),
+        }
+    }
+}
