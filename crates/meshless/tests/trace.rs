@@ -301,3 +301,25 @@ fn bad_input_is_refused_with_what_and_where() {
         }
     }
 }
+
+/// The contract examples `examples/study-trace-disk.toml` and `study-trace-disk-arc.toml`
+/// (Fig. 4.20, both boundary-condition sets) at reduced size: they read, validate and converge
+/// through `study::convergence` (the `meshless study FILE --json` path), reporting the trace
+/// counts and a compatible Stokes error per run.
+#[test]
+fn the_trace_examples_run_at_reduced_size() {
+    let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    for name in ["study-trace-disk.toml", "study-trace-disk-arc.toml"] {
+        let text = std::fs::read_to_string(examples.join(name)).unwrap();
+        let setup: Setup = toml::from_str(&text).unwrap();
+        let report =
+            convergence::<2>(&setup, Some(&[1200, 2400, 4800]), Some(&[0.0]), &Silent).unwrap();
+        let rate = report.rates.l2_cloud.unwrap();
+        assert!(rate > 1.5, "{name}: rate {rate}");
+        for run in &report.runs {
+            assert_eq!(run.formulation, FormulationName::Trace);
+            assert!(run.n_boundary_nodes.unwrap() > 0 && run.n_interior == Some(run.n_nodes));
+            assert!(run.stokes_error.unwrap() < 1e-8, "{name}: {run:?}");
+        }
+    }
+}

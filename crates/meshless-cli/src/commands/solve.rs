@@ -46,7 +46,7 @@ pub fn print_run(report: &RunReport) {
     let constant = report
         .mean_constraint
         .map_or("-".to_string(), |c| c.constraint.to_string());
-    let rows: [(&str, String); 13] = [
+    let mut rows: Vec<(&str, String)> = vec![
         ("n_nodes", report.n_nodes.to_string()),
         ("h", format!("{:.5}", report.h)),
         ("n_cells", report.n_cells.to_string()),
@@ -70,8 +70,20 @@ pub fn print_run(report: &RunReport) {
         ("residual", format!("{:.2e}", report.solver.residual)),
         ("total_s", format!("{:.3}", report.timings.total_s)),
     ];
+    let nodal = [
+        ("n_interior", report.n_interior.map(|n| n.to_string())),
+        (
+            "n_boundary_nodes",
+            report.n_boundary_nodes.map(|n| n.to_string()),
+        ),
+        (
+            "stokes_error",
+            report.stokes_error.map(|e| format!("{e:.4e}")),
+        ),
+    ];
+    rows.extend(nodal.into_iter().filter_map(|(name, value)| Some((name, value?))));
     for (name, value) in rows {
-        println!("  {name:<12}{value:>14}");
+        println!("  {name:<16}{value:>14}");
     }
 }
 

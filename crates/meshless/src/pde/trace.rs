@@ -53,6 +53,10 @@ use nalgebra::{DMatrix, SMatrix};
 use rayon::prelude::*;
 use std::sync::Arc;
 
+/// One interior node's clipped row: its interior columns, and the crossings `(x_b, n_b)` of
+/// its edges that leave `Ω`.
+type ClippedRow<const D: usize> = (Vec<u32>, Vec<(Point<D>, Point<D>)>);
+
 /// The cloud `C = C̊ ∪ ∂C` of the trace formulation (4.35)–(4.39).
 #[derive(Debug, Clone)]
 pub struct TraceCloud<const D: usize> {
@@ -95,7 +99,7 @@ impl<const D: usize> TraceCloud<D> {
         for (new, &k) in interior.iter().enumerate() {
             index[k] = new as u32;
         }
-        let rows: Vec<(Vec<u32>, Vec<(Point<D>, Point<D>)>)> = interior
+        let rows: Vec<ClippedRow<D>> = interior
             .par_iter()
             .map(|&k| {
                 let p = &cover[k];
@@ -589,7 +593,8 @@ fn condense_owner<const D: usize>(
     });
     let singular = lhs.singular_values();
     let (smallest, largest) = (singular.min(), singular.max());
-    if !(smallest > CONDENSATION_TOLERANCE * largest.max(1.0)) {
+    // Written so that a NaN singular value counts as singular.
+    if smallest.is_nan() || smallest <= CONDENSATION_TOLERANCE * largest.max(1.0) {
         return Err(PdeError::SingularCondensation {
             node: i,
             position: cloud.position(i),
@@ -624,9 +629,9 @@ pub fn stokes_error<const D: usize>(operators: &TraceOperators<D>, system: &Trac
         })
         .collect();
     let mut gram = SMatrix::<f64, D, D>::zeros();
-    for k in 0..n {
+    for (k, v) in operators.volumes[..n].iter().enumerate() {
         let ck = Point::<D>::from_fn(|a, _| c[a][k]);
-        gram += ck * ck.transpose() / operators.volumes[k];
+        gram += ck * ck.transpose() / *v;
     }
     let gram = DMatrix::from_fn(D, D, |r, c| gram[(r, c)]);
     gram.symmetric_eigenvalues().max().max(0.0).sqrt()
