@@ -323,3 +323,41 @@ fn the_trace_examples_run_at_reduced_size() {
         }
     }
 }
+
+/// The construction is dimension-generic: on the ball `B((.5, .5, .5), .4)` the corrected
+/// trace formulation passes the patch test (Dirichlet everywhere, and Neumann on `z > 0.5`)
+/// and converges on a smooth solution (asserted: L² rate ≥ 1.6).
+#[test]
+fn the_trace_formulation_on_a_3d_ball_passes_the_patch_test_and_converges() {
+    let ball = |exact: &str, neumann: Option<&str>| {
+        let mut setup = trace(exact, FULL, neumann);
+        setup.domain = DomainSetup {
+            ball: Some(BallSetup {
+                center: vec![0.5, 0.5, 0.5],
+                radius: 0.4,
+            }),
+            ..DomainSetup::default()
+        };
+        setup
+    };
+    for neumann in [None, Some("z > 0.5")] {
+        let mut setup = ball("1 + 2*x - 3*y + z", neumann);
+        setup.cloud.n = Some(1000);
+        // The 3-D default solver is CG: converge it to round-off.
+        setup.solver.tolerance = 1e-14;
+        let report = run::<3>(&setup, &Silent).unwrap().report;
+        eprintln!(
+            "3-D patch {neumann:?}: {:?} {:?} {:?}",
+            report.errors, report.n_boundary_nodes, report.timings.total_s
+        );
+        assert!(l2(&report) <= 1e-10, "{neumann:?}: {report:?}");
+    }
+    let setup = ball("sin(3*x) * cos(2*y) * exp(z)", None);
+    let report =
+        convergence::<3>(&setup, Some(&[1000, 2000, 4000]), Some(&[0.0]), &Silent).unwrap();
+    let rate = report.rates.l2_cloud.unwrap();
+    let errors: Vec<f64> = report.runs.iter().map(l2).collect();
+    let times: Vec<f64> = report.runs.iter().map(|r| r.timings.total_s).collect();
+    eprintln!("3-D ball: {errors:?} rate {rate} times {times:?}");
+    assert!(rate >= 1.6, "rate {rate}: {errors:?}");
+}
