@@ -361,3 +361,37 @@ fn the_trace_formulation_on_a_3d_ball_passes_the_patch_test_and_converges() {
     eprintln!("3-D ball: {errors:?} rate {rate} times {times:?}");
     assert!(rate >= 1.6, "rate {rate}: {errors:?}");
 }
+
+/// A disk with a hole (a 64-gon of radius 0.4 with a 32-gon hole of radius 0.15, both centred
+/// at (.5, .5)): edges across the hole are severed into two boundary nodes, one per owner. The
+/// patch test holds with Neumann data on the hole and Dirichlet data outside, and a smooth
+/// solution converges (asserted: L² rate ≥ 1.6).
+#[test]
+fn the_trace_formulation_on_a_disk_with_a_hole_passes_the_patch_test_and_converges() {
+    let circle = |radius: f64, sides: usize| -> Vec<[f64; 2]> {
+        (0..sides)
+            .map(|k| {
+                let t = 2.0 * std::f64::consts::PI * k as f64 / sides as f64;
+                [0.5 + radius * t.cos(), 0.5 + radius * t.sin()]
+            })
+            .collect()
+    };
+    let holed = |exact: &str| {
+        let mut setup = trace(exact, FULL, Some("(x - 0.5)^2 + (y - 0.5)^2 < 0.04"));
+        setup.domain = DomainSetup {
+            polygon: Some(circle(0.4, 64)),
+            holes: vec![circle(0.15, 32)],
+            ..DomainSetup::default()
+        };
+        setup
+    };
+    let mut patch = holed(AFFINE);
+    patch.cloud.n = Some(1200);
+    let report = solve(&patch);
+    assert!(l2(&report) <= 1e-10, "{report:?}");
+    let report = study(&holed("sin(3*x) * cos(2*y)"), &[1200, 2400, 4800, 9600]);
+    let errors: Vec<f64> = report.runs.iter().map(l2).collect();
+    let rate = report.rates.l2_cloud.unwrap();
+    eprintln!("disk with a hole: {errors:?} rate {rate}");
+    assert!(rate >= 1.6, "rate {rate}: {errors:?}");
+}
