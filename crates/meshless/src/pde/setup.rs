@@ -491,13 +491,13 @@ pub struct DiscretisationSetup {
     /// The Nitsche flux of the EFG formulations (`owner-cell` or `nodal-reconstruction`).
     #[serde(default)]
     pub flux: GalerkinFlux,
-    /// The nodal gradient of `weak-boundary-nodes` (default `dmls`).
+    /// The nodal gradient of `weak-boundary-nodes` and `trace` (default `dmls`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gradient: Option<NodalGradientName>,
-    /// The correction of `weak-boundary-nodes` (default `none`).
+    /// The correction of `weak-boundary-nodes` and `trace` (default `none`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub correction: Option<CorrectionSetup>,
-    /// `δ` of the Taylor edge stabilisation (4.33)–(4.34) of `weak-boundary-nodes` (default 0).
+    /// `δ` of the Taylor edge stabilisation (4.33)–(4.34) of the nodal formulations (default 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub taylor_delta: Option<f64>,
     /// `α` of the Taylor stabilisation weights (4.34) (default 20).
