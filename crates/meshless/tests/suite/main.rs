@@ -1,6 +1,6 @@
 //! The library's integration tests, one module per topic, in one test binary: every binary
 //! re-instantiates the library's dimension-generic code, so one binary compiles once what
-//! fourteen compiled fourteen times. Run one topic with `cargo test --release -p meshless
+//! fifteen binaries compiled fifteen times. Run one topic with `cargo test --release -p meshless
 //! --test suite <module>::`.
 
 mod ale;
@@ -18,5 +18,6 @@ mod poisson_common;
 mod robustness;
 mod solvers;
 mod stokes_sweep;
+mod trace;
 mod volume;
 mod weak_form;
