@@ -313,9 +313,9 @@ pub fn advect_with_shifting<const D: usize>(
         let (k4, _) = rate(&stage, sign)?;
         for i in 0..n {
             all[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (dt / 6.0);
-            for a in 0..D {
-                if !(0.0..=1.0).contains(&all[i][a]) {
-                    all[i][a] = all[i][a].clamp(0.0, 1.0);
+            for c in all[i].iter_mut() {
+                if !(0.0..=1.0).contains(c) {
+                    *c = c.clamp(0.0, 1.0);
                     wall_returns += 1;
                 }
             }
