@@ -43,9 +43,6 @@ pub fn print_run(report: &RunReport) {
         Some(Some(e)) => format!("{e:.4e}"),
     };
     let absolute = |e: Option<f64>| e.map_or("-".to_string(), |e| format!("{e:.4e}"));
-    let constant = report
-        .mean_constraint
-        .map_or("-".to_string(), |c| c.constraint.to_string());
     let mut rows: Vec<(&str, String)> = vec![
         ("n_nodes", report.n_nodes.to_string()),
         ("h", format!("{:.5}", report.h)),
@@ -64,13 +61,18 @@ pub fn print_run(report: &RunReport) {
             "l2_abs",
             absolute(report.errors.map(|e| e.absolute.l2_cloud)),
         ),
-        ("constant", constant),
         ("solver", report.solver.kind.to_string()),
         ("iterations", report.solver.iterations.to_string()),
         ("residual", format!("{:.2e}", report.solver.residual)),
         ("total_s", format!("{:.3}", report.timings.total_s)),
     ];
-    let nodal = [
+    // Rows that only some runs have: the constant of a pure Neumann problem, and the counts
+    // and Stokes error of the trace formulation.
+    let optional = [
+        (
+            "constant",
+            report.mean_constraint.map(|c| c.constraint.to_string()),
+        ),
         ("n_interior", report.n_interior.map(|n| n.to_string())),
         (
             "n_boundary_nodes",
@@ -81,7 +83,7 @@ pub fn print_run(report: &RunReport) {
             report.stokes_error.map(|e| format!("{e:.4e}")),
         ),
     ];
-    rows.extend(nodal.into_iter().filter_map(|(name, value)| Some((name, value?))));
+    rows.extend(optional.into_iter().filter_map(|(name, value)| Some((name, value?))));
     for (name, value) in rows {
         println!("  {name:<16}{value:>14}");
     }
