@@ -9,7 +9,7 @@
 use super::elasticity::{self, ElasticityProblem, Material, StressFields};
 use super::exact::{ExactDisplacement, ExactSolution, Shifted};
 use super::nitsche::finite;
-use super::setup::{MeshBuilder, MeshSetup, ProblemSetup, Setup};
+use super::setup::{DomainSetup, MeshBuilder, MeshSetup, ProblemSetup, Setup};
 use super::weak::assemble_weak;
 use super::{
     assemble, cloud_sums, displacement_error_norms, error_norms, ErrorNorms, FormulationName,
@@ -166,7 +166,6 @@ where
         let start = Instant::now();
         progress.report(Progress::Phase("cloud"));
         let domain = setup.domain.domain::<D>()?;
-        let (lower, upper) = domain.bounding_box();
         let cloud = cloud(setup, &domain)?;
         cloud.validate()?;
         let points = cloud.points;
@@ -181,13 +180,7 @@ where
             key: "mesh".into(),
             message: "this formulation integrates on a mesh: add a [mesh] table".into(),
         })?;
-        let mesh = match &section.file {
-            Some(path) => read_mesh(path)?,
-            None => {
-                let size = |fill| cell_size(section, domain.measure(), points.len(), fill, D);
-                Builders::build(section, lower, upper, &size)?
-            }
-        };
+        let mesh = build_mesh(section, &setup.domain, points.len())?;
         let mesh_s = phase.elapsed().as_secs_f64();
 
         progress.report(Progress::Phase("shape functions"));
@@ -201,6 +194,38 @@ where
             sampling,
             seconds: [cloud_s, mesh_s, phase.elapsed().as_secs_f64()],
         })
+    }
+}
+
+/// The integration mesh of a `[mesh]` table on the box `domain`: read from the table's `file`,
+/// or built with the cell size of `size`, `cells` or `cells_per_node · n_nodes` cells.
+///
+/// # Errors
+/// [`PdeError::InvalidSetup`] for a bad table ([`MeshSetup::validate`]), a domain that is not
+/// a box or not `D`-dimensional, and an unreadable file; the builders' errors.
+pub fn build_mesh<const D: usize>(
+    section: &MeshSetup,
+    domain: &DomainSetup,
+    n_nodes: usize,
+) -> PdeResult<Mesh<D>>
+where
+    Builders: MeshBuilders<D>,
+{
+    section.validate(D)?;
+    if !domain.is_box() {
+        return Err(PdeError::InvalidSetup {
+            key: "domain".into(),
+            message: "a mesh is built on a `box` domain".into(),
+        });
+    }
+    let domain = domain.domain::<D>()?;
+    match &section.file {
+        Some(path) => read_mesh(path),
+        None => {
+            let (lower, upper) = domain.bounding_box();
+            let size = |fill| cell_size(section, domain.measure(), n_nodes, fill, D);
+            Builders::build(section, lower, upper, &size)
+        }
     }
 }
 
@@ -252,7 +277,7 @@ fn cell_size(section: &MeshSetup, measure: f64, n_nodes: usize, fill: f64, d: us
     match (section.size, section.cells_per_node) {
         (Some(size), _) => size,
         (None, Some(ratio)) => (measure / (ratio * n_nodes as f64) / fill).powf(1.0 / d as f64),
-        (None, None) => unreachable!("Setup::validate requires a mesh rule"),
+        (None, None) => unreachable!("MeshSetup::validate requires a mesh rule"),
     }
 }
 

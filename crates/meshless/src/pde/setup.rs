@@ -362,6 +362,65 @@ fn structured() -> MeshBuilder {
 }
 
 impl MeshSetup {
+    /// Checks the table for a `d`-dimensional domain: a `file`, or exactly one of `size`,
+    /// `cells_per_node` and `cells` (positive, `cells` one per axis and not for Delaunay), and a
+    /// builder of dimension `d`.
+    ///
+    /// # Errors
+    /// [`PdeError::InvalidSetup`] naming the key (`mesh`, `mesh.size`, `mesh.cells`,
+    /// `mesh.builder`, ...).
+    pub fn validate(&self, d: usize) -> PdeResult<()> {
+        if self.file.is_some() {
+            return Ok(());
+        }
+        let rules = [
+            self.size.is_some(),
+            self.cells_per_node.is_some(),
+            self.cells.is_some(),
+        ];
+        if rules.iter().filter(|&&given| given).count() != 1 {
+            return Err(invalid(
+                "mesh",
+                "give exactly one of `size`, `cells_per_node` and `cells` (or a `file`)",
+            ));
+        }
+        for (key, value) in [("size", self.size), ("cells_per_node", self.cells_per_node)] {
+            if let Some(v) = value {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(invalid(
+                        format!("mesh.{key}"),
+                        format!("must be a positive number, got {v}"),
+                    ));
+                }
+            }
+        }
+        if let Some(cells) = &self.cells {
+            if cells.len() != d || cells.contains(&0) {
+                return Err(invalid(
+                    "mesh.cells",
+                    format!("give {d} positive numbers of boxes, one per axis, got {cells:?}"),
+                ));
+            }
+            if self.builder == MeshBuilder::Delaunay {
+                return Err(invalid(
+                    "mesh.cells",
+                    "the Delaunay builder takes a `size` or `cells_per_node`, not `cells`",
+                ));
+            }
+        }
+        match (d, self.builder) {
+            (3, MeshBuilder::Delaunay) => Err(invalid(
+                "mesh.builder",
+                "`delaunay` builds 2-D meshes only; use `structured`, `tetrahedra` or a `file` in 3-D",
+            )),
+            (2, MeshBuilder::Tetrahedra) => Err(invalid(
+                "mesh.builder",
+                "`tetrahedra` builds 3-D meshes only; use `structured`, `delaunay` or a `file` in 2-D",
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// A structured mesh with about `ratio` cells per node.
     pub fn cells_per_node(ratio: f64) -> Self {
         MeshSetup {
@@ -1143,56 +1202,7 @@ impl Setup {
                  `formulation = \"weak-boundary-nodes\"` or `\"trace\"`",
             ));
         }
-        if mesh.file.is_some() {
-            return Ok(());
-        }
-        let rules = [
-            mesh.size.is_some(),
-            mesh.cells_per_node.is_some(),
-            mesh.cells.is_some(),
-        ];
-        if rules.iter().filter(|&&given| given).count() != 1 {
-            return Err(invalid(
-                "mesh",
-                "give exactly one of `size`, `cells_per_node` and `cells` (or a `file`)",
-            ));
-        }
-        for (key, value) in [("size", mesh.size), ("cells_per_node", mesh.cells_per_node)] {
-            if let Some(v) = value {
-                if !(v > 0.0 && v.is_finite()) {
-                    return Err(invalid(
-                        format!("mesh.{key}"),
-                        format!("must be a positive number, got {v}"),
-                    ));
-                }
-            }
-        }
-        let d = self.dimension();
-        if let Some(cells) = &mesh.cells {
-            if cells.len() != d || cells.contains(&0) {
-                return Err(invalid(
-                    "mesh.cells",
-                    format!("give {d} positive numbers of boxes, one per axis, got {cells:?}"),
-                ));
-            }
-            if mesh.builder == MeshBuilder::Delaunay {
-                return Err(invalid(
-                    "mesh.cells",
-                    "the Delaunay builder takes a `size` or `cells_per_node`, not `cells`",
-                ));
-            }
-        }
-        match (d, mesh.builder) {
-            (3, MeshBuilder::Delaunay) => Err(invalid(
-                "mesh.builder",
-                "`delaunay` builds 2-D meshes only; use `structured`, `tetrahedra` or a `file` in 3-D",
-            )),
-            (2, MeshBuilder::Tetrahedra) => Err(invalid(
-                "mesh.builder",
-                "`tetrahedra` builds 3-D meshes only; use `structured`, `delaunay` or a `file` in 2-D",
-            )),
-            _ => Ok(()),
-        }
+        mesh.validate(self.dimension())
     }
 
     fn validate_discretisation(&self) -> PdeResult<()> {
