@@ -165,6 +165,16 @@ pub enum Error {
         position: Vec<f64>,
         reason: String,
     },
+    /// A blue-noise placement that stopped before reaching its Stokes-error target.
+    #[error(
+        "blue-noise placement stopped at Stokes error {stokes:.3e} after {iterations} steps, \
+         above the target {target:e}"
+    )]
+    PlacementNotConverged {
+        stokes: f64,
+        iterations: usize,
+        target: f64,
+    },
     /// An output directory that cannot be written.
     #[error("cannot write to {path}: {message}")]
     NotWritable { path: String, message: String },

@@ -204,14 +204,7 @@ impl CloudArgs {
                 params.halton_skip = self.seed;
                 params.layers = self.layers;
                 params.placement.stokes_target = placement_target;
-                let blue = blue_noise(domain, n, &params, progress)?;
-                if !blue.info.converged {
-                    bail!(
-                        "blue-noise placement stopped at Stokes error {:.3e} after {} steps, above the target {placement_target:e}",
-                        blue.info.stokes_final,
-                        blue.info.iterations
-                    );
-                }
+                let blue = blue_noise(domain, n, &params, progress)?.converged(placement_target)?;
                 (blue.interior, Some(blue.info))
             }
             (None, _) => (PointCloud::generate(domain, self.kind(), n)?, None),

@@ -245,6 +245,23 @@ pub struct BlueNoiseReport {
 }
 
 impl<const D: usize> BlueNoiseCloud<D> {
+    /// This cloud, if its placement reached the Stokes-error `target` it was placed with
+    /// (`params.placement.stokes_target` of [`blue_noise`]).
+    ///
+    /// # Errors
+    /// [`Error::PlacementNotConverged`] if the placement stopped above `target`.
+    pub fn converged(self, target: f64) -> Result<Self> {
+        if self.info.converged {
+            Ok(self)
+        } else {
+            Err(Error::PlacementNotConverged {
+                stokes: self.info.stokes_final,
+                iterations: self.info.iterations,
+                target,
+            })
+        }
+    }
+
     /// The report of this cloud in `domain`.
     ///
     /// # Errors

@@ -1010,3 +1010,31 @@ fn blue_noise_follows_its_seed() {
     assert_eq!(cloud(7), cloud(7));
     assert_ne!(cloud(0), cloud(7));
 }
+
+/// A placement stopped by its step limit above the target is an error naming the Stokes error
+/// it reached, the steps and the target; one that reached it passes.
+#[test]
+fn blue_noise_above_its_target_is_an_error() {
+    let domain = Domain::<2>::unit_box();
+    let mut params = BlueNoiseParams::default();
+    params.placement.stokes_target = 1e-9;
+    params.placement.max_iterations = 3;
+    let stopped = blue_noise(&domain, 100, &params, &Silent).unwrap();
+    assert!(!stopped.info.converged);
+    let stokes = stopped.info.stokes_final;
+    match stopped.converged(1e-9) {
+        Err(meshless::Error::PlacementNotConverged {
+            stokes: reported,
+            iterations: 3,
+            target,
+        }) => {
+            assert_eq!(reported, stokes);
+            assert_eq!(target, 1e-9);
+        }
+        other => panic!("expected PlacementNotConverged, got {other:?}"),
+    }
+    params.placement.stokes_target = 1.0;
+    params.placement.max_iterations = 100_000;
+    let placed = blue_noise(&domain, 100, &params, &Silent).unwrap();
+    assert!(placed.converged(1.0).is_ok());
+}
