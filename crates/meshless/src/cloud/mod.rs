@@ -173,17 +173,19 @@ impl<const D: usize> PointCloud<D> {
                 return Err(Error::NonFiniteCoordinate { node, value });
             }
         }
-        // Equal points are adjacent in lexicographic order (ties by index); the error names
-        // the pair with the lowest first index.
-        let mut order: Vec<usize> = (0..self.points.len()).collect();
-        order.par_sort_unstable_by(|&a, &b| {
-            let (pa, pb) = (self.points[a].as_slice(), self.points[b].as_slice());
-            pa.partial_cmp(pb).expect("finite coordinates").then(a.cmp(&b))
-        });
+        // Equal points have equal keys — the coordinates' bit patterns, with −0 read as +0 —
+        // and are adjacent once the keys are sorted (ties by index); the error names the pair
+        // with the lowest first index. Keys sorted by value, not an index permutation compared
+        // through the coordinates: contiguous integer keys sort faster.
+        let key = |p: &Point<D>| -> [u64; D] {
+            std::array::from_fn(|a| if p[a] == 0.0 { 0 } else { p[a].to_bits() })
+        };
+        let mut order: Vec<([u64; D], usize)> = self.points.iter().map(key).zip(0..).collect();
+        order.par_sort_unstable();
         let duplicate = order
             .windows(2)
-            .filter(|w| self.points[w[0]] == self.points[w[1]])
-            .map(|w| (w[0].min(w[1]), w[0].max(w[1])))
+            .filter(|w| w[0].0 == w[1].0)
+            .map(|w| (w[0].1, w[1].1))
             .min();
         match duplicate {
             Some((first, second)) => Err(Error::DuplicateNode { first, second }),
@@ -322,6 +324,37 @@ fn lattice<const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Coincident nodes are found whatever their order, `−0` and `+0` coincide, and the error
+    /// names the pair with the lowest first index; distinct nodes, however close, pass.
+    #[test]
+    fn validate_names_the_first_coincident_pair() {
+        let domain = Domain::<2>::unit_box();
+        let mut points = PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, 200)
+            .unwrap()
+            .points;
+        assert_eq!(PointCloud::new(points.clone()).validate(), Ok(()));
+        points[150] = points[40];
+        points[90] = points[40];
+        points[120] = points[12];
+        assert_eq!(
+            PointCloud::new(points.clone()).validate(),
+            Err(Error::DuplicateNode {
+                first: 12,
+                second: 120
+            })
+        );
+        let signed = vec![Point::<2>::new(0.0, 0.5), Point::<2>::new(-0.0, 0.5)];
+        assert_eq!(
+            PointCloud::new(signed).validate(),
+            Err(Error::DuplicateNode {
+                first: 0,
+                second: 1
+            })
+        );
+        let close = vec![Point::<2>::new(0.5, 0.5), Point::<2>::new(0.5, 0.5 + 1e-15)];
+        assert_eq!(PointCloud::new(close).validate(), Ok(()));
+    }
 
     #[test]
     fn generators_fill_the_unit_square() {
