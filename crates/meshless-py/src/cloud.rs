@@ -2,10 +2,12 @@
 //! (separation and fill distance, Def. 2.2).
 
 use crate::arrays::{dimension, points_to_numpy};
-use crate::errors::{argument, data, pde};
+use crate::errors::{argument, data, pde, SolverError};
 use meshless::cloud::{Placement, PointCloud};
 use meshless::geometry::Domain;
 use meshless::pde::setup::DomainSetup;
+use meshless::progress::Silent;
+use meshless::volume::placement::{blue_noise, BlueNoiseParams};
 use numpy::{PyArray2, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -53,9 +55,16 @@ fn placement(kind: &str) -> PyResult<Placement> {
         .map_err(|e| argument(format!("kind: {e}")))
 }
 
-/// `n` nodes of placement `kind` in the domain (Morton order), as an `(n, D)` array.
+/// `n` nodes of placement `kind` in the domain (Morton order), as an `(n, D)` array. Blue
+/// noise (thesis §3.6, Fig. 3.4) starts from Halton nodes (skipping `seed`) inside `layers`
+/// motionless confinement layers and maximises `V_tot` until the Stokes error is at most
+/// `stokes_target` (or `max_iterations` steps, then a `SolverError`).
 #[pyfunction]
-#[pyo3(signature = (domain=None, kind="halton", n=2500, seed=0, jitter=0.5))]
+#[pyo3(signature = (
+    domain=None, kind="halton", n=2500, seed=0, jitter=0.5, layers=2, stokes_target=1.0,
+    max_iterations=100_000
+))]
+#[allow(clippy::too_many_arguments)]
 pub fn cloud<'py>(
     py: Python<'py>,
     domain: Option<&str>,
@@ -63,29 +72,72 @@ pub fn cloud<'py>(
     n: usize,
     seed: u64,
     jitter: f64,
+    layers: usize,
+    stokes_target: f64,
+    max_iterations: usize,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let setup = domain_setup(domain, None)?;
     let placement = placement(kind)?;
-    if placement == Placement::BlueNoise {
-        return Err(argument(
-            "kind: blue-noise placement is not available from Python yet; use the CLI's \
-             `meshless cloud --kind blue-noise`",
-        ));
+    if !(stokes_target > 0.0 && stokes_target.is_finite()) {
+        return Err(argument(format!(
+            "stokes_target must be a positive number, got {stokes_target}"
+        )));
     }
-    let kind = placement.kind(seed, jitter);
-    fn generate<'py, const D: usize>(
-        py: Python<'py>,
-        setup: &DomainSetup,
-        kind: meshless::cloud::CloudKind,
-        n: usize,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let domain = domain_in::<D>(setup)?;
-        let cloud = py.detach(|| PointCloud::generate(&domain, kind, n)).map_err(data)?;
-        Ok(points_to_numpy(py, cloud.points))
-    }
+    let request = Request {
+        placement,
+        n,
+        seed,
+        jitter,
+        layers,
+        stokes_target,
+        max_iterations,
+    };
     match setup.dimension() {
-        2 => generate::<2>(py, &setup, kind, n),
-        _ => generate::<3>(py, &setup, kind, n),
+        2 => generate::<2>(py, &setup, &request),
+        _ => generate::<3>(py, &setup, &request),
+    }
+}
+
+/// The arguments of [`cloud`] after parsing.
+struct Request {
+    placement: Placement,
+    n: usize,
+    seed: u64,
+    jitter: f64,
+    layers: usize,
+    stokes_target: f64,
+    max_iterations: usize,
+}
+
+fn generate<'py, const D: usize>(
+    py: Python<'py>,
+    setup: &DomainSetup,
+    request: &Request,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let domain = domain_in::<D>(setup)?;
+    let n = request.n;
+    let cloud = if request.placement == Placement::BlueNoise {
+        let mut params = BlueNoiseParams::default();
+        params.halton_skip = request.seed;
+        params.layers = request.layers;
+        params.placement.stokes_target = request.stokes_target;
+        params.placement.max_iterations = request.max_iterations;
+        let placed = py
+            .detach(|| blue_noise(&domain, n, &params, &Silent)?.converged(request.stokes_target));
+        placed.map_err(placement_error)?.interior
+    } else {
+        let kind = request.placement.kind(request.seed, request.jitter);
+        py.detach(|| PointCloud::generate(&domain, kind, n)).map_err(data)?
+    };
+    Ok(points_to_numpy(py, cloud.points))
+}
+
+/// A placement that stopped above its target is a `SolverError` (an iteration that did not
+/// converge); its other errors are data errors.
+fn placement_error(error: meshless::Error) -> PyErr {
+    match error {
+        meshless::Error::PlacementNotConverged { .. } => SolverError::new_err(error.to_string()),
+        _ => data(error),
     }
 }
 

@@ -28,6 +28,7 @@ fn _meshless(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(operators::operators, m)?)?;
     m.add_class::<operators::Operators>()?;
     m.add_function(wrap_pyfunction!(mesh::read_msh, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh::build_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(problems::solve_case, m)?)?;
     m.add_function(wrap_pyfunction!(problems::study, m)?)?;
     Ok(())

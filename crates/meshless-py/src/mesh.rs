@@ -1,10 +1,13 @@
-//! Meshes (thesis Ch. 1): a gmsh `.msh` file read into the library's cell-tuple mesh, handed
-//! out as vertex and cell arrays (the shape `meshio` uses).
+//! Meshes (thesis Ch. 1): a gmsh `.msh` file read, or a case file's `[mesh]` table built, into
+//! the library's cell-tuple mesh, handed out as vertex and cell arrays (the shape `meshio` uses).
 
 use crate::arrays::points_to_numpy;
-use crate::errors::argument;
+use crate::cloud::domain_setup;
+use crate::errors::{argument, pde};
 use meshless::mesh::gmsh::GmshMesh;
 use meshless::mesh::{Mesh, MeshError};
+use meshless::pde::run::build_mesh as build;
+use meshless::pde::setup::MeshSetup;
 use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
 use pyo3::exceptions::PyOSError;
@@ -85,5 +88,41 @@ pub fn read_msh<'py>(
     match n {
         2 => arrays(py, py.detach(|| gmsh.into_mesh::<2>()).map_err(mesh_error)?),
         _ => arrays(py, py.detach(|| gmsh.into_mesh::<3>()).map_err(mesh_error)?),
+    }
+}
+
+/// Builds the integration mesh of a case file's `[mesh]` table (given as JSON) on a box
+/// `domain` (JSON of `[domain]`; default the unit square, or the unit cube for a 3-D `cells`
+/// rule): the vertices and the cells by type, as [`read_msh`] returns them. `n_nodes` sizes a
+/// `cells_per_node` rule.
+#[pyfunction]
+#[pyo3(signature = (mesh, domain=None, n_nodes=None))]
+pub fn build_mesh<'py>(
+    py: Python<'py>,
+    mesh: &str,
+    domain: Option<&str>,
+    n_nodes: Option<usize>,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
+    let section: MeshSetup =
+        serde_json::from_str(mesh).map_err(|e| argument(format!("mesh: {e}")))?;
+    let dimension = section.cells.as_ref().map(Vec::len).filter(|_| domain.is_none());
+    let setup = domain_setup(domain, dimension)?;
+    if section.cells_per_node.is_some() && n_nodes.is_none() {
+        return Err(argument(
+            "n_nodes: a `cells_per_node` rule needs the number of nodes",
+        ));
+    }
+    let n_nodes = n_nodes.unwrap_or(0);
+    match setup.dimension() {
+        2 => arrays(
+            py,
+            py.detach(|| build::<2>(&section, &setup, n_nodes))
+                .map_err(|e| pde(e, None))?,
+        ),
+        _ => arrays(
+            py,
+            py.detach(|| build::<3>(&section, &setup, n_nodes))
+                .map_err(|e| pde(e, None))?,
+        ),
     }
 }

@@ -331,3 +331,59 @@ def test_examples_run(script, tmp_path):
     out = subprocess.run([sys.executable, str(path), str(tmp_path / "plot.png")],
                          check=True, capture_output=True, text=True, cwd=tmp_path).stdout
     assert out.strip()
+
+
+def test_blue_noise_cloud_is_more_uniform_than_its_halton_start():
+    halton = meshless.cloud(kind="halton", n=200, seed=5)
+    blue = meshless.cloud(kind="blue-noise", n=200, seed=5, stokes_target=0.5)
+    assert blue.shape == (200, 2) and blue.dtype == np.float64
+    assert blue.min() >= 0.0 and blue.max() <= 1.0
+    # Volume maximisation spreads the nodes (thesis Fig. 3.4): a larger separation distance
+    # and a lower quasi-uniformity ratio than the Halton nodes it starts from.
+    q_halton, q_blue = meshless.cloud_quality(halton), meshless.cloud_quality(blue)
+    assert q_blue["separation"] > 1.3 * q_halton["separation"]
+    assert q_blue["quasi_uniformity"] < q_halton["quasi_uniformity"]
+    assert np.array_equal(blue, meshless.cloud(kind="blue-noise", n=200, seed=5,
+                                               stokes_target=0.5))
+
+
+def test_blue_noise_stopped_above_its_target_raises_solver_error():
+    with pytest.raises(meshless.SolverError, match="stopped at Stokes error .* after 3 steps"):
+        meshless.cloud(kind="blue-noise", n=100, stokes_target=1e-9, max_iterations=3)
+    with pytest.raises(ValueError, match="stokes_target must be a positive"):
+        meshless.cloud(kind="blue-noise", n=100, stokes_target=0.0)
+
+
+def _triangle_area(vertices, triangles):
+    t = vertices[triangles]
+    e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum()
+
+
+def test_build_mesh_builders_tile_the_box():
+    vertices, cells = meshless.build_mesh({"cells": [4, 3]}, domain={"box": [0, 0, 2, 1]})
+    assert vertices.shape == (20, 2) and set(cells) == {"triangle"}
+    assert cells["triangle"].shape == (24, 3)
+    assert _triangle_area(vertices, cells["triangle"]) == pytest.approx(2.0, rel=1e-12)
+    vertices, cells = meshless.build_mesh({"builder": "delaunay", "size": 0.1})
+    assert _triangle_area(vertices, cells["triangle"]) == pytest.approx(1.0, rel=1e-12)
+    assert 150 < cells["triangle"].shape[0] < 400
+    vertices, cells = meshless.build_mesh({"builder": "tetrahedra", "cells": [2, 2, 2]})
+    assert vertices.shape == (27, 3) and cells["tetra"].shape == (48, 4)
+    _, hexahedra = meshless.build_mesh({"cells_per_node": 1.0}, domain="unit-cube", n_nodes=64)
+    assert hexahedra["hexahedron"].shape[0] == 64
+
+
+def test_build_mesh_bad_tables_raise_value_error_naming_the_key():
+    with pytest.raises(ValueError, match="exactly one of `size`, `cells_per_node` and `cells`"):
+        meshless.build_mesh({"size": 0.1, "cells": [2, 2]})
+    with pytest.raises(ValueError, match="n_nodes"):
+        meshless.build_mesh({"cells_per_node": 2.0})
+    with pytest.raises(ValueError, match="mesh.size: must be a positive number"):
+        meshless.build_mesh({"size": -0.1})
+    with pytest.raises(ValueError, match="mesh.builder"):
+        meshless.build_mesh({"builder": "tetrahedra", "size": 0.1})
+    with pytest.raises(ValueError, match="domain: a mesh is built on a `box` domain"):
+        meshless.build_mesh({"size": 0.1}, domain="disk")
+    with pytest.raises(ValueError, match="unknown field `colour`"):
+        meshless.build_mesh({"size": 0.1, "colour": 1})

@@ -38,6 +38,7 @@ __all__ = [
     "cloud_quality",
     "operators",
     "read_msh",
+    "build_mesh",
     "to_meshio",
     "from_meshio",
     "solve_case",
@@ -109,15 +110,25 @@ def cloud(
     n: int = 2500,
     seed: int = 0,
     jitter: float = 0.5,
+    layers: int = 2,
+    stokes_target: float = 1.0,
+    max_iterations: int = 100_000,
 ) -> np.ndarray:
     """About ``n`` nodes of placement ``kind`` in ``domain``, an ``(n, D)`` array in Morton order.
 
     ``kind`` is ``cartesian``, ``halton`` (skipping ``seed`` points), ``hammersley``,
-    ``random`` (seeded) or ``jittered`` (a lattice moved by at most ``jitter`` half-spacings);
+    ``random`` (seeded), ``jittered`` (a lattice moved by at most ``jitter`` half-spacings) or
+    ``blue-noise`` (thesis §3.6, Fig. 3.4: Halton nodes inside ``layers`` motionless
+    confinement layers, moved to maximise ``V_tot`` until the Stokes error ``‖∇*1‖`` is at most
+    ``stokes_target``; a placement still above it after ``max_iterations`` accepted steps
+    raises :class:`SolverError`);
     ``domain`` is ``unit-square`` (default), ``unit-cube``, ``disk``, ``ball`` or a case-file
     ``[domain]`` dict such as ``{"box": [0, 0, 2, 1]}``.
     """
-    return _meshless.cloud(_domain_json(domain), kind, int(n), int(seed), float(jitter))
+    return _meshless.cloud(
+        _domain_json(domain), kind, int(n), int(seed), float(jitter), int(layers),
+        float(stokes_target), int(max_iterations),
+    )
 
 
 def cloud_quality(points: Any, domain: Domain = None) -> Dict[str, float]:
@@ -297,6 +308,23 @@ def read_msh(
     returns ``(vertices, cells)``: an ``(n, dim)`` array and ``{"triangle": (m, 3) array, …}``
     with meshio's cell names. A malformed file raises ``ValueError`` naming the line."""
     return _meshless.read_msh(os.fspath(path), dim)
+
+
+def build_mesh(
+    mesh: Dict[str, Any], domain: Domain = None, n_nodes: Optional[int] = None
+) -> Tuple[np.ndarray, Dict[str, np.ndarray]]:
+    """Builds the integration mesh of a case file's ``[mesh]`` table on a box ``domain`` and
+    returns ``(vertices, cells)`` as :func:`read_msh` does.
+
+    ``mesh`` takes the table's keys: ``builder`` (``structured`` triangles or hexahedra,
+    ``tetrahedra`` (3-D, six Kuhn tetrahedra per box), ``delaunay`` (2-D)) and exactly one of
+    ``size`` (target cell size), ``cells`` (boxes per axis) and ``cells_per_node`` (with
+    ``n_nodes``), e.g. ``build_mesh({"builder": "delaunay", "size": 0.05})``. A bad table
+    raises ``ValueError`` naming the key."""
+    if not isinstance(mesh, dict):
+        raise ValueError(f"mesh must be a dict of [mesh] keys, got {type(mesh).__name__}")
+    count = None if n_nodes is None else int(n_nodes)
+    return _meshless.build_mesh(json.dumps(mesh), _domain_json(domain), count)
 
 
 def to_meshio(vertices: np.ndarray, cells: Dict[str, np.ndarray]) -> Any:

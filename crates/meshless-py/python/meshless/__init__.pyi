@@ -16,9 +16,17 @@ Case = Union[str, "os.PathLike[str]", Dict[str, Any]]
 Array = npt.NDArray[np.float64]
 
 def cloud(
-    domain: Domain = None, kind: str = "halton", n: int = 2500, seed: int = 0, jitter: float = 0.5
+    domain: Domain = None,
+    kind: str = "halton",
+    n: int = 2500,
+    seed: int = 0,
+    jitter: float = 0.5,
+    layers: int = 2,
+    stokes_target: float = 1.0,
+    max_iterations: int = 100_000,
 ) -> Array:
-    """About `n` nodes of placement `kind` in `domain`, an `(n, D)` array."""
+    """About `n` nodes of placement `kind` in `domain`, an `(n, D)` array; `blue-noise`
+    maximises `V_tot` (thesis §3.6) until the Stokes error is at most `stokes_target`."""
 
 def cloud_quality(points: npt.ArrayLike, domain: Domain = None) -> Dict[str, float]:
     """`separation` d_s, `fill` d_f and `quasi_uniformity` d_f/d_s (Def. 2.2)."""
@@ -69,6 +77,11 @@ def read_msh(
     path: Union[str, "os.PathLike[str]"], dim: Optional[int] = None
 ) -> Tuple[Array, Dict[str, npt.NDArray[np.uint64]]]:
     """Vertices and cells by meshio type of a gmsh `.msh` file."""
+
+def build_mesh(
+    mesh: Dict[str, Any], domain: Domain = None, n_nodes: Optional[int] = None
+) -> Tuple[Array, Dict[str, npt.NDArray[np.uint64]]]:
+    """Vertices and cells by meshio type of the mesh of a `[mesh]` table on a box domain."""
 
 def to_meshio(vertices: Array, cells: Dict[str, npt.NDArray[Any]]) -> Any: ...
 def from_meshio(mesh: Any, dim: Optional[int] = None) -> Tuple[Array, Dict[str, npt.NDArray[Any]]]: ...

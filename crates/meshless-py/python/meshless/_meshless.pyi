@@ -19,6 +19,9 @@ def cloud(
     n: int = 2500,
     seed: int = 0,
     jitter: float = 0.5,
+    layers: int = 2,
+    stokes_target: float = 1.0,
+    max_iterations: int = 100_000,
 ) -> npt.NDArray[np.float64]: ...
 def cloud_quality(
     points: npt.NDArray[np.float64], domain: Optional[str] = None
@@ -68,6 +71,9 @@ def operators(
 ) -> Operators: ...
 def read_msh(
     path: str, dim: Optional[int] = None
+) -> Tuple[npt.NDArray[np.float64], dict[str, npt.NDArray[np.uint64]]]: ...
+def build_mesh(
+    mesh: str, domain: Optional[str] = None, n_nodes: Optional[int] = None
 ) -> Tuple[npt.NDArray[np.float64], dict[str, npt.NDArray[np.uint64]]]: ...
 def solve_case(
     path: Optional[str] = None,
