@@ -7,13 +7,8 @@
 # Creates bench/peers/.venv if missing, installs the pinned peers, builds the CLI and prints the
 # table; every run goes to bench/peers/poisson_peers.json.
 set -euo pipefail
-here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
 root="$(cd "$here/../.." && pwd)"
-venv="$here/.venv"
-if [[ ! -x "$venv/bin/python" ]]; then
-    python3 -m venv "$venv"
-fi
-"$venv/bin/pip" install --quiet --disable-pip-version-check -r "$here/requirements.txt"
 (cd "$root" && cargo build --release -p meshless-cli)
 target="${CARGO_TARGET_DIR:-$root/target}"
 exec "$venv/bin/python" "$here/poisson_peers.py" --meshless "$target/release/meshless" \
