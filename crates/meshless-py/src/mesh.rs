@@ -7,7 +7,7 @@ use crate::errors::{argument, pde};
 use meshless::mesh::gmsh::GmshMesh;
 use meshless::mesh::{Mesh, MeshError};
 use meshless::pde::run::build_mesh as build;
-use meshless::pde::setup::MeshSetup;
+use meshless::pde::setup::{MeshBuilder, MeshSetup};
 use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
 use pyo3::exceptions::PyOSError;
@@ -92,8 +92,8 @@ pub fn read_msh<'py>(
 }
 
 /// Builds the integration mesh of a case file's `[mesh]` table (given as JSON) on a box
-/// `domain` (JSON of `[domain]`; default the unit square, or the unit cube for a 3-D `cells`
-/// rule): the vertices and the cells by type, as [`read_msh`] returns them. `n_nodes` sizes a
+/// `domain` (JSON of `[domain]`; default the unit square, or the unit cube for three `cells`
+/// or the `tetrahedra` builder): the vertices and the cells by type, as [`read_msh`] returns them. `n_nodes` sizes a
 /// `cells_per_node` rule.
 #[pyfunction]
 #[pyo3(signature = (mesh, domain=None, n_nodes=None))]
@@ -105,8 +105,13 @@ pub fn build_mesh<'py>(
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
     let section: MeshSetup =
         serde_json::from_str(mesh).map_err(|e| argument(format!("mesh: {e}")))?;
-    let dimension = section.cells.as_ref().map(Vec::len).filter(|_| domain.is_none());
-    let setup = domain_setup(domain, dimension)?;
+    // Without a domain, the unit box of the dimension the table implies.
+    let implied = match (&section.cells, section.builder) {
+        (Some(cells), _) => Some(cells.len()),
+        (None, MeshBuilder::Tetrahedra) => Some(3),
+        _ => None,
+    };
+    let setup = domain_setup(domain, implied.filter(|_| domain.is_none()))?;
     if section.cells_per_node.is_some() && n_nodes.is_none() {
         return Err(argument(
             "n_nodes: a `cells_per_node` rule needs the number of nodes",

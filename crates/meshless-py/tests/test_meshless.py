@@ -370,6 +370,8 @@ def test_build_mesh_builders_tile_the_box():
     assert 150 < cells["triangle"].shape[0] < 400
     vertices, cells = meshless.build_mesh({"builder": "tetrahedra", "cells": [2, 2, 2]})
     assert vertices.shape == (27, 3) and cells["tetra"].shape == (48, 4)
+    vertices, cells = meshless.build_mesh({"builder": "tetrahedra", "size": 0.5})
+    assert vertices.shape[1] == 3 and cells["tetra"].shape == (48, 4)
     _, hexahedra = meshless.build_mesh({"cells_per_node": 1.0}, domain="unit-cube", n_nodes=64)
     assert hexahedra["hexahedron"].shape[0] == 64
 
@@ -382,7 +384,7 @@ def test_build_mesh_bad_tables_raise_value_error_naming_the_key():
     with pytest.raises(ValueError, match="mesh.size: must be a positive number"):
         meshless.build_mesh({"size": -0.1})
     with pytest.raises(ValueError, match="mesh.builder"):
-        meshless.build_mesh({"builder": "tetrahedra", "size": 0.1})
+        meshless.build_mesh({"builder": "delaunay", "size": 0.1}, domain="unit-cube")
     with pytest.raises(ValueError, match="domain: a mesh is built on a `box` domain"):
         meshless.build_mesh({"size": 0.1}, domain="disk")
     with pytest.raises(ValueError, match="unknown field `colour`"):

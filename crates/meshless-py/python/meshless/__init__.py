@@ -313,8 +313,9 @@ def read_msh(
 def build_mesh(
     mesh: Dict[str, Any], domain: Domain = None, n_nodes: Optional[int] = None
 ) -> Tuple[np.ndarray, Dict[str, np.ndarray]]:
-    """Builds the integration mesh of a case file's ``[mesh]`` table on a box ``domain`` and
-    returns ``(vertices, cells)`` as :func:`read_msh` does.
+    """Builds the integration mesh of a case file's ``[mesh]`` table on a box ``domain``
+    (default the unit square, or the unit cube for three ``cells`` or the ``tetrahedra``
+    builder) and returns ``(vertices, cells)`` as :func:`read_msh` does.
 
     ``mesh`` takes the table's keys: ``builder`` (``structured`` triangles or hexahedra,
     ``tetrahedra`` (3-D, six Kuhn tetrahedra per box), ``delaunay`` (2-D)) and exactly one of
