@@ -165,6 +165,20 @@ pub enum Error {
         position: Vec<f64>,
         reason: String,
     },
+    /// A cloud whose neighbour graph (clipped to the domain) falls into several components:
+    /// the operators of a part no edge reaches cannot be made compatible on their own.
+    #[error(
+        "the cloud falls into {components} unconnected parts: node {node} at {position:?} \
+         belongs to one of {size} node(s), the largest has {largest}; increase h, fill the gap \
+         in the cloud, or remove the isolated nodes"
+    )]
+    DisconnectedCloud {
+        components: usize,
+        node: usize,
+        position: Vec<f64>,
+        size: usize,
+        largest: usize,
+    },
     /// An output directory that cannot be written.
     #[error("cannot write to {path}: {message}")]
     NotWritable { path: String, message: String },

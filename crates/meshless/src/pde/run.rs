@@ -883,7 +883,21 @@ fn trace_cover<const D: usize>(
                 .iter()
                 .filter(|x| domain.contains_with_margin(x, 0.0))
                 .count();
-            (cover.points, inside.max(1))
+            if inside == 0 {
+                let (lower, upper) = domain.bounding_box();
+                return Err(PdeError::InvalidSetup {
+                    key: "cloud.file".into(),
+                    message: format!(
+                        "none of the {} nodes of {} lies inside the domain (bounding box {:?} \
+                         to {:?}): the cover must contain it",
+                        cover.points.len(),
+                        path.display(),
+                        lower.as_slice(),
+                        upper.as_slice()
+                    ),
+                });
+            }
+            (cover.points, inside)
         }
         None => {
             let n = section.n();
@@ -911,7 +925,9 @@ fn run_trace<const D: usize>(
     progress: &dyn ProgressSink,
     start: Instant,
 ) -> PdeResult<Solution<D>> {
-    use super::trace::{assemble_trace, error_sums, stokes_error, TraceCloud, TraceOperators};
+    use super::trace::{
+        assemble_trace_with_cracks, error_sums, stokes_error, TraceCloud, TraceOperators,
+    };
     progress.report(Progress::Phase("cloud"));
     let ProblemSetup::Poisson(poisson) = &setup.problem else {
         return Err(PdeError::InvalidSetup {
@@ -922,9 +938,11 @@ fn run_trace<const D: usize>(
         });
     };
     let (exact, problem) = poisson.parse::<D>()?;
+    let crack_dirichlet = poisson.crack_dirichlet::<D>()?;
     let domain = setup.domain.domain::<D>()?;
+    let cracks = setup.domain.cracks::<D>()?;
     let (cover, h) = trace_cover(setup, &domain)?;
-    let cloud = TraceCloud::new(&cover, &domain, h, NeighborSearch::default())?;
+    let cloud = TraceCloud::with_cracks(&cover, &domain, &cracks, h, NeighborSearch::default())?;
     let cloud_s = start.elapsed().as_secs_f64();
 
     progress.report(Progress::Phase("operators"));
@@ -948,7 +966,7 @@ fn run_trace<const D: usize>(
     progress.report(Progress::Phase("assembly"));
     let phase = Instant::now();
     let taylor = disc.taylor();
-    let system = assemble_trace(&operators, h, &problem, &taylor)?;
+    let system = assemble_trace_with_cracks(&operators, h, &problem, &crack_dirichlet, &taylor)?;
     let assembly_s = phase.elapsed().as_secs_f64();
     progress.report(Progress::Phase("solve"));
     let phase = Instant::now();
@@ -958,10 +976,18 @@ fn run_trace<const D: usize>(
     progress.report(Progress::Phase("errors"));
     let phase = Instant::now();
     let points = operators.cloud.points.clone();
+    // Boundary nodes at their data points: a crack-face node sees its own face's value.
+    let n = operators.cloud.n_interior;
+    let sided: Vec<Point<D>> = (0..points.len())
+        .map(|k| match k.checked_sub(n) {
+            Some(b) => operators.cloud.data_point(b),
+            None => points[k],
+        })
+        .collect();
     let exact_values = exact
         .as_deref()
         .map(|u| {
-            points
+            sided
                 .iter()
                 .map(|x| finite("exact solution", x, u.value(x)))
                 .collect::<PdeResult<Vec<f64>>>()

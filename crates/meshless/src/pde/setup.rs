@@ -16,7 +16,7 @@ use super::exact::{
 };
 use super::nitsche::{Formulation, GalerkinFlux, NitscheParams};
 use super::weak::TaylorParams;
-use super::{BoundaryFlux, PdeError, PdeResult, PoissonProblem, ScalarField};
+use super::{BoundaryFlux, PdeError, PdeResult, PointPredicate, PoissonProblem, ScalarField};
 use crate::cloud::Placement;
 use crate::geometry::{Crack, Domain};
 use crate::kernel::{Kernel, Weight};
@@ -211,6 +211,29 @@ impl DomainSetup {
             }
         }
         Ok(domain)
+    }
+}
+
+impl DomainSetup {
+    /// The cracks, checked against the domain (empty unless `D = 2`, where [`Self::domain`]
+    /// refuses them).
+    ///
+    /// # Errors
+    /// As [`Self::domain`].
+    pub fn cracks<const D: usize>(&self) -> PdeResult<Vec<Crack>> {
+        let domain = self.domain::<D>()?;
+        let Some(planar) = domain_2d(&domain) else {
+            return Ok(Vec::new());
+        };
+        let point = |x: f64, y: f64| Point::<2>::new(x, y);
+        self.cracks
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                Crack::new(k, point(c[0], c[1]), point(c[2], c[3]), &planar)
+                    .map_err(|e| invalid("domain.cracks", e))
+            })
+            .collect()
     }
 }
 
@@ -913,6 +936,10 @@ pub struct PoissonSetup {
     pub neumann_data: Option<String>,
     /// The Neumann part of the boundary, e.g. `y >= 0.5` (default: none, all Dirichlet).
     pub neumann: Option<String>,
+    /// The Dirichlet part of the crack faces, e.g. `x < 0.25` (default: none, the crack faces
+    /// are Neumann: traction-free, `g = 0`, unless `exact` or `neumann_data` gives a flux).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crack_dirichlet: Option<String>,
 }
 
 fn one() -> f64 {
@@ -929,6 +956,7 @@ impl PoissonSetup {
             dirichlet_data: None,
             neumann_data: None,
             neumann: None,
+            crack_dirichlet: None,
         }
     }
 
@@ -1216,7 +1244,7 @@ impl Setup {
 
     /// The keys of the weak form with boundary nodes: only with it, in range, and not the
     /// Nitsche-only `stabilisation`; a cloud without a boundary row refused; cracks refused by
-    /// every formulation (none has crack faces yet).
+    /// every formulation but `trace`, and `problem.crack_dirichlet` without cracks.
     fn validate_weak(&self) -> PdeResult<()> {
         let disc = &self.discretisation;
         let weak_keys = [
@@ -1225,12 +1253,20 @@ impl Setup {
             ("taylor_delta", disc.taylor_delta.is_some()),
             ("taylor_alpha", disc.taylor_alpha.is_some()),
         ];
-        if !self.domain.cracks.is_empty() {
+        if !self.domain.cracks.is_empty() && !disc.is_trace() {
             return Err(invalid(
                 "domain.cracks",
-                "cracks need the traversing-edge trace formulation (thesis §4.3.4), which is \
-                 not implemented yet; no formulation here has crack faces",
+                "cracks need `formulation = \"trace\"` (thesis §4.3.4, Fig. 4.16), the only \
+                 formulation here with crack faces",
             ));
+        }
+        if let ProblemSetup::Poisson(poisson) = &self.problem {
+            if poisson.crack_dirichlet.is_some() && self.domain.cracks.is_empty() {
+                return Err(invalid(
+                    "problem.crack_dirichlet",
+                    "selects crack faces, but the domain has no `cracks`",
+                ));
+            }
         }
         if !disc.is_nodal() {
             return match weak_keys.iter().find(|(_, given)| *given) {
@@ -1385,6 +1421,23 @@ pub type ParsedPoisson<const D: usize> = (
 );
 
 impl PoissonSetup {
+    /// The Dirichlet part of the crack faces (`crack_dirichlet`; none if absent).
+    ///
+    /// # Errors
+    /// [`PdeError::Expression`] for a predicate that does not parse.
+    pub fn crack_dirichlet<const D: usize>(&self) -> PdeResult<PointPredicate<'static, D>> {
+        let part = self
+            .crack_dirichlet
+            .as_deref()
+            .map(Predicate::<D>::parse)
+            .transpose()
+            .map_err(|source| PdeError::Expression {
+                key: "problem.crack_dirichlet".into(),
+                source,
+            })?;
+        Ok(Box::new(move |x| part.as_ref().is_some_and(|p| p.holds(x))))
+    }
+
     /// Parses the expressions and checks that every datum is given or derivable.
     ///
     /// # Errors

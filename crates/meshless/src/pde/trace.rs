@@ -38,7 +38,7 @@
 use super::nitsche::finite;
 use super::weak::{taylor_stabilisation, TaylorParams};
 use super::{PdeError, PdeResult, PoissonProblem, SquaredSums};
-use crate::geometry::Domain;
+use crate::geometry::{Crack, Domain};
 use crate::kernel::{Kernel, Weight};
 use crate::neighbors::{neighbor_graph, CellList, NeighborSearch};
 use crate::ops::boundary::project_onto_prop_2_3;
@@ -55,7 +55,74 @@ use std::sync::Arc;
 
 /// One interior node's clipped row: its interior columns, and the crossings `(x_b, n_b)` of
 /// its edges that leave `Ω`.
-type ClippedRow<const D: usize> = (Vec<u32>, Vec<(Point<D>, Point<D>)>);
+type ClippedRow<const D: usize> = (Vec<u32>, Vec<(Point<D>, Point<D>, bool)>);
+
+/// Where the data of a crack face are evaluated, relative to the domain's diameter
+/// ([`TraceCloud::data_point`]).
+pub const CRACK_SIDE_OFFSET: f64 = 1e-12;
+
+/// The first crossing `(t, n)` of the segment `p → q` with a crack, `n` the crack's unit
+/// normal oriented along `q − p` (`None` without cracks, or in 3-D where there are none).
+fn first_crack_crossing<const D: usize>(
+    cracks: &[Crack],
+    p: &Point<D>,
+    q: &Point<D>,
+) -> Option<(f64, Point<D>)> {
+    let plane = |x: &Point<D>| Point::<2>::new(x[0], x[1]);
+    let (p2, q2) = (plane(p), plane(q));
+    cracks
+        .iter()
+        .filter_map(|crack| {
+            let t = crack.crossing(&p2, &q2)?;
+            let n = crack.normal();
+            let n = if n.dot(&(q2 - p2)) < 0.0 { -n } else { n };
+            Some((t, Point::<D>::from_fn(|a, _| n[a])))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// Checks that the interior nodes of `cloud`, linked by the interior columns of the clipped
+/// graph, form one connected component: the compatibility (4.47) of a part no edge reaches
+/// would rest on its own boundary weights alone, which Prop. 2.3 balances only globally, and
+/// the correction's system is singular on it.
+///
+/// # Errors
+/// [`Error::DisconnectedCloud`] naming the first node of the smallest component.
+fn check_connected<const D: usize>(cloud: &TraceCloud<D>) -> Result<()> {
+    let n = cloud.n_interior;
+    let mut component = vec![usize::MAX; n];
+    // (size, first node) of each component.
+    let mut components: Vec<(usize, usize)> = Vec::new();
+    for seed in 0..n {
+        if component[seed] != usize::MAX {
+            continue;
+        }
+        let (mut stack, mut size) = (vec![seed], 0);
+        component[seed] = components.len();
+        while let Some(i) = stack.pop() {
+            size += 1;
+            for &j in cloud.graph.row(i).iter().filter(|&&j| (j as usize) < n) {
+                if component[j as usize] == usize::MAX {
+                    component[j as usize] = components.len();
+                    stack.push(j as usize);
+                }
+            }
+        }
+        components.push((size, seed));
+    }
+    if components.len() <= 1 {
+        return Ok(());
+    }
+    let largest = components.iter().map(|c| c.0).max().unwrap_or(0);
+    let (size, node) = *components.iter().min_by_key(|c| c.0).expect("two components");
+    Err(Error::DisconnectedCloud {
+        components: components.len(),
+        node,
+        position: cloud.position(node),
+        size,
+        largest,
+    })
+}
 
 /// The cloud `C = C̊ ∪ ∂C` of the trace formulation (4.35)–(4.39).
 #[derive(Debug, Clone)]
@@ -70,8 +137,15 @@ pub struct TraceCloud<const D: usize> {
     /// The outward unit normal `n_b` of each boundary node.
     pub normals: Vec<Point<D>>,
     /// The clipped graph: row `i ∈ C̊` holds its interior neighbours whose edge stays in `Ω`
-    /// (`i` included) and its own boundary nodes; boundary rows are empty.
+    /// and crosses no crack (`i` included) and its own boundary nodes; boundary rows are empty.
     pub graph: Arc<Graph>,
+    /// The cracks of the domain (2-D only; empty otherwise).
+    pub cracks: Vec<Crack>,
+    /// Whether each boundary node (in the order of `owners`) lies on a crack face.
+    pub on_crack: Vec<bool>,
+    /// How far the data of a crack-face node are evaluated off the crack, on its owner's side
+    /// (see [`TraceCloud::data_point`]).
+    pub crack_side_offset: f64,
 }
 
 impl<const D: usize> TraceCloud<D> {
@@ -88,6 +162,35 @@ impl<const D: usize> TraceCloud<D> {
         h: f64,
         search: NeighborSearch,
     ) -> Result<Self> {
+        Self::with_cracks(cover, domain, &[], h, search)
+    }
+
+    /// The trace cloud of a cracked domain (thesis Fig. 4.16): as [`TraceCloud::new`], and an
+    /// edge `(i, o)` whose segment crosses a crack before it leaves `Ω` is severed at the
+    /// crossing — `i` gets a boundary node there with the crack's unit normal oriented from
+    /// `x_i` towards `x_o` (the outward normal of `i`'s face), and, the graph being symmetric,
+    /// `o` (if interior) gets its own node at the same point with the opposite normal. This is
+    /// the *visibility* criterion of meshless methods on cracks: a node's support is what it
+    /// sees without crossing the crack, so no operator couples the two faces, and the severed
+    /// edges end at boundary nodes which carry the crack faces' data. (The smoother
+    /// diffraction criterion, which bends supports around a crack tip, is not needed here: the
+    /// linear DMLS stencils stay full rank on each side, and the tip is a boundary point of
+    /// both faces.)
+    ///
+    /// # Errors
+    /// As [`TraceCloud::new`]; [`Error::Unsupported`] for cracks when `D ≠ 2`.
+    pub fn with_cracks(
+        cover: &[Point<D>],
+        domain: &Domain<D>,
+        cracks: &[Crack],
+        h: f64,
+        search: NeighborSearch,
+    ) -> Result<Self> {
+        if D != 2 && !cracks.is_empty() {
+            return Err(Error::Unsupported(format!(
+                "cracks are segments of a 2-D domain, not of a {D}-D one"
+            )));
+        }
         let graph = neighbor_graph(cover, h, search)?;
         let interior: Vec<usize> = (0..cover.len())
             .filter(|&k| domain.contains_with_margin(&cover[k], 0.0))
@@ -107,8 +210,16 @@ impl<const D: usize> TraceCloud<D> {
                 for &o in graph.row(k).iter().filter(|&&o| o as usize != k) {
                     let q = &cover[o as usize];
                     let inside = index[o as usize] != u32::MAX;
-                    match domain.boundary_crossing(p, q, 0.0) {
-                        Some((t, normal)) => crossings.push((p + (q - p) * t, normal)),
+                    let boundary = domain.boundary_crossing(p, q, 0.0).map(|c| (c, false));
+                    let crack = first_crack_crossing(cracks, p, q).map(|c| (c, true));
+                    let first = match (boundary, crack) {
+                        (Some(b), Some(c)) => Some(if c.0 .0 < b.0 .0 { c } else { b }),
+                        (b, c) => b.or(c),
+                    };
+                    match first {
+                        Some(((t, normal), on_crack)) => {
+                            crossings.push((p + (q - p) * t, normal, on_crack))
+                        }
                         None if inside => columns.push(index[o as usize]),
                         // An outside neighbour whose crossing round-off put at t > 1: dropped.
                         None => {}
@@ -120,14 +231,15 @@ impl<const D: usize> TraceCloud<D> {
             .collect();
         let n_interior = interior.len();
         let mut points: Vec<Point<D>> = interior.iter().map(|&k| cover[k]).collect();
-        let (mut owners, mut normals) = (Vec::new(), Vec::new());
+        let (mut owners, mut normals, mut on_crack) = (Vec::new(), Vec::new(), Vec::new());
         let mut graph_rows = Vec::with_capacity(n_interior);
         for (i, (mut columns, crossings)) in rows.into_iter().enumerate() {
-            for (x, n) in crossings {
+            for (x, n, crack) in crossings {
                 columns.push(points.len() as u32);
                 points.push(x);
                 owners.push(i);
                 normals.push(n);
+                on_crack.push(crack);
             }
             graph_rows.push(columns);
         }
@@ -138,7 +250,29 @@ impl<const D: usize> TraceCloud<D> {
             owners,
             normals,
             graph: Arc::new(Graph::from_rows(graph_rows)),
+            cracks: cracks.to_vec(),
+            on_crack,
+            crack_side_offset: CRACK_SIDE_OFFSET * {
+                let (lower, upper) = domain.bounding_box();
+                (upper - lower).norm()
+            },
         })
+    }
+
+    /// Where the boundary data (Dirichlet value, Neumann flux, the predicates choosing
+    /// between them) of boundary node `k` (its index in `owners`) are evaluated: at `x_b`,
+    /// except on a crack face, where the two faces share `x_b` but a solution may jump:
+    /// there at `x_b − η n_b`, on the owner's side, with `η` = `crack_side_offset`
+    /// ([`CRACK_SIDE_OFFSET`] times the domain's diameter: far above the round-off of
+    /// coordinates of order one, so that a jump written with `s/sqrt(s²)` picks its side, and
+    /// small enough that a Dirichlet datum moves by less than the patch test's tolerance).
+    pub fn data_point(&self, k: usize) -> Point<D> {
+        let x = self.points[self.n_interior + k];
+        if self.on_crack[k] {
+            x - self.normals[k] * self.crack_side_offset
+        } else {
+            x
+        }
     }
 
     /// `|∂C|`.
@@ -205,7 +339,9 @@ impl<const D: usize> TraceOperators<D> {
     ///
     /// # Errors
     /// [`CorrectionError::Data`] for a construction that fails (a node whose neighbourhood
-    /// cannot support the basis, degenerate boundary weights); the correction's.
+    /// cannot support the basis, degenerate boundary weights) and, before a correction,
+    /// [`Error::DisconnectedCloud`] for an interior graph in several components; the
+    /// correction's.
     pub fn new(
         cloud: TraceCloud<D>,
         domain: &Domain<D>,
@@ -237,6 +373,7 @@ impl<const D: usize> TraceOperators<D> {
             correction: None,
         };
         if let Some(params) = correction {
+            check_connected(&operators.cloud)?;
             let weight = match kind {
                 GradientKind::Dmls { singular: true, .. } => Weight::Singular,
                 _ => Weight::Regular(kernel),
@@ -336,8 +473,12 @@ fn shepard_volumes<const D: usize>(
 }
 
 /// The Shepard boundary weights (4.49) `Γ_b n_b`, integrated with the boundary sample of
-/// `domain` (at least 4 points per boundary node and 8 per `h^{D−1}`), projected onto
-/// Prop. 2.3 for the total volume `total_volume`.
+/// `domain` (at least 4 points per boundary node and 8 per `h^{D−1}`) and, at the same
+/// spacing, both faces of every crack, projected onto Prop. 2.3 for the total volume
+/// `total_volume`. A sample point shares its weight among the nodes within `h` whose normal
+/// is within 120° of its own (`n_b · n_x > −1/2`), so that the two faces of a crack, which
+/// share their points, integrate separately (elsewhere this excludes nothing at the
+/// resolutions a cloud resolves).
 fn boundary_weights<const D: usize>(
     cloud: &TraceCloud<D>,
     domain: &Domain<D>,
@@ -350,12 +491,31 @@ fn boundary_weights<const D: usize>(
     let mut weights = vec![0.0; nodes.len()];
     if !nodes.is_empty() {
         let per_h = 8.0 * domain.boundary_measure() / h.powi(D as i32 - 1);
-        let sample = domain.sample_boundary((4 * nodes.len()).max(per_h.ceil() as usize))?;
+        let count = (4 * nodes.len()).max(per_h.ceil() as usize);
+        let mut sample = domain.sample_boundary(count)?;
+        let spacing = domain.boundary_measure() / count as f64;
+        for crack in &cloud.cracks {
+            let (a, b) = (crack.start, crack.end);
+            let m = ((b - a).norm() / spacing).ceil().max(1.0) as usize;
+            let normal = crack.normal();
+            for k in 0..m {
+                let x = a + (b - a) * ((k as f64 + 0.5) / m as f64);
+                for side in [normal, -normal] {
+                    sample.points.push(Point::from_fn(|c, _| x[c]));
+                    sample.normals.push(Point::from_fn(|c, _| side[c]));
+                    sample.weights.push((b - a).norm() / m as f64);
+                }
+            }
+        }
         let cells = CellList::new(nodes, h)?;
         let mut near: Vec<(usize, f64)> = Vec::new();
-        for (x, w) in sample.points.iter().zip(&sample.weights) {
+        for ((x, normal), w) in sample.points.iter().zip(&sample.normals).zip(&sample.weights) {
             near.clear();
-            cells.for_each_within(x, |b, r2| near.push((b, kernel.profile(r2.sqrt() / h))));
+            cells.for_each_within(x, |b, r2| {
+                if cloud.normals[b].dot(normal) > -0.5 {
+                    near.push((b, kernel.profile(r2.sqrt() / h)));
+                }
+            });
             let total: f64 = near.iter().map(|(_, v)| v).sum();
             if total > 0.0 {
                 for &(b, v) in &near {
@@ -434,17 +594,45 @@ pub fn assemble_trace<const D: usize>(
     problem: &PoissonProblem<'_, D>,
     taylor: &TaylorParams,
 ) -> PdeResult<TraceSystem<D>> {
+    assemble_trace_with_cracks(operators, h, problem, &|_| false, taylor)
+}
+
+/// [`assemble_trace`] on a cracked cloud: the crack-face nodes are Dirichlet where
+/// `crack_dirichlet` holds and Neumann (traction-free unless the problem's flux says
+/// otherwise) elsewhere; `problem.is_neumann` chooses on the rest of `∂Ω`. All boundary data
+/// of a crack-face node are evaluated on its owner's side ([`TraceCloud::data_point`]).
+///
+/// # Errors
+/// As [`assemble_trace`].
+pub fn assemble_trace_with_cracks<const D: usize>(
+    operators: &TraceOperators<D>,
+    h: f64,
+    problem: &PoissonProblem<'_, D>,
+    crack_dirichlet: &(dyn Fn(&Point<D>) -> bool + Sync),
+    taylor: &TaylorParams,
+) -> PdeResult<TraceSystem<D>> {
     super::weak::check_parameters(h, problem.diffusivity, taylor)?;
     let cloud = &operators.cloud;
     let (n, points) = (cloud.n_interior, &cloud.points);
-    let dirichlet: Vec<bool> = points[n..].iter().map(|x| !(problem.is_neumann)(x)).collect();
+    let data_points: Vec<Point<D>> = (0..cloud.n_boundary()).map(|k| cloud.data_point(k)).collect();
+    let dirichlet: Vec<bool> = data_points
+        .iter()
+        .zip(&cloud.on_crack)
+        .map(|(x, &crack)| {
+            if crack {
+                crack_dirichlet(x)
+            } else {
+                !(problem.is_neumann)(x)
+            }
+        })
+        .collect();
     if !dirichlet.contains(&true) {
         return Err(PdeError::NoDirichletNode {
             boundary_nodes: cloud.n_boundary(),
         });
     }
     let mut values = vec![0.0; cloud.n_boundary()];
-    for (k, x) in points[n..].iter().enumerate() {
+    for (k, x) in data_points.iter().enumerate() {
         if dirichlet[k] {
             values[k] = finite("Dirichlet datum", x, (problem.dirichlet)(x))?;
         }
@@ -507,7 +695,7 @@ pub fn assemble_trace<const D: usize>(
         }
     }
     let mut neumann = vec![0.0; points.len()];
-    for (k, x) in points[n..].iter().enumerate() {
+    for (k, x) in data_points.iter().enumerate() {
         let area = operators.boundary[k].norm();
         if !dirichlet[k] && area > 0.0 {
             let normal = operators.boundary[k] / area;
