@@ -69,9 +69,14 @@ fn a_crack_severs_the_edges_across_it_into_twin_boundary_nodes() {
     let h = 0.06;
     let cover_box = Domain::new_box(Point::<2>::repeat(-h), Point::<2>::repeat(1.0 + h)).unwrap();
     let cover = PointCloud::generate(&cover_box, CloudKind::Halton { skip: 0 }, 1500).unwrap();
-    let cloud =
-        TraceCloud::with_cracks(&cover.points, &square, &[crack], h, NeighborSearch::default())
-            .unwrap();
+    let cloud = TraceCloud::with_cracks(
+        &cover.points,
+        &square,
+        &[crack],
+        h,
+        NeighborSearch::default(),
+    )
+    .unwrap();
     let n = cloud.n_interior;
     let points = &cloud.points;
     for i in 0..n {
@@ -101,7 +106,11 @@ fn a_crack_severs_the_edges_across_it_into_twin_boundary_nodes() {
     }
     // Every crack crossing of an edge between two interior nodes has its twin; the others are
     // edges to cover nodes outside Ω that meet the crack first, near the mouth.
-    assert!(twins as f64 > 0.9 * on_crack.len() as f64, "{twins} of {}", on_crack.len());
+    assert!(
+        twins as f64 > 0.9 * on_crack.len() as f64,
+        "{twins} of {}",
+        on_crack.len()
+    );
 
     let kind = GradientKind::Dmls {
         order: 1,
@@ -163,20 +172,16 @@ fn the_cracked_square_passes_the_patch_test() {
 /// `meshless study FILE --json` path) at an L² rate ≥ 1.6 (issue 12's acceptance), δ = 0.
 #[test]
 fn the_cracked_square_example_converges_on_a_solution_that_jumps() {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/study-trace-crack.toml");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/study-trace-crack.toml");
     let setup: Setup = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    // exmex differentiates recursively: the Laplacian of this expression needs more than a
-    // test thread's 2 MiB of stack (the CLI's main thread has 8).
-    let report = std::thread::Builder::new()
-        .stack_size(16 << 20)
-        .spawn(move || {
-            convergence::<2>(&setup, Some(&[1200, 2400, 4800, 9600]), Some(&[0.0]), &Silent)
-        })
-        .unwrap()
-        .join()
-        .unwrap()
-        .unwrap();
+    let report = convergence::<2>(
+        &setup,
+        Some(&[1200, 2400, 4800, 9600]),
+        Some(&[0.0]),
+        &Silent,
+    )
+    .unwrap();
     let errors: Vec<f64> = report.runs.iter().map(l2).collect();
     let rate = report.rates.l2_cloud.unwrap();
     eprintln!("cracked square: {errors:?} rate {rate}");
@@ -220,7 +225,10 @@ fn bad_input_on_cracked_and_covered_domains_is_named() {
     match run::<2>(&island, &Silent) {
         Err(e @ PdeError::Data(Error::DisconnectedCloud { .. })) => {
             let PdeError::Data(Error::DisconnectedCloud {
-                position, size, components, ..
+                position,
+                size,
+                components,
+                ..
             }) = &e
             else {
                 unreachable!()
