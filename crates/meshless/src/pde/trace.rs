@@ -34,6 +34,13 @@
 //! uniform ones `|Ω|/|C̊|` the quadrature error of the source on a Halton cloud is a flux
 //! imbalance that a small Dirichlet part must absorb (measured: no convergence with the 20°
 //! arc of Fig. 4.20).
+//!
+//! Cracks (Fig. 4.16, [`TraceCloud::with_cracks`]): an edge that crosses a crack before it
+//! leaves `Ω` is severed there into a boundary node of each end (same point, opposite normals),
+//! so no stencil couples the two faces (the visibility criterion); the faces are sampled on
+//! both sides for (4.49), and their data are read on the owner's side
+//! ([`TraceCloud::data_point`]). [`assemble_trace_with_cracks`] makes them Neumann unless a
+//! predicate makes them Dirichlet.
 
 use super::nitsche::finite;
 use super::weak::{taylor_stabilisation, TaylorParams};
