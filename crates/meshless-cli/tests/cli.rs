@@ -56,6 +56,47 @@ fn operators_report_has_the_documented_keys() {
     }
 }
 
+/// `--trace`: the trace formulation's operators on the disk (thesis §4.3.4): the uncorrected
+/// Stokes error (4.50) is large (Fig. 4.18), the corrected one round-off.
+#[test]
+fn operators_report_the_trace_stokes_error_on_a_disk() {
+    let run = |correct: bool| {
+        let mut args = vec![
+            "operators",
+            "--domain",
+            "disk",
+            "--n",
+            "600",
+            "--gradient",
+            "dmls",
+            "--trace",
+            "--json",
+        ];
+        if correct {
+            args.push("--correct");
+        }
+        json(&args)
+    };
+    let plain = run(false);
+    for key in [
+        "n_cover",
+        "n_interior",
+        "n_boundary_nodes",
+        "h",
+        "stokes_error",
+    ] {
+        assert!(plain.get(key).is_some(), "missing {key}: {plain}");
+    }
+    assert!(plain["n_boundary_nodes"].as_u64().unwrap() > 100, "{plain}");
+    assert!(plain["stokes_error"].as_f64().unwrap() > 1.0, "{plain}");
+    let corrected = run(true);
+    assert!(
+        corrected["stokes_error"].as_f64().unwrap() < 1e-8,
+        "{corrected}"
+    );
+    assert!(corrected["correction"].is_object(), "{corrected}");
+}
+
 #[test]
 fn second_order_3d_report_includes_order2() {
     let r = json(&[

@@ -151,6 +151,13 @@ pub struct OperatorsCommand {
     /// Print a JSON report instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Build the trace formulation's operators (thesis §4.3.4) instead: the cloud (`--n`
+    /// nodes on average inside the domain, generated on its bounding box widened by h, or
+    /// `--cloud`) is a cover clipped to the domain with a boundary node on every edge that
+    /// leaves it; reports the counts and the Stokes error (4.50) with Dirichlet data on all of
+    /// ∂Ω (`--correct` for the compatible operators).
+    #[arg(long, conflicts_with_all = ["sweep", "boundary_nodes", "project_boundary"])]
+    pub trace: bool,
 }
 
 impl OperatorsCommand {
@@ -266,8 +273,76 @@ struct SweepReport {
     stokes_slope: Option<f64>,
 }
 
+/// The report of `--trace`.
+#[derive(Serialize)]
+struct TraceReport {
+    n_cover: usize,
+    n_interior: usize,
+    n_boundary_nodes: usize,
+    h: f64,
+    gradient: String,
+    stokes_error: f64,
+    correction: Option<meshless::ops::correction::CorrectionInfo>,
+}
+
+/// `--trace`: the library's trace cloud and operators on a cover of `domain`.
+fn run_trace<const D: usize>(
+    command: &OperatorsCommand,
+    setup: &OperatorSetup,
+    domain: &Domain<D>,
+) -> Result<()> {
+    use meshless::pde::trace::{dirichlet_stokes_error, TraceCloud, TraceOperators};
+    let Construction::Gradient(kind) = setup.construction else {
+        bail!("--trace builds a nodal gradient (sph, rsph0, rsph1, dmls, fmls), not a volume function");
+    };
+    let h = setup.smoothing.radius::<D>(domain.measure(), command.cloud.n);
+    let (lower, upper) = domain.bounding_box();
+    let margin = meshless::Point::<D>::repeat(h);
+    let cover_box = Domain::new_box(lower - margin, upper + margin)?;
+    let count = (command.cloud.n as f64 * cover_box.measure() / domain.measure()).ceil() as usize;
+    let bar = Bar::new(command.cloud.quiet);
+    let (cover, _) = command
+        .cloud
+        .interior(&cover_box, count, command.placement_target, &bar)?;
+    let cloud = TraceCloud::new(&cover.points, domain, h, setup.search)?;
+    let operators = TraceOperators::new(
+        cloud,
+        domain,
+        h,
+        kind,
+        setup.kernel,
+        setup.correction.as_ref(),
+    )?;
+    let report = TraceReport {
+        n_cover: cover.points.len(),
+        n_interior: operators.cloud.n_interior,
+        n_boundary_nodes: operators.cloud.n_boundary(),
+        h,
+        gradient: setup.construction.name(),
+        stokes_error: dirichlet_stokes_error(&operators),
+        correction: operators.correction,
+    };
+    if command.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("gradient          {}", report.gradient);
+        println!("cover nodes       {}", report.n_cover);
+        println!("interior nodes    {}", report.n_interior);
+        println!("boundary nodes    {}", report.n_boundary_nodes);
+        println!("h                 {:.4e}", report.h);
+        println!(
+            "stokes_error      {:.4e}  (4.50, Dirichlet on all of ∂Ω)",
+            report.stokes_error
+        );
+    }
+    Ok(())
+}
+
 fn run_in<const D: usize>(command: &OperatorsCommand, domain: &Domain<D>) -> Result<()> {
     let setup = command.setup(D)?;
+    if command.trace {
+        return run_trace(command, &setup, domain);
+    }
     let bar = Bar::new(command.cloud.quiet);
     let build = |n: usize| -> Result<Report> {
         let (cloud, placement) =

@@ -812,17 +812,38 @@ fn condense_owner<const D: usize>(
 /// `v = P v_C̊` this is `|Σ_k c_k v_k|` with `c = Pᵀ r`, `r_j = Σ_i A_ij − t_j` the defect of
 /// (4.47), so the supremum is `(λ_max(Σ_k c_k c_kᵀ / V_k))^{1/2}`.
 pub fn stokes_error<const D: usize>(operators: &TraceOperators<D>, system: &TraceSystem<D>) -> f64 {
-    let n = operators.cloud.n_interior;
-    let mut defect = operators.gradient.column_sums();
-    for (r, t) in defect[n..].iter_mut().zip(&operators.boundary) {
-        *r -= t;
-    }
+    let defect = compatibility_defect(operators);
     let c: Vec<Vec<f64>> = (0..D)
         .map(|a| {
             let component: Vec<f64> = defect.iter().map(|r| r[a]).collect();
             system.prolongation.transpose_mul_vec(&component)
         })
         .collect();
+    supremum(operators, &c)
+}
+
+/// The Stokes error (4.50) with Dirichlet data on all of `∂C`, which needs no problem: `P`
+/// vanishes on the boundary nodes, so `c` is the defect of (4.47) at the interior nodes.
+pub fn dirichlet_stokes_error<const D: usize>(operators: &TraceOperators<D>) -> f64 {
+    let defect = compatibility_defect(operators);
+    let n = operators.cloud.n_interior;
+    let c: Vec<Vec<f64>> = (0..D).map(|a| defect[..n].iter().map(|r| r[a]).collect()).collect();
+    supremum(operators, &c)
+}
+
+/// The defect of (4.47), `r_j = Σ_i A_ij − t_j`, on all of `C`.
+fn compatibility_defect<const D: usize>(operators: &TraceOperators<D>) -> Vec<Point<D>> {
+    let n = operators.cloud.n_interior;
+    let mut defect = operators.gradient.column_sums();
+    for (r, t) in defect[n..].iter_mut().zip(&operators.boundary) {
+        *r -= t;
+    }
+    defect
+}
+
+/// `(λ_max(Σ_k c_k c_kᵀ / V_k))^{1/2}` for the components `c[a][k]` on the interior nodes.
+fn supremum<const D: usize>(operators: &TraceOperators<D>, c: &[Vec<f64>]) -> f64 {
+    let n = operators.cloud.n_interior;
     let mut gram = SMatrix::<f64, D, D>::zeros();
     for (k, v) in operators.volumes[..n].iter().enumerate() {
         let ck = Point::<D>::from_fn(|a, _| c[a][k]);
