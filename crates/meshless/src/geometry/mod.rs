@@ -7,9 +7,11 @@
 //! "boundary row", thesis §4.3.1) with outward normals and surface weights.
 
 mod crack;
+mod perforated;
 mod polygon;
 
 pub use crack::Crack;
+pub use perforated::PerforatedBox;
 pub use polygon::Polygon;
 
 use crate::{Error, Point, Result};
@@ -24,6 +26,9 @@ pub enum Domain<const D: usize> {
     Ball { centre: Point<D>, radius: f64 },
     /// A polygon with holes; only constructed for `D = 2` (see [`Domain::polygon`]).
     Polygon(Polygon),
+    /// A box with disks cut out; only constructed for `D = 2` (see
+    /// [`Domain::perforated_box`]).
+    PerforatedBox(PerforatedBox),
 }
 
 /// Evenly spaced points on `∂Ω` with outward unit normals and surface weights.
@@ -89,6 +94,7 @@ impl<const D: usize> Domain<D> {
             Domain::Box { lower, upper } => (0..D).all(|a| lower[a] <= x[a] && x[a] <= upper[a]),
             Domain::Ball { centre, radius } => (x - centre).norm() <= *radius,
             Domain::Polygon(polygon) => polygon.contains([x[0], x[1]]),
+            Domain::PerforatedBox(plate) => plate.contains([x[0], x[1]]),
         }
     }
 
@@ -106,6 +112,14 @@ impl<const D: usize> Domain<D> {
                     0.0
                 } else {
                     polygon.distance_to_boundary(p)
+                }
+            }
+            Domain::PerforatedBox(plate) => {
+                let p = [x[0], x[1]];
+                if plate.contains(p) {
+                    0.0
+                } else {
+                    plate.distance_to_boundary(p)
                 }
             }
         }
@@ -130,6 +144,15 @@ impl<const D: usize> Domain<D> {
                 let p = [x[0], x[1]];
                 let distance = polygon.distance_to_boundary(p);
                 if polygon.contains(p) {
+                    -distance
+                } else {
+                    distance
+                }
+            }
+            Domain::PerforatedBox(plate) => {
+                let p = [x[0], x[1]];
+                let distance = plate.distance_to_boundary(p);
+                if plate.contains(p) {
                     -distance
                 } else {
                     distance
@@ -189,6 +212,9 @@ impl<const D: usize> Domain<D> {
             Domain::Polygon(polygon) => polygon
                 .first_crossing([p[0], p[1]], [q[0], q[1]], after)
                 .map(|(t, n)| (t, Point::from_fn(|a, _| n[a]))),
+            Domain::PerforatedBox(plate) => plate
+                .first_crossing([p[0], p[1]], [q[0], q[1]], after)
+                .map(|(t, n)| (t, Point::from_fn(|a, _| n[a]))),
         }
     }
 
@@ -236,6 +262,7 @@ impl<const D: usize> Domain<D> {
                 let p = [x[0], x[1]];
                 polygon.contains(p) && polygon.distance_to_boundary(p) > margin
             }
+            Domain::PerforatedBox(plate) => plate.contains_with_margin([x[0], x[1]], margin),
         }
     }
 
@@ -245,6 +272,7 @@ impl<const D: usize> Domain<D> {
             Domain::Box { lower, upper } => (upper - lower).product(),
             Domain::Ball { radius, .. } => unit_ball_volume(D) * radius.powi(D as i32),
             Domain::Polygon(polygon) => polygon.area(),
+            Domain::PerforatedBox(plate) => plate.area(),
         }
     }
 
@@ -257,6 +285,7 @@ impl<const D: usize> Domain<D> {
             }
             Domain::Ball { radius, .. } => unit_sphere_area(D) * radius.powi(D as i32 - 1),
             Domain::Polygon(polygon) => polygon.perimeter(),
+            Domain::PerforatedBox(plate) => plate.perimeter(),
         }
     }
 
@@ -270,6 +299,10 @@ impl<const D: usize> Domain<D> {
             ),
             Domain::Polygon(polygon) => {
                 let (lo, hi) = polygon.bounding_box();
+                (Point::from_fn(|a, _| lo[a]), Point::from_fn(|a, _| hi[a]))
+            }
+            Domain::PerforatedBox(plate) => {
+                let (lo, hi) = plate.bounding_box();
                 (Point::from_fn(|a, _| lo[a]), Point::from_fn(|a, _| hi[a]))
             }
         }
@@ -312,6 +345,10 @@ impl<const D: usize> Domain<D> {
                 let n = polygon.outward_normal([x[0], x[1]]);
                 Point::from_fn(|a, _| n[a])
             }
+            Domain::PerforatedBox(plate) => {
+                let n = plate.outward_normal([x[0], x[1]]);
+                Point::from_fn(|a, _| n[a])
+            }
         }
     }
 
@@ -335,6 +372,15 @@ impl<const D: usize> Domain<D> {
         match self {
             Domain::Box { lower, upper } => Ok(sample_box_boundary(lower, upper, n)),
             Domain::Ball { centre, radius } => sample_sphere(centre, *radius, n),
+            Domain::PerforatedBox(plate) => {
+                let (points, normals, weights) = plate.sample_boundary(n);
+                let lift = |p: [f64; 2]| Point::from_fn(|a, _| p[a]);
+                Ok(BoundarySample {
+                    points: points.into_iter().map(lift).collect(),
+                    normals: normals.into_iter().map(lift).collect(),
+                    weights,
+                })
+            }
             Domain::Polygon(polygon) => {
                 let (points, normals, weights) = polygon.sample_boundary(n);
                 let lift = |p: [f64; 2]| Point::from_fn(|a, _| p[a]);
@@ -356,6 +402,20 @@ impl Domain<2> {
     pub fn polygon(outer: Vec<[f64; 2]>, holes: Vec<Vec<[f64; 2]>>) -> Result<Self> {
         Ok(Domain::Polygon(Polygon::new(outer, holes)?))
     }
+
+    /// The box `[lower, upper]` with the disjoint disks `holes` (`(centre, radius)`) cut out.
+    ///
+    /// # Errors
+    /// As [`PerforatedBox::new`].
+    pub fn perforated_box(
+        lower: [f64; 2],
+        upper: [f64; 2],
+        holes: Vec<([f64; 2], f64)>,
+    ) -> Result<Self> {
+        Ok(Domain::PerforatedBox(PerforatedBox::new(
+            lower, upper, holes,
+        )?))
+    }
 }
 
 impl Domain<2> {
@@ -376,7 +436,7 @@ impl Domain<2> {
                     .map(|ring| ring.iter().map(|p| Point::<2>::new(p[0], p[1])).collect())
                     .collect(),
             ),
-            Domain::Ball { .. } => None,
+            Domain::Ball { .. } | Domain::PerforatedBox(_) => None,
         }
     }
 }

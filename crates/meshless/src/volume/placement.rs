@@ -321,6 +321,7 @@ pub fn confinement_layers<const D: usize>(
             Domain::Box { .. } => true,
             Domain::Ball { centre, radius } => (p - centre).norm() < radius + reach,
             Domain::Polygon(polygon) => polygon.distance_to_boundary([p[0], p[1]]) < reach,
+            Domain::PerforatedBox(plate) => plate.distance_to_boundary([p[0], p[1]]) < reach,
         };
         if near && !domain.contains(&p) {
             out.push(p);
