@@ -66,8 +66,9 @@ pub fn print_run(report: &RunReport) {
         ("residual", format!("{:.2e}", report.solver.residual)),
         ("total_s", format!("{:.3}", report.timings.total_s)),
     ];
-    // Rows that only some runs have: the constant of a pure Neumann problem, and the counts
-    // and Stokes error of the trace formulation.
+    // Rows that only some runs have: the constant of a pure Neumann problem, the counts and
+    // Stokes error of the trace formulation, and its mechanics for elasticity.
+    let mechanics = report.mechanics.as_ref();
     let optional = [
         (
             "constant",
@@ -81,6 +82,27 @@ pub fn print_run(report: &RunReport) {
         (
             "stokes_error",
             report.stokes_error.map(|e| format!("{e:.4e}")),
+        ),
+        (
+            "σ_max/σ",
+            mechanics
+                .and_then(|m| m.stress_concentration)
+                .map(|c| format!("{c:.4}")),
+        ),
+        (
+            "max_principal",
+            mechanics.map(|m| {
+                let at: Vec<String> =
+                    m.max_principal_at.iter().map(|c| format!("{c:.4}")).collect();
+                format!("{:.4e} at ({})", m.max_principal_stress, at.join(", "))
+            }),
+        ),
+        (
+            "reaction",
+            mechanics.map(|m| {
+                let r: Vec<String> = m.reactions[0].iter().map(|c| format!("{c:.4e}")).collect();
+                format!("({})", r.join(", "))
+            }),
         ),
     ];
     rows.extend(optional.into_iter().filter_map(|(name, value)| Some((name, value?))));

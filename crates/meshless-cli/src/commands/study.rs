@@ -56,16 +56,18 @@ fn curves(report: &StudyReport) -> Vec<Curve> {
         .iter()
         .enumerate()
         .flat_map(|(index, s)| {
-            let of_delta: Vec<ErrorNorms> = report
-                .runs_of(s.stabilisation)
-                .map(|r| r.errors.expect("a study measures errors"))
-                .collect();
+            // A study without an exact solution (a stress concentration) has no error curves.
+            let of_delta: Vec<ErrorNorms> =
+                report.runs_of(s.stabilisation).filter_map(|r| r.errors).collect();
             let h: Vec<f64> = report.runs_of(s.stabilisation).map(|r| r.h).collect();
             shown
                 .iter()
                 .enumerate()
                 // A norm the formulation does not measure (L² mesh without a mesh) is not drawn.
                 .filter_map(move |(norm, (name, error, rate))| {
+                    if of_delta.is_empty() {
+                        return None;
+                    }
                     Some(Curve {
                         label: if several {
                             format!("{name}, δ = {}", s.stabilisation)
@@ -116,23 +118,34 @@ pub fn run_study(args: &StudyArgs) -> Result<()> {
         return Ok(());
     }
     println!(
-        "{:>6} {:>9} {:>9} {:>9} {:>11} {:>11} {:>11} {:>10} {:>9}",
-        "δ", "n_nodes", "h", "n_cells", "l2_cloud", "l2_mesh", "h1_cloud", "solver", "total_s"
+        "{:>6} {:>9} {:>9} {:>9} {:>11} {:>11} {:>11} {:>10} {:>9} {:>9}",
+        "δ",
+        "n_nodes",
+        "h",
+        "n_cells",
+        "l2_cloud",
+        "l2_mesh",
+        "h1_cloud",
+        "solver",
+        "total_s",
+        "σ_max/σ"
     );
     let relative = |e: Option<f64>| e.map_or("-".to_string(), |e| format!("{e:.4e}"));
     for r in &report.runs {
-        let e = r.errors.expect("a study measures errors");
+        let e = |f: fn(&ErrorNorms) -> Option<f64>| r.errors.as_ref().and_then(f);
+        let concentration = r.mechanics.as_ref().and_then(|m| m.stress_concentration);
         println!(
-            "{:>6} {:>9} {:>9.5} {:>9} {:>11} {:>11} {:>11} {:>10} {:>9.3}",
+            "{:>6} {:>9} {:>9.5} {:>9} {:>11} {:>11} {:>11} {:>10} {:>9.3} {:>9}",
             r.stabilisation,
             r.n_nodes,
             r.h,
             r.n_cells,
-            relative(e.l2_cloud),
-            relative(e.l2_mesh),
-            relative(e.h1_cloud),
+            relative(e(|e| e.l2_cloud)),
+            relative(e(|e| e.l2_mesh)),
+            relative(e(|e| e.h1_cloud)),
             r.solver.kind,
-            r.timings.total_s
+            r.timings.total_s,
+            concentration.map_or("-".to_string(), |c| format!("{c:.4}"))
         );
     }
     let show = |r: Option<f64>| r.map_or("-".to_string(), |v| format!("{v:.2}"));

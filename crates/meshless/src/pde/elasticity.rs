@@ -280,7 +280,7 @@ pub fn assemble<const D: usize>(
 
 /// The strain operators `E^{kl}` and the divergence `Div` of a gradient `G_k` acting on an
 /// interleaved displacement (module doc).
-struct StrainOperators<const D: usize> {
+pub(crate) struct StrainOperators<const D: usize> {
     /// `E^{kl}`, row-major in `(k, l)`.
     strain: Vec<CsrMatrix>,
     /// `Div = Σ_k B^{kk}`.
@@ -288,7 +288,7 @@ struct StrainOperators<const D: usize> {
 }
 
 impl<const D: usize> StrainOperators<D> {
-    fn new(gradient: &[CsrMatrix; D]) -> Self {
+    pub(crate) fn new(gradient: &[CsrMatrix; D]) -> Self {
         // B^{kl}: ∂_k of component l.
         let b = |k: usize, l: usize| gradient[k].on_component(D, l);
         let strain = (0..D * D)
@@ -302,7 +302,7 @@ impl<const D: usize> StrainOperators<D> {
     }
 
     /// `Σ_{kl} E^{klᵀ} diag(2μ/V) E^{kl} + Divᵀ diag(λ/V) Div`.
-    fn stiffness(&self, material: &Material, volumes: &[f64]) -> CsrMatrix {
+    pub(crate) fn stiffness(&self, material: &Material, volumes: &[f64]) -> CsrMatrix {
         let shear: Vec<f64> = volumes.iter().map(|v| 2.0 * material.mu / v).collect();
         let dilatation: Vec<f64> = volumes.iter().map(|v| material.lambda / v).collect();
         let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = self.strain.iter().map(|e| (e, e)).collect();

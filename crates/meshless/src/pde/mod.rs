@@ -4,7 +4,8 @@
 //! ([`elasticity`], §4.1.3), manufactured solutions ([`exact`]), error norms
 //! ([`norms`]), and the pipeline every front end runs: a typed [`Setup`] ([`setup`]) and its
 //! [`run()`] ([`mod@run`]); and the classical weak form with nodes on the boundary ([`weak`],
-//! Def. 4.3), and the traversing-edge formulation with a discrete trace ([`trace`], §4.3.4).
+//! Def. 4.3), and the traversing-edge formulation with a discrete trace ([`trace`], §4.3.4;
+//! for elasticity [`trace_elasticity`], §4.3.5).
 
 pub mod elasticity;
 pub mod error;
@@ -14,6 +15,7 @@ pub mod norms;
 pub mod run;
 pub mod setup;
 pub mod trace;
+pub mod trace_elasticity;
 pub mod weak;
 
 pub use elasticity::{ElasticityProblem, Material, Plane, StressFields};
@@ -33,6 +35,7 @@ pub use run::{
     SampledSolution, Solution, Timings,
 };
 pub use setup::{ElasticitySetup, FormulationName, ProblemSetup, Setup};
+pub use trace_elasticity::{Constraint, MechanicsReport};
 
 use crate::Point;
 

@@ -10,6 +10,7 @@ use super::elasticity::{self, ElasticityProblem, Material, StressFields};
 use super::exact::{ExactDisplacement, ExactSolution, Shifted};
 use super::nitsche::finite;
 use super::setup::{MeshBuilder, MeshSetup, ProblemSetup, Setup};
+use super::trace_elasticity::MechanicsReport;
 use super::weak::assemble_weak;
 use super::{
     assemble, cloud_sums, displacement_error_norms, error_norms, ErrorNorms, FormulationName,
@@ -530,6 +531,10 @@ pub struct RunReport {
     /// Present for a pure Neumann problem: how its constant was fixed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mean_constraint: Option<MeanConstraint>,
+    /// Elasticity in the trace formulation: stress concentration, reactions, the largest
+    /// principal stress and where it occurs (keys at the top level of the report).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub mechanics: Option<MechanicsReport>,
     pub solver: SolveInfo,
     pub timings: Timings,
 }
@@ -696,6 +701,7 @@ fn finish<const D: usize, P: EllipticProblem<D>>(
         n_boundary_nodes: None,
         errors,
         mean_constraint: solved.mean_constraint,
+        mechanics: None,
         solver: solved.solver,
         timings: Timings {
             cloud_s,
@@ -829,6 +835,7 @@ fn run_weak<const D: usize>(
         n_boundary_nodes: None,
         errors,
         mean_constraint: None,
+        mechanics: None,
         solver,
         timings: Timings {
             cloud_s,
@@ -858,7 +865,7 @@ fn run_weak<const D: usize>(
 /// by `h` on every side (so that every edge leaving `Ω` is captured), with
 /// `n · |box| / |Ω|` nodes; `h` follows the smoothing rule for `n` nodes in `Ω` (for a file,
 /// for its nodes inside `Ω`).
-fn trace_cover<const D: usize>(
+pub(super) fn trace_cover<const D: usize>(
     setup: &Setup,
     domain: &Domain<D>,
 ) -> PdeResult<(Vec<Point<D>>, f64)> {
@@ -913,13 +920,11 @@ fn run_trace<const D: usize>(
 ) -> PdeResult<Solution<D>> {
     use super::trace::{assemble_trace, error_sums, stokes_error, TraceCloud, TraceOperators};
     progress.report(Progress::Phase("cloud"));
-    let ProblemSetup::Poisson(poisson) = &setup.problem else {
-        return Err(PdeError::InvalidSetup {
-            key: "discretisation.formulation".into(),
-            message: "`trace` solves Poisson problems only; elasticity runs on the mesh \
-                      formulations"
-                .into(),
-        });
+    let poisson = match &setup.problem {
+        ProblemSetup::Poisson(poisson) => poisson,
+        ProblemSetup::Elasticity(elasticity) => {
+            return super::trace_elasticity::run(setup, elasticity, progress, start)
+        }
     };
     let (exact, problem) = poisson.parse::<D>()?;
     let domain = setup.domain.domain::<D>()?;
@@ -990,6 +995,7 @@ fn run_trace<const D: usize>(
         n_boundary_nodes: Some(cloud.n_boundary()),
         errors,
         mean_constraint: None,
+        mechanics: None,
         solver,
         timings: Timings {
             cloud_s,

@@ -15,6 +15,7 @@ use super::exact::{
     ExactSolution, ExpressionSolution, Predicate,
 };
 use super::nitsche::{Formulation, GalerkinFlux, NitscheParams};
+use super::trace_elasticity::Constraint;
 use super::weak::TaylorParams;
 use super::{BoundaryFlux, PdeError, PdeResult, PoissonProblem, ScalarField};
 use crate::cloud::Placement;
@@ -84,6 +85,10 @@ pub struct DomainSetup {
     /// Crack segments `[x0, y0, x1, y1]` inside a 2-D domain.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub cracks: Vec<[f64; 4]>,
+    /// Disjoint disks cut out of a 2-D `box`, `[{ center = [x, y], radius = r }, ...]`; a disk
+    /// may cut the box's edges (the quarter plate with a hole, thesis §4.3.5).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ball_holes: Vec<BallSetup>,
 }
 
 /// A ball `{ center = [...], radius = r }`.
@@ -117,7 +122,7 @@ impl DomainSetup {
 
     /// Whether the domain is a box (the only shape the mesh builders take).
     pub fn is_box(&self) -> bool {
-        self.ball.is_none() && self.polygon.is_none()
+        self.ball.is_none() && self.polygon.is_none() && self.ball_holes.is_empty()
     }
 
     /// The domain, checked (the dimension must be `D`).
@@ -150,6 +155,12 @@ impl DomainSetup {
                 "holes are cut out of a `polygon`; give one",
             ));
         }
+        if !self.ball_holes.is_empty() && !(self.corners.as_ref().is_some_and(|c| c.len() == 4)) {
+            return Err(invalid(
+                "domain.ball_holes",
+                "disks are cut out of a 2-D `box = [x0, y0, x1, y1]`; give one",
+            ));
+        }
         if self.dimension() != D {
             return Err(invalid(
                 "domain",
@@ -168,11 +179,16 @@ impl DomainSetup {
                         ),
                     ));
                 }
-                Domain::new_box(
+                let plain = Domain::new_box(
                     Point::from_fn(|a, _| corners[a]),
                     Point::from_fn(|a, _| corners[D + a]),
                 )
-                .map_err(shape("box"))?
+                .map_err(shape("box"))?;
+                if self.ball_holes.is_empty() {
+                    plain
+                } else {
+                    perforated_box::<D>(corners, &self.ball_holes)?
+                }
             }
             (None, Some(ball), _) => {
                 if ball.center.len() != 2 && ball.center.len() != 3 {
@@ -226,7 +242,30 @@ fn domain_2d<const D: usize>(domain: &Domain<D>) -> Option<Domain<2>> {
             radius: *radius,
         },
         Domain::Polygon(p) => Domain::Polygon(p.clone()),
+        Domain::PerforatedBox(p) => Domain::PerforatedBox(p.clone()),
     })
+}
+
+/// The 2-D box `corners` with the disks `holes` cut out, as a `D`-dimensional domain (`D` is 2,
+/// checked before).
+fn perforated_box<const D: usize>(corners: &[f64], holes: &[BallSetup]) -> PdeResult<Domain<D>> {
+    let mut disks = Vec::with_capacity(holes.len());
+    for (k, ball) in holes.iter().enumerate() {
+        if ball.center.len() != 2 {
+            return Err(invalid(
+                format!("domain.ball_holes[{k}].center"),
+                format!("give 2 coordinates, got {}", ball.center.len()),
+            ));
+        }
+        disks.push(([ball.center[0], ball.center[1]], ball.radius));
+    }
+    let plate = crate::geometry::PerforatedBox::new(
+        [corners[0], corners[1]],
+        [corners[2], corners[3]],
+        disks,
+    )
+    .map_err(|e| invalid("domain.ball_holes", e))?;
+    Ok(Domain::PerforatedBox(plate))
 }
 
 /// The polygon `outer` with `holes` as a `D`-dimensional domain (`D` is 2, checked before).
@@ -691,6 +730,11 @@ impl ProblemSetup {
         }
     }
 
+    /// Whether the problem asks for a stress concentration (elasticity, trace formulation).
+    pub fn has_stress_concentration(&self) -> bool {
+        matches!(self, ProblemSetup::Elasticity(e) if e.stress_concentration.is_some())
+    }
+
     /// The predicate of the Neumann (for elasticity, traction) part of the boundary.
     pub fn neumann_mut(&mut self) -> &mut Option<String> {
         match self {
@@ -733,6 +777,50 @@ pub struct ElasticitySetup {
     pub neumann_data: Option<Vec<String>>,
     /// The traction part of the boundary, e.g. `y >= 0.5` (default: none, all Dirichlet).
     pub neumann: Option<String>,
+    /// What the Dirichlet part prescribes: `full` (default), `normal` (a symmetry plane) or
+    /// `tangential` (thesis 4.52; the trace formulation only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub constrain: Option<Constraint>,
+    /// Report `stress_concentration` (the trace formulation only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stress_concentration: Option<ConcentrationSetup>,
+}
+
+/// `stress_concentration = max σ₁ / nominal` over the nodes (interior and boundary, a boundary
+/// node with its owner's stress) where the predicate `at` holds: for the plate with a hole,
+/// the nodes near the hole and the applied traction (thesis §4.3.5, Fig. 4.26).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConcentrationSetup {
+    /// Where the peak is sought, a predicate such as `x^2 + y^2 <= 0.0625`.
+    pub at: String,
+    /// The nominal stress `σ` the peak is divided by (non-zero).
+    pub nominal: f64,
+}
+
+impl ElasticitySetup {
+    /// The region and nominal stress of `stress_concentration`, parsed.
+    ///
+    /// # Errors
+    /// [`PdeError::Expression`] naming `problem.stress_concentration.at`;
+    /// [`PdeError::InvalidSetup`] naming `problem.stress_concentration.nominal` unless it is
+    /// finite and non-zero.
+    pub fn concentration<const D: usize>(&self) -> PdeResult<Option<(Predicate<D>, f64)>> {
+        let Some(c) = &self.stress_concentration else {
+            return Ok(None);
+        };
+        if !(c.nominal.is_finite() && c.nominal != 0.0) {
+            return Err(invalid(
+                "problem.stress_concentration.nominal",
+                format!("must be a finite, non-zero stress, got {}", c.nominal),
+            ));
+        }
+        let at = Predicate::<D>::parse(&c.at).map_err(|source| PdeError::Expression {
+            key: "problem.stress_concentration.at".into(),
+            source,
+        })?;
+        Ok(Some((at, c.nominal)))
+    }
 }
 
 impl ElasticitySetup {
@@ -748,6 +836,8 @@ impl ElasticitySetup {
             dirichlet_data: None,
             neumann_data: None,
             neumann: None,
+            constrain: None,
+            stress_concentration: None,
         }
     }
 
@@ -1078,6 +1168,7 @@ impl Setup {
         self.validate_mesh()?;
         self.validate_discretisation()?;
         self.problem.validate(d)?;
+        self.validate_trace_elasticity(d)?;
         self.validate_solver()?;
         if let Some(study) = &self.study {
             study.validate()?;
@@ -1139,7 +1230,8 @@ impl Setup {
         if !self.domain.is_box() {
             return Err(invalid(
                 "domain",
-                "the mesh formulations take a `box` domain; a ball or a polygon needs \
+                "the mesh formulations take a `box` domain; a ball, a polygon or a box with \
+                 `ball_holes` needs \
                  `formulation = \"weak-boundary-nodes\"` or `\"trace\"`",
             ));
         }
@@ -1292,6 +1384,35 @@ impl Setup {
             ));
         }
         Ok(())
+    }
+
+    /// The keys only the trace formulation of elasticity reads: a partial `constrain` and
+    /// `stress_concentration`.
+    fn validate_trace_elasticity(&self, d: usize) -> PdeResult<()> {
+        let ProblemSetup::Elasticity(e) = &self.problem else {
+            return Ok(());
+        };
+        let partial = e.constrain.is_some_and(|c| c != Constraint::Full);
+        let keys = [
+            ("constrain", partial),
+            ("stress_concentration", e.stress_concentration.is_some()),
+        ];
+        if let Some((key, _)) = keys.iter().find(|(_, given)| *given) {
+            if !self.discretisation.is_trace() {
+                return Err(invalid(
+                    format!("problem.{key}"),
+                    "only for `formulation = \"trace\"` (thesis §4.3.5); the Nitsche \
+                     formulations prescribe the whole displacement",
+                ));
+            }
+        }
+        if self.discretisation.is_weak() {
+            return Ok(());
+        }
+        match d {
+            2 => e.concentration::<2>().map(drop),
+            _ => e.concentration::<3>().map(drop),
+        }
     }
 
     fn validate_solver(&self) -> PdeResult<()> {

@@ -414,7 +414,7 @@ impl<const D: usize> TraceSystem<D> {
 
 /// A singular condensation system counts as singular below this smallest singular value
 /// relative to `max(1, σ_max)` (its identity part has singular values of order one).
-const CONDENSATION_TOLERANCE: f64 = 1e-10;
+pub(crate) const CONDENSATION_TOLERANCE: f64 = 1e-10;
 
 /// One owner's condensed trace: for each of its boundary nodes, the row of `P` over the
 /// owner's interior columns and the lift `q_b`.

@@ -38,17 +38,20 @@ impl StudyReport {
     }
 }
 
-/// The errors of a run, which a study requires.
-fn errors(run: &RunReport) -> ErrorNorms {
-    run.errors
-        .expect("convergence() checks that the set-up has an exact solution")
-}
-
 /// The least-squares rates of `runs` against their support radii, fitted to the absolute errors
 /// (defined for every exact solution, and equal to the relative errors' up to the variation of
-/// the exact norm's quadrature between runs).
+/// the exact norm's quadrature between runs). Without errors (a study of the plate's stress
+/// concentration, which has no exact solution) every rate is `None`.
 pub fn fit_rates<'a>(runs: impl IntoIterator<Item = &'a RunReport>) -> Rates {
-    let (h, e): (Vec<f64>, Vec<ErrorNorms>) = runs.into_iter().map(|r| (r.h, errors(r))).unzip();
+    let runs: Vec<&RunReport> = runs.into_iter().collect();
+    let Some(e) = runs.iter().map(|r| r.errors).collect::<Option<Vec<ErrorNorms>>>() else {
+        return Rates {
+            l2_cloud: None,
+            l2_mesh: None,
+            h1_cloud: None,
+        };
+    };
+    let h: Vec<f64> = runs.iter().map(|r| r.h).collect();
     let rate = |f: fn(&ErrorNorms) -> f64| log_log_slope(&h, &e.iter().map(f).collect::<Vec<_>>());
     Rates {
         l2_cloud: rate(|e| e.absolute.l2_cloud),
@@ -62,7 +65,8 @@ pub fn fit_rates<'a>(runs: impl IntoIterator<Item = &'a RunReport>) -> Rates {
 }
 
 /// Runs `setup` for every stabilisation coefficient in `deltas` and cloud size in `sizes`
-/// (the set-up's `[study]` values when `None`), and fits the rates of each `δ`.
+/// (the set-up's `[study]` values when `None`), and fits the rates of each `δ`; each run's
+/// report carries its `stress_concentration` when the set-up asks for one.
 ///
 /// # Errors
 /// [`PdeError::InvalidSetup`] without sizes, an exact solution, with repeated sizes or a bad
@@ -87,10 +91,12 @@ where
         }
     })?;
     check_sizes(sizes)?;
-    if !setup.problem.has_exact() {
+    if !setup.problem.has_exact() && !setup.problem.has_stress_concentration() {
         return Err(PdeError::InvalidSetup {
             key: "problem.exact".into(),
-            message: "a convergence study needs an exact solution to measure errors".into(),
+            message: "a convergence study needs an exact solution to measure errors (or, for \
+                      elasticity, a `stress_concentration` to follow)"
+                .into(),
         });
     }
     let default_deltas = [setup.discretisation.stabilisation()];

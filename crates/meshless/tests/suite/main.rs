@@ -19,5 +19,6 @@ mod robustness;
 mod solvers;
 mod stokes_sweep;
 mod trace;
+mod trace_elasticity;
 mod volume;
 mod weak_form;
