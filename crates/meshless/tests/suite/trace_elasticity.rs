@@ -6,10 +6,10 @@
 //! reaction balance, and the refused inputs.
 
 use meshless::pde::setup::{
-    BallSetup, CorrectionName, CorrectionSetup, DomainSetup, ElasticitySetup, FormulationName,
-    MeshSetup, NodalGradientName, WeightName,
+    BallSetup, ConcentrationSetup, CorrectionName, CorrectionSetup, DomainSetup, ElasticitySetup,
+    FormulationName, MeshSetup, NodalGradientName, WeightName,
 };
-use meshless::pde::{run, Constraint, Setup, Solution};
+use meshless::pde::{run, Constraint, PdeError, ProblemSetup, Setup, Solution};
 use meshless::progress::Silent;
 use meshless::study::convergence;
 
@@ -182,4 +182,73 @@ fn plate(n: usize) -> Solution<2> {
     let mut setup: Setup = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     setup.cloud.n = Some(n);
     solve(&setup)
+}
+
+/// The tangential-only constraint: on the disk with the tangential displacement prescribed on
+/// the right half (which fixes both translations and the rotation; on the plate's symmetry
+/// planes it would leave the rotation about the corner free) and the normal traction as data,
+/// the affine displacement is reproduced too.
+#[test]
+fn a_tangential_constraint_passes_the_patch_test() {
+    let mut problem = affine().with_neumann("x < 0.5");
+    problem.constrain = Some(Constraint::Tangential);
+    let solution = solve(&trace(disk(), problem, FULL));
+    let e = nodal_error(&solution);
+    assert!(e <= 1e-10, "{e:e}");
+}
+
+fn key_of(setup: &Setup) -> String {
+    match run::<2>(setup, &Silent) {
+        Err(PdeError::InvalidSetup { key, .. }) | Err(PdeError::Expression { key, .. }) => key,
+        Err(other) => panic!("expected an invalid set-up, got {other}"),
+        Ok(_) => panic!("expected an invalid set-up, got a solution"),
+    }
+}
+
+/// Bad input names its key: a partial constraint or a stress concentration with a Nitsche
+/// formulation, a traction given in the prescribed direction of a Dirichlet part, a zero
+/// nominal stress, disks cut out of something other than a 2-D box, overlapping disks.
+#[test]
+fn bad_trace_elasticity_input_names_its_key() {
+    let mut nitsche = trace(quarter_plate(), with_symmetry_planes(affine()), FULL);
+    nitsche.domain = DomainSetup::new_box(vec![0.0, 0.0, 1.0, 1.0]);
+    nitsche.discretisation = Default::default();
+    nitsche.mesh = Some(MeshSetup::cells_per_node(1.0));
+    assert_eq!(key_of(&nitsche), "problem.constrain");
+    let ProblemSetup::Elasticity(e) = &mut nitsche.problem else {
+        unreachable!()
+    };
+    e.constrain = None;
+    e.stress_concentration = Some(ConcentrationSetup {
+        at: "x < 0.1".into(),
+        nominal: 1.0,
+    });
+    assert_eq!(key_of(&nitsche), "problem.stress_concentration");
+
+    // σ e_x on every part, x = 0 included, where the normal displacement is prescribed.
+    let mut problem = with_symmetry_planes(ElasticitySetup {
+        exact: None,
+        body_force: Some(vec!["0".into(), "0".into()]),
+        dirichlet_data: Some(vec!["0".into(), "0".into()]),
+        neumann_data: Some(vec!["nx".into(), "0".into()]),
+        ..affine()
+    });
+    let loaded = trace(quarter_plate(), problem.clone(), FULL);
+    assert_eq!(key_of(&loaded), "problem.neumann_data");
+    problem.stress_concentration = Some(ConcentrationSetup {
+        at: "x < 0.1".into(),
+        nominal: 0.0,
+    });
+    let zero = trace(quarter_plate(), problem, FULL);
+    assert_eq!(key_of(&zero), "problem.stress_concentration.nominal");
+
+    let mut ball = trace(disk(), affine(), FULL);
+    ball.domain.ball_holes = quarter_plate().ball_holes;
+    assert_eq!(key_of(&ball), "domain.ball_holes");
+    let mut overlapping = trace(quarter_plate(), affine(), FULL);
+    overlapping.domain.ball_holes.push(BallSetup {
+        center: vec![0.1, 0.1],
+        radius: 0.2,
+    });
+    assert_eq!(key_of(&overlapping), "domain.ball_holes");
 }
