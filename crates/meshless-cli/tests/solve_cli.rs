@@ -563,3 +563,45 @@ fn malformed_elasticity_cases_name_the_key() {
         assert!(stderr.contains(key), "{key}: {stderr}");
     }
 }
+
+/// The plate with a hole (thesis §4.3.5, Figs 4.25–4.26): `meshless solve --json` reports
+/// `stress_concentration` beside the usual keys, the reaction of the symmetry planes balances
+/// the applied traction, and `meshless study` lists `stress_concentration` per run (a study
+/// without an exact solution: no rates, no plot).
+#[test]
+fn the_plate_with_a_hole_reports_its_stress_concentration() {
+    let out = scratch("plate");
+    let case = examples().join("plate-hole.toml");
+    let report = json(&["solve", s(&case), "--json", "--out", s(&out)]);
+    let concentration = report["stress_concentration"].as_f64().unwrap();
+    // Measured 3.00 at 1232 interior nodes (thesis 3.22; theory 3.13–3.14).
+    assert!((2.95..=3.35).contains(&concentration), "{report}");
+    assert!(
+        (report["reactions"][0][0].as_f64().unwrap() + 1.0).abs() < 0.01,
+        "{report}"
+    );
+    assert!(report["max_principal_stress"].as_f64().unwrap() >= concentration);
+    assert!(report["n_boundary_nodes"].as_u64().unwrap() > 600);
+    let summary = meshless::io::vtk::read_summary(out.join("solution.vtu")).unwrap();
+    assert!(summary.point_fields.iter().any(|f| f == "principal_stress"));
+    let table = meshless(&["solve", s(&case)]);
+    assert!(String::from_utf8_lossy(&table.stdout).contains("σ_max/σ"));
+
+    let study = examples().join("study-plate-hole.toml");
+    let dir = out.join("study");
+    let report = json(&[
+        "study",
+        s(&study),
+        "--sizes",
+        "600,1235",
+        "--json",
+        "--out",
+        s(&dir),
+    ]);
+    let runs = report["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    for run in runs {
+        assert!(run["stress_concentration"].as_f64().unwrap() > 2.5, "{run}");
+    }
+    assert!(dir.join("study.json").exists());
+}

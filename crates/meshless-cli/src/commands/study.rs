@@ -111,7 +111,11 @@ pub fn run_study(args: &StudyArgs) -> Result<()> {
             [one] => format!("{formulation:?}, δ = {}", one.stabilisation),
             _ => format!("{formulation:?}"),
         };
-        convergence_plot(&dir.join("convergence.png"), &title, &curves(&report))?;
+        // Without an exact solution (a stress concentration study) there is nothing to plot.
+        let curves = curves(&report);
+        if !curves.is_empty() {
+            convergence_plot(&dir.join("convergence.png"), &title, &curves)?;
+        }
     }
     if args.json {
         println!("{json}");
