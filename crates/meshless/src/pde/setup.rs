@@ -155,7 +155,7 @@ impl DomainSetup {
                 "holes are cut out of a `polygon`; give one",
             ));
         }
-        if !self.ball_holes.is_empty() && !(self.corners.as_ref().is_some_and(|c| c.len() == 4)) {
+        if !self.ball_holes.is_empty() && self.corners.as_ref().is_none_or(|c| c.len() != 4) {
             return Err(invalid(
                 "domain.ball_holes",
                 "disks are cut out of a 2-D `box = [x0, y0, x1, y1]`; give one",
