@@ -787,7 +787,8 @@ pub struct ElasticitySetup {
 }
 
 /// `stress_concentration = max σ₁ / nominal` over the nodes (interior and boundary, a boundary
-/// node with its owner's stress) where the predicate `at` holds: for the plate with a hole,
+/// node with its recovered stress, [`super::trace_elasticity::stress_fields`]) where the
+/// predicate `at` holds: for the plate with a hole,
 /// the nodes near the hole and the applied traction (thesis §4.3.5, Fig. 4.26).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

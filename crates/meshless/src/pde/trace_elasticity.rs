@@ -422,8 +422,8 @@ pub fn stress_fields<const D: usize>(
 /// interior values), `R_l = r · w_l` (`K u = F + R`), the force the supports exert on the
 /// body, the discrete `∫ σ n` over the part. Since `Pᵀ r = 0`, `w_l + P e_l = e_l` and
 /// `K e_l = 0` (the gradient is consistent, the stabilisation vanishes on constants), the
-/// reactions of all the
-/// Dirichlet nodes balance the applied loads exactly: `R = −Σ_i V_i f_i − Σ_b |Γ_b| (I − Π_b) t_b`.
+/// reactions of all the Dirichlet nodes balance the applied loads exactly:
+/// `R = −Σ_i V_i f_i − Σ_b |Γ_b| (I − Π_b) t_b`.
 ///
 /// # Errors
 /// The condensation's ([`PdeError::SingularCondensation`]; it succeeded in the assembly).
