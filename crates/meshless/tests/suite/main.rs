@@ -20,5 +20,6 @@ mod solvers;
 mod stokes_sweep;
 mod trace;
 mod trace_domains;
+mod trace_elasticity;
 mod volume;
 mod weak_form;
