@@ -103,6 +103,10 @@ pub struct CoordinateExpression<const D: usize> {
 
 const COORDINATE_NAMES: [&str; 3] = ["x", "y", "z"];
 
+/// Stack size of the thread that differentiates an expression (reserved, not committed: only
+/// the pages the recursion touches are used).
+const DIFFERENTIATION_STACK: usize = 256 << 20;
+
 impl<const D: usize> CoordinateExpression<D> {
     /// Parses `text`, whose variables must be among the first `D` of `x, y, z`; `PI`, `π` and
     /// `E` are constants.
@@ -145,12 +149,26 @@ impl<const D: usize> CoordinateExpression<D> {
         let Some(index) = self.coordinates.iter().position(|&c| c == a) else {
             return Ok(None);
         };
-        let derivative = self.expression.clone().partial(index).map_err(|e| {
-            ExpressionError::NotDifferentiable {
-                text: self.text.clone(),
-                variable: COORDINATE_NAMES[a],
-                message: e.to_string(),
-            }
+        // exmex differentiates by recursing over the expression tree, whose depth grows with
+        // every derivative: a second derivative of a two-line expression overflowed a 2 MiB
+        // thread stack (an abort, not an error). It runs on a thread of its own stack size,
+        // whatever the caller's.
+        let expression = &self.expression;
+        let derivative = std::thread::scope(|scope| {
+            std::thread::Builder::new()
+                .stack_size(DIFFERENTIATION_STACK)
+                .spawn_scoped(scope, || expression.clone().partial(index))
+                .map(|worker| worker.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+        });
+        let derivative = match derivative {
+            Ok(derivative) => derivative,
+            // No thread could be started: differentiate on the caller's stack.
+            Err(_) => self.expression.clone().partial(index),
+        }
+        .map_err(|e| ExpressionError::NotDifferentiable {
+            text: self.text.clone(),
+            variable: COORDINATE_NAMES[a],
+            message: e.to_string(),
         })?;
         let text = format!("d{}({})", COORDINATE_NAMES[a], self.text);
         Self::from_flat(&text, derivative).map(Some)
@@ -482,6 +500,26 @@ impl<const D: usize> Predicate<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A second derivative of a two-line expression (the cracked square's manufactured
+    /// solution) needs more stack than a 2 MiB thread has; it is computed on a thread of its
+    /// own, so it succeeds on a caller with a small stack.
+    #[test]
+    fn deep_derivatives_do_not_depend_on_the_callers_stack() {
+        let text = "x + (1 + (y - 0.5)/sqrt((y - 0.5)^2)) * (0.6 - x + sqrt((0.6 - x)^2))^4";
+        let parsed = std::thread::Builder::new()
+            .stack_size(1 << 20)
+            .spawn(move || {
+                ExpressionSolution::<2>::parse(text)
+                    .map(|s| s.laplacian(&Point::<2>::new(0.3, 0.7)))
+            })
+            .unwrap()
+            .join()
+            .unwrap();
+        // u = x + 2 (2 (0.6 − x))⁴ above the crack: Δu = 2 · 16 · 12 (0.6 − x)².
+        let expected = 2.0 * 16.0 * 12.0 * 0.3f64.powi(2);
+        assert!((parsed.unwrap() - expected).abs() < 1e-9 * expected);
+    }
 
     #[test]
     fn symbolic_derivatives_match_the_closed_form() {
