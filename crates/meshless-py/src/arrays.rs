@@ -11,6 +11,7 @@ use numpy::{
 };
 use pyo3::prelude::*;
 use pyo3::types::PyList;
+use rayon::prelude::*;
 
 /// The dimension `D` of an `(n, D)` array of `what` (2 or 3, `n ≥ 1`).
 ///
@@ -166,14 +167,26 @@ pub fn csr_parts<'py, const D: usize>(
 }
 
 /// Writes component `k` of the node-major coefficients `values` into `outputs[k]` (each of
-/// `values.len()` numbers) in one pass. Sequential: the copy is bound by memory bandwidth,
-/// and two threads were measured slower than one at 10⁶ nodes (0.20 s against 0.10 s).
+/// `values.len()` numbers) in one parallel pass: each chunk of coefficients fills the same
+/// chunk of every component. At 10⁶ nodes (20·10⁶ entries) it takes 0.12 s on the quiet
+/// 2-core machine against 0.24 s sequentially (`BENCHMARKS.md`).
 fn split_components<const D: usize>(values: &[Point<D>], outputs: &mut [&mut [f64]]) {
-    for (i, a) in values.iter().enumerate() {
-        for (k, output) in outputs.iter_mut().enumerate() {
-            output[i] = a[k];
+    const CHUNK: usize = 1 << 16;
+    let mut chunks: Vec<_> = outputs.iter_mut().map(|o| o.chunks_mut(CHUNK)).collect();
+    let work: Vec<(&[Point<D>], Vec<&mut [f64]>)> = values
+        .chunks(CHUNK)
+        .map(|block| {
+            let outputs = chunks.iter_mut().map(|c| c.next().expect("one chunk per block"));
+            (block, outputs.collect())
+        })
+        .collect();
+    work.into_par_iter().for_each(|(block, mut outputs)| {
+        for (i, a) in block.iter().enumerate() {
+            for (k, output) in outputs.iter_mut().enumerate() {
+                output[i] = a[k];
+            }
         }
-    }
+    });
 }
 
 /// The `n · D` coordinates of `points` as one slice (no copy).
