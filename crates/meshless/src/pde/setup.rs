@@ -1363,6 +1363,13 @@ impl Setup {
                  formulation here with crack faces",
             ));
         }
+        if !self.domain.cracks.is_empty() && matches!(self.problem, ProblemSetup::Elasticity(_)) {
+            return Err(invalid(
+                "domain.cracks",
+                "the trace formulation has crack faces for Poisson problems only; elasticity \
+                 on a cracked domain is not implemented yet",
+            ));
+        }
         if let ProblemSetup::Poisson(poisson) = &self.problem {
             if poisson.crack_dirichlet.is_some() && self.domain.cracks.is_empty() {
                 return Err(invalid(

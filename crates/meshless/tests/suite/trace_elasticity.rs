@@ -251,4 +251,10 @@ fn bad_trace_elasticity_input_names_its_key() {
         radius: 0.2,
     });
     assert_eq!(key_of(&overlapping), "domain.ball_holes");
+
+    // Crack faces exist for Poisson only: a cracked elasticity case is refused, not solved as
+    // if the crack were absent.
+    let mut cracked = trace(quarter_plate(), with_symmetry_planes(affine()), FULL);
+    cracked.domain.cracks = vec![[0.5, 0.3, 0.5, 0.6]];
+    assert_eq!(key_of(&cracked), "domain.cracks");
 }
