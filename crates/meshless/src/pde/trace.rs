@@ -28,7 +28,7 @@
 //! `V_i = ∫_Ω W_h(x − x_i)/Σ_{j∈C̊} W_h(x − x_j) dx` on a Cartesian background grid of four
 //! points per node spacing and axis, scaled so that `Σ_i V_i = |Ω|` (which removes the error
 //! of the grid cells cut by `∂Ω`); the boundary weights are the Shepard integrals
-//! `Γ_b = ∫_∂Ω W_h(x − x_b)/Σ_{b'} W_h(x − x_b') dS` on a fine boundary sample, times `n_b`,
+//! `Γ_b = ∫_∂Ω W_h(x − x_b)/Σ_{b'} W_h(x − x_b') n dS` on a fine boundary sample,
 //! projected onto Prop. 2.3 (least change) so that the correction is solvable;
 //! `ν_b = Γ_b/|Γ_b|` is then the normal the Neumann datum sees. Accurate volumes matter: with
 //! uniform ones `|Ω|/|C̊|` the quadrature error of the source on a Halton cloud is a flux
@@ -479,13 +479,17 @@ fn shepard_volumes<const D: usize>(
     Ok(volumes)
 }
 
-/// The Shepard boundary weights (4.49) `Γ_b n_b`, integrated with the boundary sample of
+/// The Shepard boundary weights (4.49) `Γ_b = ∫_∂Ω φ_b n dS`, `φ_b` the Shepard partition of
+/// unity of the boundary nodes, integrated with the boundary sample of
 /// `domain` (at least 4 points per boundary node and 8 per `h^{D−1}`) and, at the same
 /// spacing, both faces of every crack, projected onto Prop. 2.3 for the total volume
 /// `total_volume`. A sample point shares its weight among the nodes within `h` whose normal
 /// is within 120° of its own (`n_b · n_x > −1/2`), so that the two faces of a crack, which
 /// share their points, integrate separately (elsewhere this excludes nothing at the
-/// resolutions a cloud resolves).
+/// resolutions a cloud resolves). Each sample point contributes along its own normal, not the
+/// node's: near a corner a node shares the measure of both faces, and `Γ_b` then carries the
+/// flux of both (with the node's normal, the other face's measure was counted along the wrong
+/// direction, an O(1) flux error within `h` of every Neumann corner).
 fn boundary_weights<const D: usize>(
     cloud: &TraceCloud<D>,
     domain: &Domain<D>,
@@ -495,7 +499,7 @@ fn boundary_weights<const D: usize>(
 ) -> Result<Vec<Point<D>>> {
     let n = cloud.n_interior;
     let nodes = &cloud.points[n..];
-    let mut weights = vec![0.0; nodes.len()];
+    let mut weights = vec![Point::<D>::zeros(); nodes.len()];
     if !nodes.is_empty() {
         let per_h = 8.0 * domain.boundary_measure() / h.powi(D as i32 - 1);
         let count = (4 * nodes.len()).max(per_h.ceil() as usize);
@@ -526,14 +530,13 @@ fn boundary_weights<const D: usize>(
             let total: f64 = near.iter().map(|(_, v)| v).sum();
             if total > 0.0 {
                 for &(b, v) in &near {
-                    weights[b] += w * v / total;
+                    weights[b] += normal * (w * v / total);
                 }
             }
         }
     }
     let rows: Vec<usize> = (n..cloud.points.len()).collect();
-    let values = weights.iter().zip(&cloud.normals).map(|(w, n)| n * *w).collect();
-    let mut gamma = VecCsr::diagonal(cloud.points.len(), &rows, values);
+    let mut gamma = VecCsr::diagonal(cloud.points.len(), &rows, weights);
     project_onto_prop_2_3(&mut gamma, &cloud.points, total_volume)?;
     Ok(gamma.values().to_vec())
 }
