@@ -574,10 +574,13 @@ fn the_plate_with_a_hole_reports_its_stress_concentration() {
     let case = examples().join("plate-hole.toml");
     let report = json(&["solve", s(&case), "--json", "--out", s(&out)]);
     let concentration = report["stress_concentration"].as_f64().unwrap();
-    // Measured 3.00 at 1232 interior nodes (thesis 3.22; theory 3.13–3.14).
-    assert!((2.95..=3.35).contains(&concentration), "{report}");
+    // Measured 3.12 at 1232 interior nodes (thesis 3.22; this geometry's reference 3.36).
+    assert!((3.05..=3.35).contains(&concentration), "{report}");
+    // The reaction balances the discrete load `Σ_b Γ_b t_b` exactly; that load misses the
+    // unit force by the share of x = 1 held by the symmetry plane's nodes at the corner
+    // (1, 0) (measured 0.988 at this size, 0.998 at 20 000 nodes).
     assert!(
-        (report["reactions"][0][0].as_f64().unwrap() + 1.0).abs() < 0.01,
+        (report["reactions"][0][0].as_f64().unwrap() + 1.0).abs() < 0.02,
         "{report}"
     );
     assert!(report["max_principal_stress"].as_f64().unwrap() >= concentration);
