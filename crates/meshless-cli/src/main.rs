@@ -33,6 +33,23 @@ enum Command {
     Ale(commands::ale::AleArgs),
 }
 
+/// The error and its causes joined by `: `, each cause left out when the message before it
+/// already ends with it (the library's messages embed their sources, so `{:#}` would print
+/// them twice).
+fn chain_message(error: &anyhow::Error) -> String {
+    let mut message = String::new();
+    for cause in error.chain() {
+        let text = cause.to_string();
+        if !message.ends_with(&text) {
+            if !message.is_empty() {
+                message.push_str(": ");
+            }
+            message.push_str(&text);
+        }
+    }
+    message
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -46,8 +63,36 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
-            eprintln!("error: {error:#}");
+            eprintln!("error: {}", chain_message(&error));
             ExitCode::from(2)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::chain_message;
+
+    #[test]
+    fn a_cause_the_message_already_holds_is_printed_once() {
+        /// An error whose message embeds its source, as the library's do.
+        #[derive(Debug)]
+        struct Outer(std::io::Error);
+        impl std::fmt::Display for Outer {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                write!(f, "correction system: {}", self.0)
+            }
+        }
+        impl std::error::Error for Outer {
+            fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+                Some(&self.0)
+            }
+        }
+        let inner = std::io::Error::other("singular");
+        let error = anyhow::Error::new(Outer(inner)).context("in case.toml");
+        assert_eq!(
+            chain_message(&error),
+            "in case.toml: correction system: singular"
+        );
     }
 }

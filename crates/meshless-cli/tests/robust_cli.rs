@@ -241,3 +241,18 @@ fn numeric_options_out_of_range_name_the_option_and_the_range() {
         fails_with(args, needles);
     }
 }
+
+/// An error whose message holds its cause (a bad expression in a case file, a failed run of
+/// a study) names the cause once, not once per link of the error chain.
+#[test]
+fn an_error_names_its_cause_once() {
+    let dir = temp_dir("cause-once");
+    let case = dir.join("bad-expression.toml");
+    std::fs::write(
+        &case,
+        "[problem]\nkind = \"poisson\"\nexact = \"sin(x\"\n\n[mesh]\nbuilder = \"structured\"\ncells_per_node = 1.0\n",
+    )
+    .unwrap();
+    let stderr = fails_with(&["solve", case.to_str().unwrap()], &["problem.exact", "sin(x"]);
+    assert_eq!(stderr.matches("cannot parse").count(), 1, "{stderr}");
+}

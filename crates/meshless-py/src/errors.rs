@@ -40,8 +40,8 @@ pub fn pde(error: PdeError, context: Option<&str>) -> PyErr {
         None => error.to_string(),
     };
     let mut cause = &error;
-    while let PdeError::StudyRun { source, .. } = cause {
-        cause = source;
+    while let PdeError::StudyRun { error, .. } = cause {
+        cause = error;
     }
     match cause {
         PdeError::Solve(_) => SolverError::new_err(message),

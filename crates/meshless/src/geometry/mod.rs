@@ -1,4 +1,5 @@
-//! Domains `Ω ⊂ R^D`: axis-aligned boxes, balls and (in 2-D) polygons with holes, and crack
+//! Domains `Ω ⊂ R^D`: axis-aligned boxes, balls, boxes and balls with spherical holes
+//! ([`BallHoles`]), (in 2-D) polygons with holes and boxes perforated by disks, and crack
 //! segments inside 2-D domains ([`Crack`]).
 //!
 //! A [`Domain`] answers the questions the point-cloud constructions ask: membership, signed
@@ -7,10 +8,12 @@
 //! "boundary row", thesis §4.3.1) with outward normals and surface weights.
 
 mod crack;
+mod holed;
 mod perforated;
 mod polygon;
 
 pub use crack::Crack;
+pub use holed::BallHoles;
 pub use perforated::PerforatedBox;
 pub use polygon::Polygon;
 
@@ -29,6 +32,9 @@ pub enum Domain<const D: usize> {
     /// A box with disks cut out; only constructed for `D = 2` (see
     /// [`Domain::perforated_box`]).
     PerforatedBox(PerforatedBox),
+    /// A box or a ball with balls cut out strictly inside it, in any dimension (see
+    /// [`BallHoles::new`]).
+    BallHoles(BallHoles<D>),
 }
 
 /// Evenly spaced points on `∂Ω` with outward unit normals and surface weights.
@@ -95,6 +101,7 @@ impl<const D: usize> Domain<D> {
             Domain::Ball { centre, radius } => (x - centre).norm() <= *radius,
             Domain::Polygon(polygon) => polygon.contains([x[0], x[1]]),
             Domain::PerforatedBox(plate) => plate.contains([x[0], x[1]]),
+            Domain::BallHoles(holed) => holed.contains(x),
         }
     }
 
@@ -122,6 +129,7 @@ impl<const D: usize> Domain<D> {
                     plate.distance_to_boundary(p)
                 }
             }
+            Domain::BallHoles(holed) => holed.distance_outside(x),
         }
     }
 
@@ -158,6 +166,7 @@ impl<const D: usize> Domain<D> {
                     distance
                 }
             }
+            Domain::BallHoles(holed) => holed.signed_distance(x),
         }
     }
 
@@ -215,6 +224,7 @@ impl<const D: usize> Domain<D> {
             Domain::PerforatedBox(plate) => plate
                 .first_crossing([p[0], p[1]], [q[0], q[1]], after)
                 .map(|(t, n)| (t, Point::from_fn(|a, _| n[a]))),
+            Domain::BallHoles(holed) => holed.boundary_crossing(p, q, after),
         }
     }
 
@@ -263,6 +273,7 @@ impl<const D: usize> Domain<D> {
                 polygon.contains(p) && polygon.distance_to_boundary(p) > margin
             }
             Domain::PerforatedBox(plate) => plate.contains_with_margin([x[0], x[1]], margin),
+            Domain::BallHoles(holed) => holed.contains_with_margin(x, margin),
         }
     }
 
@@ -273,6 +284,7 @@ impl<const D: usize> Domain<D> {
             Domain::Ball { radius, .. } => unit_ball_volume(D) * radius.powi(D as i32),
             Domain::Polygon(polygon) => polygon.area(),
             Domain::PerforatedBox(plate) => plate.area(),
+            Domain::BallHoles(holed) => holed.measure(),
         }
     }
 
@@ -286,6 +298,7 @@ impl<const D: usize> Domain<D> {
             Domain::Ball { radius, .. } => unit_sphere_area(D) * radius.powi(D as i32 - 1),
             Domain::Polygon(polygon) => polygon.perimeter(),
             Domain::PerforatedBox(plate) => plate.perimeter(),
+            Domain::BallHoles(holed) => holed.boundary_measure(),
         }
     }
 
@@ -305,6 +318,7 @@ impl<const D: usize> Domain<D> {
                 let (lo, hi) = plate.bounding_box();
                 (Point::from_fn(|a, _| lo[a]), Point::from_fn(|a, _| hi[a]))
             }
+            Domain::BallHoles(holed) => holed.outer().bounding_box(),
         }
     }
 
@@ -349,6 +363,7 @@ impl<const D: usize> Domain<D> {
                 let n = plate.outward_normal([x[0], x[1]]);
                 Point::from_fn(|a, _| n[a])
             }
+            Domain::BallHoles(holed) => holed.outward_normal(x),
         }
     }
 
@@ -372,6 +387,7 @@ impl<const D: usize> Domain<D> {
         match self {
             Domain::Box { lower, upper } => Ok(sample_box_boundary(lower, upper, n)),
             Domain::Ball { centre, radius } => sample_sphere(centre, *radius, n),
+            Domain::BallHoles(holed) => holed.sample_boundary(n),
             Domain::PerforatedBox(plate) => {
                 let (points, normals, weights) = plate.sample_boundary(n);
                 let lift = |p: [f64; 2]| Point::from_fn(|a, _| p[a]);
@@ -436,7 +452,7 @@ impl Domain<2> {
                     .map(|ring| ring.iter().map(|p| Point::<2>::new(p[0], p[1])).collect())
                     .collect(),
             ),
-            Domain::Ball { .. } | Domain::PerforatedBox(_) => None,
+            Domain::Ball { .. } | Domain::PerforatedBox(_) | Domain::BallHoles(_) => None,
         }
     }
 }
@@ -519,7 +535,7 @@ fn sample_box_boundary<const D: usize>(
     sample
 }
 
-fn sample_sphere<const D: usize>(
+pub(crate) fn sample_sphere<const D: usize>(
     centre: &Point<D>,
     radius: f64,
     n: usize,

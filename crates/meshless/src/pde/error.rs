@@ -25,11 +25,10 @@ pub enum PdeError {
     #[error("{key}: {message}")]
     InvalidSetup { key: String, message: String },
     /// An expression of the problem data that cannot be used (`key` names the datum).
-    #[error("{key}: {source}")]
-    Expression {
-        key: String,
-        source: ExpressionError,
-    },
+    /// (The parse error is a field, not a `#[source]`: the message already holds it, and a
+    /// chain printer such as the CLI's would print it twice.)
+    #[error("{key}: {error}")]
+    Expression { key: String, error: ExpressionError },
     /// A numeric parameter of the discretisation that is not in its range.
     #[error("{name} must be {range}, got {value}")]
     InvalidParameter {
@@ -100,11 +99,13 @@ pub enum PdeError {
         smallest_singular_value: f64,
     },
     /// A run of a refinement study failed.
-    #[error("cloud size {n}, δ = {stabilisation}: {source}")]
+    /// A run of a refinement study failed (the run's error is a field, not a `#[source]`,
+    /// for the reason given at [`PdeError::Expression`]).
+    #[error("cloud size {n}, δ = {stabilisation}: {error}")]
     StudyRun {
         n: usize,
         stabilisation: f64,
-        source: Box<PdeError>,
+        error: Box<PdeError>,
     },
 }
 

@@ -85,8 +85,9 @@ pub struct DomainSetup {
     /// Crack segments `[x0, y0, x1, y1]` inside a 2-D domain.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub cracks: Vec<[f64; 4]>,
-    /// Disjoint disks cut out of a 2-D `box`, `[{ center = [x, y], radius = r }, ...]`; a disk
-    /// may cut the box's edges (the quarter plate with a hole, thesis §4.3.5).
+    /// Disjoint balls cut out of the `box` or the `ball`, `[{ center = [...], radius = r }, ...]`:
+    /// strictly inside it, except that a disk may cut the edges of a 2-D box (the quarter plate
+    /// with a hole, thesis §4.3.5).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub ball_holes: Vec<BallSetup>,
 }
@@ -155,10 +156,10 @@ impl DomainSetup {
                 "holes are cut out of a `polygon`; give one",
             ));
         }
-        if !self.ball_holes.is_empty() && self.corners.as_ref().is_none_or(|c| c.len() != 4) {
+        if !self.ball_holes.is_empty() && self.corners.is_none() && self.ball.is_none() {
             return Err(invalid(
                 "domain.ball_holes",
-                "disks are cut out of a 2-D `box = [x0, y0, x1, y1]`; give one",
+                "balls are cut out of a `box` or a `ball`; give one",
             ));
         }
         if self.dimension() != D {
@@ -184,10 +185,10 @@ impl DomainSetup {
                     Point::from_fn(|a, _| corners[D + a]),
                 )
                 .map_err(shape("box"))?;
-                if self.ball_holes.is_empty() {
-                    plain
-                } else {
-                    perforated_box::<D>(corners, &self.ball_holes)?
+                match (self.ball_holes.is_empty(), D) {
+                    (true, _) => plain,
+                    (false, 2) => perforated_box::<D>(corners, &self.ball_holes)?,
+                    (false, _) => ball_holes(plain, &self.ball_holes)?,
                 }
             }
             (None, Some(ball), _) => {
@@ -203,8 +204,13 @@ impl DomainSetup {
                         format!("must be finite, got {:?}", ball.center),
                     ));
                 }
-                Domain::new_ball(Point::from_fn(|a, _| ball.center[a]), ball.radius)
-                    .map_err(shape("ball.radius"))?
+                let plain = Domain::new_ball(Point::from_fn(|a, _| ball.center[a]), ball.radius)
+                    .map_err(shape("ball.radius"))?;
+                if self.ball_holes.is_empty() {
+                    plain
+                } else {
+                    ball_holes(plain, &self.ball_holes)?
+                }
             }
             (None, None, Some(outer)) => polygon::<D>(outer, &self.holes)?,
             (None, None, None) => Domain::unit_box(),
@@ -266,6 +272,7 @@ fn domain_2d<const D: usize>(domain: &Domain<D>) -> Option<Domain<2>> {
         },
         Domain::Polygon(p) => Domain::Polygon(p.clone()),
         Domain::PerforatedBox(p) => Domain::PerforatedBox(p.clone()),
+        Domain::BallHoles(h) => Domain::BallHoles(h.in_dimension::<2>()),
     })
 }
 
@@ -289,6 +296,23 @@ fn perforated_box<const D: usize>(corners: &[f64], holes: &[BallSetup]) -> PdeRe
     )
     .map_err(|e| invalid("domain.ball_holes", e))?;
     Ok(Domain::PerforatedBox(plate))
+}
+
+/// `outer` (a box or a ball) with the balls `holes` cut out strictly inside it.
+fn ball_holes<const D: usize>(outer: Domain<D>, holes: &[BallSetup]) -> PdeResult<Domain<D>> {
+    let mut balls = Vec::with_capacity(holes.len());
+    for (k, ball) in holes.iter().enumerate() {
+        if ball.center.len() != D {
+            return Err(invalid(
+                format!("domain.ball_holes[{k}].center"),
+                format!("give {D} coordinates, got {}", ball.center.len()),
+            ));
+        }
+        balls.push((Point::from_fn(|a, _| ball.center[a]), ball.radius));
+    }
+    let holed = crate::geometry::BallHoles::new(outer, balls)
+        .map_err(|e| invalid("domain.ball_holes", e))?;
+    Ok(Domain::BallHoles(holed))
 }
 
 /// The polygon `outer` with `holes` as a `D`-dimensional domain (`D` is 2, checked before).
@@ -898,9 +922,9 @@ impl ElasticitySetup {
                 format!("must be a finite, non-zero stress, got {}", c.nominal),
             ));
         }
-        let at = Predicate::<D>::parse(&c.at).map_err(|source| PdeError::Expression {
+        let at = Predicate::<D>::parse(&c.at).map_err(|error| PdeError::Expression {
             key: "problem.stress_concentration.at".into(),
-            source,
+            error,
         })?;
         Ok(Some((at, c.nominal)))
     }
@@ -968,9 +992,9 @@ impl ElasticitySetup {
         }
         let material = Material::new(self.young, self.poisson, D, self.plane.unwrap_or_default())?;
         let expression = |key: &'static str| {
-            move |source| PdeError::Expression {
+            move |error| PdeError::Expression {
                 key: format!("problem.{key}"),
-                source,
+                error,
             }
         };
         let exact = match &self.exact {
@@ -1570,9 +1594,9 @@ impl PoissonSetup {
             .as_deref()
             .map(Predicate::<D>::parse)
             .transpose()
-            .map_err(|source| PdeError::Expression {
+            .map_err(|error| PdeError::Expression {
                 key: "problem.crack_dirichlet".into(),
-                source,
+                error,
             })?;
         Ok(Box::new(move |x| part.as_ref().is_some_and(|p| p.holds(x))))
     }
@@ -1591,9 +1615,9 @@ impl PoissonSetup {
             ));
         }
         let expression = |key: &'static str| {
-            move |source| PdeError::Expression {
+            move |error| PdeError::Expression {
                 key: format!("problem.{key}"),
-                source,
+                error,
             }
         };
         let exact = self

@@ -121,7 +121,7 @@ where
             let solved = run::<D>(&one, progress).map_err(|e| PdeError::StudyRun {
                 n,
                 stabilisation: delta,
-                source: Box::new(e),
+                error: Box::new(e),
             })?;
             runs.push(solved.report);
         }

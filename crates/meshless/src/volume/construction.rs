@@ -133,19 +133,20 @@ fn planar_operators<const D: usize>(
         )));
     }
     let plane = |p: &Point<D>| Point::<2>::new(p[0], p[1]);
-    let domain =
-        match domain {
-            Domain::Box { lower, upper } => Domain::Box {
-                lower: plane(lower),
-                upper: plane(upper),
-            },
-            Domain::Polygon(polygon) => Domain::Polygon(polygon.clone()),
-            Domain::Ball { .. } | Domain::PerforatedBox(_) => return Err(Error::Unsupported(
+    let domain = match domain {
+        Domain::Box { lower, upper } => Domain::Box {
+            lower: plane(lower),
+            upper: plane(upper),
+        },
+        Domain::Polygon(polygon) => Domain::Polygon(polygon.clone()),
+        Domain::Ball { .. } | Domain::PerforatedBox(_) | Domain::BallHoles(_) => {
+            return Err(Error::Unsupported(
                 "this volume function needs a polygonal domain (box or polygon), not a ball or \
-                 a perforated box"
+                 a box or ball with holes"
                     .into(),
-            )),
-        };
+            ))
+        }
+    };
     let planar: Vec<Point<2>> = points.iter().map(plane).collect();
     let ops = build(&domain, &planar)?;
     let lift = |a: &VecCsr<2>| {

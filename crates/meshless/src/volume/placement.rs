@@ -339,6 +339,7 @@ pub fn confinement_layers<const D: usize>(
             Domain::Ball { centre, radius } => (p - centre).norm() < radius + reach,
             Domain::Polygon(polygon) => polygon.distance_to_boundary([p[0], p[1]]) < reach,
             Domain::PerforatedBox(plate) => plate.distance_to_boundary([p[0], p[1]]) < reach,
+            Domain::BallHoles(holed) => holed.signed_distance(&p).abs() < reach,
         };
         if near && !domain.contains(&p) {
             out.push(p);

@@ -2,7 +2,7 @@
 //! with `∂Ω` (thesis eq. 4.39) and its outward normal, and the segment–crack crossing.
 
 use meshless::cloud::SplitMix64;
-use meshless::geometry::{Crack, Domain};
+use meshless::geometry::{BallHoles, Crack, Domain};
 use meshless::Point;
 
 fn domains_2d() -> Vec<Domain<2>> {
@@ -14,6 +14,14 @@ fn domains_2d() -> Vec<Domain<2>> {
             vec![vec![[0.3, 0.3], [0.7, 0.3], [0.7, 0.6], [0.3, 0.6]]],
         )
         .unwrap(),
+        // The annulus B(0, 1) ∖ B(0.1 e_x, 0.4).
+        Domain::BallHoles(
+            BallHoles::new(
+                Domain::new_ball(Point::<2>::zeros(), 1.0).unwrap(),
+                vec![(Point::<2>::new(0.1, 0.0), 0.4)],
+            )
+            .unwrap(),
+        ),
     ]
 }
 
@@ -21,6 +29,24 @@ fn domains_3d() -> Vec<Domain<3>> {
     vec![
         Domain::new_box(Point::<3>::zeros(), Point::<3>::new(1.0, 2.0, 0.5)).unwrap(),
         Domain::new_ball(Point::<3>::repeat(0.5), 0.4).unwrap(),
+        // A box with two spherical holes, and the thick-walled sphere of the Lamé problem.
+        Domain::BallHoles(
+            BallHoles::new(
+                Domain::new_box(Point::<3>::zeros(), Point::<3>::new(2.0, 1.0, 1.0)).unwrap(),
+                vec![
+                    (Point::<3>::new(0.5, 0.5, 0.5), 0.3),
+                    (Point::<3>::new(1.4, 0.5, 0.4), 0.25),
+                ],
+            )
+            .unwrap(),
+        ),
+        Domain::BallHoles(
+            BallHoles::new(
+                Domain::new_ball(Point::<3>::zeros(), 1.0).unwrap(),
+                vec![(Point::<3>::zeros(), 0.5)],
+            )
+            .unwrap(),
+        ),
     ]
 }
 

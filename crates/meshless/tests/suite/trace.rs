@@ -395,3 +395,103 @@ fn the_trace_formulation_on_a_disk_with_a_hole_passes_the_patch_test_and_converg
     eprintln!("disk with a hole: {errors:?} rate {rate}");
     assert!(rate >= 1.6, "rate {rate}: {errors:?}");
 }
+
+/// Domains with spherical holes (issue 12): the unit box with a ball cut out of its centre in
+/// 3-D, and the annulus in 2-D. Every edge into a hole gets a boundary node on the sphere
+/// (normal into the hole); the corrected trace formulation passes the patch test with the
+/// hole Neumann and the outer boundary Dirichlet, and converges on a smooth solution in 3-D
+/// (asserted: L² rate ≥ 1.5 over 1000…4000 nodes).
+#[test]
+fn the_trace_formulation_on_domains_with_spherical_holes() {
+    let holed = |exact: &str, corners: Vec<f64>, hole: (Vec<f64>, f64)| {
+        let mut setup = trace(
+            exact,
+            FULL,
+            Some("(x-0.5)^2 + (y-0.5)^2 + (z-0.5)^2 < 0.0625"),
+        );
+        setup.domain = DomainSetup {
+            corners: Some(corners),
+            ball_holes: vec![BallSetup {
+                center: hole.0,
+                radius: hole.1,
+            }],
+            ..DomainSetup::default()
+        };
+        setup
+    };
+    let cube = vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+    let centre = (vec![0.5, 0.5, 0.5], 0.2);
+    let mut patch = holed("1 + 2*x - 3*y + z", cube.clone(), centre.clone());
+    patch.cloud.n = Some(1000);
+    patch.solver.tolerance = 1e-14;
+    let report = run::<3>(&patch, &Silent).unwrap().report;
+    assert!(l2(&report) <= 1e-10, "3-D patch: {report:?}");
+    assert!(report.stokes_error.unwrap() < 1e-8, "{report:?}");
+
+    let smooth = holed("sin(3*x) * cos(2*y) * exp(z)", cube, centre);
+    let report =
+        convergence::<3>(&smooth, Some(&[1000, 2000, 4000]), Some(&[0.0]), &Silent).unwrap();
+    let errors: Vec<f64> = report.runs.iter().map(l2).collect();
+    let rate = report.rates.l2_cloud.unwrap();
+    eprintln!("3-D box with a hole: {errors:?} rate {rate}");
+    assert!(rate >= 1.5, "rate {rate}: {errors:?}");
+
+    // The annulus B((.5, .5), .4) ∖ B((.5, .5), .15): Neumann on the hole.
+    let mut annulus = trace(AFFINE, FULL, Some("(x-0.5)^2 + (y-0.5)^2 < 0.04"));
+    annulus.domain.ball_holes = vec![BallSetup {
+        center: vec![0.5, 0.5],
+        radius: 0.15,
+    }];
+    annulus.cloud.n = Some(800);
+    assert!(l2(&solve(&annulus)) <= 1e-10);
+}
+
+/// `ball_holes` in a case file: the centre's length must be the dimension, a hole must lie
+/// strictly inside a 3-D box or a ball (only a 2-D box may be cut at its edges), holes may not
+/// meet, and a polygon takes `holes`, not `ball_holes` — each refusal names its key.
+#[test]
+fn bad_ball_holes_name_their_key() {
+    let key = |domain: DomainSetup, d: usize| {
+        let result = if d == 2 {
+            domain.domain::<2>().map(drop)
+        } else {
+            domain.domain::<3>().map(drop)
+        };
+        match result {
+            Err(PdeError::InvalidSetup { key, .. }) => key,
+            other => panic!("expected a refusal, got {other:?}"),
+        }
+    };
+    let hole = |center: Vec<f64>, radius: f64| BallSetup { center, radius };
+    let cube = |holes: Vec<BallSetup>| DomainSetup {
+        corners: Some(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0]),
+        ball_holes: holes,
+        ..DomainSetup::default()
+    };
+    assert_eq!(
+        key(cube(vec![hole(vec![0.5, 0.5], 0.2)]), 3),
+        "domain.ball_holes[0].center"
+    );
+    assert_eq!(
+        key(cube(vec![hole(vec![0.0, 0.5, 0.5], 0.2)]), 3),
+        "domain.ball_holes"
+    );
+    let two = vec![
+        hole(vec![0.4, 0.5, 0.5], 0.15),
+        hole(vec![0.6, 0.5, 0.5], 0.15),
+    ];
+    assert_eq!(key(cube(two), 3), "domain.ball_holes");
+    assert!(cube(vec![hole(vec![0.5, 0.5, 0.5], 0.2)]).domain::<3>().is_ok());
+    let polygon = DomainSetup {
+        polygon: Some(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
+        ball_holes: vec![hole(vec![0.2, 0.2], 0.05)],
+        ..DomainSetup::default()
+    };
+    assert_eq!(key(polygon, 2), "domain.ball_holes");
+    let ball = DomainSetup {
+        ball: Some(hole(vec![0.0, 0.0, 0.0], 1.0)),
+        ball_holes: vec![hole(vec![0.0, 0.0, 0.9], 0.2)],
+        ..DomainSetup::default()
+    };
+    assert_eq!(key(ball, 3), "domain.ball_holes");
+}

@@ -258,3 +258,45 @@ fn bad_trace_elasticity_input_names_its_key() {
     cracked.domain.cracks = vec![[0.5, 0.3, 0.5, 0.6]];
     assert_eq!(key_of(&cracked), "domain.cracks");
 }
+
+/// The thick-walled sphere `B(0, 1) ∖ B(0, 1/2)` (`examples/lame-sphere.toml`): the corrected
+/// trace elasticity passes the 3-D patch test with the hole under traction and the outer sphere
+/// held, and on the Lamé solution under internal pressure its error falls under refinement
+/// (asserted at small size: L² below 3 % at 4000 nodes and falling from 2000 at a rate ≥ 0.8 —
+/// the Halton sequence makes single steps noisy; the example's study over 2000…32 000 nodes
+/// gives h^1.76, README "Linear elasticity").
+#[test]
+fn the_thick_sphere_passes_the_patch_test_and_converges_to_lame() {
+    let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let text = std::fs::read_to_string(examples.join("lame-sphere.toml")).unwrap();
+    let lame: Setup = toml::from_str(&text).unwrap();
+    let mut patch = lame.clone();
+    let ProblemSetup::Elasticity(problem) = &mut patch.problem else {
+        panic!("lame-sphere.toml is an elasticity case")
+    };
+    problem.exact = Some(
+        [
+            "1 + 0.1*x - 0.2*y + 0.3*z",
+            "0.2*x + 0.1*z",
+            "-0.1*y + 0.05*z",
+        ]
+        .map(String::from)
+        .to_vec(),
+    );
+    patch.cloud.n = Some(1500);
+    patch.solver.tolerance = 1e-14;
+    let report = run::<3>(&patch, &Silent).unwrap().report;
+    let errors = report.errors.unwrap();
+    assert!(errors.l2_cloud.unwrap() < 1e-10, "{errors:?}");
+    assert!(errors.h1_cloud.unwrap() < 1e-10, "{errors:?}");
+
+    let study = convergence::<3>(&lame, Some(&[2000, 4000]), None, &Silent).unwrap();
+    let l2: Vec<f64> = study
+        .runs
+        .iter()
+        .map(|r| r.errors.unwrap().l2_cloud.unwrap())
+        .collect();
+    let rate = study.rates.l2_cloud.unwrap();
+    eprintln!("Lamé sphere: {l2:?}, rate {rate}");
+    assert!(l2[1] < 0.03 && rate >= 0.8, "{l2:?}, rate {rate}");
+}
