@@ -253,6 +253,9 @@ fn an_error_names_its_cause_once() {
         "[problem]\nkind = \"poisson\"\nexact = \"sin(x\"\n\n[mesh]\nbuilder = \"structured\"\ncells_per_node = 1.0\n",
     )
     .unwrap();
-    let stderr = fails_with(&["solve", case.to_str().unwrap()], &["problem.exact", "sin(x"]);
+    let stderr = fails_with(
+        &["solve", case.to_str().unwrap()],
+        &["problem.exact", "sin(x"],
+    );
     assert_eq!(stderr.matches("cannot parse").count(), 1, "{stderr}");
 }

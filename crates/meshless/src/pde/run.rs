@@ -30,6 +30,7 @@ use crate::ops::pipeline::{
 use crate::ops::sfem::MeshSampling;
 use crate::progress::{Progress, ProgressSink};
 use crate::solve::{solve, solve_near_null, SolveInfo, SolverParams};
+use crate::sparse::CsrMatrix;
 use crate::sum::deterministic_sum;
 use crate::Point;
 use nalgebra::SMatrix;
@@ -437,7 +438,8 @@ pub fn solve_sampled<const D: usize, P: EllipticProblem<D>>(
     let phase = Instant::now();
     let near_null = problem.near_null_space(points);
     let (values, info, mean_constraint) = if system.floating_constant {
-        let (values, info, constraint) = solve_zero_mean(&system, solver)?;
+        let (values, info, constraint) =
+            solve_zero_mean(&system.matrix, &system.rhs, &system.volumes, solver)?;
         (values, info, Some(constraint))
     } else {
         let (values, info) = solve_near_null(&system.matrix, &system.rhs, solver, &near_null)?;
@@ -472,24 +474,26 @@ pub struct MeanConstraint {
 ///
 /// # Errors
 /// The solver's ([`PdeError::Solve`]).
-fn solve_zero_mean<const D: usize>(
-    system: &LinearSystem<D>,
+fn solve_zero_mean(
+    matrix: &CsrMatrix,
+    rhs: &[f64],
+    volumes: &[f64],
     solver: &SolverParams,
 ) -> PdeResult<(Vec<f64>, SolveInfo, MeanConstraint)> {
-    let n = system.rhs.len();
-    let sum = deterministic_sum(n, |i| system.rhs[i]);
-    let magnitude: f64 = system.rhs.iter().map(|b| b.abs()).sum();
+    let n = rhs.len();
+    let sum = deterministic_sum(n, |i| rhs[i]);
+    let magnitude: f64 = rhs.iter().map(|b| b.abs()).sum();
     let data_defect = if magnitude > 0.0 {
         sum.abs() / magnitude
     } else {
         0.0
     };
     let pin = 0;
-    let mut rhs: Vec<f64> = system.rhs.iter().map(|b| b - sum / n as f64).collect();
+    let mut rhs: Vec<f64> = rhs.iter().map(|b| b - sum / n as f64).collect();
     rhs[pin] = 0.0;
-    let matrix = system.matrix.pinned(pin);
+    let matrix = matrix.pinned(pin);
     let (mut values, info) = solve(&matrix, &rhs, solver)?;
-    let mean = volume_mean(&values, &system.volumes);
+    let mean = volume_mean(&values, volumes);
     values.iter_mut().for_each(|u| *u -= mean);
     Ok((
         values,
@@ -1000,14 +1004,39 @@ fn run_trace<const D: usize>(
     let assembly_s = phase.elapsed().as_secs_f64();
     progress.report(Progress::Phase("solve"));
     let phase = Instant::now();
-    let (interior, solver) = solve(&system.matrix, &system.rhs, &setup.solver.params(D))?;
+    let n = operators.cloud.n_interior;
+    let volumes = &operators.volumes[..n];
+    let params = setup.solver.params(D);
+    let (interior, solver, mean_constraint) = if system.floating_constant {
+        let (values, info, constraint) =
+            solve_zero_mean(&system.matrix, &system.rhs, volumes, &params)?;
+        (values, info, Some(constraint))
+    } else {
+        let (values, info) = solve(&system.matrix, &system.rhs, &params)?;
+        (values, info, None)
+    };
     let solve_s = phase.elapsed().as_secs_f64();
 
     progress.report(Progress::Phase("errors"));
     let phase = Instant::now();
     let points = operators.cloud.points.clone();
+    // A pure Neumann solution has zero mean: compare with the exact one fixed the same way.
+    let shifted;
+    let exact = match (exact.as_deref(), &mean_constraint) {
+        (Some(u), Some(_)) => {
+            let values = points[..n]
+                .iter()
+                .map(|x| finite("exact solution", x, u.value(x)))
+                .collect::<PdeResult<Vec<f64>>>()?;
+            shifted = Shifted {
+                exact: u,
+                shift: volume_mean(&values, volumes),
+            };
+            Some(&shifted as &dyn ExactSolution<D>)
+        }
+        (exact, _) => exact.map(|u| u as &dyn ExactSolution<D>),
+    };
     // Boundary nodes at their data points: a crack-face node sees its own face's value.
-    let n = operators.cloud.n_interior;
     let sided: Vec<Point<D>> = (0..points.len())
         .map(|k| match k.checked_sub(n) {
             Some(b) => operators.cloud.data_point(b),
@@ -1015,7 +1044,6 @@ fn run_trace<const D: usize>(
         })
         .collect();
     let exact_values = exact
-        .as_deref()
         .map(|u| {
             sided
                 .iter()
@@ -1023,7 +1051,7 @@ fn run_trace<const D: usize>(
                 .collect::<PdeResult<Vec<f64>>>()
         })
         .transpose()?;
-    let errors = exact.as_deref().map(|u| {
+    let errors = exact.map(|u| {
         let (l2, h1) = error_sums(&operators, &system, &interior, &|x| u.value(x), &|x| {
             u.gradient(x)
         });
@@ -1045,7 +1073,7 @@ fn run_trace<const D: usize>(
         n_interior: Some(cloud.n_interior),
         n_boundary_nodes: Some(cloud.n_boundary()),
         errors,
-        mean_constraint: None,
+        mean_constraint,
         mechanics: None,
         solver,
         timings: Timings {

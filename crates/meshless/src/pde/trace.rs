@@ -559,6 +559,9 @@ pub struct TraceSystem<const D: usize> {
     pub lift_gradient: Vec<Point<D>>,
     /// Whether each boundary node is on the Dirichlet part.
     pub dirichlet: Vec<bool>,
+    /// Pure Neumann (no boundary node is Dirichlet): the trace of a constant is that constant,
+    /// so `Pᵀ K P 1 = 0`, and the solve fixes the constant by the zero mean `Σ_i V_i u_i = 0`.
+    pub floating_constant: bool,
 }
 
 impl<const D: usize> TraceSystem<D> {
@@ -595,7 +598,6 @@ type OwnerRows = Vec<(Vec<f64>, f64)>;
 ///
 /// # Errors
 /// [`PdeError::InvalidParameter`] for a non-positive diffusivity or `h`, `δ < 0`, `α ≤ 0`;
-/// [`PdeError::NoDirichletNode`] if no boundary node is Dirichlet;
 /// [`PdeError::SingularCondensation`] for an owner whose trace system cannot be solved;
 /// [`PdeError::NonFiniteDatum`] for data that is not finite at a node.
 pub fn assemble_trace<const D: usize>(
@@ -636,11 +638,6 @@ pub fn assemble_trace_with_cracks<const D: usize>(
             }
         })
         .collect();
-    if !dirichlet.contains(&true) {
-        return Err(PdeError::NoDirichletNode {
-            boundary_nodes: cloud.n_boundary(),
-        });
-    }
     let mut values = vec![0.0; cloud.n_boundary()];
     for (k, x) in data_points.iter().enumerate() {
         if dirichlet[k] {
@@ -744,6 +741,7 @@ pub fn assemble_trace_with_cracks<const D: usize>(
         lift,
         condensed_gradient,
         lift_gradient,
+        floating_constant: !dirichlet.contains(&true),
         dirichlet,
     })
 }

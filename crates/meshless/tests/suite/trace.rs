@@ -246,18 +246,35 @@ fn fig_4_20_and_4_21_corrected_dmls_converges_at_second_order_and_delta_helps() 
     }
 }
 
-/// Bad input: a Neumann part that covers every boundary node (the solution would be free up
-/// to a constant); an owner whose condensation system is singular, named with its position;
+/// Pure Neumann (every boundary node Neumann): the trace of a constant is that constant, so
+/// `Pᵀ K P` has the constants as its null space; the solve fixes them by `Σ_i V_i u_i = 0`
+/// and reports it, the errors compare with the exact solution shifted the same way. The patch
+/// test holds to round-off (the corrected weights make the discrete data compatible:
+/// `Σ_b Γ_b = Σ_ij A_ij = 0`), and a smooth solution is approximated as with a Dirichlet part.
+#[test]
+fn a_pure_neumann_trace_problem_is_solved_with_zero_mean() {
+    let mut patch = trace(AFFINE, FULL, Some("x < 2"));
+    patch.cloud.n = Some(600);
+    let report = solve(&patch);
+    let mean = report.mean_constraint.expect("pure Neumann reports its constraint");
+    assert_eq!(mean.constraint, "zero-mean");
+    assert!(mean.data_defect < 1e-10, "{mean:?}");
+    assert!(l2(&report) <= 1e-10, "{report:?}");
+
+    let smooth = "sin(3*x) * cos(2*y)";
+    let mut neumann = trace(smooth, FULL, Some("x < 2"));
+    neumann.cloud.n = Some(2400);
+    let mut dirichlet = trace(smooth, FULL, None);
+    dirichlet.cloud.n = Some(2400);
+    let (free, held) = (l2(&solve(&neumann)), l2(&solve(&dirichlet)));
+    eprintln!("pure Neumann {free:e}, Dirichlet {held:e}");
+    assert!(free < 5.0 * held && free < 1e-2, "{free} against {held}");
+}
+
+/// Bad input: an owner whose condensation system is singular, named with its position;
 /// a boundary row or a mesh given to the trace formulation; elasticity.
 #[test]
 fn bad_input_is_refused_with_what_and_where() {
-    let mut all_neumann = trace(AFFINE, FULL, Some("x < 2"));
-    all_neumann.cloud.n = Some(300);
-    match run::<2>(&all_neumann, &Silent) {
-        Err(PdeError::NoDirichletNode { boundary_nodes }) => assert!(boundary_nodes > 0),
-        other => panic!("expected NoDirichletNode, got {other:?}"),
-    }
-
     // A lattice cover of spacing 0.02 with the interior nodes within h of (0.5, 0.895) removed
     // but that one: its neighbours are all outside the disk, so its gradient rests on its own
     // (Neumann) boundary nodes only.

@@ -196,8 +196,8 @@ fn the_cracked_square_example_converges_on_a_solution_that_jumps() {
 /// correction's system would be singular) → `DisconnectedCloud` naming a node of the island;
 /// a cover file none of whose nodes is in the domain → `cloud.file`; a crack that leaves the
 /// domain → `domain.cracks`; cracks with a formulation that has no crack faces →
-/// `domain.cracks`; `crack_dirichlet` without cracks → `problem.crack_dirichlet`; a crack
-/// Dirichlet part that leaves every boundary node Neumann → `NoDirichletNode`.
+/// `domain.cracks`; `crack_dirichlet` without cracks → `problem.crack_dirichlet`. (A cracked
+/// domain with every boundary node Neumann is not bad input: it is solved with zero mean.)
 #[test]
 fn bad_input_on_cracked_and_covered_domains_is_named() {
     // A 0.04-spaced lattice on [0, 1]² with a 3 × 3 island around (0.5, 0.5) separated from
@@ -263,8 +263,11 @@ fn bad_input_on_cracked_and_covered_domains_is_named() {
     let mut free = cracked(AFFINE);
     free.cloud.n = Some(300);
     *free.problem.neumann_mut() = Some("x > -1".into());
-    match run::<2>(&free, &Silent) {
-        Err(PdeError::NoDirichletNode { boundary_nodes }) => assert!(boundary_nodes > 0),
-        other => panic!("expected NoDirichletNode, got {other:?}"),
-    }
+    let report = run::<2>(&free, &Silent).unwrap().report;
+    assert!(report.mean_constraint.is_some(), "{report:?}");
+    let l2 = report.errors.unwrap().l2_cloud.unwrap();
+    assert!(
+        l2 <= 1e-10,
+        "the patch test, pure Neumann with crack faces: {l2}"
+    );
 }
