@@ -78,6 +78,7 @@
 
 pub mod cloud;
 pub mod error;
+pub mod fracture;
 pub mod geometry;
 pub mod io;
 pub mod kernel;
