@@ -99,6 +99,9 @@ pub enum PdeError {
         free_nodes: usize,
         smallest_singular_value: f64,
     },
+    /// A stress intensity factor estimator that cannot be evaluated on the solved field.
+    #[error(transparent)]
+    Fracture(#[from] crate::fracture::FractureError),
     /// A run of a refinement study failed.
     #[error("cloud size {n}, δ = {stabilisation}: {source}")]
     StudyRun {

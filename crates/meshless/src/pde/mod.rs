@@ -14,6 +14,7 @@ pub mod nitsche;
 pub mod norms;
 pub mod run;
 pub mod setup;
+pub mod sif;
 pub mod trace;
 pub mod trace_elasticity;
 pub mod weak;

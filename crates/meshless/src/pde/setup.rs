@@ -15,6 +15,7 @@ use super::exact::{
     ExactSolution, ExpressionSolution, Predicate,
 };
 use super::nitsche::{Formulation, GalerkinFlux, NitscheParams};
+use super::sif::SifSetup;
 use super::trace_elasticity::Constraint;
 use super::weak::TaylorParams;
 use super::{BoundaryFlux, PdeError, PdeResult, PointPredicate, PoissonProblem, ScalarField};
@@ -817,6 +818,11 @@ impl ProblemSetup {
         matches!(self, ProblemSetup::Elasticity(e) if e.stress_concentration.is_some())
     }
 
+    /// Whether the problem asks for a stress intensity factor (elasticity, trace formulation).
+    pub fn has_sif(&self) -> bool {
+        matches!(self, ProblemSetup::Elasticity(e) if e.sif.is_some())
+    }
+
     /// The predicate of the Neumann (for elasticity, traction) part of the boundary.
     pub fn neumann_mut(&mut self) -> &mut Option<String> {
         match self {
@@ -866,6 +872,10 @@ pub struct ElasticitySetup {
     /// Report `stress_concentration` (the trace formulation only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stress_concentration: Option<ConcentrationSetup>,
+    /// Report `sif`, the stress intensity factor of a crack tip on a symmetry plane (the
+    /// trace formulation in 2-D only, [`super::sif`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sif: Option<SifSetup>,
 }
 
 /// `stress_concentration = max σ₁ / nominal` over the nodes (interior and boundary, a boundary
@@ -921,6 +931,7 @@ impl ElasticitySetup {
             neumann: None,
             constrain: None,
             stress_concentration: None,
+            sif: None,
         }
     }
 
@@ -1440,8 +1451,8 @@ impl Setup {
         Ok(())
     }
 
-    /// The keys only the trace formulation of elasticity reads: a partial `constrain` and
-    /// `stress_concentration`.
+    /// The keys only the trace formulation of elasticity reads: a partial `constrain`,
+    /// `stress_concentration` and `sif` (2-D only, checked against the domain).
     fn validate_trace_elasticity(&self, d: usize) -> PdeResult<()> {
         let ProblemSetup::Elasticity(e) = &self.problem else {
             return Ok(());
@@ -1450,6 +1461,7 @@ impl Setup {
         let keys = [
             ("constrain", partial),
             ("stress_concentration", e.stress_concentration.is_some()),
+            ("sif", e.sif.is_some()),
         ];
         if let Some((key, _)) = keys.iter().find(|(_, given)| *given) {
             if !self.discretisation.is_trace() {
@@ -1462,6 +1474,15 @@ impl Setup {
         }
         if self.discretisation.is_weak() {
             return Ok(());
+        }
+        if let Some(sif) = &e.sif {
+            if d != 2 {
+                return Err(invalid(
+                    "problem.sif",
+                    "the stress intensity factor of a crack tip is a 2-D quantity",
+                ));
+            }
+            sif.check(&self.domain.domain::<2>()?)?;
         }
         match d {
             2 => e.concentration::<2>().map(drop),

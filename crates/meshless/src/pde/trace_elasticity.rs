@@ -35,14 +35,16 @@
 //! the discrete equations on its prescribed directions ([`reaction`]), the discrete
 //! `∫_{∂Ω_D} σ n`, which balances the applied loads exactly.
 
-use super::elasticity::{principal_stresses, rigid_body_modes, ElasticityProblem, Material};
+use super::elasticity::{principal_stresses, rigid_body_modes, ElasticityProblem, Material, Plane};
 use super::exact::{ExactDisplacement, Predicate};
 use super::nitsche::finite;
 use super::run::{ProblemKind, RunReport, Solution, Timings};
 use super::setup::{ElasticitySetup, Setup};
+use super::sif::SolvedField;
 use super::trace::{TraceCloud, TraceOperators, CONDENSATION_TOLERANCE};
 use super::weak::{taylor_stabilisation, TaylorParams};
 use super::{ErrorNorms, PdeError, PdeResult, SquaredSums, StressFields};
+use crate::fracture::SifReport;
 use crate::kernel::{Kernel, Weight};
 use crate::neighbors::{CellList, NeighborSearch};
 use crate::ops::correction::CorrectionError;
@@ -498,6 +500,10 @@ pub struct MechanicsReport {
     pub max_principal_stress: f64,
     /// Where it occurs.
     pub max_principal_at: Vec<f64>,
+    /// The stress intensity factor `K/(σ√(πa))` by each estimator of Fig. 4.29 (absent
+    /// without `problem.sif`, [`super::sif`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sif: Option<SifReport>,
 }
 
 /// `max σ₁ / nominal` over the nodes of `C` where `at` holds (`None` if none does).
@@ -518,7 +524,7 @@ pub fn stress_concentration<const D: usize>(
 /// The trace formulation of an elasticity set-up: the trace cloud and corrected operators of
 /// [`super::trace`], the condensed system (4.54), solve (the rigid-body motions as the near
 /// null space), the interior error norms, the stress at every node, the reaction of the
-/// Dirichlet part and the stress concentration. The solution holds the interior nodes, then
+/// Dirichlet part, the stress concentration and the stress intensity factor. The solution holds the interior nodes, then
 /// the boundary nodes with their trace displacements.
 pub(super) fn run<const D: usize>(
     setup: &Setup,
@@ -530,6 +536,7 @@ pub(super) fn run<const D: usize>(
     let (exact, problem) = elasticity.parse::<D>()?;
     let concentration = elasticity.concentration::<D>()?;
     let domain = setup.domain.domain::<D>()?;
+    let crack = elasticity.sif.as_ref().map(|s| s.check(&domain)).transpose()?;
     let (cover, h) = super::run::trace_cover(setup, &domain)?;
     let cloud = TraceCloud::new(&cover, &domain, h, NeighborSearch::default())?;
     let cloud_s = start.elapsed().as_secs_f64();
@@ -608,6 +615,22 @@ pub(super) fn run<const D: usize>(
             }
         },
     );
+    let material = &problem.material;
+    let sif = crack
+        .map(|crack| {
+            let field = SolvedField {
+                points: &points,
+                n_interior: n,
+                volumes: &operators.volumes[..n],
+                displacement: &values,
+                gradients: &gradients,
+                stress: &stress,
+                h,
+            };
+            let plane_strain = material.plane == Some(Plane::Strain);
+            crack.estimate(&field, material.young, material.poisson, plane_strain)
+        })
+        .transpose()?;
     let mechanics = MechanicsReport {
         stress_concentration: concentration
             .as_ref()
@@ -615,6 +638,7 @@ pub(super) fn run<const D: usize>(
         reactions: vec![reaction(&operators, &system, &values, &|_| true)?.as_slice().to_vec()],
         max_principal_stress: max_principal,
         max_principal_at: points[k_max].as_slice().to_vec(),
+        sif,
     };
     let errors_s = phase.elapsed().as_secs_f64();
     let cloud = &operators.cloud;

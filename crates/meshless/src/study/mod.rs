@@ -66,7 +66,7 @@ pub fn fit_rates<'a>(runs: impl IntoIterator<Item = &'a RunReport>) -> Rates {
 
 /// Runs `setup` for every stabilisation coefficient in `deltas` and cloud size in `sizes`
 /// (the set-up's `[study]` values when `None`), and fits the rates of each `δ`; each run's
-/// report carries its `stress_concentration` when the set-up asks for one.
+/// report carries its `stress_concentration` and `sif` when the set-up asks for them.
 ///
 /// # Errors
 /// [`PdeError::InvalidSetup`] without sizes, an exact solution, with repeated sizes or a bad
@@ -91,11 +91,12 @@ where
         }
     })?;
     check_sizes(sizes)?;
-    if !setup.problem.has_exact() && !setup.problem.has_stress_concentration() {
+    let problem = &setup.problem;
+    if !problem.has_exact() && !problem.has_stress_concentration() && !problem.has_sif() {
         return Err(PdeError::InvalidSetup {
             key: "problem.exact".into(),
             message: "a convergence study needs an exact solution to measure errors (or, for \
-                      elasticity, a `stress_concentration` to follow)"
+                      elasticity, a `stress_concentration` or `sif` to follow)"
                 .into(),
         });
     }
