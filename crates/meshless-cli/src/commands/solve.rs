@@ -106,6 +106,18 @@ pub fn print_run(report: &RunReport) {
         ),
     ];
     rows.extend(optional.into_iter().filter_map(|(name, value)| Some((name, value?))));
+    // K/(σ√(πa)) by each estimator: mean over its pairs ± relative standard deviation.
+    if let Some(sif) = mechanics.and_then(|m| m.sif.as_ref()) {
+        let estimators = [
+            ("sif theta", &sif.theta),
+            ("sif lls0", &sif.lls0),
+            ("sif lls1", &sif.lls1),
+            ("sif lls2", &sif.lls2),
+        ];
+        for (name, s) in estimators {
+            rows.push((name, format!("{:.4} ± {:.2}%", s.mean, 100.0 * s.rel_std)));
+        }
+    }
     for (name, value) in rows {
         println!("  {name:<16}{value:>14}");
     }

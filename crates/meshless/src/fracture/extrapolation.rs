@@ -59,13 +59,15 @@ fn distinct(r: &[f64], tolerance: f64) -> usize {
     sorted.len()
 }
 
-/// The extrapolated `K` of every pair `(ε₁, ε₂) ∈ inner × outer` (row-major in `inner`): the
+/// The extrapolated `K` of the pairs `(ε₁, ε₂) ∈ inner × outer` (row-major in `inner`): the
 /// [`lls_intercept`] of order `order` through `(r, K(r))` for the samples with
-/// `ε₁h ≤ r ≤ ε₂h`.
+/// `ε₁h ≤ r ≤ ε₂h`. A pair whose interval holds fewer than `order + 1` samples with distinct
+/// `r` has no fit and is left out (on a cloud the crack-face nodes are irregularly spaced, so
+/// a narrow interval such as `[2h, 2.4h]` can hold a single node); the statistics of
+/// [`super::Statistics`] count the pairs that remain.
 ///
 /// # Errors
-/// [`FractureError::TooFewSamples`] for the first pair whose interval holds fewer than
-/// `order + 1` samples with distinct `r`.
+/// [`FractureError::TooFewSamples`] if no pair has enough samples.
 pub fn crack_face_intercepts(
     samples: &[CrackFaceSample],
     modulus: f64,
@@ -75,6 +77,7 @@ pub fn crack_face_intercepts(
     order: usize,
 ) -> Result<Vec<f64>, FractureError> {
     let mut values = Vec::with_capacity(inner.len() * outer.len());
+    let mut most = 0;
     for &epsilon1 in inner {
         for &epsilon2 in outer {
             let (r, k): (Vec<f64>, Vec<f64>) = samples
@@ -82,15 +85,16 @@ pub fn crack_face_intercepts(
                 .filter(|s| epsilon1 * h <= s.distance && s.distance <= epsilon2 * h)
                 .map(|s| (s.distance, s.intensity(modulus)))
                 .unzip();
-            let value = lls_intercept(&r, &k, order).ok_or(FractureError::TooFewSamples {
-                order,
-                epsilon1,
-                epsilon2,
-                samples: distinct(&r, 1e-12 * epsilon2 * h),
-                needed: order + 1,
-            })?;
-            values.push(value);
+            most = most.max(distinct(&r, 1e-12 * epsilon2 * h));
+            values.extend(lls_intercept(&r, &k, order));
         }
+    }
+    if values.is_empty() {
+        return Err(FractureError::TooFewSamples {
+            order,
+            samples: most,
+            needed: order + 1,
+        });
     }
     Ok(values)
 }
@@ -137,16 +141,19 @@ mod tests {
             opening: 1.0,
         }];
         let error = crack_face_intercepts(&samples, 1.0, 0.02, &[1.0], &[3.0], 1).unwrap_err();
-        assert_eq!(
-            error,
-            FractureError::TooFewSamples {
-                order: 1,
-                epsilon1: 1.0,
-                epsilon2: 3.0,
-                samples: 1,
-                needed: 2
-            }
-        );
+        let expected = FractureError::TooFewSamples {
+            order: 1,
+            samples: 1,
+            needed: 2,
+        };
+        assert_eq!(error, expected);
+        // A pair without enough samples is left out, the others remain.
+        let two = [0.05, 0.055].map(|distance| CrackFaceSample {
+            distance,
+            opening: 1.0,
+        });
+        let values = crack_face_intercepts(&two, 1.0, 0.02, &[1.0, 2.6], &[3.0], 1).unwrap();
+        assert_eq!(values.len(), 1);
     }
 
     /// On the crack face of the exact Williams field `K(r)` is constant and equal to `K`:

@@ -96,16 +96,14 @@ pub struct SifReport {
 #[derive(Debug, Error, Clone, PartialEq)]
 #[non_exhaustive]
 pub enum FractureError {
-    /// An extrapolation interval with too few crack-face samples for its polynomial.
+    /// No extrapolation interval holds enough crack-face samples for its polynomial.
     #[error(
-        "the order-{order} fit of K(r) over r ∈ [{epsilon1} h, {epsilon2} h] has {samples} \
-         crack-face samples with distinct r, it needs {needed}: refine the cloud or widen the \
-         interval (`problem.sif.epsilon1`, `problem.sif.epsilon2`)"
+        "no interval [ε₁h, ε₂h] holds enough crack-face samples for the order-{order} fit of \
+         K(r): at most {samples} with distinct r, it needs {needed}; refine the cloud or widen \
+         the intervals (`problem.sif.epsilon1`, `problem.sif.epsilon2`)"
     )]
     TooFewSamples {
         order: usize,
-        epsilon1: f64,
-        epsilon2: f64,
         samples: usize,
         needed: usize,
     },

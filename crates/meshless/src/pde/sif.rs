@@ -251,7 +251,7 @@ impl<const D: usize> CrackTip<D> {
     /// `r_b = −(x_b − x_tip)·e` with the opening `|u_b·ν|`.
     ///
     /// # Errors
-    /// [`PdeError::Fracture`] for an extrapolation interval with too few crack-face nodes.
+    /// [`PdeError::Fracture`] if no extrapolation interval holds enough crack-face nodes.
     pub fn estimate(
         &self,
         field: &SolvedField<'_, D>,

@@ -7,6 +7,7 @@ mod ale;
 mod correction;
 mod domains;
 mod elasticity;
+mod fracture;
 mod fuzz_corpus;
 mod fuzz_harness;
 mod mesh;
