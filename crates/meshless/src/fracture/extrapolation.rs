@@ -109,21 +109,28 @@ mod tests {
     /// the least-squares fit otherwise: order 0 is the mean.
     #[test]
     fn lls_is_exact_on_polynomials_of_its_order() {
-        let r: Vec<f64> = (0..9).map(|k| 0.02 + 0.013 * k as f64 + 0.001 * (k % 3) as f64).collect();
-        let polynomials: [&dyn Fn(f64) -> f64; 3] = [
-            &|_| 1.3,
-            &|r| 1.3 - 4.0 * r,
-            &|r| 1.3 - 4.0 * r + 25.0 * r * r,
-        ];
+        let r: Vec<f64> = (0..9)
+            .map(|k| 0.02 + 0.013 * k as f64 + 0.001 * (k % 3) as f64)
+            .collect();
+        let polynomials: [&dyn Fn(f64) -> f64; 3] = [&|_| 1.3, &|r| 1.3 - 4.0 * r, &|r| {
+            1.3 - 4.0 * r + 25.0 * r * r
+        }];
         for (degree, p) in polynomials.iter().enumerate() {
             let y: Vec<f64> = r.iter().map(|&r| p(r)).collect();
             for order in degree..3 {
                 let c = lls_intercept(&r, &y, order).unwrap();
-                assert!((c - 1.3).abs() < 1e-12, "degree {degree}, order {order}: {c}");
+                assert!(
+                    (c - 1.3).abs() < 1e-12,
+                    "degree {degree}, order {order}: {c}"
+                );
             }
             if degree > 0 {
                 let c = lls_intercept(&r, &y, degree - 1).unwrap();
-                assert!((c - 1.3).abs() > 1e-3, "degree {degree}, order {}: {c}", degree - 1);
+                assert!(
+                    (c - 1.3).abs() > 1e-3,
+                    "degree {degree}, order {}: {c}",
+                    degree - 1
+                );
             }
         }
         let mean = r.iter().map(|r| r * r).sum::<f64>() / r.len() as f64;

@@ -197,7 +197,8 @@ mod tests {
             let g = field.gradient(&x);
             for k in 0..2 {
                 let e = Point::<2>::from_fn(|a, _| if a == k { step } else { 0.0 });
-                let fd = (field.displacement(&(x + e)) - field.displacement(&(x - e))) / (2.0 * step);
+                let fd =
+                    (field.displacement(&(x + e)) - field.displacement(&(x - e))) / (2.0 * step);
                 for l in 0..2 {
                     assert!((g[(k, l)] - fd[l]).abs() < 1e-7 * g.norm(), "{g} {fd}");
                 }
@@ -206,11 +207,20 @@ mod tests {
         let r = 0.01;
         let ahead = stress(&(field.tip + Point::<2>::new(r, 0.0)));
         let expected = field.k / (2.0 * std::f64::consts::PI * r).sqrt();
-        assert!((ahead[(1, 1)] - expected).abs() < 1e-12 * expected, "{ahead}");
-        assert!((ahead[(0, 0)] - expected).abs() < 1e-12 * expected, "{ahead}");
+        assert!(
+            (ahead[(1, 1)] - expected).abs() < 1e-12 * expected,
+            "{ahead}"
+        );
+        assert!(
+            (ahead[(0, 0)] - expected).abs() < 1e-12 * expected,
+            "{ahead}"
+        );
         assert!(ahead[(0, 1)].abs() < 1e-12 * expected, "{ahead}");
         // On the upper crack face θ → π the traction σ e_y vanishes.
         let face = stress(&(field.tip + Point::<2>::new(-r, 1e-12)));
-        assert!((face * Point::<2>::new(0.0, 1.0)).norm() < 1e-9 * expected, "{face}");
+        assert!(
+            (face * Point::<2>::new(0.0, 1.0)).norm() < 1e-9 * expected,
+            "{face}"
+        );
     }
 }

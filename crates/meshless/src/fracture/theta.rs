@@ -125,29 +125,57 @@ mod tests {
     /// differences of its value everywhere (to 1e-7 relative), in 2-D and 3-D.
     #[test]
     fn the_theta_field_and_its_gradient_agree_with_finite_differences() {
-        let theta = ThetaField::<2>::new(Point::<2>::new(0.0, 0.2), Point::<2>::new(0.0, 2.0), 0.05, 0.12);
-        assert_eq!(theta.value(&Point::<2>::new(0.03, 0.2)), Point::<2>::new(0.0, 1.0));
-        assert_eq!(theta.value(&Point::<2>::new(0.13, 0.2)), Point::<2>::zeros());
+        let theta = ThetaField::<2>::new(
+            Point::<2>::new(0.0, 0.2),
+            Point::<2>::new(0.0, 2.0),
+            0.05,
+            0.12,
+        );
+        assert_eq!(
+            theta.value(&Point::<2>::new(0.03, 0.2)),
+            Point::<2>::new(0.0, 1.0)
+        );
+        assert_eq!(
+            theta.value(&Point::<2>::new(0.13, 0.2)),
+            Point::<2>::zeros()
+        );
         let step = 1e-7;
-        for &(r, a) in &[(0.02, 0.3), (0.06, 1.0), (0.08, -0.5), (0.11, 2.5), (0.2, 1.0)] {
+        for &(r, a) in &[
+            (0.02, 0.3),
+            (0.06, 1.0),
+            (0.08, -0.5),
+            (0.11, 2.5),
+            (0.2, 1.0),
+        ] {
             let x = Point::<2>::new(r * f64::cos(a), 0.2 + r * f64::sin(a));
             let g = theta.gradient(&x);
             for j in 0..2 {
                 let e = Point::<2>::from_fn(|k, _| if k == j { step } else { 0.0 });
                 let fd = (theta.value(&(x + e)) - theta.value(&(x - e))) / (2.0 * step);
                 for k in 0..2 {
-                    assert!((g[(j, k)] - fd[k]).abs() < 1e-7 * (1.0 + g.norm()), "{g} {fd}");
+                    assert!(
+                        (g[(j, k)] - fd[k]).abs() < 1e-7 * (1.0 + g.norm()),
+                        "{g} {fd}"
+                    );
                 }
             }
         }
-        let theta = ThetaField::<3>::new(Point::<3>::zeros(), Point::<3>::new(1.0, 1.0, 0.0), 0.1, 0.3);
+        let theta = ThetaField::<3>::new(
+            Point::<3>::zeros(),
+            Point::<3>::new(1.0, 1.0, 0.0),
+            0.1,
+            0.3,
+        );
         let x = Point::<3>::new(0.1, 0.05, 0.12);
         let g = theta.gradient(&x);
         for j in 0..3 {
             let e = Point::<3>::from_fn(|k, _| if k == j { step } else { 0.0 });
             let fd = (theta.value(&(x + e)) - theta.value(&(x - e))) / (2.0 * step);
             for k in 0..3 {
-                assert!((g[(j, k)] - fd[k]).abs() < 1e-7 * (1.0 + g.norm()), "{g} {fd}");
+                assert!(
+                    (g[(j, k)] - fd[k]).abs() < 1e-7 * (1.0 + g.norm()),
+                    "{g} {fd}"
+                );
             }
         }
     }
@@ -168,13 +196,18 @@ mod tests {
         let spacing = 0.002;
         let m = (0.18 / spacing) as i32;
         let offsets: Vec<Point<2>> = (-m..m)
-            .flat_map(|i| (-m..m).map(move |j| Point::<2>::new(i as f64 + 0.5, j as f64 + 0.5) * spacing))
+            .flat_map(|i| {
+                (-m..m).map(move |j| Point::<2>::new(i as f64 + 0.5, j as f64 + 0.5) * spacing)
+            })
             .collect();
         for plane_strain in [false, true] {
             let (kappa, lambda) = if plane_strain {
                 (3.0 - 4.0 * nu, young * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)))
             } else {
-                ((3.0 - nu) / (1.0 + nu), young * nu / ((1.0 + nu) * (1.0 - nu)))
+                (
+                    (3.0 - nu) / (1.0 + nu),
+                    young * nu / ((1.0 + nu) * (1.0 - nu)),
+                )
             };
             let field = Williams {
                 tip: Point::<2>::zeros(),
@@ -206,7 +239,8 @@ mod tests {
             for r1 in THESIS_THETA_INNER {
                 for r2 in THESIS_THETA_OUTER {
                     let theta = ThetaField::new(tip, Point::<2>::new(0.0, 1.0), r1, r2);
-                    let full = energy_release_rate(&points, &volumes, &gradients, &stresses, &theta);
+                    let full =
+                        energy_release_rate(&points, &volumes, &gradients, &stresses, &theta);
                     assert!(
                         (full / expected - 1.0).abs() < 3e-3,
                         "plane strain {plane_strain}, ({r1}, {r2}): G = {full}, K²/Y' = {expected}"
@@ -218,7 +252,10 @@ mod tests {
                         &pick(&stresses),
                         &theta,
                     );
-                    assert!((2.0 * model / expected - 1.0).abs() < 3e-3, "{model} {expected}");
+                    assert!(
+                        (2.0 * model / expected - 1.0).abs() < 3e-3,
+                        "{model} {expected}"
+                    );
                 }
             }
         }

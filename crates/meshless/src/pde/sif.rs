@@ -120,7 +120,10 @@ impl SifSetup {
     pub fn check<const D: usize>(&self, domain: &Domain<D>) -> PdeResult<CrackTip<D>> {
         let vector = |key: &str, v: &[f64]| {
             if v.len() != D || v.iter().any(|c| !c.is_finite()) {
-                return Err(invalid(key, format!("give {D} finite coordinates, got {v:?}")));
+                return Err(invalid(
+                    key,
+                    format!("give {D} finite coordinates, got {v:?}"),
+                ));
             }
             Ok(Point::<D>::from_column_slice(v))
         };
@@ -141,10 +144,16 @@ impl SifSetup {
         let r1 = positive_list("r1", self.r1.as_ref(), &THESIS_THETA_INNER)?;
         let r2 = positive_list("r2", self.r2.as_ref(), &THESIS_THETA_OUTER)?;
         ordered("r1", &r1, "r2", &r2)?;
-        let epsilon1 =
-            positive_list("epsilon1", self.epsilon1.as_ref(), &THESIS_EXTRAPOLATION_INNER)?;
-        let epsilon2 =
-            positive_list("epsilon2", self.epsilon2.as_ref(), &THESIS_EXTRAPOLATION_OUTER)?;
+        let epsilon1 = positive_list(
+            "epsilon1",
+            self.epsilon1.as_ref(),
+            &THESIS_EXTRAPOLATION_INNER,
+        )?;
+        let epsilon2 = positive_list(
+            "epsilon2",
+            self.epsilon2.as_ref(),
+            &THESIS_EXTRAPOLATION_OUTER,
+        )?;
         ordered("epsilon1", &epsilon1, "epsilon2", &epsilon2)?;
 
         let tolerance = domain.containment_tolerance();
@@ -152,7 +161,10 @@ impl SifSetup {
         if outside > tolerance {
             return Err(invalid(
                 "tip",
-                format!("{:?} lies outside the domain (distance {outside:.3e})", self.tip),
+                format!(
+                    "{:?} lies outside the domain (distance {outside:.3e})",
+                    self.tip
+                ),
             ));
         }
         if domain.signed_distance(&tip) < -tolerance {

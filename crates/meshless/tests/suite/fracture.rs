@@ -100,7 +100,10 @@ fn bad_sif_input_names_its_key() {
     let mut nitsche = crack_centre(600);
     nitsche.discretisation = Default::default();
     nitsche.mesh = Some(MeshSetup::cells_per_node(1.0));
-    assert_eq!(nitsche.discretisation.formulation, FormulationName::EfgGauss);
+    assert_eq!(
+        nitsche.discretisation.formulation,
+        FormulationName::EfgGauss
+    );
     let ProblemSetup::Elasticity(e) = &mut nitsche.problem else {
         unreachable!()
     };
@@ -127,6 +130,9 @@ fn bad_sif_input_names_its_key() {
     sif.epsilon2 = Some(vec![0.02]);
     match run::<2>(&narrow, &Silent) {
         Err(PdeError::Fracture(FractureError::TooFewSamples { order: 0, .. })) => {}
-        other => panic!("expected too few samples, got {:?}", other.map(|s| s.report)),
+        other => panic!(
+            "expected too few samples, got {:?}",
+            other.map(|s| s.report)
+        ),
     }
 }
