@@ -608,3 +608,31 @@ fn the_plate_with_a_hole_reports_its_stress_concentration() {
     }
     assert!(dir.join("study.json").exists());
 }
+
+/// The centre-cracked plate (thesis §4.4, Fig. 4.29), the contract of `crack-centre.toml`:
+/// `meshless solve --json` reports `sif` with `theta`, `lls0`, `lls1` and `lls2`, each
+/// `{mean, rel_std}` of `K/(σ√(πa))` over its pairs (theta measured 1.0295 at this size, the
+/// reference 1.0208), the table shows a row per estimator, and `meshless study` lists `sif` per
+/// run.
+#[test]
+fn the_centre_crack_reports_its_stress_intensity_factors() {
+    let case = examples().join("crack-centre.toml");
+    let report = json(&["solve", s(&case), "--json"]);
+    let sif = &report["sif"];
+    for estimator in ["theta", "lls0", "lls1", "lls2"] {
+        assert!(sif[estimator]["mean"].as_f64().unwrap() > 0.5, "{sif}");
+        assert!(sif[estimator]["rel_std"].as_f64().unwrap() >= 0.0, "{sif}");
+    }
+    let theta = sif["theta"]["mean"].as_f64().unwrap();
+    assert!((theta / 1.0208 - 1.0).abs() < 0.02, "{sif}");
+    let table = meshless(&["solve", s(&case)]);
+    assert!(String::from_utf8_lossy(&table.stdout).contains("sif theta"));
+
+    let study = examples().join("study-crack-centre.toml");
+    let report = json(&["study", s(&study), "--sizes", "3000,5000", "--json"]);
+    let runs = report["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    for run in runs {
+        assert!(run["sif"]["theta"]["mean"].as_f64().unwrap() > 0.9, "{run}");
+    }
+}
