@@ -65,10 +65,13 @@ pub struct CrackTip<const D: usize> {
     pub half_length: f64,
     /// `σ`.
     pub nominal: f64,
-    /// `r₁`, `r₂`, `ε₁`, `ε₂`.
+    /// The theta radii `r₁`.
     pub r1: Vec<f64>,
+    /// The theta radii `r₂`.
     pub r2: Vec<f64>,
+    /// The extrapolation bounds `ε₁`.
     pub epsilon1: Vec<f64>,
+    /// The extrapolation bounds `ε₂`.
     pub epsilon2: Vec<f64>,
 }
 
