@@ -31,6 +31,8 @@ enum Command {
     Study(commands::study::StudyArgs),
     /// Advect a cloud by a flow with ALE shifting; report the Stokes error against α and h.
     Ale(commands::ale::AleArgs),
+    /// Run Lagrangian hydrodynamics with volume operators; report conservation and errors.
+    Hydro(commands::hydro::HydroArgs),
 }
 
 fn main() -> ExitCode {
@@ -42,6 +44,7 @@ fn main() -> ExitCode {
         Command::Solve(args) => commands::solve::run_solve(&args),
         Command::Study(args) => commands::study::run_study(&args),
         Command::Ale(args) => commands::ale::run_ale(&args),
+        Command::Hydro(args) => commands::hydro::run_hydro_command(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

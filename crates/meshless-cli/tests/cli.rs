@@ -396,3 +396,72 @@ fn ale_refuses_a_bad_setting_by_its_key() {
     );
     fails_with(&["ale", unknown.to_str().unwrap()], "speed");
 }
+
+/// Issue 14 contract: `meshless hydro` on `examples/taylor-green.toml` (here at 20² to
+/// t = 0.05) reports `particles`, `steps`, `seconds`, `momentum_error`,
+/// `angular_momentum_error`, `energy_error` and `max_speed_error`, and writes the `.vtu` time
+/// series and its `.pvd` with `--out`.
+#[test]
+fn hydro_reports_the_contract_keys_and_writes_a_time_series() {
+    let case = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/taylor-green.toml");
+    let out = std::env::temp_dir().join(format!("meshless-hydro-{}", std::process::id()));
+    let r = json(&[
+        "hydro",
+        case.to_str().unwrap(),
+        "--particles",
+        "400",
+        "--end-time",
+        "0.05",
+        "--json",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r["particles"], 400, "{r}");
+    assert!(r["steps"].as_u64().unwrap() > 10, "{r}");
+    assert!(r["seconds"].as_f64().unwrap() > 0.0, "{r}");
+    assert!(r["momentum_error"].as_f64().unwrap() < 1e-12, "{r}");
+    assert!(r["angular_momentum_error"].is_null(), "periodic: {r}");
+    assert!(r["energy_error"].as_f64().unwrap() < 1e-2, "{r}");
+    assert!(r["max_speed_error"].as_f64().unwrap() < 0.05, "{r}");
+    let pvd = std::fs::read_to_string(out.join("hydro.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 21, "{pvd}");
+    assert!(out.join("hydro-0000.vtu").is_file() && out.join("hydro-0020.vtu").is_file());
+    assert!(out.join("hydro.json").is_file());
+    std::fs::remove_dir_all(&out).unwrap();
+
+    // The random periodic case: 20 steps; no exact solution, so no max_speed_error.
+    let random =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/hydro-periodic-random.toml");
+    let r = json(&[
+        "hydro",
+        random.to_str().unwrap(),
+        "--particles",
+        "400",
+        "--steps",
+        "20",
+        "--json",
+        "--quiet",
+    ]);
+    assert_eq!(r["steps"], 20, "{r}");
+    assert!(r["max_speed_error"].is_null(), "{r}");
+    assert!(r["momentum_error"].as_f64().unwrap() < 1e-12, "{r}");
+}
+
+#[test]
+fn hydro_refuses_bad_and_unknown_keys_by_name() {
+    let base = "[hydro]\ndimension = 2\nparticles = 400\nflow = \"random\"\nsteps = 10\n";
+    let bad = temp_file("hydro-bad.toml", &format!("{base}sound_speed = -1.0\n"));
+    fails_with(&["hydro", bad.to_str().unwrap()], "sound_speed");
+    let unknown = temp_file("hydro-unknown.toml", &format!("{base}viscosity = 0.01\n"));
+    fails_with(&["hydro", unknown.to_str().unwrap()], "viscosity");
+    let flow = temp_file("hydro-flow.toml", &base.replace("random", "poiseuille"));
+    fails_with(&["hydro", flow.to_str().unwrap()], "poiseuille");
+    let both = temp_file("hydro-both.toml", &format!("{base}end_time = 1.0\n"));
+    fails_with(&["hydro", both.to_str().unwrap()], "steps");
+    let ok = temp_file("hydro-ok.toml", base);
+    fails_with(
+        &["hydro", ok.to_str().unwrap(), "--particles", "3"],
+        "particles",
+    );
+}

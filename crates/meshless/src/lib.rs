@@ -79,6 +79,7 @@
 pub mod cloud;
 pub mod error;
 pub mod geometry;
+pub mod hydro;
 pub mod io;
 pub mod kernel;
 pub mod memory;

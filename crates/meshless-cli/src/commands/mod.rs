@@ -4,6 +4,7 @@ pub mod ale;
 pub mod case;
 pub mod cloud;
 pub mod common;
+pub mod hydro;
 pub mod mesh;
 pub mod operators;
 pub mod plot;

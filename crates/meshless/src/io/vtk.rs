@@ -229,6 +229,30 @@ pub fn write_point_cloud<const N: usize>(
     export(path, padded(points), cells, data)
 }
 
+/// Writes a ParaView collection (`.pvd`) of a time series: one `DataSet` entry per
+/// `(time, file)`, the file names relative to the `.pvd` file.
+///
+/// # Errors
+/// [`Error::Io`].
+pub fn write_pvd(path: impl AsRef<Path>, series: &[(f64, String)]) -> Result<()> {
+    super::atomic::write_atomically(path.as_ref(), |w| {
+        writeln!(w, "<?xml version=\"1.0\"?>")?;
+        writeln!(
+            w,
+            "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">"
+        )?;
+        writeln!(w, "  <Collection>")?;
+        for (time, file) in series {
+            writeln!(
+                w,
+                "    <DataSet timestep=\"{time:e}\" part=\"0\" file=\"{file}\"/>"
+            )?;
+        }
+        writeln!(w, "  </Collection>")?;
+        writeln!(w, "</VTKFile>")
+    })
+}
+
 /// What a `.vtu` file holds: counts and field names.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VtuSummary {

@@ -7,8 +7,10 @@
 //! graded clouds. Both are checked against [`brute_force`].
 
 mod cell_list;
+mod periodic;
 
 pub use cell_list::CellList;
+pub use periodic::{periodic_neighbor_graph, PeriodicBox, PeriodicCellList};
 
 use crate::sparse::Graph;
 use crate::{Error, Point, Result};

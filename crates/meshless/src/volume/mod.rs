@@ -15,6 +15,7 @@
 pub mod ale;
 pub mod construction;
 pub mod determinant;
+pub mod periodic_sph;
 pub mod placement;
 pub mod rkhs;
 pub mod rkhs_domain;
@@ -23,6 +24,7 @@ pub mod voronoi;
 
 pub use construction::{build_volume_operators, VolumeKind, RKHS_MAX_NODES};
 pub use determinant::{DeterminantBasis, DeterminantVolumes};
+pub use periodic_sph::PeriodicSphVolumes;
 pub use rkhs::{implicit_sph_sweep, RkhsVolumes};
 pub use rkhs_domain::RkhsDomainVolumes;
 pub use sph::SphVolumes;

@@ -9,6 +9,7 @@ mod domains;
 mod elasticity;
 mod fuzz_corpus;
 mod fuzz_harness;
+mod hydro;
 mod mesh;
 mod operators;
 mod pipeline;

@@ -1,6 +1,7 @@
 //! The library pipeline without the CLI: a typed set-up run in 2-D and 3-D, the refinement
 //! study, and the set-up errors that name their key.
 
+use meshless::hydro::HydroSetup;
 use meshless::pde::setup::{DomainSetup, MeshSetup, PoissonSetup};
 use meshless::pde::{run, PdeError, Setup};
 use meshless::progress::{Progress, Silent};
@@ -225,7 +226,14 @@ fn every_example_case_file_is_a_valid_setup() {
         if path.extension().is_some_and(|e| e == "toml") {
             let text = std::fs::read_to_string(&path).unwrap();
             let table: toml::Table = toml::from_str(&text).unwrap();
-            // `meshless ale` reads an `[ale]` table; every other command a PDE set-up.
+            // `meshless ale` reads an `[ale]` table, `meshless hydro` a `[hydro]` table; every other
+            // command a PDE set-up.
+            if let Some(hydro) = table.get("hydro") {
+                let setup: HydroSetup = hydro.clone().try_into().unwrap();
+                setup.validate().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                count += 1;
+                continue;
+            }
             if let Some(ale) = table.get("ale") {
                 let setup: AleSetup = ale.clone().try_into().unwrap();
                 setup.validate().unwrap_or_else(|e| panic!("{}: {e}", path.display()));

@@ -1,0 +1,154 @@
+//! `meshless hydro CASE.toml`: Lagrangian hydrodynamics with volume operators (thesis App. G).
+//! The `[hydro]` table is run by the library ([`meshless::hydro::run_hydro`]); the table (or
+//! `--json`) gives the conservation errors and, for the Taylor–Green vortex, the error of the
+//! maximum speed. With `--out`, `hydro.json`, the snapshots `hydro-NNNN.vtu` and their time
+//! series `hydro.pvd` for ParaView.
+
+use super::progress::Bar;
+use anyhow::{Context, Result};
+use clap::Args;
+use meshless::hydro::{run_hydro, Frame, HydroReport, HydroSetup};
+use meshless::io::atomic::{check_writable_dir, write_atomically};
+use meshless::io::vtk::{write_point_cloud, write_pvd, Field, FieldValues};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `meshless hydro`.
+#[derive(Args, Debug)]
+pub struct HydroArgs {
+    /// The TOML case file, with a `[hydro]` table.
+    case: PathBuf,
+    /// Print a JSON document instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Directory for hydro.json, the .vtu snapshots and hydro.pvd (created if missing).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the particle count.
+    #[arg(long)]
+    particles: Option<usize>,
+    /// Replace the end time (and drop `steps`).
+    #[arg(long)]
+    end_time: Option<f64>,
+    /// Replace the step count (and drop `end_time`).
+    #[arg(long)]
+    steps: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// The case file: one `[hydro]` table.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HydroCase {
+    hydro: HydroSetup,
+}
+
+fn read(path: &Path) -> Result<HydroSetup> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let case: HydroCase =
+        toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    case.hydro
+        .validate()
+        .with_context(|| format!("in {}", path.display()))?;
+    Ok(case.hydro)
+}
+
+fn write_frame<const D: usize>(dir: &Path, frame: &Frame<'_, D>) -> meshless::Result<String> {
+    let name = format!("hydro-{:04}.vtu", frame.index);
+    write_point_cloud(
+        dir.join(&name),
+        frame.positions,
+        &[
+            Field {
+                name: "velocity",
+                values: FieldValues::Vector(frame.velocities),
+            },
+            Field {
+                name: "density",
+                values: FieldValues::Scalar(frame.densities),
+            },
+            Field {
+                name: "pressure",
+                values: FieldValues::Scalar(frame.pressures),
+            },
+        ],
+    )?;
+    Ok(name)
+}
+
+fn run<const D: usize>(setup: &HydroSetup, out: Option<&Path>, bar: &Bar) -> Result<HydroReport> {
+    let mut series = Vec::new();
+    let report = run_hydro::<D>(setup, bar, |frame| {
+        if let Some(dir) = out {
+            let name = write_frame(dir, frame)?;
+            series.push((frame.time, name));
+            write_pvd(dir.join("hydro.pvd"), &series)?;
+        }
+        Ok(())
+    })?;
+    Ok(report)
+}
+
+/// Runs `meshless hydro`.
+pub fn run_hydro_command(args: &HydroArgs) -> Result<()> {
+    let mut setup = read(&args.case)?;
+    if let Some(n) = args.particles {
+        setup.particles = n;
+    }
+    if let Some(t) = args.end_time {
+        setup.end_time = Some(t);
+        setup.steps = None;
+    }
+    if let Some(s) = args.steps {
+        setup.steps = Some(s);
+        setup.end_time = None;
+    }
+    setup.validate().context("on the command line")?;
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        check_writable_dir(dir)?;
+    }
+    let bar = Bar::new(args.quiet);
+    let report = match setup.dimension {
+        2 => run::<2>(&setup, args.out.as_deref(), &bar),
+        _ => run::<3>(&setup, args.out.as_deref(), &bar),
+    }
+    .with_context(|| format!("{}", args.case.display()))?;
+    drop(bar);
+    let json = serde_json::to_string_pretty(&report)?;
+    if let Some(dir) = &args.out {
+        write_atomically(&dir.join("hydro.json"), |w| w.write_all(json.as_bytes()))?;
+    }
+    if args.json {
+        println!("{json}");
+        return Ok(());
+    }
+    let optional = |x: Option<f64>| x.map_or("—".to_string(), |x| format!("{x:.3e}"));
+    println!("particles                {}", report.particles);
+    println!("steps                    {}", report.steps);
+    println!("end time                 {}", report.end_time);
+    println!(
+        "seconds                  {:.2} ({:.3} µs per particle-step)",
+        report.seconds,
+        1e6 * report.seconds_per_particle_step
+    );
+    println!("momentum error           {:.3e}", report.momentum_error);
+    println!(
+        "angular momentum error   {}",
+        optional(report.angular_momentum_error)
+    );
+    println!("energy error             {:.3e}", report.energy_error);
+    println!("max speed ratio          {:.5}", report.max_speed_ratio);
+    if let Some(exact) = report.exact_max_speed_ratio {
+        println!("exact max speed ratio    {exact:.5}");
+    }
+    println!(
+        "max speed error          {}",
+        optional(report.max_speed_error)
+    );
+    println!("density variation        {:.3e}", report.density_variation);
+    Ok(())
+}

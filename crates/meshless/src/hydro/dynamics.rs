@@ -1,0 +1,394 @@
+//! The particle system of App. G and its leapfrog integrator.
+//!
+//! Particle `i` carries a constant mass `m_i = ρ_i V_i(X)` (mass conservation, G.1–G.3), so its
+//! density is `ρ_i = m_i / V_i(X)` with the volumes of any [`VolumeFunction`]. The momentum
+//! equation (G.9), the Euler–Lagrange equation of `L = Σ_i m_i(½|v_i|² − u(ρ_i))` (G.8), is
+//!
+//! `m_i dv_i/dt = Σ_j P_j ∂V_j/∂x_i + F^ν_i`,
+//!
+//! with `P_j = ρ_j² u'(ρ_j)` from a barotropic [`EquationOfState`]. The extracted thesis text
+//! writes (G.4) as `ρ dv/dt = −∇*·σ`; the sign is the other one, `ρ_i dv_i/dt = −∇*_i P`, as
+//! the variational form (G.9) shows. For SPH volumes `V_i = 1/Σ_j W_ij` it is the
+//! number-density form `F_i = −Σ_j (P_i V_i² + P_j V_j²) ∇_i W_ij`.
+//!
+//! Conservation (no boundary): `Σ_i F_i = Σ_j P_j Σ_i ∂V_j/∂x_i = 0` because `V` is
+//! translation invariant (G.5), `Σ_i x_i × F_i = 0` because it is rotation invariant (G.6),
+//! and `H = Σ_i m_i(½|v_i|² + u(ρ_i))` is constant because `d(m_i u_i)/dt = −P_i dV_i/dt`,
+//! `dV_i/dt = Σ_j ∂V_i/∂x_j · v_j` (G.3).
+//!
+//! The viscous force `F^ν` is pairwise antisymmetric, so it conserves momentum; two forms:
+//!
+//! - [`ViscousForm::Morris`] (Morris et al. 1997), the default:
+//!   `F^ν_i = Σ_j 2 μ_ij V_i V_j (x_ij · ∇_i W_ij)/(r_ij² + η²) v_ij`, `μ_ij = ν(ρ_i + ρ_j)/2`,
+//!   which tends to `μ∇²v`. It involves only second moments of the cloud, which are isotropic on
+//!   a Cartesian lattice, so it is accurate there (1–2 % at `h = 3Δx`); its pair forces are
+//!   along `v_ij`, not `x_ij`, so it does not conserve angular momentum.
+//! - [`ViscousForm::Central`] (Monaghan 2005, Español & Revenga 2003):
+//!   `F^ν_i = Σ_j 2(D+2) μ_ij V_i V_j (v_ij · x_ij)/(r_ij² + η²) ∇_i W_ij`, which tends to
+//!   `μ(∇²v + 2∇(∇·v))`. Its pair forces are central, so it conserves angular momentum too
+//!   (G.6), but it involves fourth moments, which a square lattice does not make isotropic: at
+//!   `h = 3Δx` it under-estimates the shear viscosity by 13 % whatever the resolution (measured
+//!   by the suite's shear test).
+//! - artificial viscosity (Monaghan 1992), for shocks: `F^Π_i = −Σ_j m_i m_j Π_ij ∇_i W_ij`,
+//!   `Π_ij = −α c̄_ij μ_ij / ρ̄_ij` with `μ_ij = (h/2) v_ij·x_ij/(r_ij² + η²)` for approaching
+//!   pairs (`v_ij·x_ij < 0`), zero otherwise.
+//!
+//! Here `x_ij = x_i − x_j` (the nearest image in a periodic box), `v_ij = v_i − v_j`, `h` the
+//! support radius and `η² = 0.0025 h²` (PySPH's `0.01 h_SPH²` with `h_SPH = h/2`).
+//!
+//! The integrator is velocity Verlet (kick–drift–kick leapfrog), symplectic and time-reversible
+//! for the inviscid system, so the energy error is bounded and `O(Δt²)`; it conserves momentum
+//! and angular momentum exactly in exact arithmetic. Velocity-dependent (viscous) forces of a
+//! step's end are evaluated with the half-step velocity.
+
+use super::eos::EquationOfState;
+use crate::kernel::Kernel;
+use crate::neighbors::PeriodicBox;
+use crate::sparse::Graph;
+use crate::volume::VolumeFunction;
+use crate::{Point, Result};
+use rayon::prelude::*;
+
+/// Where the particles move: free space (a cluster without boundary) or a periodic box.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Space<const D: usize> {
+    /// `R^D`, no boundary.
+    Free,
+    /// A periodic box (positions are kept wrapped into it).
+    Periodic(PeriodicBox<D>),
+}
+
+impl<const D: usize> Space<D> {
+    /// `x_j − x_i`, the nearest image in a periodic box.
+    pub fn separation(&self, xi: &Point<D>, xj: &Point<D>) -> Point<D> {
+        match self {
+            Space::Free => xj - xi,
+            Space::Periodic(b) => b.minimum_image(&(xj - xi)),
+        }
+    }
+
+    fn wrap(&self, x: &Point<D>) -> Point<D> {
+        match self {
+            Space::Free => *x,
+            Space::Periodic(b) => b.wrap(x),
+        }
+    }
+}
+
+/// Which physical viscous force (module doc; names in case files: `morris`, `central`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ViscousForm {
+    /// Morris et al. (1997): accurate on lattices, conserves momentum.
+    #[default]
+    Morris,
+    /// Monaghan (2005): central, conserves momentum and angular momentum.
+    Central,
+}
+
+/// The model: volumes, equation of state, space, viscous kernel and coefficients.
+#[derive(Debug, Clone)]
+pub struct Fluid<const D: usize, V> {
+    /// The volume function `V_i(X)`.
+    pub volumes: V,
+    /// `P(ρ)` and `u(ρ)`.
+    pub eos: EquationOfState,
+    /// Free space or a periodic box.
+    pub space: Space<D>,
+    /// The kernel of the viscous terms.
+    pub kernel: Kernel,
+    /// Its support radius `h`.
+    pub h: f64,
+    /// The kinematic viscosity `ν ≥ 0`.
+    pub viscosity: f64,
+    /// The form of the physical viscous force.
+    pub viscous_form: ViscousForm,
+    /// The artificial-viscosity coefficient `α ≥ 0`.
+    pub artificial_viscosity: f64,
+}
+
+/// Positions, velocities and (constant) masses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct State<const D: usize> {
+    /// `x_i`.
+    pub positions: Vec<Point<D>>,
+    /// `v_i`.
+    pub velocities: Vec<Point<D>>,
+    /// `m_i = ρ_i V_i(X)`.
+    pub masses: Vec<f64>,
+}
+
+/// The fields and forces of one configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation<const D: usize> {
+    /// `V_i(X)`.
+    pub volumes: Vec<f64>,
+    /// `ρ_i = m_i / V_i`.
+    pub densities: Vec<f64>,
+    /// `P(ρ_i)`.
+    pub pressures: Vec<f64>,
+    /// `Σ_j P_j ∂V_j/∂x_i`.
+    pub pressure_forces: Vec<Point<D>>,
+    /// `F^ν_i + F^Π_i`.
+    pub viscous_forces: Vec<Point<D>>,
+    /// `−Σ_i v_i · (F^ν_i + F^Π_i) ≥ 0`, the rate at which viscosity removes energy.
+    pub dissipation: f64,
+}
+
+impl<const D: usize> Evaluation<D> {
+    /// `Σ_j P_j ∂V_j/∂x_i + F^ν_i`, node by node.
+    pub fn total_forces(&self) -> Vec<Point<D>> {
+        self.pressure_forces
+            .iter()
+            .zip(&self.viscous_forces)
+            .map(|(p, v)| p + v)
+            .collect()
+    }
+}
+
+impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
+    /// Volumes, densities, pressures and forces at `positions` with `velocities`.
+    ///
+    /// The viscous sums run over the stencil of `∂V/∂X`: for SPH volumes the pairs within `h`
+    /// (one neighbour search per evaluation).
+    ///
+    /// # Errors
+    /// As [`VolumeFunction::sensitivities`].
+    ///
+    /// # Panics
+    /// If the three slices differ in length.
+    #[track_caller]
+    pub fn evaluate(
+        &self,
+        positions: &[Point<D>],
+        velocities: &[Point<D>],
+        masses: &[f64],
+    ) -> Result<Evaluation<D>> {
+        assert_eq!(
+            positions.len(),
+            velocities.len(),
+            "one velocity per particle"
+        );
+        assert_eq!(positions.len(), masses.len(), "one mass per particle");
+        let sensitivities = self.volumes.sensitivities(positions)?;
+        let volumes = sensitivities.volumes;
+        let densities: Vec<f64> = masses.iter().zip(&volumes).map(|(m, v)| m / v).collect();
+        let pressures: Vec<f64> = densities.iter().map(|&r| self.eos.pressure(r)).collect();
+        // F_i = Σ_j P_j ∂V_j/∂x_i: row j of ∂V/∂X scattered with weight P_j (a transposed
+        // product without building the transpose).
+        let derivatives = &sensitivities.node_derivatives;
+        let mut pressure_forces = vec![Point::<D>::zeros(); positions.len()];
+        for (j, p) in pressures.iter().enumerate() {
+            let (columns, values) = derivatives.row(j);
+            for (&i, d) in columns.iter().zip(values) {
+                pressure_forces[i as usize] += d * *p;
+            }
+        }
+        let viscous_forces = if self.viscosity > 0.0 || self.artificial_viscosity > 0.0 {
+            let graph = derivatives.graph();
+            self.viscous_forces(graph, positions, velocities, masses, &volumes, &densities)
+        } else {
+            vec![Point::zeros(); positions.len()]
+        };
+        let dissipation = -velocities
+            .iter()
+            .zip(&viscous_forces)
+            .map(|(v, f)| v.dot(f))
+            .sum::<f64>();
+        Ok(Evaluation {
+            volumes,
+            densities,
+            pressures,
+            pressure_forces,
+            viscous_forces,
+            dissipation,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn viscous_forces(
+        &self,
+        graph: &Graph,
+        x: &[Point<D>],
+        v: &[Point<D>],
+        m: &[f64],
+        volumes: &[f64],
+        rho: &[f64],
+    ) -> Vec<Point<D>> {
+        let c = self.kernel.normalisation::<D>(self.h);
+        let eta2 = 0.0025 * self.h * self.h;
+        let central = 2.0 * (D as f64 + 2.0);
+        (0..x.len())
+            .into_par_iter()
+            .map(|i| {
+                let mut f = Point::<D>::zeros();
+                for &j in graph.row(i) {
+                    let j = j as usize;
+                    if j == i {
+                        continue;
+                    }
+                    // Every factor is symmetric in (i, j) and ∇_i W_ij is antisymmetric, so the
+                    // pair forces cancel exactly.
+                    let xij = -self.space.separation(&x[i], &x[j]);
+                    let (_, grad) = self.kernel.value_and_gradient(&xij, self.h, c);
+                    let vij = v[i] - v[j];
+                    let approach = vij.dot(&xij) / (xij.norm_squared() + eta2);
+                    let mut scale = 0.0;
+                    if self.viscosity > 0.0 {
+                        let mu = self.viscosity * 0.5 * (rho[i] + rho[j]);
+                        match self.viscous_form {
+                            ViscousForm::Central => {
+                                scale += central * mu * (volumes[i] * volumes[j]) * approach;
+                            }
+                            ViscousForm::Morris => {
+                                let radial = xij.dot(&grad) / (xij.norm_squared() + eta2);
+                                f += vij * (2.0 * mu * (volumes[i] * volumes[j]) * radial);
+                            }
+                        }
+                    }
+                    if self.artificial_viscosity > 0.0 && approach < 0.0 {
+                        let sound = 0.5
+                            * (self.eos.sound_speed_at(rho[i]) + self.eos.sound_speed_at(rho[j]));
+                        let pi = -self.artificial_viscosity * sound * (0.5 * self.h) * approach
+                            / (0.5 * (rho[i] + rho[j]));
+                        scale -= (m[i] * m[j]) * pi;
+                    }
+                    f += grad * scale;
+                }
+                f
+            })
+            .collect()
+    }
+
+    /// The largest stable step: `Δt = courant · h / max_i(c_i + |v_i|)`, and with viscosity at
+    /// most `h²/(32ν)` (Morris et al. 1997's `0.125 h_SPH²/ν` with `h_SPH = h/2`).
+    pub fn stable_time_step(&self, courant: f64, state: &State<D>, eval: &Evaluation<D>) -> f64 {
+        let signal = state
+            .velocities
+            .iter()
+            .zip(&eval.densities)
+            .map(|(v, &r)| self.eos.sound_speed_at(r) + v.norm())
+            .fold(0.0, f64::max);
+        let mut dt = courant * self.h / signal.max(f64::MIN_POSITIVE);
+        if self.viscosity > 0.0 {
+            dt = dt.min(self.h * self.h / (32.0 * self.viscosity));
+        }
+        dt
+    }
+
+    /// `H = Σ_i m_i(½|v_i|² + u(ρ_i))`: (kinetic, internal).
+    pub fn energy(&self, state: &State<D>, eval: &Evaluation<D>) -> (f64, f64) {
+        let kinetic = state
+            .velocities
+            .iter()
+            .zip(&state.masses)
+            .map(|(v, m)| 0.5 * m * v.norm_squared())
+            .sum();
+        let internal = eval
+            .densities
+            .iter()
+            .zip(&state.masses)
+            .map(|(&r, m)| m * self.eos.internal_energy(r))
+            .sum();
+        (kinetic, internal)
+    }
+}
+
+/// A running simulation: the fluid, its state at time `time`, the forces there, and the energy
+/// removed by viscosity so far.
+#[derive(Debug, Clone)]
+pub struct Simulation<const D: usize, V> {
+    /// The model.
+    pub fluid: Fluid<D, V>,
+    /// The particles.
+    pub state: State<D>,
+    /// Fields and forces at the current state.
+    pub evaluation: Evaluation<D>,
+    /// The time.
+    pub time: f64,
+    /// `∫ −Σ v·F^ν dt` so far (trapezoidal rule), so that `H + dissipated` is conserved.
+    pub dissipated: f64,
+}
+
+impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
+    /// Starts at `time = 0` (positions are wrapped into a periodic box).
+    ///
+    /// # Errors
+    /// As [`Fluid::evaluate`].
+    pub fn new(fluid: Fluid<D, V>, mut state: State<D>) -> Result<Self> {
+        for x in &mut state.positions {
+            *x = fluid.space.wrap(x);
+        }
+        let evaluation = fluid.evaluate(&state.positions, &state.velocities, &state.masses)?;
+        Ok(Simulation {
+            fluid,
+            state,
+            evaluation,
+            time: 0.0,
+            dissipated: 0.0,
+        })
+    }
+
+    /// One kick–drift–kick step of length `dt`:
+    /// `v ← v + ½Δt a(x, v)`, `x ← x + Δt v`, `v ← v + ½Δt a(x, v)`.
+    ///
+    /// # Errors
+    /// As [`Fluid::evaluate`]; the state is then left at the drifted positions.
+    pub fn step(&mut self, dt: f64) -> Result<()> {
+        let before = self.evaluation.dissipation;
+        let state = &mut self.state;
+        let space = self.fluid.space;
+        let forces = self.evaluation.total_forces();
+        state
+            .positions
+            .par_iter_mut()
+            .zip(&mut state.velocities)
+            .zip(forces.par_iter().zip(&state.masses))
+            .for_each(|((x, v), (f, m))| {
+                *v += f * (0.5 * dt / m);
+                *x = space.wrap(&(*x + *v * dt));
+            });
+        self.evaluation =
+            self.fluid
+                .evaluate(&state.positions, &state.velocities, &state.masses)?;
+        let forces = self.evaluation.total_forces();
+        state
+            .velocities
+            .par_iter_mut()
+            .zip(forces.par_iter().zip(&state.masses))
+            .for_each(|(v, (f, m))| *v += f * (0.5 * dt / m));
+        self.dissipated += 0.5 * dt * (before + self.evaluation.dissipation);
+        self.time += dt;
+        Ok(())
+    }
+
+    /// `Σ_i m_i v_i`.
+    pub fn momentum(&self) -> Point<D> {
+        self.state
+            .velocities
+            .iter()
+            .zip(&self.state.masses)
+            .map(|(v, m)| v * *m)
+            .sum()
+    }
+
+    /// The angular momentum about `centre`, `L_ab = Σ_i m_i (r_a v_b − r_b v_a)`,
+    /// `r = x_i − centre` (the bivector form of `Σ m r × v`, any dimension).
+    pub fn angular_momentum(&self, centre: &Point<D>) -> nalgebra::SMatrix<f64, D, D> {
+        self.state
+            .positions
+            .iter()
+            .zip(&self.state.velocities)
+            .zip(&self.state.masses)
+            .map(|((x, v), m)| {
+                let r = x - centre;
+                (r * v.transpose() - v * r.transpose()) * *m
+            })
+            .sum()
+    }
+
+    /// `(kinetic, internal)` energy now.
+    pub fn energy(&self) -> (f64, f64) {
+        self.fluid.energy(&self.state, &self.evaluation)
+    }
+}

@@ -1,0 +1,21 @@
+//! Lagrangian hydrodynamics with the operators of a volume function (thesis App. G).
+//!
+//! Particles of constant mass `m_i = ρ_i V_i(X)` move with `dx_i/dt = v_i` and
+//! `m_i dv_i/dt = Σ_j P_j ∂V_j/∂x_i + F^ν_i` (G.9), where `V` is any
+//! [`crate::volume::VolumeFunction`] (SPH volumes in a periodic box or in free space by
+//! default), `P` a barotropic [`EquationOfState`] and `F^ν` a momentum-conserving viscous
+//! force ([`dynamics`]; its central form conserves angular momentum too). Velocity Verlet advances them;
+//! [`run_hydro`] runs a typed [`HydroSetup`] (the `[hydro]` table of `meshless hydro`) and
+//! reports the conservation errors and, for the Taylor–Green vortex, the error of the decay of
+//! the maximum speed.
+//!
+//! Not built: walls, ALE shifting during the run, the energy equation of a non-barotropic
+//! ideal gas (so no Sod shock tube yet).
+
+pub mod dynamics;
+pub mod eos;
+pub mod setup;
+
+pub use dynamics::{Evaluation, Fluid, Simulation, Space, State, ViscousForm};
+pub use eos::{EquationOfState, EquationOfStateKind};
+pub use setup::{run_hydro, Boundary, Flow, Frame, HydroReport, HydroSetup};

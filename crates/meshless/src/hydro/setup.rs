@@ -1,0 +1,557 @@
+//! The typed `[hydro]` table of a case file and its run: initial conditions (the Taylor–Green
+//! vortex, random velocities), the time loop with a CFL step, snapshots and the report.
+//!
+//! Taylor–Green (2-D, and its `z`-independent extension in 3-D): on the unit periodic box,
+//!
+//! `v = U e^{−8π²νt} (sin 2πx cos 2πy, −cos 2πx sin 2πy)`,
+//! `p = ρ₀U²/4 e^{−16π²νt} (cos 4πx + cos 4πy)`,
+//!
+//! with `ν = U·1/Re`; the maximum speed decays as `e^{−8π²t/Re}`. The particles start on a
+//! Cartesian lattice with this velocity and the density `ρ(P₀ + p)` of the equation of state.
+
+use super::dynamics::{Fluid, Simulation, Space, State, ViscousForm};
+use super::eos::{EquationOfState, EquationOfStateKind};
+use crate::cloud::{CloudKind, PointCloud, SplitMix64};
+use crate::geometry::Domain;
+use crate::kernel::Kernel;
+use crate::neighbors::PeriodicBox;
+use crate::progress::{Progress, ProgressSink};
+use crate::volume::{PeriodicSphVolumes, SphVolumes, VolumeFunction};
+use crate::{Error, Point, Result};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Free space or the unit periodic box (names in case files: `free`, `periodic`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Boundary {
+    /// The particles fill the unit box of a periodic space.
+    #[default]
+    Periodic,
+    /// The particles start in the unit box of free space: a cluster without boundary.
+    Free,
+}
+
+/// The initial velocity field (names in case files: `taylor-green`, `random`, `rest`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Flow {
+    /// The Taylor–Green vortex of amplitude `speed` (module doc), which has an exact solution.
+    TaylorGreen,
+    /// Independent components uniform in `[−speed, speed]` from `seed`.
+    Random,
+    /// At rest.
+    Rest,
+}
+
+/// The settings of one hydrodynamics run (the `[hydro]` table of a case file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HydroSetup {
+    /// 2 or 3.
+    pub dimension: usize,
+    /// Particles of the starting lattice (`m^D`, the nearest lattice to the count).
+    pub particles: usize,
+    /// `periodic` (the unit box) or `free`.
+    #[serde(default)]
+    pub boundary: Boundary,
+    /// The initial velocity field.
+    pub flow: Flow,
+    /// The velocity scale `U`.
+    #[serde(default = "one")]
+    pub speed: f64,
+    /// `Re = U·1/ν`; absent for an inviscid run.
+    #[serde(default)]
+    pub reynolds: Option<f64>,
+    /// The form of the physical viscous force (`morris` or `central`).
+    #[serde(default)]
+    pub viscous_form: ViscousForm,
+    /// The barotropic law.
+    #[serde(default)]
+    pub equation_of_state: EquationOfStateKind,
+    /// `c₀`; default `10 U`.
+    #[serde(default)]
+    pub sound_speed: Option<f64>,
+    /// `ρ₀`.
+    #[serde(default = "one")]
+    pub density: f64,
+    /// `P₀` of the linear and Tait laws.
+    #[serde(default)]
+    pub background_pressure: f64,
+    /// `γ`; default 7 (Tait) or 1.4 (isentropic).
+    #[serde(default)]
+    pub gamma: Option<f64>,
+    /// The end time (give this or `steps`).
+    #[serde(default)]
+    pub end_time: Option<f64>,
+    /// The number of steps (give this or `end_time`).
+    #[serde(default)]
+    pub steps: Option<usize>,
+    /// `Δt ≤ courant · h / max(c + |v|)`.
+    #[serde(default = "default_courant")]
+    pub courant: f64,
+    /// A fixed time step instead of the CFL step.
+    #[serde(default)]
+    pub time_step: Option<f64>,
+    /// The support radius `h` over the lattice spacing.
+    #[serde(default = "default_smoothing_ratio")]
+    pub smoothing_ratio: f64,
+    /// The SPH kernel of the volumes and of the viscous terms.
+    #[serde(default)]
+    pub kernel: Kernel,
+    /// The artificial-viscosity coefficient `α` (Monaghan 1992); 0 for none.
+    #[serde(default)]
+    pub artificial_viscosity: f64,
+    /// The seed of the random velocities.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Snapshots written over the run (the start and the end included) when an output directory
+    /// is given.
+    #[serde(default = "default_frames")]
+    pub frames: usize,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn default_courant() -> f64 {
+    0.1
+}
+fn default_smoothing_ratio() -> f64 {
+    3.0
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_frames() -> usize {
+    20
+}
+
+impl HydroSetup {
+    /// A periodic Taylor–Green run of `particles` particles at Reynolds number `reynolds` to
+    /// `end_time`, with the defaults of every other key.
+    pub fn taylor_green(dimension: usize, particles: usize, reynolds: f64, end_time: f64) -> Self {
+        HydroSetup {
+            dimension,
+            particles,
+            boundary: Boundary::Periodic,
+            flow: Flow::TaylorGreen,
+            speed: 1.0,
+            reynolds: Some(reynolds),
+            viscous_form: ViscousForm::Morris,
+            equation_of_state: EquationOfStateKind::Linear,
+            sound_speed: None,
+            density: 1.0,
+            background_pressure: 0.0,
+            gamma: None,
+            end_time: Some(end_time),
+            steps: None,
+            courant: default_courant(),
+            time_step: None,
+            smoothing_ratio: default_smoothing_ratio(),
+            kernel: Kernel::default(),
+            artificial_viscosity: 0.0,
+            seed: default_seed(),
+            frames: default_frames(),
+        }
+    }
+
+    /// Checks every value, naming the key.
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] for a dimension other than 2 or 3, fewer than `4^D`
+    /// particles, a non-positive speed, Reynolds number, sound speed, density, Courant number,
+    /// time step or smoothing ratio, `γ ≤ 1`, a negative artificial viscosity, both or neither
+    /// of `end_time` and `steps`, a `taylor-green` flow in free space, or no frame.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |key: &'static str, message: String| Err(Error::InvalidSetting { key, message });
+        if !(2..=3).contains(&self.dimension) {
+            return bad("dimension", format!("{} is not 2 or 3", self.dimension));
+        }
+        if self.particles < 4usize.pow(self.dimension as u32) {
+            return bad(
+                "particles",
+                format!("{} is too few (at least 4 per side)", self.particles),
+            );
+        }
+        let positive = [
+            ("speed", Some(self.speed)),
+            ("reynolds", self.reynolds),
+            ("sound_speed", self.sound_speed),
+            ("density", Some(self.density)),
+            ("courant", Some(self.courant)),
+            ("time_step", self.time_step),
+            ("smoothing_ratio", Some(self.smoothing_ratio)),
+            ("end_time", self.end_time),
+        ];
+        for (key, value) in positive {
+            if let Some(value) = value {
+                if !(value.is_finite() && value > 0.0) {
+                    return bad(key, format!("{value} is not a positive number"));
+                }
+            }
+        }
+        if !self.background_pressure.is_finite() {
+            return bad(
+                "background_pressure",
+                format!("{} is not finite", self.background_pressure),
+            );
+        }
+        if let Some(g) = self.gamma {
+            if !(g.is_finite() && g > 1.0) {
+                return bad("gamma", format!("{g} is not a number above 1"));
+            }
+        }
+        if !(self.artificial_viscosity.is_finite() && self.artificial_viscosity >= 0.0) {
+            return bad(
+                "artificial_viscosity",
+                format!("{} is not a finite α ≥ 0", self.artificial_viscosity),
+            );
+        }
+        match (self.end_time, self.steps) {
+            (Some(_), Some(_)) => return bad("steps", "give end_time or steps, not both".into()),
+            (None, None) => return bad("end_time", "give end_time or steps".into()),
+            (None, Some(0)) => return bad("steps", "at least one step is needed".into()),
+            _ => {}
+        }
+        if self.flow == Flow::TaylorGreen && self.boundary == Boundary::Free {
+            return bad(
+                "flow",
+                "the Taylor–Green vortex needs boundary = \"periodic\"".into(),
+            );
+        }
+        if self.frames == 0 {
+            return bad("frames", "at least one frame is needed".into());
+        }
+        // Three cells of size h per side of the unit box: the periodic search needs them.
+        let m = self.lattice_side();
+        if self.boundary == Boundary::Periodic && 3.0 * self.smoothing_ratio > m as f64 {
+            return bad(
+                "smoothing_ratio",
+                format!(
+                    "h = {} spacings exceeds a third of the periodic box ({m} spacings)",
+                    self.smoothing_ratio
+                ),
+            );
+        }
+        Ok(())
+    }
+
+    fn lattice_side(&self) -> usize {
+        ((self.particles as f64).powf(1.0 / self.dimension as f64).round() as usize).max(1)
+    }
+
+    /// The kinematic viscosity `ν = U/Re` (0 without a Reynolds number).
+    pub fn kinematic_viscosity(&self) -> f64 {
+        self.reynolds.map_or(0.0, |re| self.speed / re)
+    }
+
+    /// The equation of state of these settings.
+    pub fn equation_of_state(&self) -> EquationOfState {
+        let gamma = self.gamma.unwrap_or(match self.equation_of_state {
+            EquationOfStateKind::Isentropic => 1.4,
+            _ => 7.0,
+        });
+        EquationOfState {
+            kind: self.equation_of_state,
+            density: self.density,
+            sound_speed: self.sound_speed.unwrap_or(10.0 * self.speed),
+            background_pressure: self.background_pressure,
+            gamma,
+        }
+    }
+}
+
+/// One snapshot for output.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame<'a, const D: usize> {
+    /// Its index, from 0.
+    pub index: usize,
+    /// The time.
+    pub time: f64,
+    /// `x_i`.
+    pub positions: &'a [Point<D>],
+    /// `v_i`.
+    pub velocities: &'a [Point<D>],
+    /// `ρ_i`.
+    pub densities: &'a [f64],
+    /// `P_i`.
+    pub pressures: &'a [f64],
+}
+
+/// What a run reports (stable snake_case keys: scripts read them).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HydroReport {
+    /// Particles.
+    pub particles: usize,
+    /// Time steps taken.
+    pub steps: usize,
+    /// Wall-clock seconds of the time loop.
+    pub seconds: f64,
+    /// `seconds / (particles · steps)`.
+    pub seconds_per_particle_step: f64,
+    /// The end time reached.
+    pub end_time: f64,
+    /// The support radius `h`.
+    pub h: f64,
+    /// `max_t |Σ m v(t) − Σ m v(0)| / Σ m|v(0)|`.
+    pub momentum_error: f64,
+    /// `max_t |L(t) − L(0)| / Σ m|x − x̄||v|` at `t = 0` (`L` about the initial centre of mass;
+    /// `None` in a periodic box, where angular momentum is not conserved).
+    pub angular_momentum_error: Option<f64>,
+    /// `max_t |H(t) + W(t) − H(0)| / K(0)`: the drift of the energy `H`, corrected by the work
+    /// `W` done against viscosity, relative to the initial kinetic energy `K(0)`.
+    pub energy_error: f64,
+    /// `|s(T)/s(0) − e^{−8π²νT}| / e^{−8π²νT}` for the Taylor–Green vortex, `s` the maximum
+    /// particle speed (`None` without an exact solution).
+    pub max_speed_error: Option<f64>,
+    /// `s(T)/s(0)`.
+    pub max_speed_ratio: f64,
+    /// The exact ratio `e^{−8π²νT}` (Taylor–Green only).
+    pub exact_max_speed_ratio: Option<f64>,
+    /// `max_i |ρ_i/ρ₀ − 1|` at the end.
+    pub density_variation: f64,
+}
+
+fn initial_state<const D: usize>(
+    setup: &HydroSetup,
+) -> Result<(Vec<Point<D>>, Vec<Point<D>>, Vec<f64>)> {
+    let side = setup.lattice_side();
+    let positions = PointCloud::generate(
+        &Domain::<D>::unit_box(),
+        CloudKind::Cartesian,
+        side.pow(D as u32),
+    )?
+    .points;
+    let u = setup.speed;
+    let eos = setup.equation_of_state();
+    let mut rng = SplitMix64::new(setup.seed);
+    let mut velocities = Vec::with_capacity(positions.len());
+    let mut densities = Vec::with_capacity(positions.len());
+    for x in &positions {
+        let (v, p) = match setup.flow {
+            Flow::TaylorGreen => {
+                let (a, b) = (2.0 * PI * x[0], 2.0 * PI * x[1]);
+                let mut v = Point::<D>::zeros();
+                v[0] = u * a.sin() * b.cos();
+                v[1] = -u * a.cos() * b.sin();
+                (
+                    v,
+                    0.25 * setup.density * u * u * ((2.0 * a).cos() + (2.0 * b).cos()),
+                )
+            }
+            Flow::Random => (Point::from_fn(|_, _| u * (2.0 * rng.next_f64() - 1.0)), 0.0),
+            Flow::Rest => (Point::zeros(), 0.0),
+        };
+        let reference = match eos.kind {
+            EquationOfStateKind::Isentropic => eos.pressure(eos.density),
+            _ => eos.background_pressure,
+        };
+        let rho = eos.density_at(reference + p).ok_or_else(|| Error::InvalidSetting {
+            key: "sound_speed",
+            message: format!(
+                "the initial pressure {} has no density under the equation of state",
+                reference + p
+            ),
+        })?;
+        velocities.push(v);
+        densities.push(rho);
+    }
+    Ok((positions, velocities, densities))
+}
+
+/// Runs `setup` in dimension `D`; `progress` hears of every step and `frame` receives
+/// `setup.frames` snapshots (the first at `t = 0`, the last at the end).
+///
+/// # Errors
+/// As [`HydroSetup::validate`] (and [`Error::InvalidSetting`] for a dimension other than `D`),
+/// as the volume function, and whatever `frame` returns.
+pub fn run_hydro<const D: usize>(
+    setup: &HydroSetup,
+    progress: &dyn ProgressSink,
+    mut frame: impl FnMut(&Frame<'_, D>) -> Result<()>,
+) -> Result<HydroReport> {
+    setup.validate()?;
+    if setup.dimension != D {
+        return Err(Error::InvalidSetting {
+            key: "dimension",
+            message: format!("{} given, {D} expected", setup.dimension),
+        });
+    }
+    let spacing = 1.0 / setup.lattice_side() as f64;
+    let h = setup.smoothing_ratio * spacing;
+    match setup.boundary {
+        Boundary::Periodic => {
+            let b = PeriodicBox::unit();
+            let volumes = PeriodicSphVolumes::new(h, setup.kernel, b)?;
+            run_with(setup, volumes, Space::Periodic(b), h, progress, &mut frame)
+        }
+        Boundary::Free => {
+            let volumes = SphVolumes::new(h, setup.kernel)?;
+            run_with(setup, volumes, Space::Free, h, progress, &mut frame)
+        }
+    }
+}
+
+fn run_with<const D: usize, V: VolumeFunction<D>>(
+    setup: &HydroSetup,
+    volumes: V,
+    space: Space<D>,
+    h: f64,
+    progress: &dyn ProgressSink,
+    frame: &mut dyn FnMut(&Frame<'_, D>) -> Result<()>,
+) -> Result<HydroReport> {
+    let (positions, velocities, densities) = initial_state::<D>(setup)?;
+    // m_i = ρ_i V_i(X), exactly: the densities of the first evaluation are the initial ones.
+    let masses = volumes
+        .volumes(&positions)?
+        .iter()
+        .zip(&densities)
+        .map(|(v, r)| r * v)
+        .collect();
+    let fluid = Fluid {
+        volumes,
+        eos: setup.equation_of_state(),
+        space,
+        kernel: setup.kernel,
+        h,
+        viscosity: setup.kinematic_viscosity(),
+        viscous_form: setup.viscous_form,
+        artificial_viscosity: setup.artificial_viscosity,
+    };
+    let mut sim = Simulation::new(
+        fluid,
+        State {
+            positions,
+            velocities,
+            masses,
+        },
+    )?;
+    let n = sim.state.positions.len();
+    let total_mass: f64 = sim.state.masses.iter().sum();
+    let centre: Point<D> = sim
+        .state
+        .positions
+        .iter()
+        .zip(&sim.state.masses)
+        .map(|(x, m)| x * *m)
+        .sum::<Point<D>>()
+        / total_mass;
+    let momentum0 = sim.momentum();
+    let momentum_scale = sim
+        .state
+        .velocities
+        .iter()
+        .zip(&sim.state.masses)
+        .map(|(v, m)| m * v.norm())
+        .sum::<f64>()
+        .max(f64::MIN_POSITIVE);
+    let angular0 = sim.angular_momentum(&centre);
+    let angular_scale = sim
+        .state
+        .positions
+        .iter()
+        .zip(&sim.state.velocities)
+        .zip(&sim.state.masses)
+        .map(|((x, v), m)| m * (x - centre).norm() * v.norm())
+        .sum::<f64>()
+        .max(f64::MIN_POSITIVE);
+    let (kinetic0, internal0) = sim.energy();
+    let energy0 = kinetic0 + internal0;
+    let energy_scale = if kinetic0 > 0.0 { kinetic0 } else { 1.0 };
+    let max_speed = |v: &[Point<D>]| v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let speed0 = max_speed(&sim.state.velocities);
+
+    let emit = |sim: &Simulation<D, V>,
+                index: usize,
+                frame: &mut dyn FnMut(&Frame<'_, D>) -> Result<()>| {
+        frame(&Frame {
+            index,
+            time: sim.time,
+            positions: &sim.state.positions,
+            velocities: &sim.state.velocities,
+            densities: &sim.evaluation.densities,
+            pressures: &sim.evaluation.pressures,
+        })
+    };
+    emit(&sim, 0, frame)?;
+    let mut frames_done = 1;
+    let (mut momentum_error, mut angular_error, mut energy_error) = (0.0_f64, 0.0_f64, 0.0_f64);
+    let clock = std::time::Instant::now();
+    let mut steps = 0;
+    loop {
+        let done = match (setup.steps, setup.end_time) {
+            (Some(total), _) => steps >= total,
+            (None, Some(end)) => sim.time >= end * (1.0 - 1e-12),
+            (None, None) => unreachable!("validated: end_time or steps"),
+        };
+        if done {
+            break;
+        }
+        let mut dt = setup.time_step.unwrap_or_else(|| {
+            sim.fluid.stable_time_step(setup.courant, &sim.state, &sim.evaluation)
+        });
+        if let (None, Some(end)) = (setup.steps, setup.end_time) {
+            dt = dt.min(end - sim.time);
+        }
+        sim.step(dt)?;
+        steps += 1;
+        momentum_error = momentum_error.max((sim.momentum() - momentum0).norm() / momentum_scale);
+        angular_error = angular_error.max(
+            (sim.angular_momentum(&centre) - angular0).norm()
+                / std::f64::consts::SQRT_2
+                / angular_scale,
+        );
+        let (kinetic, internal) = sim.energy();
+        energy_error =
+            energy_error.max((kinetic + internal + sim.dissipated - energy0).abs() / energy_scale);
+        // Frames at equal fractions of the run.
+        let fraction = match (setup.steps, setup.end_time) {
+            (Some(total), _) => steps as f64 / total as f64,
+            (_, Some(end)) => sim.time / end,
+            _ => 1.0,
+        };
+        let last = setup.frames.saturating_sub(1).max(1);
+        while frames_done < setup.frames
+            && fraction * last as f64 >= frames_done as f64 * (1.0 - 1e-12)
+        {
+            emit(&sim, frames_done, frame)?;
+            frames_done += 1;
+        }
+        let total = setup.steps.unwrap_or(0).max(steps);
+        progress.report(Progress::Step {
+            what: "step",
+            done: steps,
+            total: if setup.steps.is_some() {
+                total
+            } else {
+                ((steps as f64) / fraction.max(1e-12)).ceil() as usize
+            },
+        });
+    }
+    let seconds = clock.elapsed().as_secs_f64();
+    let ratio = max_speed(&sim.state.velocities) / speed0.max(f64::MIN_POSITIVE);
+    let exact = (setup.flow == Flow::TaylorGreen)
+        .then(|| (-8.0 * PI * PI * sim.fluid.viscosity * sim.time).exp());
+    let rho0 = setup.density;
+    Ok(HydroReport {
+        particles: n,
+        steps,
+        seconds,
+        seconds_per_particle_step: seconds / (n as f64 * steps.max(1) as f64),
+        end_time: sim.time,
+        h,
+        momentum_error,
+        angular_momentum_error: (setup.boundary == Boundary::Free).then_some(angular_error),
+        energy_error,
+        max_speed_error: exact.map(|e| (ratio - e).abs() / e),
+        max_speed_ratio: ratio,
+        exact_max_speed_ratio: exact,
+        density_variation: sim
+            .evaluation
+            .densities
+            .iter()
+            .map(|r| (r / rho0 - 1.0).abs())
+            .fold(0.0, f64::max),
+    })
+}

@@ -1,0 +1,416 @@
+//! Lagrangian hydrodynamics with volume operators (thesis App. G): the invariances G.5/G.6,
+//! the variational form G.9, mass conservation G.3, energy conservation of the leapfrog, the
+//! viscous Laplacian, and the Taylor–Green decay at a small size.
+
+use meshless::cloud::SplitMix64;
+use meshless::hydro::{
+    run_hydro, Boundary, EquationOfState, EquationOfStateKind, Flow, Fluid, HydroSetup, Space,
+    ViscousForm,
+};
+use meshless::kernel::Kernel;
+use meshless::neighbors::PeriodicBox;
+use meshless::progress::Silent;
+use meshless::volume::{PeriodicSphVolumes, SphVolumes, VolumeFunction};
+use meshless::{Error, Point};
+use std::f64::consts::PI;
+
+fn eos() -> EquationOfState {
+    EquationOfState {
+        kind: EquationOfStateKind::Tait,
+        density: 1.0,
+        sound_speed: 10.0,
+        background_pressure: 0.5,
+        gamma: 7.0,
+    }
+}
+
+/// A jittered `m × m` lattice of the unit square, random velocities of size `speed`.
+fn jittered(m: usize, speed: f64, seed: u64) -> (Vec<Point<2>>, Vec<Point<2>>) {
+    let mut rng = SplitMix64::new(seed);
+    let dx = 1.0 / m as f64;
+    let mut x = Vec::new();
+    let mut v = Vec::new();
+    for k in 0..m * m {
+        let (a, b) = ((k % m) as f64, (k / m) as f64);
+        x.push(Point::<2>::new(
+            (a + 0.5 + 0.5 * (rng.next_f64() - 0.5)) * dx,
+            (b + 0.5 + 0.5 * (rng.next_f64() - 0.5)) * dx,
+        ));
+        v.push(Point::<2>::new(
+            speed * (2.0 * rng.next_f64() - 1.0),
+            speed * (2.0 * rng.next_f64() - 1.0),
+        ));
+    }
+    (x, v)
+}
+
+fn fluid<V: VolumeFunction<2>>(volumes: V, space: Space<2>, h: f64) -> Fluid<2, V> {
+    Fluid {
+        volumes,
+        eos: eos(),
+        space,
+        kernel: Kernel::WendlandC2,
+        h,
+        viscosity: 0.05,
+        viscous_form: ViscousForm::Central,
+        artificial_viscosity: 0.5,
+    }
+}
+
+fn masses(x: &[Point<2>], volumes: &impl VolumeFunction<2>, seed: u64) -> Vec<f64> {
+    let mut rng = SplitMix64::new(seed);
+    let v = volumes.volumes(x).unwrap();
+    v.iter().map(|v| v * (1.0 + 0.05 * (rng.next_f64() - 0.5))).collect()
+}
+
+#[test]
+fn forces_sum_to_zero_and_exert_no_torque_without_boundary() {
+    // App. G, G.5 and G.6: Σ F_i = 0 (translation invariance of V) and Σ x_i × F_i = 0
+    // (rotation invariance), pressure and viscous forces together, to round-off.
+    let (x, v) = jittered(14, 1.0, 3);
+    let h = 3.0 / 14.0;
+    let free = fluid(
+        SphVolumes::new(h, Kernel::WendlandC2).unwrap(),
+        Space::Free,
+        h,
+    );
+    let m = masses(&x, &free.volumes, 4);
+    let e = free.evaluate(&x, &v, &m).unwrap();
+    let f = e.total_forces();
+    let scale: f64 = f.iter().map(|f| f.norm()).sum();
+    let total: Point<2> = f.iter().sum();
+    assert!(
+        total.norm() < 1e-13 * scale,
+        "Σ F = {total:?}, scale {scale}"
+    );
+    let torque: f64 = x.iter().zip(&f).map(|(x, f)| x[0] * f[1] - x[1] * f[0]).sum();
+    let torque_scale: f64 = x.iter().zip(&f).map(|(x, f)| x.norm() * f.norm()).sum();
+    assert!(torque.abs() < 1e-13 * torque_scale, "Σ x × F = {torque}");
+    assert!(e
+        .viscous_forces
+        .iter()
+        .any(|f| f.norm() > 1e-3 * scale / x.len() as f64));
+
+    let periodic_box = PeriodicBox::unit();
+    let volumes = PeriodicSphVolumes::new(h, Kernel::WendlandC2, periodic_box).unwrap();
+    let periodic = fluid(volumes, Space::Periodic(periodic_box), h);
+    let m = masses(&x, &periodic.volumes, 4);
+    let f = periodic.evaluate(&x, &v, &m).unwrap().total_forces();
+    let scale: f64 = f.iter().map(|f| f.norm()).sum();
+    let total: Point<2> = f.iter().sum();
+    assert!(total.norm() < 1e-13 * scale, "periodic Σ F = {total:?}");
+}
+
+#[test]
+fn pressure_forces_are_minus_the_gradient_of_the_internal_energy() {
+    // G.9 is the Euler–Lagrange equation of G.8: F_i = Σ_j P_j ∂V_j/∂x_i = −∂U/∂x_i with
+    // U = Σ_j m_j u(m_j / V_j(X)). A finite-difference check of the sign the extracted (G.4)
+    // loses.
+    let (x, v) = jittered(10, 0.0, 5);
+    let h = 0.3;
+    let periodic_box = PeriodicBox::unit();
+    let volumes = PeriodicSphVolumes::new(h, Kernel::WendlandC2, periodic_box).unwrap();
+    let mut model = fluid(volumes, Space::Periodic(periodic_box), h);
+    model.viscosity = 0.0;
+    model.artificial_viscosity = 0.0;
+    let m = masses(&x, &model.volumes, 6);
+    let f = model.evaluate(&x, &v, &m).unwrap().pressure_forces;
+    let internal = |x: &[Point<2>]| -> f64 {
+        let volumes = model.volumes.volumes(x).unwrap();
+        volumes
+            .iter()
+            .zip(&m)
+            .map(|(vol, m)| m * model.eos.internal_energy(m / vol))
+            .sum()
+    };
+    let eps = 1e-6;
+    let scale = f.iter().map(|f| f.norm()).fold(0.0, f64::max);
+    for i in [0, 17, 55, 99] {
+        for a in 0..2 {
+            let (mut plus, mut minus) = (x.clone(), x.clone());
+            plus[i][a] += eps;
+            minus[i][a] -= eps;
+            let fd = -(internal(&plus) - internal(&minus)) / (2.0 * eps);
+            assert!(
+                (fd - f[i][a]).abs() < 1e-6 * scale,
+                "{i} {a}: {fd} vs {}",
+                f[i][a]
+            );
+        }
+    }
+}
+
+#[test]
+fn volume_rates_are_the_primal_operator_applied_to_the_velocity() {
+    // G.3: dV_i/dt = Σ_j ∂V_i/∂x_j · v_j, against a central difference along the velocity.
+    let (x, v) = jittered(12, 1.0, 7);
+    let h = 0.25;
+    let check = |volumes: &dyn Fn(&[Point<2>]) -> Vec<f64>, rates: Vec<f64>| {
+        let eps = 1e-6;
+        let plus: Vec<Point<2>> = x.iter().zip(&v).map(|(x, v)| x + v * eps).collect();
+        let minus: Vec<Point<2>> = x.iter().zip(&v).map(|(x, v)| x - v * eps).collect();
+        let (vp, vm) = (volumes(&plus), volumes(&minus));
+        let scale = rates.iter().map(|r| r.abs()).fold(0.0, f64::max);
+        for i in 0..x.len() {
+            let fd = (vp[i] - vm[i]) / (2.0 * eps);
+            assert!(
+                (fd - rates[i]).abs() < 1e-6 * scale,
+                "{i}: {fd} vs {}",
+                rates[i]
+            );
+        }
+    };
+    let periodic = PeriodicSphVolumes::new(h, Kernel::WendlandC2, PeriodicBox::unit()).unwrap();
+    let rates = periodic.sensitivities(&x).unwrap().node_derivatives.apply_vector(&v);
+    check(&|p| periodic.volumes(p).unwrap(), rates);
+    let free = SphVolumes::new(h, Kernel::WendlandC2).unwrap();
+    let rates = free.sensitivities(&x).unwrap().node_derivatives.apply_vector(&v);
+    check(&|p| VolumeFunction::<2>::volumes(&free, p).unwrap(), rates);
+}
+
+/// The largest relative error of the viscous acceleration of `v = (sin 2πy, 0)` against
+/// `−4π²ν v` on an `m × m` lattice with `h = 3/m`.
+fn shear_error(m: usize, form: ViscousForm) -> f64 {
+    let x: Vec<Point<2>> = (0..m * m)
+        .map(|k| {
+            Point::<2>::new(
+                ((k % m) as f64 + 0.5) / m as f64,
+                ((k / m) as f64 + 0.5) / m as f64,
+            )
+        })
+        .collect();
+    let v: Vec<Point<2>> = x
+        .iter()
+        .map(|x| Point::<2>::new((2.0 * PI * x[1]).sin(), 0.0))
+        .collect();
+    let h = 3.0 / m as f64;
+    let periodic_box = PeriodicBox::unit();
+    let volumes = PeriodicSphVolumes::new(h, Kernel::WendlandC2, periodic_box).unwrap();
+    let mut model = fluid(volumes, Space::Periodic(periodic_box), h);
+    model.viscosity = 0.1;
+    model.viscous_form = form;
+    model.artificial_viscosity = 0.0;
+    let masses: Vec<f64> = model.volumes.volumes(&x).unwrap();
+    let e = model.evaluate(&x, &v, &masses).unwrap();
+    let mut worst = 0.0_f64;
+    for i in 0..x.len() {
+        let a = e.viscous_forces[i] / masses[i];
+        let exact = -4.0 * PI * PI * model.viscosity * v[i];
+        worst = worst.max((a - exact).norm() / (4.0 * PI * PI * model.viscosity));
+    }
+    worst
+}
+
+#[test]
+fn the_viscous_force_is_the_laplacian_of_a_shear_flow() {
+    // Both forms tend to ν∇²v for a divergence-free v = (sin 2πy, 0): a = −4π²ν v on a
+    // lattice with h = 3Δx. A wrong factor (D+2 for 2(D+2), 1 for 2) or sign is 50 % off.
+    let morris = shear_error(40, ViscousForm::Morris);
+    assert!(morris < 0.03, "Morris: {morris}");
+    // The central form's fourth moments are anisotropic on a square lattice: 13 % low at
+    // h = 3Δx at every resolution (dynamics module doc).
+    let central = shear_error(40, ViscousForm::Central);
+    assert!((0.08..0.18).contains(&central), "central: {central}");
+}
+
+fn periodic_random(particles: usize, steps: usize) -> HydroSetup {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../examples/hydro-periodic-random.toml"),
+    )
+    .unwrap();
+    let table: toml::Table = toml::from_str(&text).unwrap();
+    let mut setup: HydroSetup = table["hydro"].clone().try_into().unwrap();
+    setup.particles = particles;
+    setup.steps = Some(steps);
+    setup
+}
+
+#[test]
+fn momentum_is_conserved_over_a_thousand_steps_in_a_periodic_box() {
+    // examples/hydro-periodic-random.toml at 12² particles: 1 000 steps, random velocities,
+    // viscosity on; the acceptance bound of issue 14 is 1e-12 relative.
+    let setup = periodic_random(144, 1000);
+    assert_eq!(setup.boundary, Boundary::Periodic);
+    let report = run_hydro::<2>(&setup, &Silent, |_| Ok(())).unwrap();
+    assert_eq!(report.steps, 1000);
+    assert!(report.momentum_error < 1e-12, "{report:?}");
+    // Angular momentum is not conserved in a periodic box: it is not reported.
+    assert_eq!(report.angular_momentum_error, None);
+}
+
+#[test]
+fn a_free_cluster_conserves_momentum_and_angular_momentum_over_a_thousand_steps() {
+    let mut setup = periodic_random(144, 1000);
+    setup.boundary = Boundary::Free;
+    setup.speed = 0.2;
+    setup.reynolds = Some(10.0);
+    setup.artificial_viscosity = 0.2;
+    setup.viscous_form = ViscousForm::Central;
+    let report = run_hydro::<2>(&setup, &Silent, |_| Ok(())).unwrap();
+    assert!(report.momentum_error < 1e-12, "{report:?}");
+    let angular = report.angular_momentum_error.unwrap();
+    assert!(angular < 1e-12, "{report:?}");
+    assert!(
+        angular > 0.0 || report.momentum_error > 0.0,
+        "nothing was measured"
+    );
+}
+
+#[test]
+fn the_energy_error_of_the_leapfrog_falls_like_the_square_of_the_step() {
+    // Inviscid, fixed steps: the energy error of the symplectic leapfrog is O(Δt²).
+    let error = |dt: f64| {
+        let mut setup = periodic_random(144, 1);
+        setup.reynolds = None;
+        setup.artificial_viscosity = 0.0;
+        setup.steps = None;
+        setup.end_time = Some(0.08);
+        setup.time_step = Some(dt);
+        run_hydro::<2>(&setup, &Silent, |_| Ok(())).unwrap().energy_error
+    };
+    let (coarse, fine) = (error(2e-3), error(1e-3));
+    let ratio = coarse / fine;
+    assert!(
+        (3.2..5.0).contains(&ratio),
+        "{coarse:.3e} / {fine:.3e} = {ratio}"
+    );
+    assert!(coarse < 1e-2, "{coarse}");
+}
+
+#[test]
+fn masses_are_density_times_volume_and_the_initial_density_is_returned() {
+    // m_i = ρ_i V_i(X) exactly: the first evaluation gives back the prescribed densities.
+    let setup = HydroSetup::taylor_green(2, 400, 100.0, 0.01);
+    let mut start = (Vec::new(), Vec::new());
+    run_hydro::<2>(&setup, &Silent, |frame| {
+        if frame.index == 0 {
+            start = (frame.positions.to_vec(), frame.densities.to_vec());
+        }
+        Ok(())
+    })
+    .unwrap();
+    let eos = setup.equation_of_state();
+    assert_eq!(start.0.len(), 400);
+    for (k, (x, rho)) in start.0.iter().zip(&start.1).enumerate() {
+        let p = 0.25 * ((4.0 * PI * x[0]).cos() + (4.0 * PI * x[1]).cos());
+        let exact = eos.density_at(p).unwrap();
+        assert!((rho - exact).abs() < 1e-14, "{k}: {rho} vs {exact}");
+    }
+}
+
+#[test]
+fn taylor_green_decays_at_the_viscous_rate_at_small_size() {
+    // The Taylor–Green vortex (the README's hydrodynamics section; PySPH's benchmark case),
+    // 30², Re = 100, to t = 0.2: the maximum speed follows e^{−8π²t/Re} (0.854). Twice the
+    // viscosity would give 0.729 (15 % off), none 1.0 (17 % off).
+    let setup = HydroSetup::taylor_green(2, 900, 100.0, 0.2);
+    let report = run_hydro::<2>(&setup, &Silent, |_| Ok(())).unwrap();
+    let error = report.max_speed_error.unwrap();
+    assert!(error < 0.03, "{report:?}");
+    assert!(report.momentum_error < 1e-12, "{report:?}");
+}
+
+#[test]
+fn bad_settings_name_their_key() {
+    let key = |setup: HydroSetup| match setup.validate() {
+        Err(Error::InvalidSetting { key, .. }) => key,
+        other => panic!("{other:?}"),
+    };
+    let tg = || HydroSetup::taylor_green(2, 400, 100.0, 1.0);
+    assert_eq!(
+        key(HydroSetup {
+            dimension: 4,
+            ..tg()
+        }),
+        "dimension"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            particles: 9,
+            ..tg()
+        }),
+        "particles"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            reynolds: Some(-1.0),
+            ..tg()
+        }),
+        "reynolds"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            sound_speed: Some(f64::NAN),
+            ..tg()
+        }),
+        "sound_speed"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            courant: 0.0,
+            ..tg()
+        }),
+        "courant"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            gamma: Some(1.0),
+            ..tg()
+        }),
+        "gamma"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            artificial_viscosity: -0.1,
+            ..tg()
+        }),
+        "artificial_viscosity"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            steps: Some(10),
+            ..tg()
+        }),
+        "steps"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            end_time: None,
+            ..tg()
+        }),
+        "end_time"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            boundary: Boundary::Free,
+            ..tg()
+        }),
+        "flow"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            smoothing_ratio: 8.0,
+            ..tg()
+        }),
+        "smoothing_ratio"
+    );
+    assert_eq!(key(HydroSetup { frames: 0, ..tg() }), "frames");
+    assert_eq!(
+        key(HydroSetup {
+            flow: Flow::Random,
+            end_time: None,
+            steps: Some(0),
+            ..tg()
+        }),
+        "steps"
+    );
+    // A wrong dimension for the instantiation is refused too.
+    assert!(matches!(
+        run_hydro::<3>(&tg(), &Silent, |_| Ok(())),
+        Err(Error::InvalidSetting {
+            key: "dimension",
+            ..
+        })
+    ));
+}
