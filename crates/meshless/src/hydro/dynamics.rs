@@ -105,6 +105,10 @@ pub struct Fluid<const D: usize, V> {
     pub viscous_form: ViscousForm,
     /// The artificial-viscosity coefficient `α ≥ 0`.
     pub artificial_viscosity: f64,
+    /// The ALE shifting coefficient `α_s ≥ 0` (eq. 3.72): each step moves particle `i` by
+    /// `α_s ∂V_tot/∂x_i = −α_s V_i ∇*_i 1` besides `Δt v_i`, towards a compatible cloud;
+    /// velocities are not corrected, so shifting trades exact energy conservation for order.
+    pub shifting: f64,
 }
 
 /// Positions, velocities and (constant) masses.
@@ -133,6 +137,8 @@ pub struct Evaluation<const D: usize> {
     pub viscous_forces: Vec<Point<D>>,
     /// `−Σ_i v_i · (F^ν_i + F^Π_i) ≥ 0`, the rate at which viscosity removes energy.
     pub dissipation: f64,
+    /// `∂V_tot/∂x_i = Σ_j ∂V_j/∂x_i`, the direction of ALE shifting.
+    pub total_volume_gradient: Vec<Point<D>>,
 }
 
 impl<const D: usize> Evaluation<D> {
@@ -178,10 +184,12 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         // product without building the transpose).
         let derivatives = &sensitivities.node_derivatives;
         let mut pressure_forces = vec![Point::<D>::zeros(); positions.len()];
+        let mut total_volume_gradient = vec![Point::<D>::zeros(); positions.len()];
         for (j, p) in pressures.iter().enumerate() {
             let (columns, values) = derivatives.row(j);
             for (&i, d) in columns.iter().zip(values) {
                 pressure_forces[i as usize] += d * *p;
+                total_volume_gradient[i as usize] += d;
             }
         }
         let viscous_forces = if self.viscosity > 0.0 || self.artificial_viscosity > 0.0 {
@@ -202,6 +210,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
             pressure_forces,
             viscous_forces,
             dissipation,
+            total_volume_gradient,
         })
     }
 
@@ -339,14 +348,16 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
         let state = &mut self.state;
         let space = self.fluid.space;
         let forces = self.evaluation.total_forces();
+        let shifting = self.fluid.shifting;
+        let shifts = &self.evaluation.total_volume_gradient;
         state
             .positions
             .par_iter_mut()
             .zip(&mut state.velocities)
-            .zip(forces.par_iter().zip(&state.masses))
-            .for_each(|((x, v), (f, m))| {
+            .zip(forces.par_iter().zip(&state.masses).zip(shifts))
+            .for_each(|((x, v), ((f, m), g))| {
                 *v += f * (0.5 * dt / m);
-                *x = space.wrap(&(*x + *v * dt));
+                *x = space.wrap(&(*x + *v * dt + g * shifting));
             });
         self.evaluation =
             self.fluid

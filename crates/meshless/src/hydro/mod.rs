@@ -9,8 +9,10 @@
 //! reports the conservation errors and, for the Taylor–Green vortex, the error of the decay of
 //! the maximum speed.
 //!
-//! Not built: walls, ALE shifting during the run, the energy equation of a non-barotropic
-//! ideal gas (so no Sod shock tube yet).
+//! Optional ALE shifting (eq. 3.72) keeps a stretched cloud regular ([`Fluid::shifting`]).
+//!
+//! Not built: walls, the energy equation of a non-barotropic ideal gas (so no Sod shock tube
+//! yet), the Gresho vortex.
 
 pub mod dynamics;
 pub mod eos;

@@ -102,6 +102,10 @@ pub struct HydroSetup {
     /// The artificial-viscosity coefficient `α` (Monaghan 1992); 0 for none.
     #[serde(default)]
     pub artificial_viscosity: f64,
+    /// The ALE shifting coefficient (eq. 3.72; a per-step displacement `α_s ∂V_tot/∂x_i`);
+    /// 0 for a purely Lagrangian run.
+    #[serde(default)]
+    pub shifting: f64,
     /// The seed of the random velocities.
     #[serde(default = "default_seed")]
     pub seed: u64,
@@ -151,6 +155,7 @@ impl HydroSetup {
             smoothing_ratio: default_smoothing_ratio(),
             kernel: Kernel::default(),
             artificial_viscosity: 0.0,
+            shifting: 0.0,
             seed: default_seed(),
             frames: default_frames(),
         }
@@ -161,7 +166,7 @@ impl HydroSetup {
     /// # Errors
     /// [`Error::InvalidSetting`] for a dimension other than 2 or 3, fewer than `4^D`
     /// particles, a non-positive speed, Reynolds number, sound speed, density, Courant number,
-    /// time step or smoothing ratio, `γ ≤ 1`, a negative artificial viscosity, both or neither
+    /// time step or smoothing ratio, `γ ≤ 1`, a negative artificial viscosity or shifting, both or neither
     /// of `end_time` and `steps`, a `taylor-green` flow in free space, or no frame.
     pub fn validate(&self) -> Result<()> {
         let bad = |key: &'static str, message: String| Err(Error::InvalidSetting { key, message });
@@ -206,6 +211,12 @@ impl HydroSetup {
             return bad(
                 "artificial_viscosity",
                 format!("{} is not a finite α ≥ 0", self.artificial_viscosity),
+            );
+        }
+        if !(self.shifting.is_finite() && self.shifting >= 0.0) {
+            return bad(
+                "shifting",
+                format!("{} is not a finite α ≥ 0", self.shifting),
             );
         }
         match (self.end_time, self.steps) {
@@ -418,6 +429,7 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
         viscosity: setup.kinematic_viscosity(),
         viscous_form: setup.viscous_form,
         artificial_viscosity: setup.artificial_viscosity,
+        shifting: setup.shifting,
     };
     let mut sim = Simulation::new(
         fluid,

@@ -54,6 +54,7 @@ fn fluid<V: VolumeFunction<2>>(volumes: V, space: Space<2>, h: f64) -> Fluid<2, 
         viscosity: 0.05,
         viscous_form: ViscousForm::Central,
         artificial_viscosity: 0.5,
+        shifting: 0.0,
     }
 }
 
@@ -396,6 +397,13 @@ fn bad_settings_name_their_key() {
         "smoothing_ratio"
     );
     assert_eq!(key(HydroSetup { frames: 0, ..tg() }), "frames");
+    assert_eq!(
+        key(HydroSetup {
+            shifting: -1.0,
+            ..tg()
+        }),
+        "shifting"
+    );
     assert_eq!(
         key(HydroSetup {
             flow: Flow::Random,
