@@ -10,6 +10,7 @@ mod elasticity;
 mod fracture;
 mod fuzz_corpus;
 mod fuzz_harness;
+mod hydro;
 mod mesh;
 mod operators;
 mod pipeline;
