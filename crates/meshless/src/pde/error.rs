@@ -101,7 +101,6 @@ pub enum PdeError {
     /// A stress intensity factor estimator that cannot be evaluated on the solved field.
     #[error(transparent)]
     Fracture(#[from] crate::fracture::FractureError),
-    /// A run of a refinement study failed.
     /// A run of a refinement study failed (the run's error is a field, not a `#[source]`,
     /// for the reason given at [`PdeError::Expression`]).
     #[error("cloud size {n}, δ = {stabilisation}: {error}")]
