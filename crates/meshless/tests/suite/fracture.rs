@@ -10,6 +10,10 @@ use meshless::progress::Silent;
 
 /// `K/(σ√(πa))` of the centre crack at `a/b = 0.2` (eq. 4.58, Rooke–Cartwright).
 const ROOKE_CARTWRIGHT: f64 = 1.0208;
+/// The same for this square plate, boundary-fitted (`bench/peers/crack_centre.py`: NGSolve,
+/// hp-refined P5, the theta method; the closed forms are for a strip long in the load
+/// direction, which the same script reproduces, 1.0245).
+const SQUARE_REFERENCE: f64 = 1.0554;
 
 /// `examples/crack-centre.toml` with `n` interior nodes.
 fn crack_centre(n: usize) -> Setup {
@@ -33,8 +37,9 @@ fn sif_of(setup: &mut Setup) -> &mut SifSetup {
 /// (Fig. 4.28, 4 900; Fig. 4.29, left column): the mean over the 36 pairs `(r₁, r₂)` is
 /// within 2 % of 1.0208 (measured 1.0295), its relative standard deviation over the pairs is
 /// below those of the order-1 and order-2 displacement extrapolations (0.48 % against 2.5 % and
-/// 11 %), and under refinement it settles: 10 000 and 20 000 nodes agree within 1 % (1.0570,
-/// 1.0503; README, "Stress intensity factors").
+/// 11 %), and under refinement it settles at the square plate's value: 10 000 and 20 000 nodes
+/// agree within 1 % (1.0570, 1.0503), and the latter is within 1 % of the boundary-fitted
+/// 1.0554 (README, "Stress intensity factors").
 #[test]
 fn the_theta_method_estimates_the_centre_crack_sif() {
     let sif_at = |n| {
@@ -50,6 +55,7 @@ fn the_theta_method_estimates_the_centre_crack_sif() {
     assert!(sif.theta.rel_std < sif.lls2.rel_std, "{sif:?}");
     let (fine, finer) = (sif_at(10000).theta.mean, sif_at(20000).theta.mean);
     assert!((fine / finer - 1.0).abs() < 0.01, "{fine} {finer}");
+    assert!((finer / SQUARE_REFERENCE - 1.0).abs() < 0.01, "{finer}");
 }
 
 fn key_of(setup: &Setup) -> String {
