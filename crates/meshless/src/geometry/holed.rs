@@ -7,7 +7,9 @@
 //! hole, `|Ω| = |Ω₀| − Σ_k ω_D r_k^D`. (A 2-D box whose disks cut its edges — the quarter plate
 //! with a hole — is [`super::PerforatedBox`].)
 
-use super::{sample_sphere, unit_ball_volume, unit_sphere_area, BoundarySample, Domain};
+use super::{
+    sample_sphere, sphere_crossing, unit_ball_volume, unit_sphere_area, BoundarySample, Domain,
+};
 use crate::{Error, Point, Result};
 
 /// `Ω₀ ∖ ∪_k B(c_k, r_k)` with `Ω₀` a box or a ball and the closed holes inside the open `Ω₀`.
@@ -137,17 +139,7 @@ impl<const D: usize> BallHoles<D> {
         let d = q - p;
         let mut best = self.outer.boundary_crossing(p, q, after);
         for (centre, radius) in &self.holes {
-            let (a, offset) = (d.norm_squared(), p - centre);
-            let b = d.dot(&offset);
-            let discriminant = b * b - a * (offset.norm_squared() - radius * radius);
-            if a == 0.0 || discriminant < 0.0 {
-                continue;
-            }
-            let root = discriminant.sqrt();
-            let hit = [(-b - root) / a, (-b + root) / a]
-                .into_iter()
-                .find(|&t| t > after && t <= 1.0);
-            if let Some(t) = hit {
+            if let Some(t) = sphere_crossing(centre, *radius, p, q, after) {
                 if best.as_ref().is_none_or(|b| t < b.0) {
                     best = Some((t, (centre - (p + d * t)) / *radius));
                 }

@@ -203,21 +203,8 @@ impl<const D: usize> Domain<D> {
                 }
                 best
             }
-            Domain::Ball { centre, radius } => {
-                let (a, offset) = (d.norm_squared(), p - centre);
-                let b = d.dot(&offset);
-                let c = offset.norm_squared() - radius * radius;
-                let discriminant = b * b - a * c;
-                if a == 0.0 || discriminant < 0.0 {
-                    None
-                } else {
-                    let root = discriminant.sqrt();
-                    [(-b - root) / a, (-b + root) / a]
-                        .into_iter()
-                        .find(|&t| t > after && t <= 1.0)
-                        .map(|t| (t, (p + d * t - centre) / *radius))
-                }
-            }
+            Domain::Ball { centre, radius } => sphere_crossing(centre, *radius, p, q, after)
+                .map(|t| (t, (p + d * t - centre) / *radius)),
             Domain::Polygon(polygon) => polygon
                 .first_crossing([p[0], p[1]], [q[0], q[1]], after)
                 .map(|(t, n)| (t, Point::from_fn(|a, _| n[a]))),
@@ -455,6 +442,28 @@ impl Domain<2> {
             Domain::Ball { .. } | Domain::PerforatedBox(_) | Domain::BallHoles(_) => None,
         }
     }
+}
+
+/// The first parameter `t ∈ (after, 1]` where the segment `p → q` meets the sphere
+/// `|x − centre| = radius`: a root of `|p + t (q − p) − centre|² = radius²`.
+pub(crate) fn sphere_crossing<const D: usize>(
+    centre: &Point<D>,
+    radius: f64,
+    p: &Point<D>,
+    q: &Point<D>,
+    after: f64,
+) -> Option<f64> {
+    let (d, offset) = (q - p, p - centre);
+    let a = d.norm_squared();
+    let b = d.dot(&offset);
+    let discriminant = b * b - a * (offset.norm_squared() - radius * radius);
+    if a == 0.0 || discriminant < 0.0 {
+        return None;
+    }
+    let root = discriminant.sqrt();
+    [(-b - root) / a, (-b + root) / a]
+        .into_iter()
+        .find(|&t| t > after && t <= 1.0)
 }
 
 /// Volume of the unit ball of `R^d`: `π^{d/2} / Γ(d/2 + 1)`.

@@ -505,6 +505,23 @@ fn solve_zero_mean(
     ))
 }
 
+/// `u − c` with `c` the volume mean of `u` over `points`: the exact solution fixed as a pure
+/// Neumann solve fixes its constant ([`solve_zero_mean`]).
+///
+/// # Errors
+/// [`PdeError::NonFiniteDatum`] where `u` is not finite at a node.
+fn zero_mean_exact<'a, const D: usize>(
+    u: &'a dyn ExactSolution<D>,
+    points: &[Point<D>],
+    volumes: &[f64],
+) -> PdeResult<Shifted<'a, D>> {
+    let values = Exact::Scalar(u).at(points)?;
+    Ok(Shifted {
+        exact: u,
+        shift: volume_mean(&values, volumes),
+    })
+}
+
 /// The volume-weighted mean `Σ_i V_i u_i / Σ_i V_i`.
 fn volume_mean(u: &[f64], volumes: &[f64]) -> f64 {
     deterministic_sum(u.len(), |i| volumes[i] * u[i])
@@ -691,11 +708,7 @@ fn finish<const D: usize, P: EllipticProblem<D>>(
     let shifted;
     let exact = match (exact, &solved.mean_constraint) {
         (Some(Exact::Scalar(u)), Some(_)) => {
-            let values = Exact::Scalar(u).at(&disc.points)?;
-            shifted = Shifted {
-                exact: u,
-                shift: volume_mean(&values, &solved.system.volumes),
-            };
+            shifted = zero_mean_exact(u, &disc.points, &solved.system.volumes)?;
             Some(Exact::Scalar(&shifted as &dyn ExactSolution<D>))
         }
         (exact, _) => exact,
@@ -1024,14 +1037,7 @@ fn run_trace<const D: usize>(
     let shifted;
     let exact = match (exact.as_deref(), &mean_constraint) {
         (Some(u), Some(_)) => {
-            let values = points[..n]
-                .iter()
-                .map(|x| finite("exact solution", x, u.value(x)))
-                .collect::<PdeResult<Vec<f64>>>()?;
-            shifted = Shifted {
-                exact: u,
-                shift: volume_mean(&values, volumes),
-            };
+            shifted = zero_mean_exact(u, &points[..n], volumes)?;
             Some(&shifted as &dyn ExactSolution<D>)
         }
         (exact, _) => exact.map(|u| u as &dyn ExactSolution<D>),
