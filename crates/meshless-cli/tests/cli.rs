@@ -97,6 +97,89 @@ fn operators_report_the_trace_stokes_error_on_a_disk() {
     assert!(corrected["correction"].is_object(), "{corrected}");
 }
 
+/// `--domain FILE.toml` takes a case file's `[domain]` table, cracks included: the trace
+/// operators of the cracked square (examples/study-trace-crack.toml) sever the edges across
+/// the crack and put twin boundary nodes on its faces; corrected, (4.50) is round-off. The
+/// nodal operators, which cannot see a crack, refuse the domain.
+#[test]
+fn operators_take_a_domain_file_with_cracks() {
+    let examples = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples");
+    let crack = format!("{examples}/study-trace-crack.toml");
+    let trace = |domain: &str, correct: bool| {
+        let mut args = vec![
+            "operators",
+            "--domain",
+            domain,
+            "--n",
+            "1200",
+            "--gradient",
+            "dmls",
+            "--trace",
+            "--json",
+        ];
+        if correct {
+            args.push("--correct");
+        }
+        json(&args)
+    };
+    let cracked = trace(&crack, true);
+    assert!(cracked["n_crack_nodes"].as_u64().unwrap() > 20, "{cracked}");
+    assert!(
+        cracked["stokes_error"].as_f64().unwrap() < 1e-8,
+        "{cracked}"
+    );
+    let plain = trace("unit-square", true);
+    assert_eq!(plain["n_crack_nodes"], 0, "{plain}");
+    assert!(
+        cracked["n_boundary_nodes"].as_u64().unwrap()
+            > plain["n_boundary_nodes"].as_u64().unwrap() + 20,
+        "{cracked} {plain}"
+    );
+    fails_with(
+        &[
+            "operators",
+            "--domain",
+            &crack,
+            "--n",
+            "600",
+            "--gradient",
+            "dmls",
+        ],
+        "only the trace formulation's operators see",
+    );
+    // A gmsh file's boundary (the bracket with its bolt hole) and a domain-only TOML file.
+    let bracket = format!("{examples}/meshes/bracket.msh");
+    let from_mesh = trace(&bracket, false);
+    assert!(
+        from_mesh["n_boundary_nodes"].as_u64().unwrap() > 100,
+        "{from_mesh}"
+    );
+    let file = temp_file("annulus.toml", "[domain]\nball = { center = [0, 0], radius = 1 }\nball_holes = [{ center = [0, 0], radius = 0.5 }]\n");
+    let annulus = json(&[
+        "cloud",
+        "--domain",
+        file.to_str().unwrap(),
+        "--n",
+        "500",
+        "--json",
+    ]);
+    assert!(annulus.is_object(), "{annulus}");
+    let none = temp_file("no-domain.toml", "[cloud]\nn = 10\n");
+    fails_with(
+        &["cloud", "--domain", none.to_str().unwrap(), "--n", "10"],
+        "has no [domain] table",
+    );
+    let bad = temp_file("bad-domain.toml", "[domain]\nbox = [0, 0, 1]\n");
+    fails_with(
+        &["cloud", "--domain", bad.to_str().unwrap(), "--n", "10"],
+        "domain.box",
+    );
+    fails_with(
+        &["cloud", "--domain", "missing.msh", "--n", "10"],
+        "missing.msh",
+    );
+}
+
 #[test]
 fn second_order_3d_report_includes_order2() {
     let r = json(&[

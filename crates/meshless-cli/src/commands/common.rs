@@ -1,15 +1,17 @@
-//! Arguments shared by the commands: domains by name, cloud generation, dimension dispatch.
+//! Arguments shared by the commands: domains by name or file, cloud generation, dimension
+//! dispatch.
 
 pub use meshless::cloud::default_boundary_nodes;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use meshless::cloud::{CloudKind, Placement, PointCloud};
-use meshless::geometry::Domain;
+use meshless::geometry::{Crack, Domain};
+use meshless::pde::setup::DomainSetup;
 use meshless::progress::ProgressSink;
 use meshless::volume::placement::{blue_noise, BlueNoiseParams, PlacementInfo};
 use meshless::Point;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// A domain named on the command line.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,11 +24,24 @@ pub enum DomainSpec {
     Ball,
     /// `box:x0,y0,x1,y1` or `box:x0,y0,z0,x1,y1,z1`.
     Box(Vec<f64>),
+    /// A file: the `[domain]` table of a TOML file (a case file or a file holding only that
+    /// table: polygons, holes, cracks, balls with holes, gmsh boundaries), or a 2-D gmsh
+    /// `.msh` file whose boundary bounds the domain.
+    File(DomainSetup),
 }
 
 impl DomainSpec {
-    /// Parses `unit-square`, `unit-cube`, `disk`, `ball` or `box:…`.
+    /// Parses `unit-square`, `unit-cube`, `disk`, `ball`, `box:…`, `FILE.toml` or `FILE.msh`.
     pub fn parse(text: &str) -> Result<Self> {
+        if text.ends_with(".toml") {
+            return Self::from_toml(Path::new(text));
+        }
+        if text.ends_with(".msh") {
+            return Ok(DomainSpec::File(DomainSetup {
+                gmsh: Some(text.into()),
+                ..DomainSetup::default()
+            }));
+        }
         Ok(match text {
             "unit-square" => DomainSpec::UnitSquare,
             "unit-cube" => DomainSpec::UnitCube,
@@ -40,15 +55,44 @@ impl DomainSpec {
                         .collect::<Result<_, _>>()
                         .with_context(|| format!("box corners must be numbers: {text:?}"))?;
                     if numbers.len() != 4 && numbers.len() != 6 {
-                        bail!("a box is box:x0,y0,x1,y1 or box:x0,y0,z0,x1,y1,z1, got {} numbers", numbers.len());
+                        bail!(
+                            "a box is box:x0,y0,x1,y1 or box:x0,y0,z0,x1,y1,z1, got {} numbers",
+                            numbers.len()
+                        );
                     }
                     DomainSpec::Box(numbers)
                 }
                 None => bail!(
-                    "unknown domain {text:?}: expected unit-square, unit-cube, disk, ball or box:x0,y0,x1,y1"
+                    "unknown domain {text:?}: expected unit-square, unit-cube, disk, ball, \
+                     box:x0,y0,x1,y1, a FILE.toml with a [domain] table or a 2-D gmsh FILE.msh"
                 ),
             },
         })
+    }
+
+    /// The `[domain]` table of the TOML file `path`, checked; a relative `gmsh` path in it is
+    /// relative to the file.
+    fn from_toml(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read the domain file {}", path.display()))?;
+        let mut table: toml::Table = toml::from_str(&text)
+            .with_context(|| format!("{} is not valid TOML", path.display()))?;
+        let Some(domain) = table.remove("domain") else {
+            bail!("{} has no [domain] table", path.display());
+        };
+        let mut setup: DomainSetup = domain
+            .try_into()
+            .with_context(|| format!("{}: the [domain] table", path.display()))?;
+        if let Some(file) = setup.gmsh.as_mut().filter(|file| file.is_relative()) {
+            *file = path.parent().unwrap_or(Path::new("")).join(&*file);
+        }
+        let checked = match setup.checked_dimension() {
+            Ok(2) => setup.domain::<2>().map(drop),
+            Ok(_) => setup.domain::<3>().map(drop),
+            Err(e) => Err(e),
+        };
+        checked.with_context(|| format!("the domain of {}", path.display()))?;
+        Ok(DomainSpec::File(setup))
     }
 
     /// The dimension of the domain.
@@ -57,6 +101,7 @@ impl DomainSpec {
             DomainSpec::UnitSquare | DomainSpec::Disk => 2,
             DomainSpec::UnitCube | DomainSpec::Ball => 3,
             DomainSpec::Box(numbers) => numbers.len() / 2,
+            DomainSpec::File(setup) => setup.dimension(),
         }
     }
 
@@ -75,6 +120,15 @@ impl DomainSpec {
                 Point::from_fn(|a, _| numbers[a]),
                 Point::from_fn(|a, _| numbers[D + a]),
             )?,
+            DomainSpec::File(setup) => setup.domain::<D>()?,
+        })
+    }
+
+    /// The cracks of the domain (only a file's `[domain]` table has any).
+    pub fn cracks<const D: usize>(&self) -> Result<Vec<Crack>> {
+        Ok(match self {
+            DomainSpec::File(setup) => setup.cracks::<D>()?,
+            _ => Vec::new(),
         })
     }
 }
@@ -125,7 +179,9 @@ fn in_range(text: &str, range: &str, accept: impl Fn(f64) -> bool) -> Result<f64
 /// How to obtain the nodes: generated in a domain, or read from a CSV file.
 #[derive(Debug, Clone, Args)]
 pub struct CloudArgs {
-    /// unit-square, unit-cube, disk, ball, or box:x0,y0,x1,y1 (default: the unit box of --dim).
+    /// unit-square, unit-cube, disk, ball, box:x0,y0,x1,y1, a FILE.toml with a case file's
+    /// [domain] table (polygons, holes, cracks, ball_holes, gmsh) or a 2-D gmsh FILE.msh whose
+    /// boundary bounds the domain (default: the unit box of --dim).
     #[arg(long)]
     pub domain: Option<String>,
     /// Node placement: cartesian, halton, hammersley, random, jittered or blue-noise (Halton

@@ -5,7 +5,7 @@ use super::common::{by_name, count, positive, CloudArgs};
 use super::progress::Bar;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
-use meshless::geometry::Domain;
+use meshless::geometry::{Crack, Domain};
 use meshless::kernel::Kernel;
 use meshless::neighbors::NeighborSearch;
 use meshless::ops::construction::GradientKind;
@@ -155,7 +155,8 @@ pub struct OperatorsCommand {
     /// nodes on average inside the domain, generated on its bounding box widened by h, or
     /// `--cloud`) is a cover clipped to the domain with a boundary node on every edge that
     /// leaves it; reports the counts and the Stokes error (4.50) with Dirichlet data on all of
-    /// ∂Ω (`--correct` for the compatible operators).
+    /// ∂Ω, crack faces included (`--correct` for the compatible operators). A domain file
+    /// (`--domain FILE.toml`) may hold cracks; an edge crossing one is severed.
     #[arg(long, conflicts_with_all = ["sweep", "boundary_nodes", "project_boundary"])]
     pub trace: bool,
 }
@@ -253,8 +254,8 @@ pub fn run(command: &OperatorsCommand) -> Result<()> {
         bail!("--sweep generates its clouds; it cannot be combined with --cloud");
     }
     match dimension {
-        2 => run_in(command, &spec.domain::<2>()?),
-        _ => run_in(command, &spec.domain::<3>()?),
+        2 => run_in(command, &spec.domain::<2>()?, &spec.cracks::<2>()?),
+        _ => run_in(command, &spec.domain::<3>()?, &spec.cracks::<3>()?),
     }
 }
 
@@ -279,6 +280,8 @@ struct TraceReport {
     n_cover: usize,
     n_interior: usize,
     n_boundary_nodes: usize,
+    /// The boundary nodes on crack faces (among `n_boundary_nodes`).
+    n_crack_nodes: usize,
     h: f64,
     gradient: String,
     stokes_error: f64,
@@ -290,6 +293,7 @@ fn run_trace<const D: usize>(
     command: &OperatorsCommand,
     setup: &OperatorSetup,
     domain: &Domain<D>,
+    cracks: &[Crack],
 ) -> Result<()> {
     use meshless::pde::trace::{dirichlet_stokes_error, TraceCloud, TraceOperators};
     let Construction::Gradient(kind) = setup.construction else {
@@ -304,7 +308,7 @@ fn run_trace<const D: usize>(
     let (cover, _) = command
         .cloud
         .interior(&cover_box, count, command.placement_target, &bar)?;
-    let cloud = TraceCloud::new(&cover.points, domain, h, setup.search)?;
+    let cloud = TraceCloud::with_cracks(&cover.points, domain, cracks, h, setup.search)?;
     let operators = TraceOperators::new(
         cloud,
         domain,
@@ -317,6 +321,7 @@ fn run_trace<const D: usize>(
         n_cover: cover.points.len(),
         n_interior: operators.cloud.n_interior,
         n_boundary_nodes: operators.cloud.n_boundary(),
+        n_crack_nodes: operators.cloud.on_crack.iter().filter(|&&c| c).count(),
         h,
         gradient: setup.construction.name(),
         stokes_error: dirichlet_stokes_error(&operators),
@@ -329,6 +334,9 @@ fn run_trace<const D: usize>(
         println!("cover nodes       {}", report.n_cover);
         println!("interior nodes    {}", report.n_interior);
         println!("boundary nodes    {}", report.n_boundary_nodes);
+        if !cracks.is_empty() {
+            println!("on crack faces    {}", report.n_crack_nodes);
+        }
         println!("h                 {:.4e}", report.h);
         println!(
             "stokes_error      {:.4e}  (4.50, Dirichlet on all of ∂Ω)",
@@ -338,10 +346,20 @@ fn run_trace<const D: usize>(
     Ok(())
 }
 
-fn run_in<const D: usize>(command: &OperatorsCommand, domain: &Domain<D>) -> Result<()> {
+fn run_in<const D: usize>(
+    command: &OperatorsCommand,
+    domain: &Domain<D>,
+    cracks: &[Crack],
+) -> Result<()> {
     let setup = command.setup(D)?;
     if command.trace {
-        return run_trace(command, &setup, domain);
+        return run_trace(command, &setup, domain, cracks);
+    }
+    if !cracks.is_empty() {
+        bail!(
+            "the domain has cracks, which only the trace formulation's operators see \
+             (--trace); the nodal operators would couple the crack's two faces"
+        );
     }
     let bar = Bar::new(command.cloud.quiet);
     let build = |n: usize| -> Result<Report> {

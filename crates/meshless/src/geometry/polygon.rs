@@ -1,6 +1,9 @@
-//! Planar polygons with holes.
+//! Planar polygons with holes, given by their loops or by the boundary of a 2-D mesh (a gmsh
+//! file, [`Polygon::from_mesh_boundary`]).
 
+use crate::mesh::{Mesh, MeshError};
 use crate::{Error, Result};
+use std::collections::HashMap;
 
 /// A polygon with holes. The outer loop is stored counter-clockwise and the holes clockwise, so
 /// the outward normal of every edge `a → b` is the edge direction turned clockwise.
@@ -57,6 +60,86 @@ impl Polygon {
             loops.push(ring);
         }
         Ok(Polygon { loops })
+    }
+
+    /// The polygon bounded by the boundary edges of a 2-D mesh: the boundary edges, each
+    /// directed by its cell's orientation `o(F, c)`, chain into closed loops; the loop of
+    /// largest area is the outer loop and every other one a hole inside it. A curved boundary
+    /// of the mesh becomes its chords.
+    ///
+    /// # Errors
+    /// [`MeshError::InvalidParameter`] (`mesh boundary`) for a boundary vertex with more than
+    /// one outgoing edge (two parts touching at a vertex), a loop outside the outer one or
+    /// inside a hole (several components), and the errors of [`Polygon::new`] as
+    /// [`MeshError::InvalidParameter`] too.
+    pub fn from_mesh_boundary(mesh: &Mesh<2>) -> std::result::Result<Self, MeshError> {
+        let invalid = |message: String| MeshError::InvalidParameter {
+            name: "mesh boundary",
+            message,
+        };
+        let topology = mesh.topology();
+        if topology.dimension() != 2 {
+            return Err(invalid(format!(
+                "a polygon is bounded by the edges of a 2-D mesh, not of a {}-D one",
+                topology.dimension()
+            )));
+        }
+        let mut next: HashMap<usize, usize> = HashMap::new();
+        for face in topology.boundary_faces() {
+            let (_, o) = topology.face_cells(face).next().expect("a face has a cell");
+            let (mut tail, mut head) = (usize::MAX, usize::MAX);
+            for (vertex, sign) in topology.facets(1, face) {
+                if sign * o > 0 {
+                    head = vertex;
+                } else {
+                    tail = vertex;
+                }
+            }
+            if next.insert(tail, head).is_some() {
+                return Err(invalid(format!(
+                    "vertex {tail} starts two boundary edges: the mesh's parts touch there"
+                )));
+            }
+        }
+        let mut starts: Vec<usize> = next.keys().copied().collect();
+        starts.sort_unstable();
+        let mut visited = std::collections::HashSet::new();
+        let mut loops: Vec<Vec<[f64; 2]>> = Vec::new();
+        for start in starts {
+            let mut ring = Vec::new();
+            let mut vertex = start;
+            while visited.insert(vertex) {
+                let x = mesh.vertices()[vertex];
+                ring.push([x[0], x[1]]);
+                vertex = *next.get(&vertex).ok_or_else(|| {
+                    invalid(format!("the boundary is not closed at vertex {vertex}"))
+                })?;
+            }
+            if !ring.is_empty() {
+                loops.push(ring);
+            }
+        }
+        let Some(outer) = (0..loops.len())
+            .max_by(|&a, &b| signed_area(&loops[a]).abs().total_cmp(&signed_area(&loops[b]).abs()))
+        else {
+            return Err(invalid("the mesh has no boundary edge".into()));
+        };
+        let outer = loops.swap_remove(outer);
+        let polygon = Polygon::new(outer, loops).map_err(|e| invalid(e.to_string()))?;
+        let outer_only = Polygon::new(polygon.loops[0].clone(), vec![]).expect("checked above");
+        for (k, hole) in polygon.loops.iter().enumerate().skip(1) {
+            let point = hole[0];
+            let in_other_hole = polygon.loops[1..].iter().enumerate().any(|(j, other)| {
+                j + 1 != k && Polygon::new(other.clone(), vec![]).is_ok_and(|h| h.contains(point))
+            });
+            if !outer_only.contains(point) || in_other_hole {
+                return Err(invalid(format!(
+                    "boundary loop {k} is not a hole of the outer loop: the mesh has several \
+                     components"
+                )));
+            }
+        }
+        Ok(polygon)
     }
 
     fn edges(&self) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
@@ -181,6 +264,67 @@ impl Polygon {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A `4 × 4` grid of unit squares on `[0, 4]²`, without the cells listed in `removed`.
+    fn grid_mesh(removed: &[(usize, usize)]) -> Mesh<2> {
+        use crate::mesh::Topology;
+        use crate::Point;
+        let v = |i: usize, j: usize| j * 5 + i;
+        let vertices: Vec<Point<2>> = (0..25)
+            .map(|k| Point::<2>::new((k % 5) as f64, (k / 5) as f64))
+            .collect();
+        let cells: Vec<[usize; 4]> = (0..4)
+            .flat_map(|j| (0..4).map(move |i| (i, j)))
+            .filter(|c| !removed.contains(c))
+            .map(|(i, j)| [v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1)])
+            .collect();
+        Mesh::new(vertices, Topology::from_polygons(25, &cells).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn a_mesh_boundary_is_a_polygon_with_its_holes() {
+        let plain = Polygon::from_mesh_boundary(&grid_mesh(&[])).unwrap();
+        assert_eq!(plain.loops().len(), 1);
+        assert_eq!(plain.loops()[0].len(), 16);
+        assert!((plain.area() - 16.0).abs() < 1e-14);
+        let holed = Polygon::from_mesh_boundary(&grid_mesh(&[(1, 1), (2, 1), (1, 2)])).unwrap();
+        assert_eq!(holed.loops().len(), 2);
+        assert!((holed.area() - 13.0).abs() < 1e-14);
+        assert!((holed.perimeter() - 24.0).abs() < 1e-14);
+        assert!(holed.contains([2.5, 2.5]) && !holed.contains([1.5, 1.5]));
+        // Reversing every cell reverses the boundary, not the polygon.
+        let mesh = grid_mesh(&[(1, 1)]);
+        let reversed: Vec<Vec<usize>> = (0..mesh.n_cells())
+            .map(|c| mesh.topology().cell_vertices(c).iter().rev().copied().collect())
+            .collect();
+        let topology = crate::mesh::Topology::from_polygons(25, &reversed).unwrap();
+        let flipped = Mesh::new(mesh.vertices().to_vec(), topology).unwrap();
+        assert_eq!(
+            Polygon::from_mesh_boundary(&flipped).unwrap(),
+            Polygon::from_mesh_boundary(&mesh).unwrap()
+        );
+    }
+
+    #[test]
+    fn a_mesh_whose_parts_touch_or_fall_apart_is_refused() {
+        // Two cells meeting at the vertex (2, 2) only.
+        let touching = grid_mesh(
+            &(0..4)
+                .flat_map(|j| (0..4).map(move |i| (i, j)))
+                .filter(|&c| c != (1, 1) && c != (2, 2))
+                .collect::<Vec<_>>(),
+        );
+        let message = Polygon::from_mesh_boundary(&touching).unwrap_err().to_string();
+        assert!(message.contains("touch"), "{message}");
+        let apart = grid_mesh(
+            &(0..4)
+                .flat_map(|j| (0..4).map(move |i| (i, j)))
+                .filter(|&c| c != (0, 0) && c != (3, 3))
+                .collect::<Vec<_>>(),
+        );
+        let message = Polygon::from_mesh_boundary(&apart).unwrap_err().to_string();
+        assert!(message.contains("several components"), "{message}");
+    }
 
     fn square_with_hole() -> Polygon {
         let outer = vec![[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]]; // clockwise on purpose

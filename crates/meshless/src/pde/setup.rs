@@ -65,8 +65,8 @@ pub struct Setup {
     pub study: Option<StudySetup>,
 }
 
-/// The domain: exactly one of `box`, `ball` and `polygon` (default: the unit square), with
-/// `holes` for a polygon and `cracks` for any 2-D domain.
+/// The domain: exactly one of `box`, `ball`, `polygon` and `gmsh` (default: the unit square),
+/// with `holes` for a polygon and `cracks` for any 2-D domain.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DomainSetup {
@@ -83,6 +83,11 @@ pub struct DomainSetup {
     /// Holes of the polygon, `[[[x, y], ...], ...]`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub holes: Vec<Vec<[f64; 2]>>,
+    /// A 2-D gmsh `.msh` 4.1 file whose boundary is the domain: the polygon of its boundary
+    /// edges, holes included ([`crate::geometry::Polygon::from_mesh_boundary`]). A relative
+    /// path is relative to the case file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gmsh: Option<PathBuf>,
     /// Crack segments `[x0, y0, x1, y1]` inside a 2-D domain.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub cracks: Vec<[f64; 4]>,
@@ -113,7 +118,7 @@ impl DomainSetup {
     }
 
     /// The space dimension: half the number of box coordinates, the length of a ball's
-    /// centre, 2 for a polygon (or the default unit square).
+    /// centre, 2 for a polygon, a gmsh boundary (or the default unit square).
     pub fn dimension(&self) -> usize {
         match (&self.corners, &self.ball) {
             (Some(corners), _) => corners.len() / 2,
@@ -122,9 +127,34 @@ impl DomainSetup {
         }
     }
 
+    /// The space dimension, checked to be 2 or 3.
+    ///
+    /// # Errors
+    /// [`PdeError::InvalidSetup`] naming `domain.box` (a box of neither 4 nor 6 numbers) or
+    /// `domain` (any other dimension).
+    pub fn checked_dimension(&self) -> PdeResult<usize> {
+        match (self.dimension(), &self.corners) {
+            (2 | 3, _) => Ok(self.dimension()),
+            (_, Some(corners)) => Err(invalid(
+                "domain.box",
+                format!(
+                    "give [x0, y0, x1, y1] or [x0, y0, z0, x1, y1, z1], got {} numbers",
+                    corners.len()
+                ),
+            )),
+            (d, None) => Err(invalid(
+                "domain",
+                format!("the dimension must be 2 or 3, got {d}"),
+            )),
+        }
+    }
+
     /// Whether the domain is a box (the only shape the mesh builders take).
     pub fn is_box(&self) -> bool {
-        self.ball.is_none() && self.polygon.is_none() && self.ball_holes.is_empty()
+        self.ball.is_none()
+            && self.polygon.is_none()
+            && self.gmsh.is_none()
+            && self.ball_holes.is_empty()
     }
 
     /// The domain, checked (the dimension must be `D`).
@@ -138,6 +168,7 @@ impl DomainSetup {
             ("box", self.corners.is_some()),
             ("ball", self.ball.is_some()),
             ("polygon", self.polygon.is_some()),
+            ("gmsh", self.gmsh.is_some()),
         ]
         .into_iter()
         .filter_map(|(key, given)| given.then_some(key))
@@ -146,7 +177,7 @@ impl DomainSetup {
             return Err(invalid(
                 "domain",
                 format!(
-                    "give exactly one of `box`, `ball` and `polygon`, got {}",
+                    "give exactly one of `box`, `ball`, `polygon` and `gmsh`, got {}",
                     given.join(" and ")
                 ),
             ));
@@ -214,7 +245,10 @@ impl DomainSetup {
                 }
             }
             (None, None, Some(outer)) => polygon::<D>(outer, &self.holes)?,
-            (None, None, None) => Domain::unit_box(),
+            (None, None, None) => match &self.gmsh {
+                Some(file) => gmsh_boundary::<D>(file)?,
+                None => Domain::unit_box(),
+            },
         };
         if !self.cracks.is_empty() {
             match domain_2d(&domain) {
@@ -314,6 +348,28 @@ fn ball_holes<const D: usize>(outer: Domain<D>, holes: &[BallSetup]) -> PdeResul
     let holed = crate::geometry::BallHoles::new(outer, balls)
         .map_err(|e| invalid("domain.ball_holes", e))?;
     Ok(Domain::BallHoles(holed))
+}
+
+/// The polygon bounded by the boundary of the 2-D mesh in the gmsh `file` (`D` is 2, checked
+/// before).
+fn gmsh_boundary<const D: usize>(file: &Path) -> PdeResult<Domain<D>> {
+    let error =
+        |e: crate::mesh::MeshError| invalid("domain.gmsh", format!("{}: {e}", file.display()));
+    let mesh = crate::mesh::gmsh::GmshMesh::read(file).map_err(error)?;
+    if mesh.dimension() != 2 {
+        return Err(invalid(
+            "domain.gmsh",
+            format!(
+                "{}: a {}-D mesh; the boundary of a 2-D mesh bounds a domain",
+                file.display(),
+                mesh.dimension()
+            ),
+        ));
+    }
+    let polygon =
+        crate::geometry::Polygon::from_mesh_boundary(&mesh.into_mesh::<2>().map_err(error)?)
+            .map_err(error)?;
+    Ok(Domain::Polygon(polygon))
 }
 
 /// The polygon `outer` with `holes` as a `D`-dimensional domain (`D` is 2, checked before).
@@ -1258,11 +1314,15 @@ impl Setup {
         self.domain.dimension()
     }
 
-    /// Makes relative file paths (`cloud.file`, `mesh.file`) relative to `base`, the directory
+    /// Makes relative file paths (`cloud.file`, `mesh.file`, `domain.gmsh`) relative to `base`, the directory
     /// of the case file.
     pub fn resolve_paths(&mut self, base: &Path) {
         let mesh_file = self.mesh.as_mut().and_then(|m| m.file.as_mut());
-        for file in [self.cloud.file.as_mut(), mesh_file].into_iter().flatten() {
+        let domain_file = self.domain.gmsh.as_mut();
+        for file in [self.cloud.file.as_mut(), mesh_file, domain_file]
+            .into_iter()
+            .flatten()
+        {
             if file.is_relative() {
                 *file = base.join(&*file);
             }
@@ -1275,16 +1335,10 @@ impl Setup {
     /// # Errors
     /// [`PdeError::InvalidSetup`] or [`PdeError::Expression`] naming the key.
     pub fn validate(&self) -> PdeResult<()> {
-        let d = self.dimension();
+        let d = self.domain.checked_dimension()?;
         match d {
             2 => self.domain.domain::<2>().map(drop)?,
-            3 => self.domain.domain::<3>().map(drop)?,
-            _ => {
-                return Err(invalid(
-                    "domain",
-                    format!("the dimension must be 2 or 3, got {d}"),
-                ))
-            }
+            _ => self.domain.domain::<3>().map(drop)?,
         }
         self.validate_cloud()?;
         self.smoothing.rule(d)?;

@@ -512,3 +512,65 @@ fn bad_ball_holes_name_their_key() {
     };
     assert_eq!(key(ball, 3), "domain.ball_holes");
 }
+
+/// A domain from a gmsh file (issue 12): `examples/study-trace-gmsh.toml` reads the boundary
+/// of the netgen mesh `examples/meshes/bracket.msh` (an L-shaped bracket with a bolt hole) as
+/// a polygon. The corrected trace formulation passes the patch test on it (hole Neumann,
+/// outer boundary Dirichlet) and converges (asserted: L² rate ≥ 1.6 over 1200…4800 nodes).
+#[test]
+fn the_trace_formulation_on_a_gmsh_boundary_passes_the_patch_test_and_converges() {
+    let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let text = std::fs::read_to_string(examples.join("study-trace-gmsh.toml")).unwrap();
+    let mut setup: Setup = toml::from_str(&text).unwrap();
+    setup.resolve_paths(&examples);
+    let Ok(meshless::geometry::Domain::Polygon(polygon)) = setup.domain.domain::<2>() else {
+        panic!("a gmsh boundary is a polygon");
+    };
+    assert_eq!(polygon.loops().len(), 2, "the outer loop and the bolt hole");
+    let area = 3.0 - std::f64::consts::PI * 0.25f64.powi(2);
+    assert!(
+        (polygon.area() - area).abs() < 1e-3 * area,
+        "{}",
+        polygon.area()
+    );
+    let mut patch = setup.clone();
+    let meshless::pde::ProblemSetup::Poisson(poisson) = &mut patch.problem else {
+        panic!("the example is a Poisson problem");
+    };
+    poisson.exact = Some(AFFINE.into());
+    patch.cloud.n = Some(1200);
+    let report = solve(&patch);
+    assert!(l2(&report) <= 1e-10, "{report:?}");
+    let report =
+        convergence::<2>(&setup, Some(&[1200, 2400, 4800]), Some(&[0.0]), &Silent).unwrap();
+    let errors: Vec<f64> = report.runs.iter().map(l2).collect();
+    let rate = report.rates.l2_cloud.unwrap();
+    eprintln!("gmsh bracket: {errors:?} rate {rate}");
+    assert!(rate >= 1.6, "rate {rate}: {errors:?}");
+}
+
+/// A bad gmsh domain names `domain.gmsh` and the file: a missing file, a 3-D mesh, and a
+/// `gmsh` given with another shape names `domain`.
+#[test]
+fn bad_gmsh_domains_name_their_key_and_file() {
+    let refusal = |domain: DomainSetup| match domain.domain::<2>() {
+        Err(PdeError::InvalidSetup { key, message }) => (key, message),
+        other => panic!("expected a refusal, got {other:?}"),
+    };
+    let gmsh = |file: std::path::PathBuf| DomainSetup {
+        gmsh: Some(file),
+        ..DomainSetup::default()
+    };
+    let (key, message) = refusal(gmsh("no-such-file.msh".into()));
+    assert_eq!(key, "domain.gmsh");
+    assert!(message.contains("no-such-file.msh"), "{message}");
+    let corpus = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_corpus/gmsh");
+    let (key, message) = refusal(gmsh(corpus.join("cube_and_tet.msh")));
+    assert_eq!(key, "domain.gmsh");
+    assert!(message.contains("3-D mesh"), "{message}");
+    let mut both = gmsh(corpus.join("square.msh"));
+    both.corners = Some(vec![0.0, 0.0, 1.0, 1.0]);
+    assert_eq!(refusal(both).0, "domain");
+    let square = gmsh(corpus.join("square.msh")).domain::<2>().unwrap();
+    assert!((square.measure() - 1.0).abs() < 1e-15);
+}
