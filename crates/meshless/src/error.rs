@@ -189,6 +189,19 @@ pub enum Error {
         size: usize,
         largest: usize,
     },
+    /// A cell whose quadrature points do not span the linear functions (a sliver): the Gram
+    /// matrix of the variationally consistent correction ([`crate::ops::consistent`]) is
+    /// singular or too ill-conditioned to solve.
+    #[error(
+        "integration cell {cell}: the Gram matrix of the consistent gradient correction has \
+         condition number {condition:.3e}, above the limit {limit:.1e} (a sliver cell); \
+         remesh with better-shaped cells"
+    )]
+    SingularCellCorrection {
+        cell: usize,
+        condition: f64,
+        limit: f64,
+    },
     /// An output directory that cannot be written.
     #[error("cannot write to {path}: {message}")]
     NotWritable { path: String, message: String },

@@ -17,6 +17,7 @@ mod error;
 pub mod exterior;
 pub mod geometry;
 pub mod gmsh;
+pub mod cell_rules;
 pub mod quadrature;
 pub mod scalar;
 pub mod structured;

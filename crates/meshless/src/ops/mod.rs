@@ -9,6 +9,7 @@
 pub mod basis;
 pub mod boundary;
 pub mod chiu;
+pub mod consistent;
 pub mod construction;
 pub mod correction;
 pub mod diagnostics;

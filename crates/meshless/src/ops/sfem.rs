@@ -21,6 +21,7 @@
 //! Interior faces cancel in `Σ_c A_{c,j}` and the shape functions sum to one, so
 //! `Σ_i A_ij = Σ_i Γ_ij` holds to round-off (Prop. 2.10) whatever the cloud and mesh.
 
+use super::consistent::ConsistentSampling;
 use super::mls::{shape_functions, ShapeFunctions};
 use super::Operators;
 use crate::kernel::Weight;
@@ -84,6 +85,10 @@ pub struct MeshSampling<const D: usize> {
     pub n_faces: usize,
     /// Interior faces whose first-moment term is non-zero (non-planar faces of a 3-D mesh).
     pub n_curved_faces: usize,
+    /// The shape functions at the points of a degree-2 cell rule, for the variationally
+    /// consistent EFG formulation ([`super::consistent`]); `None` unless asked for with
+    /// [`MeshSampling::with_consistent`].
+    pub consistent: Option<Arc<ConsistentSampling<D>>>,
 }
 
 impl<const D: usize> MeshSampling<D> {
@@ -238,7 +243,28 @@ impl<const D: usize> MeshSampling<D> {
             node_values,
             n_faces,
             n_curved_faces,
+            consistent: None,
         })
+    }
+
+    /// The same sampling with the shape functions also sampled at the cell and face points
+    /// of [`ConsistentSampling`] (same `mesh`, `points`, `h`, `order` and `weight` as
+    /// [`MeshSampling::new`]).
+    ///
+    /// # Errors
+    /// As [`ConsistentSampling::new`].
+    pub fn with_consistent(
+        mut self,
+        mesh: &Mesh<D>,
+        points: &[Point<D>],
+        h: f64,
+        order: usize,
+        weight: Weight,
+    ) -> Result<Self> {
+        self.consistent = Some(Arc::new(ConsistentSampling::new(
+            mesh, points, h, order, weight,
+        )?));
+        Ok(self)
     }
 
     /// The defect of the mixed Stokes condition (4.25) of the cell gradient `kind`,

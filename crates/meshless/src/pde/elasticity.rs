@@ -245,6 +245,12 @@ pub fn assemble<const D: usize>(
             cell_to_face(sampling, &volumes, params.galerkin_flux),
             galerkin_body_force(sampling, problem)?,
         ),
+        Formulation::Consistent(_) => {
+            return Err(PdeError::InvalidSetup {
+                key: "discretisation.formulation".into(),
+                message: "the consistent formulation (efg-vc) is for Poisson problems only".into(),
+            })
+        }
     };
     let strain = StrainOperators::new(&gradient);
     let bulk = strain.stiffness(material, &point_volumes);

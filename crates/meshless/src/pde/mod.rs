@@ -7,6 +7,7 @@
 //! Def. 4.3), and the traversing-edge formulation with a discrete trace ([`trace`], §4.3.4;
 //! for elasticity [`trace_elasticity`], §4.3.5).
 
+pub mod consistent;
 pub mod elasticity;
 pub mod error;
 pub mod exact;

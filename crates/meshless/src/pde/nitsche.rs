@@ -28,6 +28,7 @@
 
 use super::PoissonProblem;
 use super::{PdeError, PdeResult};
+use crate::ops::consistent::Consistency;
 use crate::ops::sfem::{CellGradientKind, MeshSampling};
 use crate::sparse::CsrMatrix;
 use crate::Point;
@@ -40,6 +41,9 @@ pub enum Formulation {
     NodalSfem,
     /// Meshless Galerkin with the given cell gradient (§4.2.2).
     Galerkin(CellGradientKind),
+    /// Meshless Galerkin on a degree-2 cell rule with variationally consistent gradients
+    /// ([`super::consistent`], issue 18); Poisson only.
+    Consistent(Consistency),
 }
 
 /// How the Galerkin formulations evaluate the Nitsche flux `κ ∇u · Γ(F)` on a boundary face
@@ -139,6 +143,9 @@ pub fn assemble<const D: usize>(
         sampling.n_nodes(),
         "one point per sampled node"
     );
+    if let Formulation::Consistent(consistency) = params.formulation {
+        return super::consistent::assemble(sampling, points, h, problem, params, consistency);
+    }
     check_parameters(
         sampling,
         h,
@@ -178,6 +185,7 @@ pub fn assemble<const D: usize>(
                 galerkin_source(sampling, problem)?,
             )
         }
+        Formulation::Consistent(_) => unreachable!("assembled by super::consistent above"),
     };
     let gamma = params.penalty / h;
     let phi_faces = &sampling.boundary_values;
@@ -237,6 +245,8 @@ pub(super) fn check_parameters<const D: usize>(
     let kind = match params.formulation {
         Formulation::NodalSfem => CellGradientKind::GaussMls,
         Formulation::Galerkin(kind) => kind,
+        // Several points per cell: no rank bound is known to be binding.
+        Formulation::Consistent(_) => return Ok(()),
     };
     let samples = sampling.rank_bound(kind);
     if params.stabilisation == 0.0 && samples < sampling.n_nodes() {

@@ -13,7 +13,8 @@ use super::setup::{DomainSetup, MeshBuilder, MeshSetup, ProblemSetup, Setup};
 use super::trace_elasticity::MechanicsReport;
 use super::weak::assemble_weak;
 use super::{
-    assemble, cloud_sums, displacement_error_norms, error_norms, ErrorNorms, FormulationName,
+    assemble, cloud_sums, displacement_error_norms, error_norms, ErrorNorms, Formulation,
+    FormulationName,
     LinearSystem, NitscheParams, PdeError, PdeResult, PoissonProblem,
 };
 use crate::cloud::{default_boundary_nodes, PointCloud};
@@ -188,7 +189,10 @@ where
         progress.report(Progress::Phase("shape functions"));
         let phase = Instant::now();
         let disc = &setup.discretisation;
-        let sampling = MeshSampling::new(&mesh, &points, h, disc.order, disc.weight())?;
+        let mut sampling = MeshSampling::new(&mesh, &points, h, disc.order, disc.weight())?;
+        if disc.formulation == FormulationName::EfgVc {
+            sampling = sampling.with_consistent(&mesh, &points, h, disc.order, disc.weight())?;
+        }
         Ok(Discretisation {
             points,
             h,
@@ -566,6 +570,11 @@ pub struct RunReport {
     /// nodes; for the trace formulation its eq. 4.50; absent for the mesh formulations).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stokes_error: Option<f64>,
+    /// The order-1 Stokes error of `efg-vc`: the defect of the cell identity
+    /// `∫ ∇̃φ p + ∫ φ ∇p = ∮ φ p n` for linear `p`
+    /// ([`crate::ops::consistent::CorrectedGradients::linear_stokes_error`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stokes_error_linear: Option<f64>,
     /// The interior nodes `|C̊|` (the unknowns) of the trace formulation.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub n_interior: Option<usize>,
@@ -722,6 +731,12 @@ fn finish<const D: usize, P: EllipticProblem<D>>(
         .kron_identity(P::COMPONENTS)
         .mul_vec(&solved.values);
     let stress = material.map(|m| StressFields::at_nodes(&m, &solved.system, &solved.values));
+    let stokes_error_linear = match (&disc.sampling.consistent, params.formulation) {
+        (Some(rules), Formulation::Consistent(consistency)) => {
+            Some(rules.corrected(consistency)?.linear_stokes_error(rules))
+        }
+        _ => None,
+    };
     let errors_s = phase.elapsed().as_secs_f64();
 
     let [cloud_s, mesh_s, shape_functions_s] = disc.seconds;
@@ -739,6 +754,7 @@ fn finish<const D: usize, P: EllipticProblem<D>>(
         nnz: solved.system.matrix.nnz(),
         stabilisation: params.stabilisation,
         stokes_error: None,
+        stokes_error_linear,
         n_interior: None,
         n_boundary_nodes: None,
         errors,
@@ -873,6 +889,7 @@ fn run_weak<const D: usize>(
         nnz: system.matrix.nnz(),
         stabilisation: taylor.delta,
         stokes_error: Some(operators_report.stokes_error),
+        stokes_error_linear: None,
         n_interior: None,
         n_boundary_nodes: None,
         errors,
@@ -1076,6 +1093,7 @@ fn run_trace<const D: usize>(
         nnz: system.matrix.nnz(),
         stabilisation: taylor.delta,
         stokes_error: Some(stokes),
+        stokes_error_linear: None,
         n_interior: Some(cloud.n_interior),
         n_boundary_nodes: Some(cloud.n_boundary()),
         errors,

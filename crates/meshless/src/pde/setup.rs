@@ -22,6 +22,7 @@ use super::{BoundaryFlux, PdeError, PdeResult, PointPredicate, PoissonProblem, S
 use crate::cloud::Placement;
 use crate::geometry::{Crack, Domain};
 use crate::kernel::{Kernel, Weight};
+use crate::ops::consistent::Consistency;
 use crate::ops::construction::GradientKind;
 use crate::ops::correction::CorrectionParams;
 use crate::ops::sfem::CellGradientKind;
@@ -549,6 +550,10 @@ pub enum FormulationName {
     /// [`super::trace`]): nodal operators on a clipped covering cloud, no boundary nodes
     /// placed, no mesh.
     Trace,
+    /// EFG on a degree-2 cell rule with variationally consistent gradients of order 1
+    /// ([`super::consistent`], issue 18; with `order = 2`, third order); Poisson only. The
+    /// correction is the `consistency` key (default `linear`).
+    EfgVc,
 }
 
 impl FormulationName {
@@ -559,6 +564,7 @@ impl FormulationName {
             FormulationName::EfgGauss => Some(Formulation::Galerkin(CellGradientKind::GaussMls)),
             FormulationName::EfgFmls => Some(Formulation::Galerkin(CellGradientKind::OnePointFmls)),
             FormulationName::EfgDmls => Some(Formulation::Galerkin(CellGradientKind::OnePointDmls)),
+            FormulationName::EfgVc => Some(Formulation::Consistent(Consistency::default())),
             FormulationName::WeakBoundaryNodes | FormulationName::Trace => None,
         }
     }
@@ -649,6 +655,9 @@ pub struct DiscretisationSetup {
     /// `α` of the Taylor stabilisation weights (4.34) (default 20).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub taylor_alpha: Option<f64>,
+    /// The correction of `efg-vc`: `none`, `constant` or `linear` (default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub consistency: Option<Consistency>,
 }
 
 impl Default for DiscretisationSetup {
@@ -665,6 +674,7 @@ impl Default for DiscretisationSetup {
             correction: None,
             taylor_delta: None,
             taylor_alpha: None,
+            consistency: None,
         }
     }
 }
@@ -695,7 +705,12 @@ impl DiscretisationSetup {
     /// # Panics
     /// For `weak-boundary-nodes`, which is not a Nitsche formulation.
     pub fn nitsche(&self) -> NitscheParams {
-        let formulation = self.formulation.formulation().expect("a Nitsche formulation");
+        let formulation = match self.formulation.formulation().expect("a Nitsche formulation") {
+            Formulation::Consistent(_) => {
+                Formulation::Consistent(self.consistency.unwrap_or_default())
+            }
+            other => other,
+        };
         let mut params = NitscheParams::new(formulation).with_stabilisation(self.stabilisation);
         params.penalty = self.penalty;
         params.galerkin_flux = self.flux;
@@ -1371,10 +1386,30 @@ impl Setup {
         }
         check_delta("discretisation.stabilisation", disc.stabilisation)?;
         self.validate_weak()?;
+        self.validate_consistent()?;
         if !(1..=2).contains(&disc.order) {
             return Err(invalid(
                 "discretisation.order",
                 format!("the MLS order must be 1 or 2, got {}", disc.order),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The keys of `efg-vc`: `consistency` only with it, and Poisson only.
+    fn validate_consistent(&self) -> PdeResult<()> {
+        let disc = &self.discretisation;
+        let consistent = disc.formulation == FormulationName::EfgVc;
+        if disc.consistency.is_some() && !consistent {
+            return Err(invalid(
+                "discretisation.consistency",
+                "only for `formulation = \"efg-vc\"`",
+            ));
+        }
+        if consistent && matches!(self.problem, ProblemSetup::Elasticity(_)) {
+            return Err(invalid(
+                "discretisation.formulation",
+                "`efg-vc` is implemented for Poisson problems only",
             ));
         }
         Ok(())

@@ -652,6 +652,7 @@ pub(super) fn run<const D: usize>(
         nnz: system.matrix.nnz(),
         stabilisation: taylor.delta,
         stokes_error: None,
+        stokes_error_linear: None,
         n_interior: Some(cloud.n_interior),
         n_boundary_nodes: Some(cloud.n_boundary()),
         errors,

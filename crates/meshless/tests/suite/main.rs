@@ -4,6 +4,7 @@
 //! --test suite <module>::`.
 
 mod ale;
+mod consistent;
 mod correction;
 mod domains;
 mod elasticity;
