@@ -636,3 +636,35 @@ fn the_centre_crack_reports_its_stress_intensity_factors() {
         assert!(run["sif"]["theta"]["mean"].as_f64().unwrap() > 0.9, "{run}");
     }
 }
+
+/// The third-order examples of issue 18 run at reduced size and report their contract keys:
+/// the study's `rates.l2_mesh`, `rates.l2_cloud` and `rates.h1_cloud`, and `solve`'s
+/// `errors.l2_mesh` and `stokes_error_linear` (round-off: the correction's identity holds).
+#[test]
+fn the_third_order_examples_run_at_reduced_size() {
+    let out = scratch("efg-vc");
+    let case = examples().join("study-efg-quadratic.toml");
+    let report = json(&[
+        "study",
+        s(&case),
+        "--sizes",
+        "500,1000",
+        "--json",
+        "--out",
+        s(&out),
+    ]);
+    for key in ["l2_mesh", "l2_cloud", "h1_cloud"] {
+        let rate = report["rates"][key].as_f64().unwrap();
+        assert!(rate > 1.0, "{key}: {report}");
+    }
+    for (name, n) in [
+        ("poisson-peer-p2.toml", "1000"),
+        ("study-efg-quadratic-3d.toml", "1000"),
+    ] {
+        let case = examples().join(name);
+        let report = json(&["solve", s(&case), "--n", n, "--json"]);
+        assert!(report["errors"]["l2_mesh"].as_f64().unwrap() < 0.5, "{name}: {report}");
+        let defect = report["stokes_error_linear"].as_f64().unwrap();
+        assert!(defect < 1e-12, "{name}: {report}");
+    }
+}

@@ -9,9 +9,12 @@ use meshless::geometry::Domain;
 use meshless::kernel::Weight;
 use meshless::mesh::{Mesh, Topology};
 use meshless::ops::consistent::{Consistency, ConsistentSampling};
-use meshless::pde::setup::{FormulationName, MeshSetup, PoissonSetup, ProblemSetup};
+use meshless::pde::setup::{
+    DomainSetup, FormulationName, MeshBuilder, MeshSetup, PoissonSetup, ProblemSetup,
+};
 use meshless::pde::{run, ElasticitySetup, PdeError, RunReport, Setup};
 use meshless::progress::Silent;
+use meshless::solve::SolverKind;
 use meshless::study::{convergence, StudyReport};
 use meshless::{Error, Point};
 
@@ -77,6 +80,33 @@ fn the_order_one_correction_passes_the_quadratic_patch_test_and_gauss_mls_does_n
     let l2 = report.errors.unwrap().l2_mesh.unwrap();
     assert!(l2 > 1e-6, "linear Gauss-MLS EFG is not exact on quadratics ({l2:.3e})");
     assert_eq!(report.stokes_error_linear, None);
+}
+
+/// Issue 18, acceptance in 3-D: on the unit cube (Halton, about 33 neighbours, six Kuhn
+/// tetrahedra per box, Dirichlet everywhere) a quadratic with every monomial is reproduced to
+/// round-off in all three norms: the 4-point tetrahedron rule and Dunavant's face rule are
+/// exact on the identity's integrands.
+#[test]
+fn the_quadratic_patch_test_holds_in_3d_on_tetrahedra() {
+    let exact = "1 + x - 2*y + z + x^2 - 0.5*x*y + 3*y^2 + y*z - z^2";
+    let mut setup = consistent(exact, 1000);
+    setup.domain = DomainSetup::new_box(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
+    setup.smoothing.factor = Some(3.2);
+    setup.mesh = Some(MeshSetup {
+        builder: MeshBuilder::Tetrahedra,
+        ..MeshSetup::cells_per_node(1.0)
+    });
+    setup.solver.kind = Some(SolverKind::Direct);
+    let report = run::<3>(&setup, &Silent).unwrap().report;
+    let errors = report.errors.unwrap();
+    for (name, e) in [
+        ("l2_mesh", errors.l2_mesh.unwrap()),
+        ("l2_cloud", errors.l2_cloud.unwrap()),
+        ("h1_cloud", errors.h1_cloud.unwrap()),
+    ] {
+        assert!(e < 1e-10, "{name} = {e:.3e}");
+    }
+    assert!(report.stokes_error_linear.unwrap() < 1e-13);
 }
 
 /// Issue 18, acceptance (problem 4.10, Neumann on the top half, Halton clouds, the size range
