@@ -663,7 +663,10 @@ fn the_third_order_examples_run_at_reduced_size() {
     ] {
         let case = examples().join(name);
         let report = json(&["solve", s(&case), "--n", n, "--json"]);
-        assert!(report["errors"]["l2_mesh"].as_f64().unwrap() < 0.5, "{name}: {report}");
+        assert!(
+            report["errors"]["l2_mesh"].as_f64().unwrap() < 0.5,
+            "{name}: {report}"
+        );
         let defect = report["stokes_error_linear"].as_f64().unwrap();
         assert!(defect < 1e-12, "{name}: {report}");
     }

@@ -45,8 +45,14 @@ pub struct CellRules<const D: usize> {
 type SimplexRule = &'static [([f64; 4], f64)];
 
 const SEGMENT_GAUSS: SimplexRule = &[
-    ([0.788_675_134_594_812_9, 0.211_324_865_405_187_1, 0.0, 0.0], 0.5),
-    ([0.211_324_865_405_187_1, 0.788_675_134_594_812_9, 0.0, 0.0], 0.5),
+    (
+        [0.788_675_134_594_812_9, 0.211_324_865_405_187_1, 0.0, 0.0],
+        0.5,
+    ),
+    (
+        [0.211_324_865_405_187_1, 0.788_675_134_594_812_9, 0.0, 0.0],
+        0.5,
+    ),
 ];
 
 const TRIANGLE_DEGREE_2: SimplexRule = &[
@@ -134,7 +140,11 @@ impl<const D: usize> CellRules<D> {
     /// # Panics
     /// If the mesh is not full-dimensional or `D` is not 2 or 3.
     pub fn new(mesh: &Mesh<D>) -> Self {
-        assert_eq!(mesh.dimension(), D, "cell rules need a full-dimensional mesh");
+        assert_eq!(
+            mesh.dimension(),
+            D,
+            "cell rules need a full-dimensional mesh"
+        );
         let (cell_rule, face_rule) = rules(D);
         let faces: Vec<Vec<Vec<Point<D>>>> = (0..mesh.topology().n_faces())
             .into_par_iter()
@@ -213,15 +223,20 @@ fn face_simplices<const D: usize>(mesh: &Mesh<D>, f: usize) -> Vec<Vec<Point<D>>
     let x = mesh.vertices();
     let edge = |e: usize| -> [Point<D>; 2] {
         let mut ends = topology.facets(1, e).map(|(v, _)| x[v]);
-        [ends.next().expect("an edge has two ends"), ends.next().expect("an edge has two ends")]
+        [
+            ends.next().expect("an edge has two ends"),
+            ends.next().expect("an edge has two ends"),
+        ]
     };
     if D == 2 {
         return vec![edge(f).to_vec()];
     }
     let edges: Vec<usize> = topology.facets(D - 1, f).map(|(e, _)| e).collect();
     if edges.len() == 3 {
-        let mut corners: Vec<usize> =
-            edges.iter().flat_map(|&e| topology.facets(1, e).map(|(v, _)| v)).collect();
+        let mut corners: Vec<usize> = edges
+            .iter()
+            .flat_map(|&e| topology.facets(1, e).map(|(v, _)| v))
+            .collect();
         corners.sort_unstable();
         corners.dedup();
         return vec![corners.iter().map(|&v| x[v]).collect()];
@@ -289,11 +304,15 @@ mod tests {
             let mut boundary = Point::<D>::zeros();
             for (f, o) in mesh.topology().facets(D, c) {
                 for e in rules.face(f) {
-                    boundary += rules.face_normals[e] * (f64::from(o) * cubic(&rules.face_points[e]).0);
+                    boundary +=
+                        rules.face_normals[e] * (f64::from(o) * cubic(&rules.face_points[e]).0);
                 }
             }
             let scale = rules.cell(c).map(|q| rules.weights[q]).sum::<f64>();
-            assert!((volume - boundary).norm() < 1e-13 * scale, "cell {c}: {volume} vs {boundary}");
+            assert!(
+                (volume - boundary).norm() < 1e-13 * scale,
+                "cell {c}: {volume} vs {boundary}"
+            );
         }
     }
 

@@ -11,13 +11,13 @@
 //! # Ok::<(), meshless::mesh::MeshError>(())
 //! ```
 
+pub mod cell_rules;
 pub mod delaunay;
 pub mod derivatives;
 mod error;
 pub mod exterior;
 pub mod geometry;
 pub mod gmsh;
-pub mod cell_rules;
 pub mod quadrature;
 pub mod scalar;
 pub mod structured;

@@ -165,10 +165,17 @@ impl<const D: usize> ConsistentSampling<D> {
         let node_shapes = sample(points, "node")?;
         let volumes = shepard_volumes(&rules, &cell_shapes, points, h, weight, points.len());
         let n = points.len();
-        let rows = |shapes: &[ShapeFunctions<D>], pick: &dyn Fn(&ShapeFunctions<D>, usize) -> f64| {
+        let rows = |shapes: &[ShapeFunctions<D>],
+                    pick: &dyn Fn(&ShapeFunctions<D>, usize) -> f64| {
             let rows = shapes
                 .iter()
-                .map(|s| s.nodes.iter().enumerate().map(|(k, &j)| (j as u32, pick(s, k))).collect())
+                .map(|s| {
+                    s.nodes
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &j)| (j as u32, pick(s, k)))
+                        .collect()
+                })
                 .collect();
             CsrMatrix::from_rows(n, rows)
         };
@@ -272,7 +279,9 @@ impl<const D: usize> ConsistentSampling<D> {
         let component = |rows: &[CellRow<D>], a: usize| {
             CsrMatrix::from_rows(
                 n,
-                rows.iter().map(|r| r.iter().map(|(j, g)| (*j, g[a])).collect()).collect(),
+                rows.iter()
+                    .map(|r| r.iter().map(|(j, g)| (*j, g[a])).collect())
+                    .collect(),
             )
         };
         Ok(CorrectedGradients {
@@ -296,7 +305,12 @@ impl<const D: usize> ConsistentSampling<D> {
     /// The corrected rows of cell `c` and of the boundary faces it owns (`owned`, indices into
     /// `boundary`), and its defect.
     #[allow(non_snake_case)]
-    fn correct_cell(&self, c: usize, consistency: Consistency, owned: &[usize]) -> Result<CellRows<D>> {
+    fn correct_cell(
+        &self,
+        c: usize,
+        consistency: Consistency,
+        owned: &[usize],
+    ) -> Result<CellRows<D>> {
         let full = D + 1;
         let m = consistency.basis_size(D);
         let (_, size) = self.cell_frames[c];
@@ -306,7 +320,9 @@ impl<const D: usize> ConsistentSampling<D> {
             .clone()
             .flat_map(|q| self.values.row(q).0.iter().copied())
             .chain(self.cell_faces[c].iter().flat_map(|&(f, _)| {
-                self.rules.face(f).flat_map(|e| self.face_values.row(e).0.iter().copied())
+                self.rules
+                    .face(f)
+                    .flat_map(|e| self.face_values.row(e).0.iter().copied())
             }))
             .collect();
         nodes.sort_unstable();
@@ -364,12 +380,12 @@ impl<const D: usize> ConsistentSampling<D> {
         } else {
             let block = M.view((0, 0), (m, m)).into_owned();
             let eigen = block.clone().symmetric_eigen();
-            let (low, high) = eigen
-                .eigenvalues
-                .iter()
-                .fold((f64::INFINITY, 0.0f64), |(l, h), &v| (l.min(v), h.max(v.abs())));
+            let (low, high) =
+                eigen.eigenvalues.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &v| {
+                    (l.min(v), h.max(v.abs()))
+                });
             let condition = if low > 0.0 { high / low } else { f64::INFINITY };
-            if !(condition <= CELL_CONDITION_LIMIT) {
+            if condition.is_nan() || condition > CELL_CONDITION_LIMIT {
                 return Err(Error::SingularCellCorrection {
                     cell: c,
                     condition,

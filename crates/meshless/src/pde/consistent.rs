@@ -23,8 +23,8 @@
 //! measured (README, "Third order").
 
 use super::nitsche::{
-    boundary_terms, check_parameters, finite, nitsche_terms, stabilisation, Faces,
-    LinearSystem, NitscheParams,
+    boundary_terms, check_parameters, finite, nitsche_terms, stabilisation, Faces, LinearSystem,
+    NitscheParams,
 };
 use super::{PdeError, PdeResult, PoissonProblem};
 use crate::ops::consistent::Consistency;
@@ -51,14 +51,23 @@ pub fn assemble<const D: usize>(
     params: &NitscheParams,
     consistency: Consistency,
 ) -> PdeResult<LinearSystem<D>> {
-    assert_eq!(points.len(), sampling.n_nodes(), "one point per sampled node");
+    assert_eq!(
+        points.len(),
+        sampling.n_nodes(),
+        "one point per sampled node"
+    );
     let quadrature = sampling.consistent.as_deref().ok_or_else(|| PdeError::InvalidSetup {
         key: "discretisation.formulation".into(),
         message: "the consistent formulation needs the shape functions at its cell points \
                   (MeshSampling::with_consistent)"
             .into(),
     })?;
-    check_parameters(sampling, h, ("the diffusivity", problem.diffusivity), params)?;
+    check_parameters(
+        sampling,
+        h,
+        ("the diffusivity", problem.diffusivity),
+        params,
+    )?;
     let gradients = quadrature.corrected(consistency)?;
     let kappa = problem.diffusivity;
     let weights = &quadrature.rules.weights;

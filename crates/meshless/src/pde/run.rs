@@ -14,8 +14,7 @@ use super::trace_elasticity::MechanicsReport;
 use super::weak::assemble_weak;
 use super::{
     assemble, cloud_sums, displacement_error_norms, error_norms, ErrorNorms, Formulation,
-    FormulationName,
-    LinearSystem, NitscheParams, PdeError, PdeResult, PoissonProblem,
+    FormulationName, LinearSystem, NitscheParams, PdeError, PdeResult, PoissonProblem,
 };
 use crate::cloud::{default_boundary_nodes, PointCloud};
 use crate::geometry::Domain;

@@ -62,13 +62,19 @@ fn the_order_one_correction_passes_the_quadratic_patch_test_and_gauss_mls_does_n
         assert!(e < 1e-10, "{name} = {e:.3e}");
     }
     let linear_stokes = report.stokes_error_linear.unwrap();
-    assert!(linear_stokes < 1e-13, "order-1 Stokes error {linear_stokes:.3e}");
+    assert!(
+        linear_stokes < 1e-13,
+        "order-1 Stokes error {linear_stokes:.3e}"
+    );
 
     let mut constant = setup.clone();
     constant.discretisation.consistency = Some(Consistency::Constant);
     let report = solve(&constant);
     let l2 = report.errors.unwrap().l2_mesh.unwrap();
-    assert!(l2 > 1e-6, "the constant correction is not exact on quadratics ({l2:.3e})");
+    assert!(
+        l2 > 1e-6,
+        "the constant correction is not exact on quadratics ({l2:.3e})"
+    );
     assert!(report.stokes_error_linear.unwrap() > 1e-6);
 
     let mut gauss = setup.clone();
@@ -78,7 +84,10 @@ fn the_order_one_correction_passes_the_quadratic_patch_test_and_gauss_mls_does_n
     gauss.smoothing.factor = None;
     let report = solve(&gauss);
     let l2 = report.errors.unwrap().l2_mesh.unwrap();
-    assert!(l2 > 1e-6, "linear Gauss-MLS EFG is not exact on quadratics ({l2:.3e})");
+    assert!(
+        l2 > 1e-6,
+        "linear Gauss-MLS EFG is not exact on quadratics ({l2:.3e})"
+    );
     assert_eq!(report.stokes_error_linear, None);
 }
 
@@ -127,7 +136,10 @@ fn efg_vc_converges_at_third_order_on_halton_clouds_and_the_uncorrected_rule_doe
     setup.discretisation.consistency = Some(Consistency::None);
     let raw = study(&setup, &sizes);
     let raw_l2 = raw.rates.l2_mesh.unwrap();
-    assert!(raw_l2 < l2 - 0.5, "uncorrected L² rate {raw_l2:.2} vs corrected {l2:.2}");
+    assert!(
+        raw_l2 < l2 - 0.5,
+        "uncorrected L² rate {raw_l2:.2} vs corrected {l2:.2}"
+    );
 }
 
 /// A sliver cell (height 1e-7 of its length) has cell points that do not span the linear
@@ -151,7 +163,9 @@ fn a_sliver_cell_is_a_clear_error() {
     let h = 5.5 * (1.0 / (std::f64::consts::PI * cloud.n_nodes() as f64)).sqrt();
     let sampling = ConsistentSampling::new(&mesh, &cloud.points, h, 2, Weight::default()).unwrap();
     match sampling.corrected(Consistency::Linear) {
-        Err(Error::SingularCellCorrection { cell, condition, .. }) => {
+        Err(Error::SingularCellCorrection {
+            cell, condition, ..
+        }) => {
             assert_eq!(cell, 0);
             assert!(condition > 1e10, "{condition:.3e}");
         }
