@@ -455,8 +455,8 @@ impl<const D: usize> ConsistentSampling<D> {
                 row_at(&self.rules.points[q], &mut raw)
             })
             .collect();
-        // The raw gradient at the face points is not sampled: on a boundary face the corrected
-        // gradient is ∇φ_j + Σ_k ξ_jk p_k with ∇φ_j from the face sample.
+        // On a boundary face the corrected gradient is ∇φ_j(x_e) + Σ_k ξ_jk p_k(x_e), the owner
+        // cell's correction evaluated at the face point.
         let boundary = owned
             .iter()
             .map(|&k| {
