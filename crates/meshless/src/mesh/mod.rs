@@ -11,6 +11,7 @@
 //! # Ok::<(), meshless::mesh::MeshError>(())
 //! ```
 
+pub mod cell_rules;
 pub mod delaunay;
 pub mod derivatives;
 mod error;
