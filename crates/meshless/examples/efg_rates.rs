@@ -84,7 +84,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     setup.discretisation.formulation = formulation;
     setup.discretisation.kernel = kernel;
     setup.discretisation.stabilisation = delta;
-    setup.discretisation.penalty = penalty;
+    setup.discretisation.penalty = Some(penalty);
     setup.discretisation.flux = flux;
     let kind = match formulation {
         FormulationName::EfgGauss => CellGradientKind::GaussMls,

@@ -681,9 +681,9 @@ pub struct DiscretisationSetup {
     /// The formulation (default `efg-gauss`).
     #[serde(default = "efg_gauss")]
     pub formulation: FormulationName,
-    /// `c` in `γ = c/h` (default 10, the thesis's).
-    #[serde(default = "default_penalty")]
-    pub penalty: f64,
+    /// `c` in `γ = c/h`; `None` for the formulation's default ([`Self::penalty`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub penalty: Option<f64>,
     /// `δ` of the bulk stabilisation (4.15).
     #[serde(default)]
     pub stabilisation: f64,
@@ -720,7 +720,7 @@ impl Default for DiscretisationSetup {
     fn default() -> Self {
         DiscretisationSetup {
             formulation: efg_gauss(),
-            penalty: default_penalty(),
+            penalty: None,
             stabilisation: 0.0,
             kernel: Kernel::default(),
             weight: WeightName::default(),
@@ -739,10 +739,6 @@ fn efg_gauss() -> FormulationName {
     FormulationName::EfgGauss
 }
 
-fn default_penalty() -> f64 {
-    NitscheParams::DEFAULT_PENALTY
-}
-
 fn one_usize() -> usize {
     1
 }
@@ -754,6 +750,16 @@ impl DiscretisationSetup {
             WeightName::Regular => Weight::Regular(self.kernel),
             WeightName::Singular => Weight::Singular,
         }
+    }
+
+    /// `c` in the Nitsche penalty `γ = c/h`: the given one, else 200 for `efg-vc` (its
+    /// corrected gradients need it: measured coercive from about 100, `c` = 200 and 400 agree
+    /// to 1 %; README, "Third order") and the thesis's 10 for the others.
+    pub fn penalty(&self) -> f64 {
+        self.penalty.unwrap_or(match self.formulation {
+            FormulationName::EfgVc => 200.0,
+            _ => NitscheParams::DEFAULT_PENALTY,
+        })
     }
 
     /// The Nitsche parameters.
@@ -768,7 +774,7 @@ impl DiscretisationSetup {
             other => other,
         };
         let mut params = NitscheParams::new(formulation).with_stabilisation(self.stabilisation);
-        params.penalty = self.penalty;
+        params.penalty = self.penalty();
         params.galerkin_flux = self.flux;
         params
     }
@@ -1432,10 +1438,10 @@ impl Setup {
 
     fn validate_discretisation(&self) -> PdeResult<()> {
         let disc = &self.discretisation;
-        if !(disc.penalty > 0.0 && disc.penalty.is_finite()) {
+        if !(disc.penalty() > 0.0 && disc.penalty().is_finite()) {
             return Err(invalid(
                 "discretisation.penalty",
-                format!("must be a positive number, got {}", disc.penalty),
+                format!("must be a positive number, got {}", disc.penalty()),
             ));
         }
         check_delta("discretisation.stabilisation", disc.stabilisation)?;

@@ -32,7 +32,7 @@ fn consistent(exact: &str, n: usize) -> Setup {
     let disc = &mut setup.discretisation;
     disc.formulation = FormulationName::EfgVc;
     disc.order = 2;
-    disc.penalty = 200.0;
+    disc.penalty = Some(200.0);
     disc.stabilisation = 1.0;
     setup
 }
@@ -80,7 +80,7 @@ fn the_order_one_correction_passes_the_quadratic_patch_test_and_gauss_mls_does_n
     let mut gauss = setup.clone();
     gauss.discretisation.formulation = FormulationName::EfgGauss;
     gauss.discretisation.order = 1;
-    gauss.discretisation.penalty = 10.0;
+    gauss.discretisation.penalty = Some(10.0);
     gauss.smoothing.factor = None;
     let report = solve(&gauss);
     let l2 = report.errors.unwrap().l2_mesh.unwrap();
