@@ -574,7 +574,8 @@ fn the_plate_with_a_hole_reports_its_stress_concentration() {
     let case = examples().join("plate-hole.toml");
     let report = json(&["solve", s(&case), "--json", "--out", s(&out)]);
     let concentration = report["stress_concentration"].as_f64().unwrap();
-    // Measured 3.12 at 1232 interior nodes (thesis 3.22; this geometry's reference 3.36).
+    // σ₁ at (0, 0.2) by the cubic displacement fit: measured 3.07 at 1232 interior nodes
+    // (thesis 3.22; this geometry's reference 3.36).
     assert!((3.05..=3.35).contains(&concentration), "{report}");
     // The reaction balances the discrete load `Σ_b Γ_b t_b` exactly; that load misses the
     // unit force by the share of x = 1 held by the symmetry plane's nodes at the corner
@@ -583,7 +584,11 @@ fn the_plate_with_a_hole_reports_its_stress_concentration() {
         (report["reactions"][0][0].as_f64().unwrap() + 1.0).abs() < 0.02,
         "{report}"
     );
-    assert!(report["max_principal_stress"].as_f64().unwrap() >= concentration);
+    // The largest nodal σ₁ (a boundary node's recovered stress) falls short of the peak.
+    assert!(
+        report["max_principal_stress"].as_f64().unwrap() > 2.5,
+        "{report}"
+    );
     assert!(report["n_boundary_nodes"].as_u64().unwrap() > 600);
     let summary = meshless::io::vtk::read_summary(out.join("solution.vtu")).unwrap();
     assert!(summary.point_fields.iter().any(|f| f == "principal_stress"));

@@ -12,6 +12,7 @@ pub mod error;
 pub mod exact;
 pub mod nitsche;
 pub mod norms;
+pub mod point_stress;
 pub mod run;
 pub mod setup;
 pub mod sif;

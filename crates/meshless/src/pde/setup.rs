@@ -902,41 +902,152 @@ pub struct ElasticitySetup {
     pub sif: Option<SifSetup>,
 }
 
-/// `stress_concentration = max σ₁ / nominal` over the nodes (interior and boundary, a boundary
-/// node with its recovered stress, [`super::trace_elasticity::stress_fields`]) where the
-/// predicate `at` holds: for the plate with a hole,
-/// the nodes near the hole and the applied traction (thesis §4.3.5, Fig. 4.26).
+/// `stress_concentration`: the peak principal stress divided by `nominal`, by one of two
+/// estimators (thesis §4.3.5, Fig. 4.26): `at`, the largest `σ₁` over the nodes (interior and
+/// boundary, a boundary node with its recovered stress,
+/// [`super::trace_elasticity::stress_fields`]) where the predicate holds; or `point`, `σ₁` of
+/// the stress at that point by a degree-`order` least-squares fit of the interior nodal
+/// displacements over `radius · h` ([`super::point_stress`]), the estimator that converges on
+/// the plate with a hole (README, "The plate with a hole").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ConcentrationSetup {
     /// Where the peak is sought, a predicate such as `x^2 + y^2 <= 0.0625`.
-    pub at: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub at: Option<String>,
+    /// The point where the peak stress is evaluated, e.g. `[0, 0.2]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<Vec<f64>>,
+    /// The support of the `point` fit in units of `h` (default [`POINT_FIT_RADIUS`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f64>,
+    /// The degree of the `point` fit, 1 … 3 (default [`POINT_FIT_ORDER`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub order: Option<usize>,
     /// The nominal stress `σ` the peak is divided by (non-zero).
     pub nominal: f64,
 }
 
+/// The default support of the `point` fit, in units of `h`: measured on the plate with a
+/// hole, a cubic fit over `5 h` stays within 1.3 % of the reference from 2 500 nodes on
+/// (README, "The plate with a hole").
+pub const POINT_FIT_RADIUS: f64 = 5.0;
+/// The default degree of the `point` fit.
+pub const POINT_FIT_ORDER: usize = 3;
+
+impl ConcentrationSetup {
+    /// The largest principal stress over the nodes where `at` holds.
+    pub fn at(at: &str, nominal: f64) -> Self {
+        ConcentrationSetup {
+            at: Some(at.into()),
+            point: None,
+            radius: None,
+            order: None,
+            nominal,
+        }
+    }
+
+    /// The principal stress at `point` by the default fit.
+    pub fn point(point: &[f64], nominal: f64) -> Self {
+        ConcentrationSetup {
+            at: None,
+            point: Some(point.to_vec()),
+            radius: None,
+            order: None,
+            nominal,
+        }
+    }
+}
+
+/// A parsed `stress_concentration` estimator ([`ConcentrationSetup`]).
+#[derive(Debug, Clone)]
+#[non_exhaustive]
+pub enum ConcentrationEstimator<const D: usize> {
+    /// The largest `σ₁` over the nodes where the predicate holds.
+    Largest(Predicate<D>),
+    /// `σ₁` at `point` by the fit of degree `order` over `radius · h`.
+    Point {
+        point: Point<D>,
+        radius: f64,
+        order: usize,
+    },
+}
+
 impl ElasticitySetup {
-    /// The region and nominal stress of `stress_concentration`, parsed.
+    /// The estimator and nominal stress of `stress_concentration`, parsed.
     ///
     /// # Errors
     /// [`PdeError::Expression`] naming `problem.stress_concentration.at`;
     /// [`PdeError::InvalidSetup`] naming `problem.stress_concentration.nominal` unless it is
-    /// finite and non-zero.
-    pub fn concentration<const D: usize>(&self) -> PdeResult<Option<(Predicate<D>, f64)>> {
+    /// finite and non-zero, `problem.stress_concentration` unless exactly one of `at` and
+    /// `point` is given, `.point` without `D` finite coordinates, `.radius` unless positive
+    /// and finite, `.order` outside 1 … 3, and `.radius` or `.order` with `at`.
+    pub fn concentration<const D: usize>(
+        &self,
+    ) -> PdeResult<Option<(ConcentrationEstimator<D>, f64)>> {
         let Some(c) = &self.stress_concentration else {
             return Ok(None);
         };
+        let key = |k: &str| format!("problem.stress_concentration.{k}");
         if !(c.nominal.is_finite() && c.nominal != 0.0) {
             return Err(invalid(
-                "problem.stress_concentration.nominal",
+                key("nominal"),
                 format!("must be a finite, non-zero stress, got {}", c.nominal),
             ));
         }
-        let at = Predicate::<D>::parse(&c.at).map_err(|error| PdeError::Expression {
-            key: "problem.stress_concentration.at".into(),
-            error,
-        })?;
-        Ok(Some((at, c.nominal)))
+        let estimator = match (&c.at, &c.point) {
+            (Some(at), None) => {
+                if let Some(k) = [("radius", c.radius.is_some()), ("order", c.order.is_some())]
+                    .iter()
+                    .find_map(|(k, given)| given.then_some(*k))
+                {
+                    return Err(invalid(
+                        key(k),
+                        "belongs to a `point` estimator, not to `at`",
+                    ));
+                }
+                let at = Predicate::<D>::parse(at).map_err(|error| PdeError::Expression {
+                    key: key("at"),
+                    error,
+                })?;
+                ConcentrationEstimator::Largest(at)
+            }
+            (None, Some(point)) => {
+                if point.len() != D || point.iter().any(|c| !c.is_finite()) {
+                    return Err(invalid(
+                        key("point"),
+                        format!("give {D} finite coordinates, got {point:?}"),
+                    ));
+                }
+                let radius = c.radius.unwrap_or(POINT_FIT_RADIUS);
+                if !(radius > 0.0 && radius.is_finite()) {
+                    return Err(invalid(
+                        key("radius"),
+                        format!("must be a positive number of h, got {radius}"),
+                    ));
+                }
+                let order = c.order.unwrap_or(POINT_FIT_ORDER);
+                if !(1..=3).contains(&order) {
+                    return Err(invalid(
+                        key("order"),
+                        format!("must be 1, 2 or 3, got {order}"),
+                    ));
+                }
+                ConcentrationEstimator::Point {
+                    point: Point::<D>::from_column_slice(point),
+                    radius,
+                    order,
+                }
+            }
+            _ => {
+                return Err(invalid(
+                    "problem.stress_concentration",
+                    "give exactly one of `at` (the largest nodal σ₁ where a predicate holds) \
+                     and `point` (σ₁ at a point)",
+                ))
+            }
+        };
+        Ok(Some((estimator, c.nominal)))
     }
 }
 

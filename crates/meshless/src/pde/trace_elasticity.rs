@@ -38,8 +38,9 @@
 use super::elasticity::{principal_stresses, rigid_body_modes, ElasticityProblem, Material, Plane};
 use super::exact::{ExactDisplacement, Predicate};
 use super::nitsche::finite;
+use super::point_stress::stress_at_point;
 use super::run::{ProblemKind, RunReport, Solution, Timings};
-use super::setup::{ElasticitySetup, Setup};
+use super::setup::{ConcentrationEstimator, ElasticitySetup, Setup};
 use super::sif::SolvedField;
 use super::trace::{TraceCloud, TraceOperators, CONDENSATION_TOLERANCE};
 use super::weak::{taylor_stabilisation, TaylorParams};
@@ -490,8 +491,8 @@ fn error_sums<const D: usize>(
 /// The engineering quantities of a trace elasticity run, in its report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MechanicsReport {
-    /// `max σ₁ / σ_nominal` over the nodes of `problem.stress_concentration.at` (absent
-    /// without that table).
+    /// The peak `σ₁ / σ_nominal` of `problem.stress_concentration`: the largest over the
+    /// nodes of `at`, or at `point` ([`super::point_stress`]); absent without that table.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stress_concentration: Option<f64>,
     /// The reaction `∫_{∂Ω_D} σ n` of the Dirichlet part (one part: one vector).
@@ -506,18 +507,17 @@ pub struct MechanicsReport {
     pub sif: Option<SifReport>,
 }
 
-/// `max σ₁ / nominal` over the nodes of `C` where `at` holds (`None` if none does).
-pub fn stress_concentration<const D: usize>(
+/// `max σ₁` over the nodes of `C` where `at` holds (`None` if none does).
+pub fn largest_principal<const D: usize>(
     points: &[Point<D>],
     stress: &StressFields<D>,
     at: &Predicate<D>,
-    nominal: f64,
 ) -> Option<f64> {
     points
         .iter()
         .zip(&stress.principal)
         .filter(|(x, _)| at.holds(x))
-        .map(|(_, p)| p[0] / nominal)
+        .map(|(_, p)| p[0])
         .reduce(f64::max)
 }
 
@@ -633,8 +633,29 @@ pub(super) fn run<const D: usize>(
         .transpose()?;
     let mechanics = MechanicsReport {
         stress_concentration: concentration
-            .as_ref()
-            .and_then(|(at, nominal)| stress_concentration(&points, &stress, at, *nominal)),
+            .map(|(estimator, nominal)| {
+                let peak = match estimator {
+                    ConcentrationEstimator::Largest(at) => largest_principal(&points, &stress, &at),
+                    ConcentrationEstimator::Point {
+                        point,
+                        radius,
+                        order,
+                    } => Some(
+                        principal_stresses(&stress_at_point(
+                            &points[..n],
+                            &values[..D * n],
+                            &point,
+                            radius * h,
+                            order,
+                            disc.kernel,
+                            material,
+                        )?)[0],
+                    ),
+                };
+                Ok::<_, PdeError>(peak.map(|p| p / nominal))
+            })
+            .transpose()?
+            .flatten(),
         reactions: vec![reaction(&operators, &system, &values, &|_| true)?.as_slice().to_vec()],
         max_principal_stress: max_principal,
         max_principal_at: points[k_max].as_slice().to_vec(),

@@ -58,6 +58,18 @@ fn the_theta_method_estimates_the_centre_crack_sif() {
     assert!((finer / SQUARE_REFERENCE - 1.0).abs() < 0.01, "{finer}");
 }
 
+/// The least-norm correction of the 2 000-node cloud: its Cholesky refinement stagnates at
+/// 1.9e-6 relative (the correction system is ill-conditioned there), and conjugate gradients
+/// preconditioned by the same factor finish the solve; the theta estimate is then within 3 %
+/// of the square plate's 1.0554.
+#[test]
+fn the_ill_conditioned_correction_of_the_2000_node_crack_cloud_is_solved() {
+    let solution: Solution<2> = run(&crack_centre(2000), &Silent).unwrap();
+    let theta = solution.report.mechanics.unwrap().sif.unwrap().theta.mean;
+    eprintln!("theta at 2000 nodes: {theta}");
+    assert!((theta / SQUARE_REFERENCE - 1.0).abs() < 0.03, "{theta}");
+}
+
 fn key_of(setup: &Setup) -> String {
     match run::<2>(setup, &Silent) {
         Err(PdeError::InvalidSetup { key, .. }) => key,

@@ -184,6 +184,40 @@ fn plate(n: usize) -> Solution<2> {
     solve(&setup)
 }
 
+/// The point estimator of the peak stress ([`meshless::pde::point_stress`]) on the Kirsch
+/// solution of the infinite plate put on the quarter plate with a hole
+/// (`examples/study-plate-hole-kirsch.toml`: its tractions on the outer edges, symmetry
+/// planes), where the exact `σ_xx(0, 0.2) = 3σ`: the cubic fit of the displacements over
+/// 5 h lands within 6 % at the thesis's size and within 4 % from 2 500 nodes on (measured
+/// 2.857, 3.099, 3.070: −4.8 %, +3.3 %, +2.3 %; +6.9 % and +1.2 % at 10 000 and 20 000, the
+/// local error of the solution at the top of the hole, README "The plate with a hole"),
+/// while the largest nodal σ₁ on the hole stays more than 5 % low on all three clouds
+/// (measured 2.438, 2.762, 2.704).
+#[test]
+fn the_point_estimator_of_the_peak_stress_converges_on_kirsch() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/study-plate-hole-kirsch.toml"
+    );
+    let mut setup: Setup = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let mut concentration = |n: usize, estimator: ConcentrationSetup| -> f64 {
+        setup.cloud.n = Some(n);
+        let ProblemSetup::Elasticity(e) = &mut setup.problem else {
+            unreachable!("an elasticity case")
+        };
+        e.stress_concentration = Some(estimator);
+        let mechanics = solve(&setup).report.mechanics.unwrap();
+        mechanics.stress_concentration.unwrap()
+    };
+    for (n, band) in [(1235, 0.06), (2500, 0.04), (5000, 0.04)] {
+        let point = concentration(n, ConcentrationSetup::point(&[0.0, 0.2], 1.0));
+        let largest = concentration(n, ConcentrationSetup::at("x^2 + y^2 <= 0.0401", 1.0));
+        eprintln!("{n}: point {point:.4}, largest nodal {largest:.4}");
+        assert!((point / 3.0 - 1.0).abs() < band, "{n}: {point}");
+        assert!(largest / 3.0 - 1.0 < -0.05, "{n}: {largest}");
+    }
+}
+
 /// The tangential-only constraint: on the disk with the tangential displacement prescribed on
 /// the right half (which fixes both translations and the rotation; on the plate's symmetry
 /// planes it would leave the rotation about the corner free) and the normal traction as data,
@@ -219,10 +253,7 @@ fn bad_trace_elasticity_input_names_its_key() {
         unreachable!()
     };
     e.constrain = None;
-    e.stress_concentration = Some(ConcentrationSetup {
-        at: "x < 0.1".into(),
-        nominal: 1.0,
-    });
+    e.stress_concentration = Some(ConcentrationSetup::at("x < 0.1", 1.0));
     assert_eq!(key_of(&nitsche), "problem.stress_concentration");
 
     // σ e_x on every part, x = 0 included, where the normal displacement is prescribed.
@@ -235,12 +266,40 @@ fn bad_trace_elasticity_input_names_its_key() {
     });
     let loaded = trace(quarter_plate(), problem.clone(), FULL);
     assert_eq!(key_of(&loaded), "problem.neumann_data");
-    problem.stress_concentration = Some(ConcentrationSetup {
-        at: "x < 0.1".into(),
-        nominal: 0.0,
-    });
+    problem.stress_concentration = Some(ConcentrationSetup::at("x < 0.1", 0.0));
     let zero = trace(quarter_plate(), problem, FULL);
     assert_eq!(key_of(&zero), "problem.stress_concentration.nominal");
+    // The point estimator's keys: exactly one of `at` and `point`, `D` coordinates, a
+    // positive radius, a degree 1 … 3, fit parameters only with `point`, enough nodes.
+    type Edit = fn(&mut ConcentrationSetup);
+    let cases: [(&str, Edit); 7] = [
+        ("problem.stress_concentration", |c| {
+            c.at = Some("x < 0.1".into())
+        }),
+        ("problem.stress_concentration", |c| c.point = None),
+        ("problem.stress_concentration.point", |c| {
+            c.point = Some(vec![0.0])
+        }),
+        ("problem.stress_concentration.radius", |c| {
+            c.radius = Some(0.0)
+        }),
+        ("problem.stress_concentration.order", |c| c.order = Some(4)),
+        ("problem.stress_concentration.radius", |c| {
+            c.radius = Some(0.3)
+        }),
+        ("problem.stress_concentration.order", |c| {
+            c.point = None;
+            c.at = Some("x < 0.1".into());
+            c.order = Some(2);
+        }),
+    ];
+    for (key, edit) in cases {
+        let mut concentration = ConcentrationSetup::point(&[0.0, 0.2], 1.0);
+        edit(&mut concentration);
+        let mut valid = with_symmetry_planes(affine());
+        valid.stress_concentration = Some(concentration);
+        assert_eq!(key_of(&trace(quarter_plate(), valid, FULL)), key);
+    }
 
     let mut ball = trace(disk(), affine(), FULL);
     ball.domain.ball_holes = quarter_plate().ball_holes;

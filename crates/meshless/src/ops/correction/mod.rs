@@ -268,7 +268,7 @@ pub fn least_norm_correction<const D: usize>(
                 Factorization::cholesky(&system.assemble(), &affinely_independent_nodes(points))?;
             // The matrix-free operator's scratch is allocated after the factorisation's peak.
             let operator = SystemOperator::new(&system);
-            let solution = refine(
+            let refined = refine(
                 &operator,
                 &factor,
                 &rhs,
@@ -276,22 +276,31 @@ pub fn least_norm_correction<const D: usize>(
                 target,
                 params.max_iterations,
             )?;
-            if solution.residual_norm > target {
-                return Err(SolveError::NoConvergence {
-                    kind: "cholesky",
-                    iterations: solution.solves,
-                    residual: solution.residual_norm,
-                }
-                .into());
-            }
+            // Refinement contracts by about cond(S)·ε per step; on a badly conditioned S
+            // (measured: the crack-centre cloud of 2 000 nodes) it stagnates near 1e-6
+            // relative. Conjugate gradients preconditioned by the same factor converge
+            // whenever the factor is a fair approximation of S⁻¹.
+            let (x, residual_norm, solves) = if refined.residual_norm <= target {
+                (refined.x, refined.residual_norm, refined.solves)
+            } else {
+                let krylov = KrylovParams {
+                    target,
+                    max_iterations: params.max_iterations,
+                    norm,
+                    null_space: Some(&null_space),
+                };
+                let solution = conjugate_gradient(&operator, &factor, &rhs, &krylov)?;
+                let solves = refined.solves + solution.iterations + 1;
+                (solution.x, solution.residual_norm, solves)
+            };
             // Partial: the defect of θ μ is (1 − θ) r + θ ρ, whose norm is at most the goal.
             let scale = if goal > full {
-                1.0 - (goal - solution.residual_norm) / before
+                1.0 - (goal - residual_norm) / before
             } else {
                 1.0
             };
-            let multipliers = solution.x.into_iter().map(|m| m * scale).collect();
-            (multipliers, solution.solves)
+            let multipliers = x.into_iter().map(|m| m * scale).collect();
+            (multipliers, solves)
         }
     };
     let mut correction = vec![Point::<D>::zeros(); gradient.nnz()];
