@@ -895,7 +895,7 @@ pub struct ElasticitySetup {
     pub constrain: Option<Constraint>,
     /// Report `stress_concentration` (the trace formulation only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub stress_concentration: Option<ConcentrationSetup>,
+    pub stress_concentration: Option<Box<ConcentrationSetup>>,
     /// Report `sif`, the stress intensity factor of a crack tip on a symmetry plane (the
     /// trace formulation in 2-D only, [`super::sif`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -964,7 +964,7 @@ impl ConcentrationSetup {
 #[non_exhaustive]
 pub enum ConcentrationEstimator<const D: usize> {
     /// The largest `σ₁` over the nodes where the predicate holds.
-    Largest(Predicate<D>),
+    Largest(Box<Predicate<D>>),
     /// `σ₁` at `point` by the fit of degree `order` over `radius · h`.
     Point {
         point: Point<D>,
@@ -1010,7 +1010,7 @@ impl ElasticitySetup {
                     key: key("at"),
                     error,
                 })?;
-                ConcentrationEstimator::Largest(at)
+                ConcentrationEstimator::Largest(Box::new(at))
             }
             (None, Some(point)) => {
                 if point.len() != D || point.iter().any(|c| !c.is_finite()) {

@@ -205,7 +205,7 @@ fn the_point_estimator_of_the_peak_stress_converges_on_kirsch() {
         let ProblemSetup::Elasticity(e) = &mut setup.problem else {
             unreachable!("an elasticity case")
         };
-        e.stress_concentration = Some(estimator);
+        e.stress_concentration = Some(Box::new(estimator));
         let mechanics = solve(&setup).report.mechanics.unwrap();
         mechanics.stress_concentration.unwrap()
     };
@@ -253,7 +253,7 @@ fn bad_trace_elasticity_input_names_its_key() {
         unreachable!()
     };
     e.constrain = None;
-    e.stress_concentration = Some(ConcentrationSetup::at("x < 0.1", 1.0));
+    e.stress_concentration = Some(Box::new(ConcentrationSetup::at("x < 0.1", 1.0)));
     assert_eq!(key_of(&nitsche), "problem.stress_concentration");
 
     // σ e_x on every part, x = 0 included, where the normal displacement is prescribed.
@@ -266,7 +266,7 @@ fn bad_trace_elasticity_input_names_its_key() {
     });
     let loaded = trace(quarter_plate(), problem.clone(), FULL);
     assert_eq!(key_of(&loaded), "problem.neumann_data");
-    problem.stress_concentration = Some(ConcentrationSetup::at("x < 0.1", 0.0));
+    problem.stress_concentration = Some(Box::new(ConcentrationSetup::at("x < 0.1", 0.0)));
     let zero = trace(quarter_plate(), problem, FULL);
     assert_eq!(key_of(&zero), "problem.stress_concentration.nominal");
     // The point estimator's keys: exactly one of `at` and `point`, `D` coordinates, a
@@ -297,7 +297,7 @@ fn bad_trace_elasticity_input_names_its_key() {
         let mut concentration = ConcentrationSetup::point(&[0.0, 0.2], 1.0);
         edit(&mut concentration);
         let mut valid = with_symmetry_planes(affine());
-        valid.stress_concentration = Some(concentration);
+        valid.stress_concentration = Some(Box::new(concentration));
         assert_eq!(key_of(&trace(quarter_plate(), valid, FULL)), key);
     }
 
