@@ -5,11 +5,12 @@
 //! 2-D, the cloud at the start, the reversal and the end coloured by starting position
 //! (Fig. 3.5).
 
+use super::common::{json_report, prepare_out_dir};
 use super::plot::painted_cloud_plot;
 use super::progress::Bar;
 use anyhow::{Context, Result};
 use clap::Args;
-use meshless::io::atomic::{check_writable_dir, write_atomically};
+use meshless::io::atomic::write_atomically;
 use meshless::volume::ale::{ale_study, AleRun, AleSetup, AleStudy};
 use plotters::style::RGBColor;
 use serde::Deserialize;
@@ -112,8 +113,7 @@ pub fn run_ale(args: &AleArgs) -> Result<()> {
     }
     setup.validate().context("on the command line")?;
     if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        check_writable_dir(dir)?;
+        prepare_out_dir(dir)?;
     }
     let bar = Bar::new(args.quiet);
     let report = match setup.dimension {
@@ -122,10 +122,7 @@ pub fn run_ale(args: &AleArgs) -> Result<()> {
     }
     .with_context(|| format!("{}", args.case.display()))?;
     drop(bar);
-    let json = serde_json::to_string_pretty(&report)?;
-    if let Some(dir) = &args.out {
-        write_atomically(&dir.join("ale.json"), |w| w.write_all(json.as_bytes()))?;
-    }
+    let json = json_report(&report, args.out.as_deref(), "ale.json")?;
     if args.json {
         println!("{json}");
         return Ok(());

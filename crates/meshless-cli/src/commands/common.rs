@@ -269,3 +269,24 @@ impl CloudArgs {
         Ok((cloud, placement))
     }
 }
+
+/// Creates the output directory `dir` and checks that it is writable before a long run, so
+/// that a bad `--out` fails at once rather than after the run.
+pub fn prepare_out_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    meshless::io::atomic::check_writable_dir(dir)?;
+    Ok(())
+}
+
+/// `report` as pretty JSON, also written (atomically) to `out/name` when there is an `out`.
+pub fn json_report(
+    report: &impl serde::Serialize,
+    out: Option<&Path>,
+    name: &str,
+) -> Result<String> {
+    let json = serde_json::to_string_pretty(report)?;
+    if let Some(dir) = out {
+        meshless::io::atomic::write_atomically(&dir.join(name), |w| w.write_all(json.as_bytes()))?;
+    }
+    Ok(json)
+}

@@ -4,11 +4,11 @@
 //! maximum speed. With `--out`, `hydro.json`, the snapshots `hydro-NNNN.vtu` and their time
 //! series `hydro.pvd` for ParaView.
 
+use super::common::{json_report, prepare_out_dir};
 use super::progress::Bar;
 use anyhow::{Context, Result};
 use clap::Args;
 use meshless::hydro::{run_hydro, Frame, HydroReport, HydroSetup};
-use meshless::io::atomic::{check_writable_dir, write_atomically};
 use meshless::io::vtk::{write_point_cloud, write_pvd, Field, FieldValues};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -108,8 +108,7 @@ pub fn run_hydro_command(args: &HydroArgs) -> Result<()> {
     }
     setup.validate().context("on the command line")?;
     if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        check_writable_dir(dir)?;
+        prepare_out_dir(dir)?;
     }
     let bar = Bar::new(args.quiet);
     let report = match setup.dimension {
@@ -118,10 +117,7 @@ pub fn run_hydro_command(args: &HydroArgs) -> Result<()> {
     }
     .with_context(|| format!("{}", args.case.display()))?;
     drop(bar);
-    let json = serde_json::to_string_pretty(&report)?;
-    if let Some(dir) = &args.out {
-        write_atomically(&dir.join("hydro.json"), |w| w.write_all(json.as_bytes()))?;
-    }
+    let json = json_report(&report, args.out.as_deref(), "hydro.json")?;
     if args.json {
         println!("{json}");
         return Ok(());

@@ -4,10 +4,10 @@
 //! when the case has an exact solution.
 
 use super::case;
+use super::common::prepare_out_dir;
 use super::progress::Bar;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
-use meshless::io::atomic::check_writable_dir;
 use meshless::pde::run::{Builders, MeshBuilders};
 use meshless::pde::{run, RunReport, Setup};
 use std::path::PathBuf;
@@ -147,8 +147,7 @@ where
 {
     let out = args.out.as_ref().filter(|_| setup.output.files);
     if let Some(dir) = out {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        check_writable_dir(dir)?;
+        prepare_out_dir(dir)?;
     }
     let solution = run::<D>(setup, &Bar::new(args.quiet))?;
     if let Some(dir) = out {

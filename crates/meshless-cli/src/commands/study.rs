@@ -4,11 +4,11 @@
 //! `convergence.png`.
 
 use super::case;
+use super::common::{json_report, prepare_out_dir};
 use super::plot::{convergence_plot, Curve};
 use super::progress::Bar;
 use anyhow::{Context, Result};
 use clap::Args;
-use meshless::io::atomic::{check_writable_dir, write_atomically};
 use meshless::pde::ErrorNorms;
 use meshless::study::{convergence, Rates, StudyReport};
 use std::path::PathBuf;
@@ -92,8 +92,7 @@ pub fn run_study(args: &StudyArgs) -> Result<()> {
     let setup = case::read(&args.case)?;
     let out = args.out.as_ref().filter(|_| setup.output.files);
     if let Some(dir) = out {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        check_writable_dir(dir)?;
+        prepare_out_dir(dir)?;
     }
     let (sizes, deltas) = (args.sizes.as_deref(), args.stabilisations.as_deref());
     let bar = Bar::new(args.quiet);
@@ -103,9 +102,8 @@ pub fn run_study(args: &StudyArgs) -> Result<()> {
     }
     .with_context(|| format!("{}", args.case.display()))?;
     drop(bar);
-    let json = serde_json::to_string_pretty(&report)?;
+    let json = json_report(&report, out.map(PathBuf::as_path), "study.json")?;
     if let Some(dir) = out {
-        write_atomically(&dir.join("study.json"), |w| w.write_all(json.as_bytes()))?;
         let formulation = setup.discretisation.formulation;
         let title = match report.series.as_slice() {
             [one] => format!("{formulation:?}, δ = {}", one.stabilisation),
