@@ -1,8 +1,12 @@
 #!/usr/bin/env bash
-# Poisson side by side: meshless vs scikit-fem and NGSolve (P1), the same manufactured problem
-# (u = sin 4πx sin 8πy on the unit square, Dirichlet everywhere). Run by hand, not in CI:
+# Poisson side by side: meshless vs scikit-fem and NGSolve (P1 or P2), the same manufactured
+# problem (u = sin 4πx sin 8πy on the unit square, or sin πx sin πy sin πz on the unit cube,
+# Dirichlet everywhere). Run by hand, not in CI:
 #
 #   bash bench/peers/poisson.sh [poisson_peers.py options, e.g. --configs all --repeat 3]
+#   bash bench/peers/poisson.sh --dim 3                # P1 tetrahedra, time to 1e-3 and 5e-4
+#   bash bench/peers/poisson.sh --order 2              # P2 against efg-vc, 1e-4 and 1e-5
+#   bash bench/peers/poisson.sh --dim 3 --order 2      # P2 tetrahedra, 1e-4 and 5e-5
 #
 # Creates bench/peers/.venv if missing, installs the pinned peers, builds the CLI and prints the
 # table; every run goes to bench/peers/poisson_peers.json.
