@@ -119,6 +119,46 @@ impl<const D: usize> CorrectedGradients<D> {
     }
 }
 
+impl<const D: usize> CorrectedGradients<D> {
+    /// The order-1 compatibility diagnostic of these gradients (corrected for `consistency`):
+    /// the order-1 Stokes error ([`Self::linear_stokes_error`]) and the largest cell defect.
+    pub fn linear_compatibility(
+        &self,
+        sampling: &ConsistentSampling<D>,
+        consistency: Consistency,
+    ) -> LinearCompatibility {
+        let (worst_cell, max_cell_defect) = self
+            .cell_defects
+            .iter()
+            .copied()
+            .enumerate()
+            .fold((0, 0.0), |best, (c, d)| if d > best.1 { (c, d) } else { best });
+        LinearCompatibility {
+            consistency,
+            n_cells: self.cell_defects.len(),
+            stokes_error_linear: self.linear_stokes_error(sampling),
+            max_cell_defect,
+            worst_cell,
+        }
+    }
+}
+
+/// The defect of the order-1 cell identity (module doc) of a mesh sampling: the higher-order
+/// compatibility diagnostic of issue 18, item 3 (round-off for [`Consistency::Linear`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct LinearCompatibility {
+    /// The correction of the gradients.
+    pub consistency: Consistency,
+    /// The number of cells.
+    pub n_cells: usize,
+    /// `(Σ_c V(c) δ_c² / Σ_c V(c))^{1/2}` ([`CorrectedGradients::linear_stokes_error`]).
+    pub stokes_error_linear: f64,
+    /// `max_c δ_c` ([`CorrectedGradients::cell_defects`]).
+    pub max_cell_defect: f64,
+    /// The cell of the largest defect.
+    pub worst_cell: usize,
+}
+
 impl<const D: usize> ConsistentSampling<D> {
     /// Samples the MLS shape functions of order `order` with support radius `h` at the cell
     /// and face points of `mesh`.

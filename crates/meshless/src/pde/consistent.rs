@@ -27,7 +27,7 @@ use super::nitsche::{
     NitscheParams,
 };
 use super::{PdeError, PdeResult, PoissonProblem};
-use crate::ops::consistent::Consistency;
+use crate::ops::consistent::{Consistency, ConsistentSampling};
 use crate::ops::sfem::MeshSampling;
 use crate::sparse::CsrMatrix;
 use crate::Point;
@@ -56,12 +56,7 @@ pub fn assemble<const D: usize>(
         sampling.n_nodes(),
         "one point per sampled node"
     );
-    let quadrature = sampling.consistent.as_deref().ok_or_else(|| PdeError::InvalidSetup {
-        key: "discretisation.formulation".into(),
-        message: "the consistent formulation needs the shape functions at its cell points \
-                  (MeshSampling::with_consistent)"
-            .into(),
-    })?;
+    let quadrature = cell_points(sampling)?;
     check_parameters(
         sampling,
         h,
@@ -71,14 +66,7 @@ pub fn assemble<const D: usize>(
     let gradients = quadrature.corrected(consistency)?;
     let kappa = problem.diffusivity;
     let weights = &quadrature.rules.weights;
-    let volumes = quadrature.volumes.clone();
-    if let Some(i) = volumes.iter().position(|v| v.is_nan() || *v <= 0.0) {
-        return Err(PdeError::NonPositiveVolume {
-            node: i,
-            position: points[i].as_slice().to_vec(),
-            volume: volumes[i],
-        });
-    }
+    let volumes = positive_volumes(quadrature, points)?;
     let nodal_gradient: [CsrMatrix; D] =
         std::array::from_fn(|a| quadrature.node_gradients[a].scale_rows(&volumes));
     let kappa_weights: Vec<f64> = weights.iter().map(|w| kappa * w).collect();
@@ -139,4 +127,39 @@ pub fn assemble<const D: usize>(
         nodal_gradient,
         floating_constant: faces.all_neumann(),
     })
+}
+
+/// The shape functions of `sampling` at the points of the consistent cell rule.
+///
+/// # Errors
+/// [`PdeError::InvalidSetup`] if `sampling` was built without
+/// [`MeshSampling::with_consistent`].
+pub(super) fn cell_points<const D: usize>(
+    sampling: &MeshSampling<D>,
+) -> PdeResult<&ConsistentSampling<D>> {
+    sampling.consistent.as_deref().ok_or_else(|| PdeError::InvalidSetup {
+        key: "discretisation.formulation".into(),
+        message: "the consistent formulation needs the shape functions at its cell points \
+                  (MeshSampling::with_consistent)"
+            .into(),
+    })
+}
+
+/// The Shepard volumes of `quadrature`, each checked positive.
+///
+/// # Errors
+/// [`PdeError::NonPositiveVolume`] naming the first node whose volume is not positive.
+pub(super) fn positive_volumes<const D: usize>(
+    quadrature: &ConsistentSampling<D>,
+    points: &[Point<D>],
+) -> PdeResult<Vec<f64>> {
+    let volumes = quadrature.volumes.clone();
+    if let Some(i) = volumes.iter().position(|v| v.is_nan() || *v <= 0.0) {
+        return Err(PdeError::NonPositiveVolume {
+            node: i,
+            position: points[i].as_slice().to_vec(),
+            volume: volumes[i],
+        });
+    }
+    Ok(volumes)
 }

@@ -222,6 +222,16 @@ pub fn assemble<const D: usize>(
         sampling.n_nodes(),
         "one point per sampled node"
     );
+    if let Formulation::Consistent(consistency) = params.formulation {
+        return super::consistent_elasticity::assemble(
+            sampling,
+            points,
+            h,
+            problem,
+            params,
+            consistency,
+        );
+    }
     let material = &problem.material;
     check_parameters(sampling, h, ("Young's modulus", material.young), params)?;
     let volumes = nodal_volumes(sampling, points)?;
@@ -245,12 +255,7 @@ pub fn assemble<const D: usize>(
             cell_to_face(sampling, &volumes, params.galerkin_flux),
             galerkin_body_force(sampling, problem)?,
         ),
-        Formulation::Consistent(_) => {
-            return Err(PdeError::InvalidSetup {
-                key: "discretisation.formulation".into(),
-                message: "the consistent formulation (efg-vc) is for Poisson problems only".into(),
-            })
-        }
+        Formulation::Consistent(_) => unreachable!("assembled by super::consistent_elasticity"),
     };
     let strain = StrainOperators::new(&gradient);
     let bulk = strain.stiffness(material, &point_volumes);
@@ -320,7 +325,7 @@ impl<const D: usize> StrainOperators<D> {
     }
 
     /// `S^{kl} = λ δ_{kl} Div + 2μ E^{kl}`.
-    fn stress(&self, material: &Material, k: usize, l: usize) -> CsrMatrix {
+    pub(crate) fn stress(&self, material: &Material, k: usize, l: usize) -> CsrMatrix {
         let strain = &self.strain[k * D + l];
         let shear = strain.scale_rows(&vec![2.0 * material.mu; strain.n_rows()]);
         if k == l {

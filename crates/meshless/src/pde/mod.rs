@@ -8,6 +8,7 @@
 //! for elasticity [`trace_elasticity`], §4.3.5).
 
 pub mod consistent;
+pub mod consistent_elasticity;
 pub mod elasticity;
 pub mod error;
 pub mod exact;

@@ -42,7 +42,7 @@ pub enum Formulation {
     /// Meshless Galerkin with the given cell gradient (§4.2.2).
     Galerkin(CellGradientKind),
     /// Meshless Galerkin on a degree-2 cell rule with variationally consistent gradients
-    /// ([`super::consistent`], issue 18); Poisson only.
+    /// ([`super::consistent`], issue 18; elasticity: [`super::consistent_elasticity`]).
     Consistent(Consistency),
 }
 

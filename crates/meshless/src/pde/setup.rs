@@ -607,8 +607,9 @@ pub enum FormulationName {
     /// placed, no mesh.
     Trace,
     /// EFG on a degree-2 cell rule with variationally consistent gradients of order 1
-    /// ([`super::consistent`], issue 18; with `order = 2`, third order); Poisson only. The
-    /// correction is the `consistency` key (default `linear`).
+    /// ([`super::consistent`], issue 18; with `order = 2`, third order), for Poisson and
+    /// elasticity ([`super::consistent_elasticity`]). The correction is the `consistency` key
+    /// (default `linear`).
     EfgVc,
 }
 
@@ -1567,7 +1568,7 @@ impl Setup {
         Ok(())
     }
 
-    /// The keys of `efg-vc`: `consistency` only with it, and Poisson only.
+    /// The keys of `efg-vc`: `consistency` only with it.
     fn validate_consistent(&self) -> PdeResult<()> {
         let disc = &self.discretisation;
         let consistent = disc.formulation == FormulationName::EfgVc;
@@ -1575,12 +1576,6 @@ impl Setup {
             return Err(invalid(
                 "discretisation.consistency",
                 "only for `formulation = \"efg-vc\"`",
-            ));
-        }
-        if consistent && matches!(self.problem, ProblemSetup::Elasticity(_)) {
-            return Err(invalid(
-                "discretisation.formulation",
-                "`efg-vc` is implemented for Poisson problems only",
             ));
         }
         Ok(())

@@ -10,9 +10,9 @@ use meshless::kernel::Weight;
 use meshless::mesh::{Mesh, Topology};
 use meshless::ops::consistent::{Consistency, ConsistentSampling};
 use meshless::pde::setup::{
-    DomainSetup, FormulationName, MeshBuilder, MeshSetup, PoissonSetup, ProblemSetup,
+    DomainSetup, FormulationName, MeshBuilder, MeshSetup, PoissonSetup,
 };
-use meshless::pde::{run, ElasticitySetup, PdeError, RunReport, Setup};
+use meshless::pde::{run, PdeError, RunReport, Setup};
 use meshless::progress::Silent;
 use meshless::solve::SolverKind;
 use meshless::study::{convergence, StudyReport};
@@ -142,6 +142,30 @@ fn efg_vc_converges_at_third_order_on_halton_clouds_and_the_uncorrected_rule_doe
     );
 }
 
+/// Issue 18, acceptance in 3-D: L² rate ≥ 2.6 on the unit cube (`u = sin πx sin πy sin πz`,
+/// Neumann on `z ≥ 1/2`, Halton, about 33 neighbours, Kuhn tetrahedra; the set-up of
+/// `examples/study-efg-quadratic-3d.toml`) over 884 … 3 014 nodes. Measured 3.53 (L²) and 2.25
+/// (H¹) at these sizes, 3.49 and 2.28 over 1 600 … 10 400 nodes (README, "Third order").
+#[test]
+fn efg_vc_converges_at_third_order_in_3d() {
+    let mut setup = consistent("sin(PI*x) * sin(PI*y) * sin(PI*z)", 500);
+    *setup.problem.neumann_mut() = Some("z >= 0.5".into());
+    setup.domain = DomainSetup::new_box(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
+    setup.smoothing.factor = Some(3.2);
+    setup.mesh = Some(MeshSetup {
+        builder: MeshBuilder::Tetrahedra,
+        ..MeshSetup::cells_per_node(1.0)
+    });
+    setup.solver.kind = Some(SolverKind::Direct);
+    let report = convergence::<3>(&setup, Some(&[500, 1000, 2000]), None, &Silent).unwrap();
+    let l2 = report.rates.l2_mesh.unwrap();
+    let h1 = report.rates.h1_cloud.unwrap();
+    assert!(l2 >= 2.6, "L² rate {l2:.2} ({:?})", report.rates);
+    assert!(h1 >= 1.8, "H¹ rate {h1:.2} ({:?})", report.rates);
+    let finest = report.runs.last().unwrap().errors.unwrap().l2_mesh.unwrap();
+    assert!(finest < 5e-3, "finest L² {finest:.3e}");
+}
+
 /// A sliver cell (height 1e-7 of its length) has cell points that do not span the linear
 /// functions: the order-1 correction is refused with the cell named, never solved silently;
 /// the uncorrected gradients need no Gram matrix and are built.
@@ -174,7 +198,7 @@ fn a_sliver_cell_is_a_clear_error() {
     assert!(sampling.corrected(Consistency::None).is_ok());
 }
 
-/// `consistency` belongs to `efg-vc`, and `efg-vc` to Poisson: both refused with the key.
+/// `consistency` belongs to `efg-vc`: refused elsewhere with the key.
 #[test]
 fn efg_vc_keys_are_refused_elsewhere() {
     let key = |setup: &Setup| match setup.validate() {
@@ -185,7 +209,4 @@ fn efg_vc_keys_are_refused_elsewhere() {
     gauss.discretisation.formulation = FormulationName::EfgGauss;
     gauss.discretisation.consistency = Some(Consistency::Linear);
     assert_eq!(key(&gauss), "discretisation.consistency");
-    let mut elasticity = consistent(QUADRATIC, 400);
-    elasticity.problem = ProblemSetup::Elasticity(ElasticitySetup::exact(1.0, 0.3, &["x", "y"]));
-    assert_eq!(key(&elasticity), "discretisation.formulation");
 }

@@ -5,6 +5,7 @@
 
 mod ale;
 mod consistent;
+mod consistent_elasticity;
 mod correction;
 mod domains;
 mod elasticity;
