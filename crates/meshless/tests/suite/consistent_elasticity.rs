@@ -124,7 +124,7 @@ fn a_quadratic_displacement_is_reproduced_in_3d() {
         "0.5*x + 0.4*y - 0.3*z + y^2 - x*z",
         "1 - 0.1*x + 0.2*z + 0.3*x*y - z^2",
     ];
-    let setup = consistent_3d(&exact, "z >= 0.5", 1000);
+    let setup = consistent_3d(&exact, "z >= 0.5", 500);
     let report = run::<3>(&setup, &Silent).unwrap().report;
     for (name, e) in errors(&report) {
         assert!(e < 1e-10, "{name} = {e:.3e}");
@@ -189,22 +189,24 @@ fn study(setup: &Setup, sizes: &[usize]) -> StudyReport {
 /// Issue 18, item 5: convergence on the smooth manufactured displacement of
 /// `examples/elasticity-square.toml` (plane stress, tractions on the top half) at third order
 /// in L² and second in H¹, where EFG Gauss-MLS gives 2.0 and 1.4; with the constant
-/// correction the L² rate is measurably lower.
+/// correction the L² rate is measurably lower. Measured over 500 … 2 000 (+ boundary row)
+/// nodes: L² 3.30, H¹ 2.32; constant correction L² 2.70, H¹ 1.60
+/// (`examples/study-efg-vc-elasticity.toml`, README "Third order").
 #[test]
 fn efg_vc_elasticity_converges_at_third_order_and_the_constant_correction_does_not() {
-    let sizes = [1000, 2000, 4000];
-    let mut setup = consistent(&SMOOTH, "y >= 0.5", 1000);
+    let sizes = [500, 1000, 2000];
+    let mut setup = consistent(&SMOOTH, "y >= 0.5", 500);
     let corrected = study(&setup, &sizes);
     let l2 = corrected.rates.l2_mesh.unwrap();
     let h1 = corrected.rates.h1_cloud.unwrap();
-    assert!(l2 >= 2.6, "L² rate {l2:.2} ({:?})", corrected.rates);
-    assert!(h1 >= 1.8, "H¹ rate {h1:.2} ({:?})", corrected.rates);
+    assert!(l2 >= 2.9, "L² rate {l2:.2} ({:?})", corrected.rates);
+    assert!(h1 >= 2.0, "H¹ rate {h1:.2} ({:?})", corrected.rates);
 
     setup.discretisation.consistency = Some(Consistency::Constant);
     let constant = study(&setup, &sizes);
     let constant_l2 = constant.rates.l2_mesh.unwrap();
     assert!(
-        constant_l2 < l2 - 0.2,
+        constant_l2 < l2 - 0.4,
         "constant-correction L² rate {constant_l2:.2} vs linear {l2:.2}"
     );
 }
