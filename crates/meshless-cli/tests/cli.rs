@@ -252,6 +252,49 @@ fn cloud_command_writes_a_readable_csv() {
     assert_eq!(back["n_nodes"], r["n_nodes"]);
 }
 
+/// `--consistency` (issue 18, item 3): the order-1 compatibility of the `efg-vc` mesh sampling
+/// with quadratic MLS, round-off with the linear correction, O(1) with the constant one (the
+/// Gauss-MLS identity alone) and the raw gradient; a sampling needs a box domain.
+#[test]
+fn operators_report_the_linear_compatibility_of_the_consistent_sampling() {
+    let run = |domain: &str, n: &str, factor: &str, consistency: &str| {
+        json(&[
+            "operators",
+            "--domain",
+            domain,
+            "--n",
+            n,
+            "--order",
+            "2",
+            "--support-factor",
+            factor,
+            "--consistency",
+            consistency,
+            "--json",
+        ])
+    };
+    let linear = run("unit-square", "400", "5.5", "linear");
+    let c = &linear["linear_compatibility"];
+    assert_eq!(c["consistency"], "linear");
+    assert!(c["n_cells"].as_u64().unwrap() > 400);
+    assert!(c["stokes_error_linear"].as_f64().unwrap() < 1e-12, "{c}");
+    assert!(c["max_cell_defect"].as_f64().unwrap() < 1e-11, "{c}");
+    for consistency in ["constant", "none"] {
+        let c = &run("unit-square", "400", "5.5", consistency)["linear_compatibility"];
+        assert!(c["stokes_error_linear"].as_f64().unwrap() > 1e-3, "{consistency}: {c}");
+        let worst = c["max_cell_defect"].as_f64().unwrap();
+        assert!(worst >= c["stokes_error_linear"].as_f64().unwrap(), "{c}");
+    }
+    let solid = run("unit-cube", "500", "3.2", "linear");
+    assert!(solid["linear_compatibility"]["stokes_error_linear"].as_f64().unwrap() < 1e-12);
+    let plain = json(&["operators", "--n", "400", "--json"]);
+    assert!(plain.get("linear_compatibility").is_none());
+    fails_with(
+        &["operators", "--domain", "disk", "--order", "2", "--consistency", "linear"],
+        "mesh of a box domain",
+    );
+}
+
 #[test]
 fn bad_input_exits_with_code_2_and_says_why() {
     fails_with(

@@ -1,18 +1,22 @@
 //! `meshless operators`: build a triple (volumes, boundary, gradient) and report its consistency
-//! and compatibility, for one cloud or a refinement sweep (thesis Fig. 2.4 / Fig. 4.12).
+//! and compatibility, for one cloud or a refinement sweep (thesis Fig. 2.4 / Fig. 4.12); with
+//! `--consistency`, also the order-1 compatibility of the `efg-vc` mesh sampling (issue 18).
 
-use super::common::{by_name, count, positive, CloudArgs};
+use super::common::{by_name, count, positive, CloudArgs, DomainSpec};
 use super::progress::Bar;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use meshless::geometry::{Crack, Domain};
-use meshless::kernel::Kernel;
+use meshless::kernel::{Kernel, Weight};
 use meshless::neighbors::NeighborSearch;
+use meshless::ops::consistent::{Consistency, ConsistentSampling, LinearCompatibility};
 use meshless::ops::construction::GradientKind;
 use meshless::ops::correction::{CorrectionParams, CorrectionSolver};
 use meshless::ops::pipeline::{
     build_operators, BoundaryRule, Construction, NodalVolumes, OperatorSetup, OperatorsReport,
 };
+use meshless::pde::run::{build_mesh, Builders, MeshBuilders};
+use meshless::pde::setup::{DomainSetup, MeshBuilder, MeshSetup};
 use meshless::smoothing::{default_operators_spacing_factor, SmoothingRule};
 use meshless::study::log_log_slope;
 use meshless::volume::construction::VolumeKind;
@@ -83,6 +87,26 @@ pub enum BoundaryArg {
     Row,
     /// No boundary operator (Γ = 0).
     None,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ConsistencyArg {
+    /// The raw MLS gradient.
+    None,
+    /// Corrected for `p = 1` (Gauss-MLS, eq. 4.20, at the cell points).
+    Constant,
+    /// Corrected for the linear `p` (issue 18): the defect is round-off.
+    Linear,
+}
+
+impl From<ConsistencyArg> for Consistency {
+    fn from(arg: ConsistencyArg) -> Self {
+        match arg {
+            ConsistencyArg::None => Consistency::None,
+            ConsistencyArg::Constant => Consistency::Constant,
+            ConsistencyArg::Linear => Consistency::Linear,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -159,6 +183,14 @@ pub struct OperatorsCommand {
     /// (`--domain FILE.toml`) may hold cracks; an edge crossing one is severed.
     #[arg(long, conflicts_with_all = ["sweep", "boundary_nodes", "project_boundary"])]
     pub trace: bool,
+    /// Also sample the MLS shape functions of `--order`, `--weight` and `--kernel` at the
+    /// points of the `efg-vc` cell rule on an integration mesh of the (box) domain (one
+    /// structured triangle per node in 2-D; six Kuhn tetrahedra per box, one box per node, in
+    /// 3-D), correct their gradients for `none`, `constant` or `linear`, and report the defect
+    /// of the order-1 cell identity (`linear_compatibility`: `stokes_error_linear`, the
+    /// largest cell defect and its cell), as `solve` reports it for `efg-vc`.
+    #[arg(long, value_enum, conflicts_with = "trace")]
+    pub consistency: Option<ConsistencyArg>,
 }
 
 impl OperatorsCommand {
@@ -254,9 +286,51 @@ pub fn run(command: &OperatorsCommand) -> Result<()> {
         bail!("--sweep generates its clouds; it cannot be combined with --cloud");
     }
     match dimension {
-        2 => run_in(command, &spec.domain::<2>()?, &spec.cracks::<2>()?),
-        _ => run_in(command, &spec.domain::<3>()?, &spec.cracks::<3>()?),
+        2 => run_in(command, &spec, &spec.domain::<2>()?, &spec.cracks::<2>()?),
+        _ => run_in(command, &spec, &spec.domain::<3>()?, &spec.cracks::<3>()?),
     }
+}
+
+/// The order-1 compatibility of the `efg-vc` mesh sampling of `points` (`--consistency`):
+/// the library's mesh, consistent sampling and corrected gradients.
+fn linear_compatibility<const D: usize>(
+    command: &OperatorsCommand,
+    consistency: ConsistencyArg,
+    spec: &DomainSpec,
+    points: &[meshless::Point<D>],
+    h: f64,
+) -> Result<LinearCompatibility>
+where
+    Builders: MeshBuilders<D>,
+{
+    let domain = match spec {
+        DomainSpec::UnitSquare => DomainSetup::new_box(vec![0.0, 0.0, 1.0, 1.0]),
+        DomainSpec::UnitCube => DomainSetup::new_box(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0]),
+        DomainSpec::Box(corners) => DomainSetup::new_box(corners.clone()),
+        DomainSpec::File(setup) if setup.is_box() => setup.clone(),
+        _ => bail!(
+            "--consistency samples the shape functions on a mesh of a box domain: use \
+             --domain unit-square, unit-cube, box:… or a file with a box"
+        ),
+    };
+    let section = MeshSetup {
+        builder: if D == 2 {
+            MeshBuilder::Structured
+        } else {
+            MeshBuilder::Tetrahedra
+        },
+        ..MeshSetup::cells_per_node(1.0)
+    };
+    let mesh = build_mesh::<D>(&section, &domain, points.len())?;
+    let weight = match command.weight {
+        WeightArg::Regular => Weight::Regular(command.kernel),
+        WeightArg::Singular => Weight::Singular,
+    };
+    let sampling = ConsistentSampling::new(&mesh, points, h, command.order, weight)?;
+    let consistency = Consistency::from(consistency);
+    Ok(sampling
+        .corrected(consistency)?
+        .linear_compatibility(&sampling, consistency))
 }
 
 /// The JSON report of one build: the library's report and the blue-noise placement, if any.
@@ -265,6 +339,9 @@ struct Report {
     #[serde(flatten)]
     operators: OperatorsReport,
     placement: Option<PlacementInfo>,
+    /// With `--consistency` only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    linear_compatibility: Option<LinearCompatibility>,
 }
 
 /// The JSON report of a sweep: every build and the fitted growth rate of the Stokes error.
@@ -348,9 +425,13 @@ fn run_trace<const D: usize>(
 
 fn run_in<const D: usize>(
     command: &OperatorsCommand,
+    spec: &DomainSpec,
     domain: &Domain<D>,
     cracks: &[Crack],
-) -> Result<()> {
+) -> Result<()>
+where
+    Builders: MeshBuilders<D>,
+{
     let setup = command.setup(D)?;
     if command.trace {
         return run_trace(command, &setup, domain, cracks);
@@ -368,10 +449,15 @@ fn run_in<const D: usize>(
         if command.cloud.cloud.is_some() {
             cloud.check_inside(domain)?;
         }
-        let (_, _, operators) = build_operators(&setup, cloud, domain)?;
+        let (cloud, _, operators) = build_operators(&setup, cloud, domain)?;
+        let linear_compatibility = command
+            .consistency
+            .map(|c| linear_compatibility(command, c, spec, &cloud.points, operators.h))
+            .transpose()?;
         Ok(Report {
             operators,
             placement,
+            linear_compatibility,
         })
     };
     let Some(sizes) = &command.sweep else {
@@ -380,6 +466,9 @@ fn run_in<const D: usize>(
             println!("{}", serde_json::to_string_pretty(&report)?);
         } else {
             print_single(&report.operators);
+            if let Some(c) = &report.linear_compatibility {
+                print_linear_compatibility(c);
+            }
         }
         return Ok(());
     };
@@ -402,15 +491,19 @@ fn run_in<const D: usize>(
         "{:>9} {:>11} {:>11} {:>11} {:>11} {:>9}",
         "nodes", "h", "stokes", "order0", "order1", "seconds"
     );
-    for r in runs.iter().map(|r| &r.operators) {
+    for run in &runs {
+        let r = &run.operators;
         println!(
-            "{:>9} {:>11.4e} {:>11.4e} {:>11.3e} {:>11.3e} {:>9.3}",
+            "{:>9} {:>11.4e} {:>11.4e} {:>11.3e} {:>11.3e} {:>9.3}{}",
             r.n_nodes,
             r.h,
             r.stokes_error,
             r.consistency.order0,
             r.consistency.order1,
             r.timings.total,
+            run.linear_compatibility
+                .map(|c| format!("   order-1 Stokes {:.4e}", c.stokes_error_linear))
+                .unwrap_or_default(),
         );
     }
     match stokes_slope {
@@ -418,6 +511,13 @@ fn run_in<const D: usize>(
         None => println!("Stokes error slope undefined (a Stokes error is zero)"),
     }
     Ok(())
+}
+
+fn print_linear_compatibility(c: &LinearCompatibility) {
+    println!(
+        "order-1 Stokes      {:.4e}  ({:?} correction, {} cells; largest cell defect {:.3e} in cell {})",
+        c.stokes_error_linear, c.consistency, c.n_cells, c.max_cell_defect, c.worst_cell
+    );
 }
 
 fn print_single(r: &OperatorsReport) {
