@@ -642,7 +642,8 @@ fn the_centre_crack_reports_its_stress_intensity_factors() {
     }
 }
 
-/// The third-order examples of issue 18 run at reduced size and report their contract keys:
+/// The third-order examples of issue 18 (Poisson and elasticity) run at reduced size and
+/// report their contract keys:
 /// the study's `rates.l2_mesh`, `rates.l2_cloud` and `rates.h1_cloud`, and `solve`'s
 /// `errors.l2_mesh` and `stokes_error_linear` (round-off: the correction's identity holds).
 #[test]
@@ -665,6 +666,7 @@ fn the_third_order_examples_run_at_reduced_size() {
     for (name, n) in [
         ("poisson-peer-p2.toml", "1000"),
         ("study-efg-quadratic-3d.toml", "1000"),
+        ("study-efg-vc-elasticity.toml", "500"),
     ] {
         let case = examples().join(name);
         let report = json(&["solve", s(&case), "--n", n, "--json"]);
