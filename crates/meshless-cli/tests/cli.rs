@@ -281,7 +281,10 @@ fn operators_report_the_linear_compatibility_of_the_consistent_sampling() {
     assert!(c["max_cell_defect"].as_f64().unwrap() < 1e-11, "{c}");
     for consistency in ["constant", "none"] {
         let c = &run("unit-square", "400", "5.5", consistency)["linear_compatibility"];
-        assert!(c["stokes_error_linear"].as_f64().unwrap() > 1e-3, "{consistency}: {c}");
+        assert!(
+            c["stokes_error_linear"].as_f64().unwrap() > 1e-3,
+            "{consistency}: {c}"
+        );
         let worst = c["max_cell_defect"].as_f64().unwrap();
         assert!(worst >= c["stokes_error_linear"].as_f64().unwrap(), "{c}");
     }
@@ -290,7 +293,15 @@ fn operators_report_the_linear_compatibility_of_the_consistent_sampling() {
     let plain = json(&["operators", "--n", "400", "--json"]);
     assert!(plain.get("linear_compatibility").is_none());
     fails_with(
-        &["operators", "--domain", "disk", "--order", "2", "--consistency", "linear"],
+        &[
+            "operators",
+            "--domain",
+            "disk",
+            "--order",
+            "2",
+            "--consistency",
+            "linear",
+        ],
         "mesh of a box domain",
     );
 }

@@ -127,12 +127,15 @@ impl<const D: usize> CorrectedGradients<D> {
         sampling: &ConsistentSampling<D>,
         consistency: Consistency,
     ) -> LinearCompatibility {
-        let (worst_cell, max_cell_defect) = self
-            .cell_defects
-            .iter()
-            .copied()
-            .enumerate()
-            .fold((0, 0.0), |best, (c, d)| if d > best.1 { (c, d) } else { best });
+        let (worst_cell, max_cell_defect) =
+            self.cell_defects
+                .iter()
+                .copied()
+                .enumerate()
+                .fold(
+                    (0, 0.0),
+                    |best, (c, d)| if d > best.1 { (c, d) } else { best },
+                );
         LinearCompatibility {
             consistency,
             n_cells: self.cell_defects.len(),

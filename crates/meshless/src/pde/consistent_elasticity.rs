@@ -22,8 +22,10 @@
 //! the cloud norms use the MLS gradient at the nodes and the Shepard volumes, as
 //! [`super::consistent`] does.
 //!
-//! The penalty: with the P-wave modulus `λ + 2μ` in `γ` the Poisson default `c = 200`
-//! ([`super::setup`]) is coercive here too (README, "Third order", elasticity).
+//! The penalty: with the P-wave modulus `λ + 2μ` in `γ`, the Poisson default `c = 200`
+//! ([`super::setup`]) serves here too. Measured with `δ = 0` on Halton clouds of 1 128 … 8 360
+//! nodes: `c = 10` and `40` give non-monotone errors (an indefinite `K`), `c = 200` and `400`
+//! agree to 1 % (README, "Third order", elasticity).
 
 use super::consistent::{cell_points, positive_volumes};
 use super::elasticity::{ElasticityProblem, StrainOperators};
@@ -84,12 +86,15 @@ pub fn assemble<const D: usize>(
     let boundary = quadrature.boundary_points();
     // |w_e n_e| and the outward unit normal of each boundary point.
     let areas: Vec<f64> = boundary.iter().map(|(_, _, n)| n.norm()).collect();
-    let flux = traction(&StrainOperators::new(&gradients.boundary), problem, &boundary);
+    let flux = traction(
+        &StrainOperators::new(&gradients.boundary),
+        problem,
+        &boundary,
+    );
     let gamma = params.penalty * (material.lambda + 2.0 * material.mu) / h;
     let phi = quadrature.boundary_values().kron_identity(D);
-    let per_component = |v: &[f64]| -> Vec<f64> {
-        v.iter().flat_map(|&x| std::iter::repeat_n(x, D)).collect()
-    };
+    let per_component =
+        |v: &[f64]| -> Vec<f64> { v.iter().flat_map(|&x| std::iter::repeat_n(x, D)).collect() };
     let dirichlet: Vec<f64> = boundary
         .iter()
         .map(|(k, _, _)| if faces.neumann[*k] { 0.0 } else { 1.0 })

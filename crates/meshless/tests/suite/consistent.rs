@@ -9,9 +9,7 @@ use meshless::geometry::Domain;
 use meshless::kernel::Weight;
 use meshless::mesh::{Mesh, Topology};
 use meshless::ops::consistent::{Consistency, ConsistentSampling};
-use meshless::pde::setup::{
-    DomainSetup, FormulationName, MeshBuilder, MeshSetup, PoissonSetup,
-};
+use meshless::pde::setup::{DomainSetup, FormulationName, MeshBuilder, MeshSetup, PoissonSetup};
 use meshless::pde::{run, PdeError, RunReport, Setup};
 use meshless::progress::Silent;
 use meshless::solve::SolverKind;

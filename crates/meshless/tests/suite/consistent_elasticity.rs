@@ -71,7 +71,11 @@ fn stress_defect<const D: usize>(
     let stress = &solution.stress.as_ref().expect("an elasticity run has stress").stress;
     let exact: Vec<_> = solution.points.iter().map(expected).collect();
     let scale = exact.iter().map(|s| s.norm()).fold(1.0, f64::max);
-    stress.iter().zip(&exact).map(|(s, e)| (s - e).norm() / scale).fold(0.0, f64::max)
+    stress
+        .iter()
+        .zip(&exact)
+        .map(|(s, e)| (s - e).norm() / scale)
+        .fold(0.0, f64::max)
 }
 
 /// Issue 18, item 5 (the acceptance of the scalar patch test, in vector form): a quadratic
