@@ -19,8 +19,9 @@
 //! the other formulations is exact on affine fields only).
 //!
 //! The Nitsche penalty: on Halton clouds with quadratic MLS (Wendland C², ~30 neighbours) the
-//! thesis's `c = 10` leaves `K` indefinite at some sizes; `c = 40` was coercive in every run
-//! measured (README, "Third order").
+//! thesis's `c = 10` and `c = 40` leave `K` indefinite at some sizes (non-monotone errors);
+//! `c = 200` and `c = 400` agree to 1 % at every size measured, so `efg-vc` defaults to
+//! `c = 200` (README, "Third order").
 
 use super::nitsche::{
     boundary_terms, check_parameters, finite, nitsche_terms, stabilisation, Faces, LinearSystem,
