@@ -15,19 +15,28 @@
 //!   `σ Γ(F)` at the face, where `R` takes `V_p σ_p` to the face: the owner cell
 //!   (`R_{F,c(F)} = 1/V(c(F))`), or the nodal reconstruction `Φ_F diag(1/V_i) Φ_C^ᵀ` (EFG
 //!   with [`super::GalerkinFlux::NodalReconstruction`]), or `Φ_F diag(1/V_i)` (nodal form);
-//! - `K + (−Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ)` with `Φ = Φ_F ⊗ I_D` and the penalty
+//! - `K + (−ΦᵀΠF − FᵀΠΦ + γ ΦᵀΠ|Γ|Φ)` with `Φ = Φ_F ⊗ I_D`, `Π` block-diagonal with the
+//!   projector `Π_F` of each face onto the directions `∂Ω_D` prescribes ([`Constraint`]: `I`,
+//!   `P⊥ = n⊗n` on a symmetry plane, or `P∥ = I − n⊗n`; 0 on `∂Ω_N`), and the penalty
 //!   `γ = c (λ + 2μ)/h`: the Poisson one `c/h` scaled by the P-wave modulus, the largest
 //!   eigenvalue of `H` on symmetric tensors, as coercivity needs (digest §(c) \[INF\]);
 //! - stabilisation (4.15) on each component with weights `δ 2μ V_i / h²` (digest §(c)
 //!   \[INF\]: the thesis gives only the Poisson scaling);
-//! - `b = b_f + Φᵀ[N]|Γ| t + γ Φᵀ[D]|Γ| u_D − Fᵀ[D] u_D`, the body force by the one-point rule
-//!   at the cell centroids (EFG) or `V_j f(x_j)` (nodal form).
+//! - `b = b_f + Φᵀ|Γ|(I − Π) t + γ ΦᵀΠ|Γ| u_D − FᵀΠ u_D`, the body force by the one-point rule
+//!   at the cell centroids (EFG) or `V_j f(x_j)` (nodal form): on `∂Ω_D` the traction loads
+//!   the free directions only (the tangential traction of a symmetry plane, usually 0), the
+//!   prescribed ones carry the reaction.
+//!
+//! With a partial `Π` the symmetric Nitsche form (4.8) is that of `Π u = Π u_D`, `(I − Π) σ n =
+//! (I − Π) t` on `∂Ω_D`: an exact solution satisfies it (consistency), and an affine field is
+//! reproduced by the linearly consistent gradients (the patch test).
 
 use super::exact::ExactDisplacement;
 use super::nitsche::{
     boundary_terms, cell_to_face, check_parameters, finite, nitsche_terms, nodal_to_face,
     nodal_volumes, stabilisation, Faces,
 };
+use super::trace_elasticity::Constraint;
 use super::{Formulation, LinearSystem, NitscheParams, PdeError, PdeResult, PointPredicate};
 use crate::ops::sfem::MeshSampling;
 use crate::sparse::CsrMatrix;
@@ -182,6 +191,12 @@ pub struct ElasticityProblem<'a, const D: usize> {
     pub traction: TractionField<'a, D>,
     /// Whether a boundary point (a face centroid) belongs to `∂Ω_N`; the rest is `∂Ω_D`.
     pub is_neumann: PointPredicate<'a, D>,
+    /// What `∂Ω_D` prescribes: the whole displacement, or its normal or tangential part (the
+    /// other part of the traction is then data, `(I − Π) t`).
+    pub constraint: Constraint,
+    /// Whether `traction` is given data (not derived from an exact displacement): it must then
+    /// vanish in the prescribed directions of `∂Ω_D`, where the traction is a reaction.
+    pub traction_is_data: bool,
 }
 
 impl<'a, const D: usize> ElasticityProblem<'a, D> {
@@ -197,7 +212,15 @@ impl<'a, const D: usize> ElasticityProblem<'a, D> {
             dirichlet: Box::new(move |x| exact.displacement(x)),
             traction: Box::new(move |x, n| material.stress(&exact.gradient(x)) * n),
             is_neumann: Box::new(is_neumann),
+            constraint: Constraint::Full,
+            traction_is_data: false,
         }
+    }
+
+    /// The same problem with `∂Ω_D` prescribing only the directions of `constraint`.
+    pub fn with_constraint(mut self, constraint: Constraint) -> Self {
+        self.constraint = constraint;
+        self
     }
 }
 
@@ -258,21 +281,36 @@ pub fn assemble<const D: usize>(
 
     let gamma = params.penalty * (material.lambda + 2.0 * material.mu) / h;
     let phi_faces = sampling.boundary_values.kron_identity(D);
-    let per_component =
-        |v: Vec<f64>| -> Vec<f64> { v.iter().flat_map(|&x| std::iter::repeat_n(x, D)).collect() };
-    let dirichlet = per_component(faces.dirichlet());
-    let areas = per_component(faces.areas.clone());
-    let mut matrix = nitsche_terms(&phi_faces, &dirichlet, &areas, &bulk, &flux, gamma);
+    let data = face_data(sampling, &faces, problem, gamma)?;
+    // ΠΦ and ΠF: the Nitsche terms act on the prescribed directions only (ΠᵀΠ = Π).
+    let projector = block_diagonal(&data.projectors);
+    let ones = vec![1.0; projector.n_rows()];
+    let phi_prescribed = CsrMatrix::weighted_gram(&projector, &ones, &phi_faces);
+    let flux_prescribed = CsrMatrix::weighted_gram(&projector, &ones, &flux);
+    let areas: Vec<f64> = faces.areas.iter().flat_map(|&a| std::iter::repeat_n(a, D)).collect();
+    let mut matrix = nitsche_terms(
+        &phi_prescribed,
+        &ones,
+        &areas,
+        &bulk,
+        &flux_prescribed,
+        gamma,
+    );
     if params.stabilisation > 0.0 {
         let delta = params.stabilisation * 2.0 * material.mu;
         let stabilisation = stabilisation(sampling, &volumes, delta, h).kron_identity(D);
         matrix = matrix.linear_combination(1.0, &stabilisation, 1.0);
     }
 
-    let (face_data, dirichlet_values) = face_data(sampling, &faces, problem, gamma)?;
-    let boundary = boundary_terms(&phi_faces, &flux, &face_data, &dirichlet_values);
-    for (b, g) in rhs.iter_mut().zip(&boundary) {
-        *b += g;
+    let boundary = boundary_terms(
+        &phi_prescribed,
+        &flux_prescribed,
+        &data.penalty,
+        &data.prescribed,
+    );
+    let traction = phi_faces.transpose_mul_vec(&data.traction);
+    for ((b, g), t) in rhs.iter_mut().zip(&boundary).zip(&traction) {
+        *b += g + t;
     }
     Ok(LinearSystem {
         matrix,
@@ -384,33 +422,102 @@ fn galerkin_body_force<const D: usize>(
     Ok(sampling.cell_values.kron_identity(D).transpose_mul_vec(&weighted))
 }
 
-/// The face data `|Γ| t` (Neumann) or `γ |Γ| u_D` (Dirichlet), and `u_D` on Dirichlet faces
-/// (0 elsewhere), `D` rows per face.
+/// The boundary data of the faces, `D` rows per face.
+struct FaceData<const D: usize> {
+    /// `|Γ| t` on `∂Ω_N`, `|Γ| (I − Π) t` on `∂Ω_D`: the traction where it is data.
+    traction: Vec<f64>,
+    /// `γ |Γ| Π u_D` on `∂Ω_D`, 0 on `∂Ω_N`.
+    penalty: Vec<f64>,
+    /// `Π u_D` on `∂Ω_D`, 0 on `∂Ω_N`.
+    prescribed: Vec<f64>,
+    /// `Π` of each face: the projector of [`Constraint`] at its normal on `∂Ω_D`, 0 on `∂Ω_N`.
+    projectors: Vec<SMatrix<f64, D, D>>,
+}
+
+/// The face data of `problem` (module doc), with the traction given as data refused where it
+/// has a component in a prescribed direction.
 fn face_data<const D: usize>(
     sampling: &MeshSampling<D>,
     faces: &Faces,
     problem: &ElasticityProblem<'_, D>,
     gamma: f64,
-) -> PdeResult<(Vec<f64>, Vec<f64>)> {
+) -> PdeResult<FaceData<D>> {
     let n = sampling.boundary_faces.len();
-    let (mut data, mut values) = (vec![0.0; D * n], vec![0.0; D * n]);
+    let mut data = FaceData {
+        traction: vec![0.0; D * n],
+        penalty: vec![0.0; D * n],
+        prescribed: vec![0.0; D * n],
+        projectors: vec![SMatrix::zeros(); n],
+    };
     for (k, f) in sampling.boundary_faces.iter().enumerate() {
         let area = faces.areas[k];
-        if faces.neumann[k] {
-            let t = (problem.traction)(&f.centroid, &(f.vector_area / area));
-            for l in 0..D {
-                data[D * k + l] = area * finite("traction", &f.centroid, t[l])?;
-            }
+        let normal = f.vector_area / area;
+        let neumann = faces.neumann[k];
+        // A derived traction is not evaluated where the whole displacement is prescribed.
+        let traction =
+            if neumann || problem.traction_is_data || problem.constraint != Constraint::Full {
+                let t = (problem.traction)(&f.centroid, &normal);
+                Point::<D>::from_iterator(
+                    t.iter()
+                        .map(|&c| finite("traction", &f.centroid, c))
+                        .collect::<PdeResult<Vec<_>>>()?,
+                )
+            } else {
+                Point::zeros()
+            };
+        let free = if neumann {
+            traction
         } else {
+            let projector = problem.constraint.projector(&normal);
+            let reaction = projector * traction;
+            if problem.traction_is_data && reaction.norm() > 1e-12 * traction.norm().max(1.0) {
+                return Err(PdeError::InvalidSetup {
+                    key: "problem.neumann_data".into(),
+                    message: format!(
+                        "a traction is given on the Dirichlet part at {:?}: its component {:?} \
+                         lies in the directions `constrain = {:?}` prescribes, where the \
+                         traction is a reaction, not data; make the traction vanish there or \
+                         put that part in `neumann`",
+                        f.centroid.as_slice(),
+                        reaction.as_slice(),
+                        problem.constraint
+                    ),
+                });
+            }
             let u = (problem.dirichlet)(&f.centroid);
             for l in 0..D {
-                let u_l = finite("prescribed displacement", &f.centroid, u[l])?;
-                data[D * k + l] = gamma * area * u_l;
-                values[D * k + l] = u_l;
+                finite("prescribed displacement", &f.centroid, u[l])?;
             }
+            let prescribed = projector * u;
+            for l in 0..D {
+                data.penalty[D * k + l] = gamma * area * prescribed[l];
+                data.prescribed[D * k + l] = prescribed[l];
+            }
+            data.projectors[k] = projector;
+            traction - reaction
+        };
+        for l in 0..D {
+            data.traction[D * k + l] = area * free[l];
         }
     }
-    Ok((data, values))
+    Ok(data)
+}
+
+/// The block-diagonal matrix of the `D × D` blocks `blocks`.
+fn block_diagonal<const D: usize>(blocks: &[SMatrix<f64, D, D>]) -> CsrMatrix {
+    let rows = blocks
+        .iter()
+        .enumerate()
+        .flat_map(|(k, block)| {
+            (0..D).map(move |a| {
+                (0..D)
+                    .filter(|&b| block[(a, b)] != 0.0)
+                    .map(|b| ((D * k + b) as u32, block[(a, b)]))
+                    .collect()
+            })
+        })
+        .collect();
+    CsrMatrix::from_rows(D * blocks.len(), rows)
 }
 
 /// The stress at the nodes and the quantities an engineer reads from it.

@@ -1284,6 +1284,8 @@ impl ElasticitySetup {
             dirichlet,
             traction,
             is_neumann: Box::new(move |x| part.as_ref().is_some_and(|p| p.holds(x))),
+            constraint: self.constrain.unwrap_or_default(),
+            traction_is_data: self.neumann_data.is_some(),
         };
         Ok((exact, problem))
     }
@@ -1681,26 +1683,39 @@ impl Setup {
         Ok(())
     }
 
-    /// The keys only the trace formulation of elasticity reads: a partial `constrain`,
-    /// `stress_concentration` and `sif` (2-D only, checked against the domain).
+    /// The mechanics keys of elasticity: a partial `constrain` and `sif` (2-D only, checked
+    /// against the domain) for the trace formulation and the Nitsche formulations of
+    /// [`super::elasticity`], `stress_concentration` for the trace formulation only.
     fn validate_trace_elasticity(&self, d: usize) -> PdeResult<()> {
         let ProblemSetup::Elasticity(e) = &self.problem else {
             return Ok(());
         };
         let partial = e.constrain.is_some_and(|c| c != Constraint::Full);
+        let trace = self.discretisation.is_trace();
+        let nitsche = matches!(
+            self.discretisation.formulation.formulation(),
+            Some(Formulation::NodalSfem | Formulation::Galerkin(_))
+        );
         let keys = [
-            ("constrain", partial),
-            ("stress_concentration", e.stress_concentration.is_some()),
-            ("sif", e.sif.is_some()),
+            ("constrain", partial, trace || nitsche),
+            (
+                "stress_concentration",
+                e.stress_concentration.is_some(),
+                trace,
+            ),
+            ("sif", e.sif.is_some(), trace || nitsche),
         ];
-        if let Some((key, _)) = keys.iter().find(|(_, given)| *given) {
-            if !self.discretisation.is_trace() {
-                return Err(invalid(
-                    format!("problem.{key}"),
-                    "only for `formulation = \"trace\"` (thesis §4.3.5); the Nitsche \
-                     formulations prescribe the whole displacement",
-                ));
-            }
+        if let Some((key, _, _)) = keys.iter().find(|(_, given, read)| *given && !*read) {
+            return Err(invalid(
+                format!("problem.{key}"),
+                if *key == "stress_concentration" {
+                    "only for `formulation = \"trace\"` (thesis §4.3.5)"
+                } else {
+                    "only for `formulation = \"trace\"` (thesis §4.3.5) and the Nitsche \
+                     formulations `nodal-sfem`, `efg-gauss`, `efg-fmls`, `efg-dmls` (thesis \
+                     §4.1.3)"
+                },
+            ));
         }
         if self.discretisation.is_weak() {
             return Ok(());

@@ -123,9 +123,10 @@ impl<const D: usize> TraceElasticSystem<D> {
 type OwnerBlocks = Vec<(Vec<Vec<f64>>, Vec<f64>)>;
 
 /// Assembles (4.54) for `problem` on `operators` (module doc). The Dirichlet part is where
-/// `problem.is_neumann` fails at `x_b`; `constraint` says what it prescribes. With
-/// `traction_is_data` (a traction given, not derived from an exact displacement) the traction
-/// must vanish in the prescribed directions of the Dirichlet part: there it is a reaction.
+/// `problem.is_neumann` fails at `x_b`; `problem.constraint` says what it prescribes. With
+/// `problem.traction_is_data` (a traction given, not derived from an exact displacement) the
+/// traction must vanish in the prescribed directions of the Dirichlet part: there it is a
+/// reaction.
 ///
 /// # Errors
 /// [`PdeError::InvalidParameter`] for a non-positive `h` or `α`, or `δ < 0`;
@@ -137,10 +138,9 @@ pub fn assemble_trace_elasticity<const D: usize>(
     operators: &TraceOperators<D>,
     h: f64,
     problem: &ElasticityProblem<'_, D>,
-    constraint: Constraint,
-    traction_is_data: bool,
     taylor: &TaylorParams,
 ) -> PdeResult<TraceElasticSystem<D>> {
+    let (constraint, traction_is_data) = (problem.constraint, problem.traction_is_data);
     let material = &problem.material;
     super::weak::check_parameters(h, material.young, taylor)?;
     let cloud = &operators.cloud;
@@ -562,14 +562,7 @@ pub(super) fn run<const D: usize>(
     progress.report(Progress::Phase("assembly"));
     let phase = Instant::now();
     let taylor = disc.taylor();
-    let system = assemble_trace_elasticity(
-        &operators,
-        h,
-        &problem,
-        elasticity.constrain.unwrap_or_default(),
-        elasticity.neumann_data.is_some(),
-        &taylor,
-    )?;
+    let system = assemble_trace_elasticity(&operators, h, &problem, &taylor)?;
     let assembly_s = phase.elapsed().as_secs_f64();
     progress.report(Progress::Phase("solve"));
     let phase = Instant::now();

@@ -7,8 +7,8 @@ use meshless::pde::setup::{
     DomainSetup, ElasticitySetup, FormulationName, MeshSetup, PoissonSetup,
 };
 use meshless::pde::{
-    run, AffineDisplacement, Discretisation, GalerkinFlux, Material, PdeError, Plane, ProblemSetup,
-    Setup, Solution,
+    run, AffineDisplacement, Constraint, Discretisation, GalerkinFlux, Material, PdeError, Plane,
+    ProblemSetup, Setup, Solution,
 };
 use meshless::progress::Silent;
 use meshless::study::convergence;
@@ -338,4 +338,97 @@ fn amg_solves_elasticity_with_the_rigid_body_modes() {
         let largest = stress.stress.iter().map(|s| s.norm()).fold(0.0, f64::max);
         assert!(largest < 1e-10, "{largest}");
     }
+}
+
+/// The plane-stress uniaxial tension `u = (x, −ν y)` (`σ = e_x ⊗ e_x`, `Y = 1`) of the unit
+/// square with symmetry planes on `x = 0` and `y = 0` (`constrain = "normal"`: `u·n = 0`, zero
+/// tangential traction), the traction given as data: `e_x` on `x = 1`, zero elsewhere.
+fn symmetry_planes(formulation: FormulationName) -> Setup {
+    let mut problem =
+        ElasticitySetup::exact(1.0, 0.3, &["x", "-0.3*y"]).with_neumann("x * y > 0.000000001");
+    problem.body_force = Some(vec!["0".into(), "0".into()]);
+    problem.dirichlet_data = Some(vec!["0".into(), "0".into()]);
+    problem.neumann_data = Some(vec!["nx * ((signum(x - 0.5)) max 0)".into(), "0".into()]);
+    problem.constrain = Some(Constraint::Normal);
+    let mut setup = square(problem, 300);
+    setup.discretisation.formulation = formulation;
+    setup
+}
+
+/// The patch test with a normal-only (and a tangential-only) Dirichlet part: the Nitsche terms
+/// projected by `P⊥ = n⊗n` (`P∥ = I − n⊗n`), the other part of the traction as data. With
+/// EFG Gauss-MLS and the nodal SFEM form, the uniaxial tension on the quarter square with two
+/// symmetry planes is reproduced to 1e-10 relative (displacement, gradient, nodal stress); so
+/// is a general affine field with manufactured data, `normal` on `x = 0` and `y = 0` in 2-D,
+/// `tangential` on all but `y = 1` in 2-D and `normal` on `x = 0`, `y = 0`, `z = 0` in 3-D.
+#[test]
+fn a_partial_dirichlet_part_passes_the_patch_test() {
+    for formulation in [FormulationName::EfgGauss, FormulationName::NodalSfem] {
+        let solution = run::<2>(&symmetry_planes(formulation), &Silent).unwrap();
+        let errors = solution.report.errors.unwrap();
+        assert!(
+            errors.l2_cloud.unwrap() < 1e-10 && errors.h1_cloud.unwrap() < 1e-10,
+            "{formulation:?}: {errors:?}"
+        );
+        let tension = SMatrix::<f64, 2, 2>::new(1.0, 0.0, 0.0, 0.0);
+        assert!(stress_defect(&solution, &tension) < 1e-9);
+    }
+
+    let exact = ["0.1 + 0.3*x - 0.2*y", "-0.2 + 0.5*x + 0.4*y"];
+    for (constraint, neumann) in [
+        (Constraint::Normal, "x * y > 0.000000001"),
+        (Constraint::Tangential, "y > 0.999999"),
+    ] {
+        let mut problem = ElasticitySetup::exact(1.0, 0.3, &exact).with_neumann(neumann);
+        problem.constrain = Some(constraint);
+        let errors = run::<2>(&square(problem, 300), &Silent)
+            .unwrap()
+            .report
+            .errors
+            .unwrap();
+        assert!(
+            errors.l2_cloud.unwrap() < 1e-10 && errors.h1_cloud.unwrap() < 1e-10,
+            "{constraint:?}: {errors:?}"
+        );
+    }
+
+    let exact = [
+        "0.3*x - 0.2*y + 0.1*z",
+        "0.5*x + 0.4*y - 0.3*z",
+        "1 - 0.1*x + 0.2*z",
+    ];
+    let mut problem =
+        ElasticitySetup::exact(1.0, 0.25, &exact).with_neumann("x * y * z > 0.000000001");
+    problem.constrain = Some(Constraint::Normal);
+    let errors = run::<3>(&cube(problem, 300), &Silent).unwrap().report.errors.unwrap();
+    assert!(
+        errors.l2_cloud.unwrap() < 1e-10 && errors.h1_cloud.unwrap() < 1e-10,
+        "{errors:?}"
+    );
+}
+
+/// A traction given as data on a Dirichlet part must vanish in the directions it prescribes
+/// (there the traction is a reaction): `σ n` on every face with symmetry planes, and a
+/// non-zero traction on a fully prescribed part, are refused naming `problem.neumann_data`.
+#[test]
+fn a_traction_on_a_prescribed_direction_is_refused() {
+    let key = |setup: &Setup| match run::<2>(setup, &Silent) {
+        Err(PdeError::InvalidSetup { key, .. }) => key,
+        other => panic!(
+            "expected a refused traction, got {:?}",
+            other.map(|s| s.report)
+        ),
+    };
+    let mut setup = symmetry_planes(FormulationName::EfgGauss);
+    let ProblemSetup::Elasticity(e) = &mut setup.problem else {
+        unreachable!()
+    };
+    e.neumann_data = Some(vec!["nx".into(), "0".into()]);
+    assert_eq!(key(&setup), "problem.neumann_data");
+    let ProblemSetup::Elasticity(e) = &mut setup.problem else {
+        unreachable!()
+    };
+    e.constrain = None;
+    e.neumann_data = Some(vec!["1".into(), "0".into()]);
+    assert_eq!(key(&setup), "problem.neumann_data");
 }

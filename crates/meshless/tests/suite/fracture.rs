@@ -81,8 +81,7 @@ fn key_of(setup: &Setup) -> String {
 /// Bad `[problem.sif]` input names its key: a tip outside the domain or inside it (not on a
 /// symmetry plane), a zero or non-tangent advance, a crack face that leaves the boundary, a
 /// non-positive half length, a zero nominal stress, non-positive or unordered radii, a theta
-/// half-disk that leaves the domain (across `y = 0`), the key with a Nitsche formulation or
-/// in 3-D; an extrapolation interval without enough crack-face nodes is a typed failure.
+/// half-disk that leaves the domain (across `y = 0`), the key in 3-D; an extrapolation interval without enough crack-face nodes is a typed failure.
 #[test]
 fn bad_sif_input_names_its_key() {
     type Edit = fn(&mut SifSetup);
@@ -114,19 +113,6 @@ fn bad_sif_input_names_its_key() {
     sif.direction = vec![0.0, 1.0];
     sif.half_length = 0.1;
     assert_eq!(key_of(&edge), "problem.sif.r2");
-
-    let mut nitsche = crack_centre(600);
-    nitsche.discretisation = Default::default();
-    nitsche.mesh = Some(MeshSetup::cells_per_node(1.0));
-    assert_eq!(
-        nitsche.discretisation.formulation,
-        FormulationName::EfgGauss
-    );
-    let ProblemSetup::Elasticity(e) = &mut nitsche.problem else {
-        unreachable!()
-    };
-    e.constrain = None;
-    assert_eq!(key_of(&nitsche), "problem.sif");
 
     let mut solid = crack_centre(600);
     solid.domain.corners = Some(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0]);

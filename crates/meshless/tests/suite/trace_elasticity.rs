@@ -239,8 +239,7 @@ fn key_of(setup: &Setup) -> String {
     }
 }
 
-/// Bad input names its key: a partial constraint or a stress concentration with a Nitsche
-/// formulation, a traction given in the prescribed direction of a Dirichlet part, a zero
+/// Bad input names its key: a stress concentration with a Nitsche formulation, a traction given in the prescribed direction of a Dirichlet part, a zero
 /// nominal stress, disks cut out of something other than a 2-D box, overlapping disks.
 #[test]
 fn bad_trace_elasticity_input_names_its_key() {
@@ -248,7 +247,8 @@ fn bad_trace_elasticity_input_names_its_key() {
     nitsche.domain = DomainSetup::new_box(vec![0.0, 0.0, 1.0, 1.0]);
     nitsche.discretisation = Default::default();
     nitsche.mesh = Some(MeshSetup::cells_per_node(1.0));
-    assert_eq!(key_of(&nitsche), "problem.constrain");
+    // The Nitsche formulations read `constrain` too (tests/suite/elasticity.rs).
+    nitsche.validate().unwrap();
     let ProblemSetup::Elasticity(e) = &mut nitsche.problem else {
         unreachable!()
     };
