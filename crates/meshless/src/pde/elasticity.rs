@@ -228,7 +228,9 @@ impl<'a, const D: usize> ElasticityProblem<'a, D> {
 /// (module doc); the unknowns are interleaved, `D` per node.
 ///
 /// # Errors
-/// As [`super::assemble`], with Young's modulus in place of the diffusivity.
+/// As [`super::assemble`], with Young's modulus in place of the diffusivity;
+/// [`PdeError::InvalidSetup`] naming `problem.neumann_data` for a traction given on a
+/// prescribed direction of `∂Ω_D`.
 ///
 /// # Panics
 /// If `points.len()` differs from the number of nodes of `sampling`.
@@ -240,86 +242,181 @@ pub fn assemble<const D: usize>(
     problem: &ElasticityProblem<'_, D>,
     params: &NitscheParams,
 ) -> PdeResult<LinearSystem<D>> {
-    assert_eq!(
-        points.len(),
-        sampling.n_nodes(),
-        "one point per sampled node"
-    );
+    let parts = NitscheParts::new(sampling, points, h, problem, params)?;
     let material = &problem.material;
-    check_parameters(sampling, h, ("Young's modulus", material.young), params)?;
-    let volumes = nodal_volumes(sampling, points)?;
-    let nodal_gradient = sampling.nodal_gradient_components();
-    let faces = Faces::new(sampling, &problem.is_neumann);
-    if faces.all_neumann() {
-        return Err(PdeError::PureTraction {
-            faces: faces.neumann.len(),
-        });
-    }
-    let (gradient, point_volumes, restriction, mut rhs) = match params.formulation {
-        Formulation::NodalSfem => (
-            nodal_gradient.clone(),
-            volumes.clone(),
-            nodal_to_face(sampling, &volumes),
-            nodal_body_force(points, &volumes, problem)?,
-        ),
-        Formulation::Galerkin(kind) => (
-            sampling.cell_gradient(kind),
-            sampling.cell_volumes.clone(),
-            cell_to_face(sampling, &volumes, params.galerkin_flux),
-            galerkin_body_force(sampling, problem)?,
-        ),
-        Formulation::Consistent(_) => {
-            return Err(PdeError::InvalidSetup {
-                key: "discretisation.formulation".into(),
-                message: "the consistent formulation (efg-vc) is for Poisson problems only".into(),
-            })
-        }
-    };
-    let strain = StrainOperators::new(&gradient);
-    let bulk = strain.stiffness(material, &point_volumes);
-    let flux = strain.traction(material, &restriction, sampling);
-
-    let gamma = params.penalty * (material.lambda + 2.0 * material.mu) / h;
-    let phi_faces = sampling.boundary_values.kron_identity(D);
-    let data = face_data(sampling, &faces, problem, gamma)?;
-    // ΠΦ and ΠF: the Nitsche terms act on the prescribed directions only (ΠᵀΠ = Π).
-    let projector = block_diagonal(&data.projectors);
-    let ones = vec![1.0; projector.n_rows()];
-    let phi_prescribed = CsrMatrix::weighted_gram(&projector, &ones, &phi_faces);
-    let flux_prescribed = CsrMatrix::weighted_gram(&projector, &ones, &flux);
-    let areas: Vec<f64> = faces.areas.iter().flat_map(|&a| std::iter::repeat_n(a, D)).collect();
+    let bulk = parts.strain.stiffness(material, &parts.point_volumes);
+    let ones = vec![1.0; parts.phi_prescribed.n_rows()];
+    let areas: Vec<f64> = parts
+        .faces
+        .areas
+        .iter()
+        .flat_map(|&a| std::iter::repeat_n(a, D))
+        .collect();
     let mut matrix = nitsche_terms(
-        &phi_prescribed,
+        &parts.phi_prescribed,
         &ones,
         &areas,
         &bulk,
-        &flux_prescribed,
-        gamma,
+        &parts.flux_prescribed,
+        parts.gamma,
     );
     if params.stabilisation > 0.0 {
         let delta = params.stabilisation * 2.0 * material.mu;
-        let stabilisation = stabilisation(sampling, &volumes, delta, h).kron_identity(D);
+        let stabilisation = stabilisation(sampling, &parts.volumes, delta, h).kron_identity(D);
         matrix = matrix.linear_combination(1.0, &stabilisation, 1.0);
     }
 
     let boundary = boundary_terms(
-        &phi_prescribed,
-        &flux_prescribed,
-        &data.penalty,
-        &data.prescribed,
+        &parts.phi_prescribed,
+        &parts.flux_prescribed,
+        &parts.data.penalty,
+        &parts.data.prescribed,
     );
-    let traction = phi_faces.transpose_mul_vec(&data.traction);
+    let traction = parts.phi_faces.transpose_mul_vec(&parts.data.traction);
+    let mut rhs = parts.body_force;
     for ((b, g), t) in rhs.iter_mut().zip(&boundary).zip(&traction) {
         *b += g + t;
     }
     Ok(LinearSystem {
         matrix,
         rhs,
-        volumes,
-        nodal_gradient,
-        // A pure-traction problem is refused above ([`PdeError::PureTraction`]).
+        volumes: parts.volumes,
+        nodal_gradient: parts.nodal_gradient,
+        // A pure-traction problem is refused ([`PdeError::PureTraction`]).
         floating_constant: false,
     })
+}
+
+/// The force each face of `∂Ω_D` exerts on the body, `R_F = Π_F (σ_h Γ(F) − γ |Γ_F| (u_h −
+/// u_D)(x_F))` — the Nitsche traction on the prescribed directions, with its centroid `x_F`:
+/// the discrete `∫_F σ n` on those directions. Testing the discrete equations with a rigid-body
+/// motion `v` (reproduced by the linearly consistent shape functions, of zero discrete strain,
+/// annihilated by the stabilisation) gives the global equilibrium
+/// `Σ_F R_F · v(x_F) + Σ_c V_c f(x_c) · v(x_c) + Σ_F |Γ_F| (I − Π_F) t_F · v(x_F) = 0`,
+/// force and moment, to the solver's accuracy.
+///
+/// # Errors
+/// As [`assemble`].
+///
+/// # Panics
+/// If `points.len()` differs from the number of nodes of `sampling` or `u` does not hold `D`
+/// values per node.
+#[track_caller]
+pub fn face_reactions<const D: usize>(
+    sampling: &MeshSampling<D>,
+    points: &[Point<D>],
+    h: f64,
+    problem: &ElasticityProblem<'_, D>,
+    params: &NitscheParams,
+    u: &[f64],
+) -> PdeResult<Vec<(Point<D>, Point<D>)>> {
+    assert_eq!(u.len(), D * points.len(), "{D} values per node");
+    let parts = NitscheParts::new(sampling, points, h, problem, params)?;
+    let flux = parts.flux_prescribed.mul_vec(u);
+    let values = parts.phi_prescribed.mul_vec(u);
+    Ok(sampling
+        .boundary_faces
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| !parts.faces.neumann[*k])
+        .map(|(k, f)| {
+            let force = Point::<D>::from_fn(|l, _| {
+                let r = D * k + l;
+                flux[r]
+                    - parts.gamma * parts.faces.areas[k] * (values[r] - parts.data.prescribed[r])
+            });
+            (f.centroid, force)
+        })
+        .collect())
+}
+
+/// The pieces of the Nitsche system (module doc) that the assembly and the reactions share.
+struct NitscheParts<const D: usize> {
+    volumes: Vec<f64>,
+    nodal_gradient: [CsrMatrix; D],
+    faces: Faces,
+    strain: StrainOperators<D>,
+    /// `V_p` of the integration points.
+    point_volumes: Vec<f64>,
+    /// `Φ = Φ_F ⊗ I_D`.
+    phi_faces: CsrMatrix,
+    /// `ΠΦ`.
+    phi_prescribed: CsrMatrix,
+    /// `ΠF`.
+    flux_prescribed: CsrMatrix,
+    data: FaceData<D>,
+    gamma: f64,
+    /// `b_f`.
+    body_force: Vec<f64>,
+}
+
+impl<const D: usize> NitscheParts<D> {
+    #[track_caller]
+    fn new(
+        sampling: &MeshSampling<D>,
+        points: &[Point<D>],
+        h: f64,
+        problem: &ElasticityProblem<'_, D>,
+        params: &NitscheParams,
+    ) -> PdeResult<Self> {
+        assert_eq!(
+            points.len(),
+            sampling.n_nodes(),
+            "one point per sampled node"
+        );
+        let material = &problem.material;
+        check_parameters(sampling, h, ("Young's modulus", material.young), params)?;
+        let volumes = nodal_volumes(sampling, points)?;
+        let nodal_gradient = sampling.nodal_gradient_components();
+        let faces = Faces::new(sampling, &problem.is_neumann);
+        if faces.all_neumann() {
+            return Err(PdeError::PureTraction {
+                faces: faces.neumann.len(),
+            });
+        }
+        let (gradient, point_volumes, restriction, body_force) = match params.formulation {
+            Formulation::NodalSfem => (
+                nodal_gradient.clone(),
+                volumes.clone(),
+                nodal_to_face(sampling, &volumes),
+                nodal_body_force(points, &volumes, problem)?,
+            ),
+            Formulation::Galerkin(kind) => (
+                sampling.cell_gradient(kind),
+                sampling.cell_volumes.clone(),
+                cell_to_face(sampling, &volumes, params.galerkin_flux),
+                galerkin_body_force(sampling, problem)?,
+            ),
+            Formulation::Consistent(_) => {
+                return Err(PdeError::InvalidSetup {
+                    key: "discretisation.formulation".into(),
+                    message: "the consistent formulation (efg-vc) is for Poisson problems only"
+                        .into(),
+                })
+            }
+        };
+        let strain = StrainOperators::new(&gradient);
+        let flux = strain.traction(material, &restriction, sampling);
+        let gamma = params.penalty * (material.lambda + 2.0 * material.mu) / h;
+        let phi_faces = sampling.boundary_values.kron_identity(D);
+        let data = face_data(sampling, &faces, problem, gamma)?;
+        // ΠΦ and ΠF: the Nitsche terms act on the prescribed directions only (ΠᵀΠ = Π).
+        let projector = block_diagonal(&data.projectors);
+        let ones = vec![1.0; projector.n_rows()];
+        Ok(NitscheParts {
+            phi_prescribed: CsrMatrix::weighted_gram(&projector, &ones, &phi_faces),
+            flux_prescribed: CsrMatrix::weighted_gram(&projector, &ones, &flux),
+            volumes,
+            nodal_gradient,
+            faces,
+            strain,
+            point_volumes,
+            phi_faces,
+            data,
+            gamma,
+            body_force,
+        })
+    }
 }
 
 /// The strain operators `E^{kl}` and the divergence `Div` of a gradient `G_k` acting on an

@@ -12,6 +12,7 @@ pub mod elasticity;
 pub mod error;
 pub mod exact;
 pub mod nitsche;
+pub mod nitsche_mechanics;
 pub mod norms;
 pub mod point_stress;
 pub mod run;

@@ -585,7 +585,7 @@ pub struct RunReport {
     /// Present for a pure Neumann problem: how its constant was fixed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mean_constraint: Option<MeanConstraint>,
-    /// Elasticity in the trace formulation: stress concentration, reactions, the largest
+    /// Elasticity (trace and Nitsche formulations): stress concentration, reactions, the largest
     /// principal stress and where it occurs (keys at the top level of the report).
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub mechanics: Option<MechanicsReport>,
@@ -683,19 +683,29 @@ where
         ProblemSetup::Elasticity(elasticity) => {
             let (exact, problem) = elasticity.parse::<D>()?;
             let exact = exact.as_deref().map(|u| Exact::Displacement(u));
-            let material = Some(problem.material);
+            let mechanics = |disc: &Discretisation<D>, solved: &SampledSolution<D>, stress: &_| {
+                super::nitsche_mechanics::mechanics(
+                    setup, elasticity, &problem, disc, solved, stress,
+                )
+            };
+            let material = Some((problem.material, &mechanics as &Mechanics<'_, D>));
             finish(setup, disc, &problem, exact, material, start, progress)
         }
     }
 }
 
-/// Solves `problem` on `disc` and measures it: the part of [`run`] every problem shares.
+/// What an elasticity run reports beyond the errors ([`super::nitsche_mechanics`]).
+type Mechanics<'a, const D: usize> = dyn Fn(&Discretisation<D>, &SampledSolution<D>, &StressFields<D>) -> PdeResult<MechanicsReport>
+    + 'a;
+
+/// Solves `problem` on `disc` and measures it: the part of [`run`] every problem shares
+/// (an elasticity problem brings its material and mechanics).
 fn finish<const D: usize, P: EllipticProblem<D>>(
     setup: &Setup,
     disc: Discretisation<D>,
     problem: &P,
     exact: Option<Exact<'_, D>>,
-    material: Option<Material>,
+    material: Option<(Material, &Mechanics<'_, D>)>,
     start: Instant,
     progress: &dyn ProgressSink,
 ) -> PdeResult<Solution<D>> {
@@ -729,7 +739,11 @@ fn finish<const D: usize, P: EllipticProblem<D>>(
         .cell_values
         .kron_identity(P::COMPONENTS)
         .mul_vec(&solved.values);
-    let stress = material.map(|m| StressFields::at_nodes(&m, &solved.system, &solved.values));
+    let stress = material.map(|(m, _)| StressFields::at_nodes(&m, &solved.system, &solved.values));
+    let mechanics = match (material, &stress) {
+        (Some((_, mechanics)), Some(stress)) => Some(mechanics(&disc, &solved, stress)?),
+        _ => None,
+    };
     let stokes_error_linear = match (&disc.sampling.consistent, params.formulation) {
         (Some(rules), Formulation::Consistent(consistency)) => {
             Some(rules.corrected(consistency)?.linear_stokes_error(rules))
@@ -758,7 +772,7 @@ fn finish<const D: usize, P: EllipticProblem<D>>(
         n_boundary_nodes: None,
         errors,
         mean_constraint: solved.mean_constraint,
-        mechanics: None,
+        mechanics,
         solver: solved.solver,
         timings: Timings {
             cloud_s,

@@ -1,7 +1,7 @@
 //! The stress intensity factor of a crack tip on a symmetry plane of the model (thesis §4.4,
 //! the centre-cracked plate of Figs 4.27–4.29): the case file's `[problem.sif]` table, its
 //! checks against the domain, and the estimators of [`crate::fracture`] applied to a solved
-//! trace elasticity run.
+//! trace or Nitsche elasticity run.
 //!
 //! The crack lies on the boundary: its face `{x_tip − t e, 0 < t ≤ a}` is a traction-free part
 //! of `∂Ω` and the ligament ahead of the tip a normal-constrained one (`constrain = "normal"`),
@@ -11,7 +11,7 @@
 //! in `Ω̄` — the other half is the mirror image across the symmetry plane; this is checked on
 //! a polar grid of `H` (33 radii × 65 angles) to [`Domain::containment_tolerance`].
 
-use super::{PdeError, PdeResult, StressFields};
+use super::{PdeError, PdeResult};
 use crate::fracture::{
     crack_face_intercepts, effective_modulus, energy_release_rate, CrackFaceSample, SifReport,
     Statistics, ThetaField, THESIS_EXTRAPOLATION_INNER, THESIS_EXTRAPOLATION_OUTER,
@@ -240,20 +240,22 @@ impl SifSetup {
     }
 }
 
-/// What the estimators need of a solved trace elasticity run.
+/// What the estimators need of a solved elasticity run: the quadrature of the theta integral
+/// (the interior nodes of the trace formulation, the cells of EFG, the nodes of the nodal
+/// form) and the displacement at points of `∂Ω` (the crack-face samples are those on it).
 pub struct SolvedField<'a, const D: usize> {
-    /// All nodes: the interior ones, then the boundary nodes.
+    /// The integration points `x_p` of the theta integral.
     pub points: &'a [Point<D>],
-    /// `|C̊|`.
-    pub n_interior: usize,
-    /// `V_i` of the interior nodes.
+    /// Their weights `V_p`.
     pub volumes: &'a [f64],
-    /// The displacement, `D` values per node.
-    pub displacement: &'a [f64],
-    /// `∇_i u` of the interior nodes.
+    /// `∇u(x_p)`.
     pub gradients: &'a [SMatrix<f64, D, D>],
-    /// The stress fields (the interior nodes first).
-    pub stress: &'a StressFields<D>,
+    /// `σ(x_p)`.
+    pub stress: &'a [SMatrix<f64, D, D>],
+    /// Points where the displacement is known, among them the boundary points.
+    pub samples: &'a [Point<D>],
+    /// The displacement at `samples`, `D` values per point.
+    pub displacement: &'a [f64],
     /// The support radius `h`.
     pub h: f64,
 }
@@ -262,7 +264,7 @@ impl<const D: usize> CrackTip<D> {
     /// The four estimators of Fig. 4.29 on `field` for a material of Young's modulus `young`,
     /// Poisson's ratio `poisson` and plane law `plane_strain`, each `K/(σ√(πa))` over its
     /// pairs: theta, `K = sgn(G) (2 Y' |G_model|)^{1/2}` (module doc); extrapolation, the
-    /// boundary nodes on the crack face (`|(x_b − x_tip)·ν| ≤ 10⁻⁹`, behind the tip) at
+    /// samples on the crack face (`|(x_b − x_tip)·ν| ≤ 10⁻⁹`, behind the tip) at
     /// `r_b = −(x_b − x_tip)·e` with the opening `|u_b·ν|`.
     ///
     /// # Errors
@@ -276,26 +278,27 @@ impl<const D: usize> CrackTip<D> {
     ) -> PdeResult<SifReport> {
         let modulus = effective_modulus(young, poisson, plane_strain);
         let scale = self.nominal * (std::f64::consts::PI * self.half_length).sqrt();
-        let n = field.n_interior;
-        let interior = &field.points[..n];
         let mut theta = Vec::with_capacity(self.r1.len() * self.r2.len());
         for &r1 in &self.r1 {
             for &r2 in &self.r2 {
                 let shape = ThetaField::new(self.tip, self.direction, r1, r2);
                 let g = 2.0
                     * energy_release_rate(
-                        interior,
-                        &field.volumes[..n],
-                        &field.gradients[..n],
-                        &field.stress.stress[..n],
+                        field.points,
+                        field.volumes,
+                        field.gradients,
+                        field.stress,
                         &shape,
                     );
                 theta.push(g.signum() * (modulus * g.abs()).sqrt() / scale);
             }
         }
-        let samples: Vec<CrackFaceSample> = (n..field.points.len())
-            .filter_map(|b| {
-                let d = field.points[b] - self.tip;
+        let samples: Vec<CrackFaceSample> = field
+            .samples
+            .iter()
+            .enumerate()
+            .filter_map(|(b, x)| {
+                let d = x - self.tip;
                 let behind = -d.dot(&self.direction);
                 (d.dot(&self.side).abs() <= 1e-9 && behind > 0.0).then(|| {
                     let u = Point::<D>::from_column_slice(&field.displacement[D * b..D * b + D]);

@@ -612,12 +612,12 @@ pub(super) fn run<const D: usize>(
     let sif = crack
         .map(|crack| {
             let field = SolvedField {
-                points: &points,
-                n_interior: n,
+                points: &points[..n],
                 volumes: &operators.volumes[..n],
-                displacement: &values,
                 gradients: &gradients,
-                stress: &stress,
+                stress: &stress.stress[..n],
+                samples: &points[n..],
+                displacement: &values[D * n..],
                 h,
             };
             let plane_strain = material.plane == Some(Plane::Strain);

@@ -432,3 +432,81 @@ fn a_traction_on_a_prescribed_direction_is_refused() {
     e.neumann_data = Some(vec!["1".into(), "0".into()]);
     assert_eq!(key(&setup), "problem.neumann_data");
 }
+
+/// The Nitsche reactions `R_F = Π_F(σ_h Γ(F) − γ|Γ_F|(u_h − u_D))` of the Dirichlet faces
+/// ([`elasticity::face_reactions`]): on the patch test with symmetry planes they are the exact
+/// `∫ Π σ n` of each plane (`(−1, 0)` on `x = 0`, `0` on `y = 0`) to 1e-8; on a manufactured
+/// displacement with a body force and tractions they balance the discrete loads, force and
+/// moment about the origin, to 1e-8 of the loads (the rigid-body motions are in the discrete
+/// space, thesis eq. 4.8 tested with them).
+#[test]
+fn the_reactions_balance_the_loads() {
+    let reactions = |setup: &Setup| {
+        let disc = Discretisation::<2>::build(setup, &Silent).unwrap();
+        let ProblemSetup::Elasticity(e) = &setup.problem else {
+            unreachable!()
+        };
+        let (_, problem) = e.parse::<2>().unwrap();
+        let params = setup.discretisation.nitsche();
+        let solver = setup.solver.params(2);
+        let solved = meshless::pde::solve_sampled(
+            &problem,
+            &disc.sampling,
+            &disc.points,
+            disc.h,
+            &params,
+            &solver,
+            &Silent,
+        )
+        .unwrap();
+        let faces = elasticity::face_reactions(
+            &disc.sampling,
+            &disc.points,
+            disc.h,
+            &problem,
+            &params,
+            &solved.values,
+        )
+        .unwrap();
+        (disc, problem, faces)
+    };
+    let sum = |faces: &[(Point<2>, Point<2>)], part: &dyn Fn(&Point<2>) -> bool| -> Point<2> {
+        faces.iter().filter(|(x, _)| part(x)).map(|(_, r)| r).sum()
+    };
+
+    let (_, _, faces) = reactions(&symmetry_planes(FormulationName::EfgGauss));
+    let plane_x = sum(&faces, &|x| x[0] < 1e-9);
+    let plane_y = sum(&faces, &|x| x[1] < 1e-9);
+    assert!(
+        (plane_x - Point::<2>::new(-1.0, 0.0)).norm() < 1e-8,
+        "{plane_x:?}"
+    );
+    assert!(plane_y.norm() < 1e-8, "{plane_y:?}");
+
+    let problem =
+        ElasticitySetup::exact(1.0, 0.3, &["sin(x) * y", "x^2 - cos(y)"]).with_neumann("x >= 0.5");
+    let (disc, problem, faces) = reactions(&square(problem, 300));
+    let cross = |x: &Point<2>, f: &Point<2>| x[0] * f[1] - x[1] * f[0];
+    let (mut force, mut moment, mut scale) = (Point::<2>::zeros(), 0.0, 0.0);
+    for (x, r) in &faces {
+        force += r;
+        moment += cross(x, r);
+    }
+    let sampling = &disc.sampling;
+    for (x, v) in sampling.cell_centroids.iter().zip(&sampling.cell_volumes) {
+        let f = (problem.body_force)(x) * *v;
+        (force, moment, scale) = (force + f, moment + cross(x, &f), scale + f.norm());
+    }
+    for f in &sampling.boundary_faces {
+        if (problem.is_neumann)(&f.centroid) {
+            let area = f.vector_area.norm();
+            let t = (problem.traction)(&f.centroid, &(f.vector_area / area)) * area;
+            (force, moment, scale) = (force + t, moment + cross(&f.centroid, &t), scale + t.norm());
+        }
+    }
+    assert!(scale > 0.1, "{scale}");
+    assert!(
+        force.norm() < 1e-8 * scale && moment.abs() < 1e-8 * scale,
+        "{force:?} {moment}"
+    );
+}

@@ -140,3 +140,40 @@ fn bad_sif_input_names_its_key() {
         ),
     }
 }
+
+/// The centre crack with the Nitsche formulation (`examples/crack-centre-nitsche.toml`, EFG
+/// Gauss-MLS, the symmetry planes by the projected Nitsche terms, issue 13 scope 4): at about
+/// 5 000 nodes the theta method is within 2 % of 1.0208 (measured 1.0374, 1.7 % below the
+/// square's 1.0554) and its spread over the 36 pairs is below LLS-1's and LLS-2's (0.04 %
+/// against 1.1 % and 1.7 %); the reaction of the symmetry planes balances the unit load to
+/// round-off.
+#[test]
+fn the_theta_method_estimates_the_centre_crack_sif_with_nitsche() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/crack-centre-nitsche.toml"
+    );
+    let setup: Setup = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let solution: Solution<2> = run(&setup, &Silent).unwrap();
+    let mechanics = solution.report.mechanics.unwrap();
+    let sif = mechanics.sif.unwrap();
+    eprintln!("{sif:#?}");
+    assert_eq!(sif.theta.pairs, 36);
+    assert!(
+        (sif.theta.mean / ROOKE_CARTWRIGHT - 1.0).abs() < 0.02,
+        "{:?}",
+        sif.theta
+    );
+    assert!(
+        (sif.theta.mean / SQUARE_REFERENCE - 1.0).abs() < 0.03,
+        "{:?}",
+        sif.theta
+    );
+    assert!(sif.theta.rel_std < sif.lls1.rel_std, "{sif:?}");
+    assert!(sif.theta.rel_std < sif.lls2.rel_std, "{sif:?}");
+    let reaction = &mechanics.reactions[0];
+    assert!(
+        (reaction[0] + 1.0).abs() < 1e-8 && reaction[1].abs() < 1e-8,
+        "{reaction:?}"
+    );
+}
