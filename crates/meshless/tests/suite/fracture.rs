@@ -3,7 +3,6 @@
 //! `[problem.sif]` inputs, each naming its key.
 
 use meshless::fracture::FractureError;
-use meshless::pde::setup::{FormulationName, MeshSetup};
 use meshless::pde::sif::SifSetup;
 use meshless::pde::{run, PdeError, ProblemSetup, Setup, Solution};
 use meshless::progress::Silent;
