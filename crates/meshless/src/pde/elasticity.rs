@@ -15,19 +15,28 @@
 //!   `σ Γ(F)` at the face, where `R` takes `V_p σ_p` to the face: the owner cell
 //!   (`R_{F,c(F)} = 1/V(c(F))`), or the nodal reconstruction `Φ_F diag(1/V_i) Φ_C^ᵀ` (EFG
 //!   with [`super::GalerkinFlux::NodalReconstruction`]), or `Φ_F diag(1/V_i)` (nodal form);
-//! - `K + (−Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ)` with `Φ = Φ_F ⊗ I_D` and the penalty
+//! - `K + (−ΦᵀΠF − FᵀΠΦ + γ ΦᵀΠ|Γ|Φ)` with `Φ = Φ_F ⊗ I_D`, `Π` block-diagonal with the
+//!   projector `Π_F` of each face onto the directions `∂Ω_D` prescribes ([`Constraint`]: `I`,
+//!   `P⊥ = n⊗n` on a symmetry plane, or `P∥ = I − n⊗n`; 0 on `∂Ω_N`), and the penalty
 //!   `γ = c (λ + 2μ)/h`: the Poisson one `c/h` scaled by the P-wave modulus, the largest
 //!   eigenvalue of `H` on symmetric tensors, as coercivity needs (digest §(c) \[INF\]);
 //! - stabilisation (4.15) on each component with weights `δ 2μ V_i / h²` (digest §(c)
 //!   \[INF\]: the thesis gives only the Poisson scaling);
-//! - `b = b_f + Φᵀ[N]|Γ| t + γ Φᵀ[D]|Γ| u_D − Fᵀ[D] u_D`, the body force by the one-point rule
-//!   at the cell centroids (EFG) or `V_j f(x_j)` (nodal form).
+//! - `b = b_f + Φᵀ|Γ|(I − Π) t + γ ΦᵀΠ|Γ| u_D − FᵀΠ u_D`, the body force by the one-point rule
+//!   at the cell centroids (EFG) or `V_j f(x_j)` (nodal form): on `∂Ω_D` the traction loads
+//!   the free directions only (the tangential traction of a symmetry plane, usually 0), the
+//!   prescribed ones carry the reaction.
+//!
+//! With a partial `Π` the symmetric Nitsche form (4.8) is that of `Π u = Π u_D`, `(I − Π) σ n =
+//! (I − Π) t` on `∂Ω_D`: an exact solution satisfies it (consistency), and an affine field is
+//! reproduced by the linearly consistent gradients (the patch test).
 
 use super::exact::ExactDisplacement;
 use super::nitsche::{
     boundary_terms, cell_to_face, check_parameters, finite, nitsche_terms, nodal_to_face,
     nodal_volumes, stabilisation, Faces,
 };
+use super::trace_elasticity::Constraint;
 use super::{Formulation, LinearSystem, NitscheParams, PdeError, PdeResult, PointPredicate};
 use crate::ops::sfem::MeshSampling;
 use crate::sparse::CsrMatrix;
@@ -182,6 +191,12 @@ pub struct ElasticityProblem<'a, const D: usize> {
     pub traction: TractionField<'a, D>,
     /// Whether a boundary point (a face centroid) belongs to `∂Ω_N`; the rest is `∂Ω_D`.
     pub is_neumann: PointPredicate<'a, D>,
+    /// What `∂Ω_D` prescribes: the whole displacement, or its normal or tangential part (the
+    /// other part of the traction is then data, `(I − Π) t`).
+    pub constraint: Constraint,
+    /// Whether `traction` is given data (not derived from an exact displacement): it must then
+    /// vanish in the prescribed directions of `∂Ω_D`, where the traction is a reaction.
+    pub traction_is_data: bool,
 }
 
 impl<'a, const D: usize> ElasticityProblem<'a, D> {
@@ -197,7 +212,15 @@ impl<'a, const D: usize> ElasticityProblem<'a, D> {
             dirichlet: Box::new(move |x| exact.displacement(x)),
             traction: Box::new(move |x, n| material.stress(&exact.gradient(x)) * n),
             is_neumann: Box::new(is_neumann),
+            constraint: Constraint::Full,
+            traction_is_data: false,
         }
+    }
+
+    /// The same problem with `∂Ω_D` prescribing only the directions of `constraint`.
+    pub fn with_constraint(mut self, constraint: Constraint) -> Self {
+        self.constraint = constraint;
+        self
     }
 }
 
@@ -205,7 +228,9 @@ impl<'a, const D: usize> ElasticityProblem<'a, D> {
 /// (module doc); the unknowns are interleaved, `D` per node.
 ///
 /// # Errors
-/// As [`super::assemble`], with Young's modulus in place of the diffusivity.
+/// As [`super::assemble`], with Young's modulus in place of the diffusivity;
+/// [`PdeError::InvalidSetup`] naming `problem.neumann_data` for a traction given on a
+/// prescribed direction of `∂Ω_D`.
 ///
 /// # Panics
 /// If `points.len()` differs from the number of nodes of `sampling`.
@@ -217,11 +242,6 @@ pub fn assemble<const D: usize>(
     problem: &ElasticityProblem<'_, D>,
     params: &NitscheParams,
 ) -> PdeResult<LinearSystem<D>> {
-    assert_eq!(
-        points.len(),
-        sampling.n_nodes(),
-        "one point per sampled node"
-    );
     if let Formulation::Consistent(consistency) = params.formulation {
         return super::consistent_elasticity::assemble(
             sampling,
@@ -232,61 +252,177 @@ pub fn assemble<const D: usize>(
             consistency,
         );
     }
+    let parts = NitscheParts::new(sampling, points, h, problem, params)?;
     let material = &problem.material;
-    check_parameters(sampling, h, ("Young's modulus", material.young), params)?;
-    let volumes = nodal_volumes(sampling, points)?;
-    let nodal_gradient = sampling.nodal_gradient_components();
-    let faces = Faces::new(sampling, &problem.is_neumann);
-    if faces.all_neumann() {
-        return Err(PdeError::PureTraction {
-            faces: faces.neumann.len(),
-        });
-    }
-    let (gradient, point_volumes, restriction, mut rhs) = match params.formulation {
-        Formulation::NodalSfem => (
-            nodal_gradient.clone(),
-            volumes.clone(),
-            nodal_to_face(sampling, &volumes),
-            nodal_body_force(points, &volumes, problem)?,
-        ),
-        Formulation::Galerkin(kind) => (
-            sampling.cell_gradient(kind),
-            sampling.cell_volumes.clone(),
-            cell_to_face(sampling, &volumes, params.galerkin_flux),
-            galerkin_body_force(sampling, problem)?,
-        ),
-        Formulation::Consistent(_) => unreachable!("assembled by super::consistent_elasticity"),
-    };
-    let strain = StrainOperators::new(&gradient);
-    let bulk = strain.stiffness(material, &point_volumes);
-    let flux = strain.traction(material, &restriction, sampling);
-
-    let gamma = params.penalty * (material.lambda + 2.0 * material.mu) / h;
-    let phi_faces = sampling.boundary_values.kron_identity(D);
-    let per_component =
-        |v: Vec<f64>| -> Vec<f64> { v.iter().flat_map(|&x| std::iter::repeat_n(x, D)).collect() };
-    let dirichlet = per_component(faces.dirichlet());
-    let areas = per_component(faces.areas.clone());
-    let mut matrix = nitsche_terms(&phi_faces, &dirichlet, &areas, &bulk, &flux, gamma);
+    let bulk = parts.strain.stiffness(material, &parts.point_volumes);
+    let ones = vec![1.0; parts.phi_prescribed.n_rows()];
+    let areas: Vec<f64> = parts
+        .faces
+        .areas
+        .iter()
+        .flat_map(|&a| std::iter::repeat_n(a, D))
+        .collect();
+    let mut matrix = nitsche_terms(
+        &parts.phi_prescribed,
+        &ones,
+        &areas,
+        &bulk,
+        &parts.flux_prescribed,
+        parts.gamma,
+    );
     if params.stabilisation > 0.0 {
         let delta = params.stabilisation * 2.0 * material.mu;
-        let stabilisation = stabilisation(sampling, &volumes, delta, h).kron_identity(D);
+        let stabilisation = stabilisation(sampling, &parts.volumes, delta, h).kron_identity(D);
         matrix = matrix.linear_combination(1.0, &stabilisation, 1.0);
     }
 
-    let (face_data, dirichlet_values) = face_data(sampling, &faces, problem, gamma)?;
-    let boundary = boundary_terms(&phi_faces, &flux, &face_data, &dirichlet_values);
-    for (b, g) in rhs.iter_mut().zip(&boundary) {
-        *b += g;
+    let boundary = boundary_terms(
+        &parts.phi_prescribed,
+        &parts.flux_prescribed,
+        &parts.data.penalty,
+        &parts.data.prescribed,
+    );
+    let traction = parts.phi_faces.transpose_mul_vec(&parts.data.traction);
+    let mut rhs = parts.body_force;
+    for ((b, g), t) in rhs.iter_mut().zip(&boundary).zip(&traction) {
+        *b += g + t;
     }
     Ok(LinearSystem {
         matrix,
         rhs,
-        volumes,
-        nodal_gradient,
-        // A pure-traction problem is refused above ([`PdeError::PureTraction`]).
+        volumes: parts.volumes,
+        nodal_gradient: parts.nodal_gradient,
+        // A pure-traction problem is refused ([`PdeError::PureTraction`]).
         floating_constant: false,
     })
+}
+
+/// The force each face of `∂Ω_D` exerts on the body, `R_F = Π_F (σ_h Γ(F) − γ |Γ_F| (u_h −
+/// u_D)(x_F))` — the Nitsche traction on the prescribed directions, with its centroid `x_F`:
+/// the discrete `∫_F σ n` on those directions. Testing the discrete equations with a rigid-body
+/// motion `v` (reproduced by the linearly consistent shape functions, of zero discrete strain,
+/// annihilated by the stabilisation) gives the global equilibrium
+/// `Σ_F R_F · v(x_F) + Σ_c V_c f(x_c) · v(x_c) + Σ_F |Γ_F| (I − Π_F) t_F · v(x_F) = 0`,
+/// force and moment, to the solver's accuracy.
+///
+/// # Errors
+/// As [`assemble`].
+///
+/// # Panics
+/// If `points.len()` differs from the number of nodes of `sampling` or `u` does not hold `D`
+/// values per node.
+#[track_caller]
+pub fn face_reactions<const D: usize>(
+    sampling: &MeshSampling<D>,
+    points: &[Point<D>],
+    h: f64,
+    problem: &ElasticityProblem<'_, D>,
+    params: &NitscheParams,
+    u: &[f64],
+) -> PdeResult<Vec<(Point<D>, Point<D>)>> {
+    assert_eq!(u.len(), D * points.len(), "{D} values per node");
+    let parts = NitscheParts::new(sampling, points, h, problem, params)?;
+    let flux = parts.flux_prescribed.mul_vec(u);
+    let values = parts.phi_prescribed.mul_vec(u);
+    Ok(sampling
+        .boundary_faces
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| !parts.faces.neumann[*k])
+        .map(|(k, f)| {
+            let force = Point::<D>::from_fn(|l, _| {
+                let r = D * k + l;
+                flux[r]
+                    - parts.gamma * parts.faces.areas[k] * (values[r] - parts.data.prescribed[r])
+            });
+            (f.centroid, force)
+        })
+        .collect())
+}
+
+/// The pieces of the Nitsche system (module doc) that the assembly and the reactions share.
+struct NitscheParts<const D: usize> {
+    volumes: Vec<f64>,
+    nodal_gradient: [CsrMatrix; D],
+    faces: Faces,
+    strain: StrainOperators<D>,
+    /// `V_p` of the integration points.
+    point_volumes: Vec<f64>,
+    /// `Φ = Φ_F ⊗ I_D`.
+    phi_faces: CsrMatrix,
+    /// `ΠΦ`.
+    phi_prescribed: CsrMatrix,
+    /// `ΠF`.
+    flux_prescribed: CsrMatrix,
+    data: FaceData<D>,
+    gamma: f64,
+    /// `b_f`.
+    body_force: Vec<f64>,
+}
+
+impl<const D: usize> NitscheParts<D> {
+    #[track_caller]
+    fn new(
+        sampling: &MeshSampling<D>,
+        points: &[Point<D>],
+        h: f64,
+        problem: &ElasticityProblem<'_, D>,
+        params: &NitscheParams,
+    ) -> PdeResult<Self> {
+        assert_eq!(
+            points.len(),
+            sampling.n_nodes(),
+            "one point per sampled node"
+        );
+        let material = &problem.material;
+        check_parameters(sampling, h, ("Young's modulus", material.young), params)?;
+        let volumes = nodal_volumes(sampling, points)?;
+        let nodal_gradient = sampling.nodal_gradient_components();
+        let faces = Faces::new(sampling, &problem.is_neumann);
+        if faces.all_neumann() {
+            return Err(PdeError::PureTraction {
+                faces: faces.neumann.len(),
+            });
+        }
+        let (gradient, point_volumes, restriction, body_force) = match params.formulation {
+            Formulation::NodalSfem => (
+                nodal_gradient.clone(),
+                volumes.clone(),
+                nodal_to_face(sampling, &volumes),
+                nodal_body_force(points, &volumes, problem)?,
+            ),
+            Formulation::Galerkin(kind) => (
+                sampling.cell_gradient(kind),
+                sampling.cell_volumes.clone(),
+                cell_to_face(sampling, &volumes, params.galerkin_flux),
+                galerkin_body_force(sampling, problem)?,
+            ),
+            Formulation::Consistent(_) => {
+                unreachable!("assembled by super::consistent_elasticity")
+            }
+        };
+        let strain = StrainOperators::new(&gradient);
+        let flux = strain.traction(material, &restriction, sampling);
+        let gamma = params.penalty * (material.lambda + 2.0 * material.mu) / h;
+        let phi_faces = sampling.boundary_values.kron_identity(D);
+        let data = face_data(sampling, &faces, problem, gamma)?;
+        // ΠΦ and ΠF: the Nitsche terms act on the prescribed directions only (ΠᵀΠ = Π).
+        let projector = block_diagonal(&data.projectors);
+        let ones = vec![1.0; projector.n_rows()];
+        Ok(NitscheParts {
+            phi_prescribed: CsrMatrix::weighted_gram(&projector, &ones, &phi_faces),
+            flux_prescribed: CsrMatrix::weighted_gram(&projector, &ones, &flux),
+            volumes,
+            nodal_gradient,
+            faces,
+            strain,
+            point_volumes,
+            phi_faces,
+            data,
+            gamma,
+            body_force,
+        })
+    }
 }
 
 /// The strain operators `E^{kl}` and the divergence `Div` of a gradient `G_k` acting on an
@@ -389,33 +525,102 @@ fn galerkin_body_force<const D: usize>(
     Ok(sampling.cell_values.kron_identity(D).transpose_mul_vec(&weighted))
 }
 
-/// The face data `|Γ| t` (Neumann) or `γ |Γ| u_D` (Dirichlet), and `u_D` on Dirichlet faces
-/// (0 elsewhere), `D` rows per face.
+/// The boundary data of the faces, `D` rows per face.
+struct FaceData<const D: usize> {
+    /// `|Γ| t` on `∂Ω_N`, `|Γ| (I − Π) t` on `∂Ω_D`: the traction where it is data.
+    traction: Vec<f64>,
+    /// `γ |Γ| Π u_D` on `∂Ω_D`, 0 on `∂Ω_N`.
+    penalty: Vec<f64>,
+    /// `Π u_D` on `∂Ω_D`, 0 on `∂Ω_N`.
+    prescribed: Vec<f64>,
+    /// `Π` of each face: the projector of [`Constraint`] at its normal on `∂Ω_D`, 0 on `∂Ω_N`.
+    projectors: Vec<SMatrix<f64, D, D>>,
+}
+
+/// The face data of `problem` (module doc), with the traction given as data refused where it
+/// has a component in a prescribed direction.
 fn face_data<const D: usize>(
     sampling: &MeshSampling<D>,
     faces: &Faces,
     problem: &ElasticityProblem<'_, D>,
     gamma: f64,
-) -> PdeResult<(Vec<f64>, Vec<f64>)> {
+) -> PdeResult<FaceData<D>> {
     let n = sampling.boundary_faces.len();
-    let (mut data, mut values) = (vec![0.0; D * n], vec![0.0; D * n]);
+    let mut data = FaceData {
+        traction: vec![0.0; D * n],
+        penalty: vec![0.0; D * n],
+        prescribed: vec![0.0; D * n],
+        projectors: vec![SMatrix::zeros(); n],
+    };
     for (k, f) in sampling.boundary_faces.iter().enumerate() {
         let area = faces.areas[k];
-        if faces.neumann[k] {
-            let t = (problem.traction)(&f.centroid, &(f.vector_area / area));
-            for l in 0..D {
-                data[D * k + l] = area * finite("traction", &f.centroid, t[l])?;
-            }
+        let normal = f.vector_area / area;
+        let neumann = faces.neumann[k];
+        // A derived traction is not evaluated where the whole displacement is prescribed.
+        let traction =
+            if neumann || problem.traction_is_data || problem.constraint != Constraint::Full {
+                let t = (problem.traction)(&f.centroid, &normal);
+                Point::<D>::from_iterator(
+                    t.iter()
+                        .map(|&c| finite("traction", &f.centroid, c))
+                        .collect::<PdeResult<Vec<_>>>()?,
+                )
+            } else {
+                Point::zeros()
+            };
+        let free = if neumann {
+            traction
         } else {
+            let projector = problem.constraint.projector(&normal);
+            let reaction = projector * traction;
+            if problem.traction_is_data && reaction.norm() > 1e-12 * traction.norm().max(1.0) {
+                return Err(PdeError::InvalidSetup {
+                    key: "problem.neumann_data".into(),
+                    message: format!(
+                        "a traction is given on the Dirichlet part at {:?}: its component {:?} \
+                         lies in the directions `constrain = {:?}` prescribes, where the \
+                         traction is a reaction, not data; make the traction vanish there or \
+                         put that part in `neumann`",
+                        f.centroid.as_slice(),
+                        reaction.as_slice(),
+                        problem.constraint
+                    ),
+                });
+            }
             let u = (problem.dirichlet)(&f.centroid);
             for l in 0..D {
-                let u_l = finite("prescribed displacement", &f.centroid, u[l])?;
-                data[D * k + l] = gamma * area * u_l;
-                values[D * k + l] = u_l;
+                finite("prescribed displacement", &f.centroid, u[l])?;
             }
+            let prescribed = projector * u;
+            for l in 0..D {
+                data.penalty[D * k + l] = gamma * area * prescribed[l];
+                data.prescribed[D * k + l] = prescribed[l];
+            }
+            data.projectors[k] = projector;
+            traction - reaction
+        };
+        for l in 0..D {
+            data.traction[D * k + l] = area * free[l];
         }
     }
-    Ok((data, values))
+    Ok(data)
+}
+
+/// The block-diagonal matrix of the `D × D` blocks `blocks`.
+fn block_diagonal<const D: usize>(blocks: &[SMatrix<f64, D, D>]) -> CsrMatrix {
+    let rows = blocks
+        .iter()
+        .enumerate()
+        .flat_map(|(k, block)| {
+            (0..D).map(move |a| {
+                (0..D)
+                    .filter(|&b| block[(a, b)] != 0.0)
+                    .map(|b| ((D * k + b) as u32, block[(a, b)]))
+                    .collect()
+            })
+        })
+        .collect();
+    CsrMatrix::from_rows(D * blocks.len(), rows)
 }
 
 /// The stress at the nodes and the quantities an engineer reads from it.

@@ -3,7 +3,6 @@
 //! `[problem.sif]` inputs, each naming its key.
 
 use meshless::fracture::FractureError;
-use meshless::pde::setup::{FormulationName, MeshSetup};
 use meshless::pde::sif::SifSetup;
 use meshless::pde::{run, PdeError, ProblemSetup, Setup, Solution};
 use meshless::progress::Silent;
@@ -81,8 +80,7 @@ fn key_of(setup: &Setup) -> String {
 /// Bad `[problem.sif]` input names its key: a tip outside the domain or inside it (not on a
 /// symmetry plane), a zero or non-tangent advance, a crack face that leaves the boundary, a
 /// non-positive half length, a zero nominal stress, non-positive or unordered radii, a theta
-/// half-disk that leaves the domain (across `y = 0`), the key with a Nitsche formulation or
-/// in 3-D; an extrapolation interval without enough crack-face nodes is a typed failure.
+/// half-disk that leaves the domain (across `y = 0`), the key in 3-D; an extrapolation interval without enough crack-face nodes is a typed failure.
 #[test]
 fn bad_sif_input_names_its_key() {
     type Edit = fn(&mut SifSetup);
@@ -115,19 +113,6 @@ fn bad_sif_input_names_its_key() {
     sif.half_length = 0.1;
     assert_eq!(key_of(&edge), "problem.sif.r2");
 
-    let mut nitsche = crack_centre(600);
-    nitsche.discretisation = Default::default();
-    nitsche.mesh = Some(MeshSetup::cells_per_node(1.0));
-    assert_eq!(
-        nitsche.discretisation.formulation,
-        FormulationName::EfgGauss
-    );
-    let ProblemSetup::Elasticity(e) = &mut nitsche.problem else {
-        unreachable!()
-    };
-    e.constrain = None;
-    assert_eq!(key_of(&nitsche), "problem.sif");
-
     let mut solid = crack_centre(600);
     solid.domain.corners = Some(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
     let ProblemSetup::Elasticity(e) = &mut solid.problem else {
@@ -153,4 +138,41 @@ fn bad_sif_input_names_its_key() {
             other.map(|s| s.report)
         ),
     }
+}
+
+/// The centre crack with the Nitsche formulation (`examples/crack-centre-nitsche.toml`, EFG
+/// Gauss-MLS, the symmetry planes by the projected Nitsche terms, issue 13 scope 4): at about
+/// 5 000 nodes the theta method is within 2 % of 1.0208 (measured 1.0374, 1.7 % below the
+/// square's 1.0554) and its spread over the 36 pairs is below LLS-1's and LLS-2's (0.04 %
+/// against 1.1 % and 1.7 %); the reaction of the symmetry planes balances the unit load to
+/// round-off.
+#[test]
+fn the_theta_method_estimates_the_centre_crack_sif_with_nitsche() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/crack-centre-nitsche.toml"
+    );
+    let setup: Setup = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let solution: Solution<2> = run(&setup, &Silent).unwrap();
+    let mechanics = solution.report.mechanics.unwrap();
+    let sif = mechanics.sif.unwrap();
+    eprintln!("{sif:#?}");
+    assert_eq!(sif.theta.pairs, 36);
+    assert!(
+        (sif.theta.mean / ROOKE_CARTWRIGHT - 1.0).abs() < 0.02,
+        "{:?}",
+        sif.theta
+    );
+    assert!(
+        (sif.theta.mean / SQUARE_REFERENCE - 1.0).abs() < 0.03,
+        "{:?}",
+        sif.theta
+    );
+    assert!(sif.theta.rel_std < sif.lls1.rel_std, "{sif:?}");
+    assert!(sif.theta.rel_std < sif.lls2.rel_std, "{sif:?}");
+    let reaction = &mechanics.reactions[0];
+    assert!(
+        (reaction[0] + 1.0).abs() < 1e-8 && reaction[1].abs() < 1e-8,
+        "{reaction:?}"
+    );
 }
