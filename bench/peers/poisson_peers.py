@@ -22,7 +22,7 @@ Timings:
   * NGSolve: `time.perf_counter` around `unit_square/unit_cube.GenerateMesh(maxh)` (netgen) or
     `MakeStructured2DMesh/3DMesh` and around space + assembly + solve: in 2-D
     `Inverse(freedofs, "sparsecholesky")`, in 3-D CG preconditioned by its `h1amg` (P1) or
-    `bddc` (P2) preconditioner; --ngsolve-threads 1 runs without a TaskManager (NGSolve's
+    Jacobi (`local`, P2) preconditioner; --ngsolve-threads 1 runs without a TaskManager (NGSolve's
     default, single-threaded), more inside a TaskManager of that many threads.
   * meshless: its own JSON timings (cloud, mesh, shape functions, assembly, solve; the error
     evaluation is left out as for the peers) and the wall time of the whole process. Rayon uses
@@ -182,8 +182,11 @@ def ngsolve_timed(resolution, structured: bool, dim: int, order: int) -> dict:
     fes = ngs.H1(mesh, order=order, dirichlet=".*")
     u, v = fes.TnT()
     a = ngs.BilinearForm(ngs.grad(u) * ngs.grad(v) * ngs.dx)
+    # P1: NGSolve's AMG. P2: Jacobi ("local"), measured fastest at 79 507 dofs (CG to 1e-8 in
+    # 1.8 s, against 4.4 s with "multigrid", 16 s for sparsecholesky and 42 s with "bddc").
+    preconditioner = "h1amg" if order == 1 else "local"
     if dim == 3:
-        pre = ngs.Preconditioner(a, "h1amg" if order == 1 else "bddc")
+        pre = ngs.Preconditioner(a, preconditioner)
     a.Assemble()
     f = ngs.LinearForm(SOURCE[dim] * exact * v * ngs.dx).Assemble()
     gfu = ngs.GridFunction(fes)
@@ -198,7 +201,7 @@ def ngsolve_timed(resolution, structured: bool, dim: int, order: int) -> dict:
         ngs.solvers.BVP(
             bf=a, lf=f, gf=gfu, pre=pre, tol=ITERATIVE_TOLERANCE, maxsteps=1000, print=False
         )
-        solver = ("h1amg" if order == 1 else "bddc") + " CG"
+        solver = f"{preconditioner} CG"
     t2 = time.perf_counter()
 
     l2 = math.sqrt(ngs.Integrate((gfu - exact) ** 2, mesh, order=6)) / NORM_U[dim]
@@ -461,6 +464,7 @@ def main() -> int:
     )
     parser.add_argument("--ngsolve-threads", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--skip-peers", action="store_true")
+    parser.add_argument("--skip-meshless", action="store_true", help="re-run only the peers")
     parser.add_argument(
         "--ladders-from", type=Path, help="reuse the ladders of an earlier JSON; only re-time"
     )
@@ -497,7 +501,7 @@ def main() -> int:
         solvers = {}
         # Cells per side step by 2^(1/8) in 2-D and 2^(1/12) in 3-D: dofs grow by 2^(1/4).
         grid_step = 2 ** (0.125 if dim == 2 else 1 / 12)
-        for config in configs:
+        for config in [] if args.skip_meshless else configs:
             solvers[f"meshless {config}"] = (
                 geometric(meshless_start, 2**0.25, 40),
                 lambda n, c=config: run_meshless(args.meshless, c, n, Path(tmp)),
@@ -519,7 +523,8 @@ def main() -> int:
                 lambda n: run_ngsolve(n, True, threads, dim, order),
             )
         # Warm-ups: imports, page cache, first-call set-up.
-        run_meshless(args.meshless, configs[0], 1000, Path(tmp))
+        if not args.skip_meshless:
+            run_meshless(args.meshless, configs[0], 1000, Path(tmp))
         if not args.skip_peers:
             run_skfem(4, dim, order)
             run_ngsolve(0.3, False, threads, dim, order)
