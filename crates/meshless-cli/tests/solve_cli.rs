@@ -677,4 +677,14 @@ fn the_third_order_examples_run_at_reduced_size() {
         let defect = report["stokes_error_linear"].as_f64().unwrap();
         assert!(defect < 1e-12, "{name}: {report}");
     }
+    // The table of an efg-vc elasticity run: mechanics without a reaction row (efg-vc
+    // reports none yet).
+    let case = examples().join("study-efg-vc-elasticity.toml");
+    let table = meshless(&["solve", s(&case), "--n", "300", "--quiet", "--out", s(&out)]);
+    let text = String::from_utf8_lossy(&table.stdout);
+    assert!(table.status.success(), "{text}");
+    assert!(
+        text.contains("max_principal") && !text.contains("reaction"),
+        "{text}"
+    );
 }

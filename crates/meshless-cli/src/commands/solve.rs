@@ -97,15 +97,19 @@ pub fn print_run(report: &RunReport) {
                 format!("{:.4e} at ({})", m.max_principal_stress, at.join(", "))
             }),
         ),
-        (
-            "reaction",
-            mechanics.map(|m| {
-                let r: Vec<String> = m.reactions[0].iter().map(|c| format!("{c:.4e}")).collect();
-                format!("({})", r.join(", "))
-            }),
-        ),
     ];
     rows.extend(optional.into_iter().filter_map(|(name, value)| Some((name, value?))));
+    // One row per part of `reaction_parts` (the whole Dirichlet part without it).
+    if let Some(m) = mechanics {
+        for (k, reaction) in m.reactions.iter().enumerate() {
+            let r: Vec<String> = reaction.iter().map(|c| format!("{c:.4e}")).collect();
+            let part = m.reaction_parts.as_ref().map(|p| format!("{}: ", p[k]));
+            rows.push((
+                "reaction",
+                format!("{}({})", part.unwrap_or_default(), r.join(", ")),
+            ));
+        }
+    }
     // K/(σ√(πa)) by each estimator: mean over its pairs ± relative standard deviation.
     if let Some(sif) = mechanics.and_then(|m| m.sif.as_ref()) {
         let estimators = [

@@ -15,7 +15,7 @@ use super::nitsche::{Formulation, NitscheParams};
 use super::run::{Discretisation, SampledSolution};
 use super::setup::{ElasticitySetup, Setup};
 use super::sif::SolvedField;
-use super::trace_elasticity::MechanicsReport;
+use super::trace_elasticity::{part_reactions, MechanicsReport};
 use super::PdeResult;
 use crate::Point;
 use nalgebra::SMatrix;
@@ -43,15 +43,15 @@ pub(super) fn mechanics<const D: usize>(
 
     // efg-vc evaluates its Nitsche flux at the face points of its own rule, which
     // `face_reactions` does not see: no reaction is reported for it (yet).
+    let parts = elasticity.reaction_parts::<D>()?;
     let reactions = if matches!(params.formulation, Formulation::Consistent(_)) {
         Vec::new()
     } else {
-        let reaction: Point<D> =
-            face_reactions(sampling, &disc.points, disc.h, problem, &params, u)?
-                .iter()
-                .map(|(_, force)| force)
-                .sum();
-        vec![reaction.as_slice().to_vec()]
+        let faces = face_reactions(sampling, &disc.points, disc.h, problem, &params, u)?;
+        let centroids: Vec<Point<D>> = faces.iter().map(|(x, _)| *x).collect();
+        part_reactions(&parts, "face centroid", &centroids, |part| {
+            Ok(faces.iter().filter(|(x, _)| part(x)).map(|(_, force)| force).sum())
+        })?
     };
     let (k_max, max_principal) = stress.principal.iter().map(|p| p[0]).enumerate().fold(
         (0, f64::NEG_INFINITY),
@@ -93,6 +93,7 @@ pub(super) fn mechanics<const D: usize>(
     Ok(MechanicsReport {
         stress_concentration: None,
         reactions,
+        reaction_parts: parts.map(|p| p.into_iter().map(|(text, _)| text).collect()),
         max_principal_stress: max_principal,
         max_principal_at: disc.points[k_max].as_slice().to_vec(),
         sif,

@@ -978,6 +978,11 @@ pub struct ElasticitySetup {
     /// trace formulation in 2-D only, [`super::sif`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sif: Option<SifSetup>,
+    /// The parts of `∂Ω_D` whose reactions are reported, one predicate each, e.g.
+    /// `["x <= 0", "y <= 0"]` for the two symmetry planes of a quarter model (default: the
+    /// whole Dirichlet part as one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reaction_parts: Option<Vec<String>>,
 }
 
 /// `stress_concentration`: the peak principal stress divided by `nominal`, by one of two
@@ -1052,6 +1057,36 @@ pub enum ConcentrationEstimator<const D: usize> {
 }
 
 impl ElasticitySetup {
+    /// The parts of `reaction_parts`, parsed, with their expressions (`None`: the whole
+    /// Dirichlet part).
+    ///
+    /// # Errors
+    /// [`PdeError::Expression`] naming `problem.reaction_parts` for a predicate that does not
+    /// parse; [`PdeError::InvalidSetup`] naming it for an empty list.
+    pub fn reaction_parts<const D: usize>(&self) -> PdeResult<Option<Vec<(String, Predicate<D>)>>> {
+        let Some(parts) = &self.reaction_parts else {
+            return Ok(None);
+        };
+        if parts.is_empty() {
+            return Err(invalid(
+                "problem.reaction_parts",
+                "give at least one predicate, or leave the key out for the whole Dirichlet part",
+            ));
+        }
+        parts
+            .iter()
+            .map(|text| {
+                Predicate::<D>::parse(text)
+                    .map(|p| (text.clone(), p))
+                    .map_err(|error| PdeError::Expression {
+                        key: "problem.reaction_parts".into(),
+                        error,
+                    })
+            })
+            .collect::<PdeResult<Vec<_>>>()
+            .map(Some)
+    }
+
     /// The estimator and nominal stress of `stress_concentration`, parsed.
     ///
     /// # Errors
@@ -1145,6 +1180,7 @@ impl ElasticitySetup {
             constrain: None,
             stress_concentration: None,
             sif: None,
+            reaction_parts: None,
         }
     }
 

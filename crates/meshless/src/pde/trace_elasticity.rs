@@ -461,6 +461,35 @@ pub fn reaction<const D: usize>(
     Ok(force)
 }
 
+/// The reaction of each part (`None`: the whole Dirichlet part, one vector) by `reaction`,
+/// from the points of `∂Ω_D` that carry it (`what` names them in the error).
+///
+/// # Errors
+/// [`PdeError::InvalidSetup`] naming `problem.reaction_parts` for a part that holds none of
+/// `points` (its reaction would be a silent zero); `reaction`'s.
+pub(super) fn part_reactions<const D: usize>(
+    parts: &Option<Vec<(String, Predicate<D>)>>,
+    what: &str,
+    points: &[Point<D>],
+    reaction: impl Fn(&dyn Fn(&Point<D>) -> bool) -> PdeResult<Point<D>>,
+) -> PdeResult<Vec<Vec<f64>>> {
+    let Some(parts) = parts else {
+        return Ok(vec![reaction(&|_| true)?.as_slice().to_vec()]);
+    };
+    parts
+        .iter()
+        .map(|(text, part)| {
+            if !points.iter().any(|x| part.holds(x)) {
+                return Err(PdeError::InvalidSetup {
+                    key: "problem.reaction_parts".into(),
+                    message: format!("`{text}` holds at no {what} of the Dirichlet part"),
+                });
+            }
+            Ok(reaction(&|x| part.holds(x))?.as_slice().to_vec())
+        })
+        .collect()
+}
+
 /// The L² and discrete H¹ error sums on the interior nodes of the displacement `u` (all of
 /// `C`, `D` per node) with gradients `gradients`, against `exact`.
 fn error_sums<const D: usize>(
@@ -495,9 +524,14 @@ pub struct MechanicsReport {
     /// nodes of `at`, or at `point` ([`super::point_stress`]); absent without that table.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stress_concentration: Option<f64>,
-    /// The reaction `∫_{∂Ω_D} σ n` of the Dirichlet part (one part: one vector; none for
-    /// `efg-vc`, whose face rule the reaction does not integrate yet).
+    /// The reaction `∫ σ n` of each part of `reaction_parts` (without it, one vector for the
+    /// whole Dirichlet part; none for `efg-vc`, whose face rule the reaction does not
+    /// integrate yet).
     pub reactions: Vec<Vec<f64>>,
+    /// The predicates of `problem.reaction_parts`, in the order of `reactions` (absent when
+    /// the whole Dirichlet part is one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reaction_parts: Option<Vec<String>>,
     /// The largest principal stress over all nodes.
     pub max_principal_stress: f64,
     /// Where it occurs.
@@ -625,6 +659,11 @@ pub(super) fn run<const D: usize>(
             crack.estimate(&field, material.young, material.poisson, plane_strain)
         })
         .transpose()?;
+    let parts = elasticity.reaction_parts::<D>()?;
+    let dirichlet_points: Vec<Point<D>> = (0..operators.cloud.n_boundary())
+        .filter(|&k| system.dirichlet[k])
+        .map(|k| operators.cloud.points[operators.cloud.n_interior + k])
+        .collect();
     let mechanics = MechanicsReport {
         stress_concentration: concentration
             .map(|(estimator, nominal)| {
@@ -650,7 +689,12 @@ pub(super) fn run<const D: usize>(
             })
             .transpose()?
             .flatten(),
-        reactions: vec![reaction(&operators, &system, &values, &|_| true)?.as_slice().to_vec()],
+        reactions: part_reactions(&parts, "Dirichlet node", &dirichlet_points, |part| {
+            reaction(&operators, &system, &values, part)
+        })?,
+        reaction_parts: parts
+            .as_ref()
+            .map(|p| p.iter().map(|(text, _)| text.clone()).collect()),
         max_principal_stress: max_principal,
         max_principal_at: points[k_max].as_slice().to_vec(),
         sif,

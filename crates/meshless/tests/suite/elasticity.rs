@@ -510,3 +510,55 @@ fn the_reactions_balance_the_loads() {
         "{force:?} {moment}"
     );
 }
+
+/// `reaction_parts` splits the report's reaction by predicate: on the uniaxial patch test with
+/// two symmetry planes the plane `x = 0` carries `∫ σ n = (−1, 0)` and `y = 0` nothing, as
+/// the face sums of [`elasticity::face_reactions`] do. An empty list, a predicate that does not
+/// parse and a part without a Dirichlet face are refused, naming the key.
+#[test]
+fn the_reactions_of_named_parts_are_reported() {
+    let with_parts = |parts: &[&str]| {
+        let mut setup = symmetry_planes(FormulationName::EfgGauss);
+        let ProblemSetup::Elasticity(e) = &mut setup.problem else {
+            unreachable!()
+        };
+        e.reaction_parts = Some(parts.iter().map(|p| p.to_string()).collect());
+        setup
+    };
+    let solution = run::<2>(
+        &with_parts(&["x <= 0.000000001", "y <= 0.000000001"]),
+        &Silent,
+    )
+    .unwrap();
+    let mechanics = solution.report.mechanics.unwrap();
+    assert_eq!(
+        mechanics.reaction_parts.as_deref(),
+        Some(
+            &[
+                "x <= 0.000000001".to_string(),
+                "y <= 0.000000001".to_string()
+            ][..]
+        )
+    );
+    let [x_plane, y_plane] = &mechanics.reactions[..] else {
+        panic!("{:?}", mechanics.reactions)
+    };
+    assert!(
+        (x_plane[0] + 1.0).abs() < 1e-8 && x_plane[1].abs() < 1e-8,
+        "{x_plane:?}"
+    );
+    assert!(
+        y_plane[0].abs() < 1e-8 && y_plane[1].abs() < 1e-8,
+        "{y_plane:?}"
+    );
+
+    for parts in [&[][..], &["x <="][..], &["x >= 2"][..]] {
+        match run::<2>(&with_parts(parts), &Silent) {
+            Err(PdeError::InvalidSetup { key, .. }) | Err(PdeError::Expression { key, .. }) => {
+                assert_eq!(key, "problem.reaction_parts", "{parts:?}")
+            }
+            Err(other) => panic!("{parts:?}: expected an invalid set-up, got {other}"),
+            Ok(_) => panic!("{parts:?}: expected an invalid set-up, got a solution"),
+        }
+    }
+}

@@ -151,10 +151,14 @@ fn the_corrected_trace_elasticity_converges_on_a_manufactured_displacement() {
 
 /// The plate with a hole (Figs 4.25–4.26) at the thesis's size, about 1235 interior nodes:
 /// the far-field stress at `x = 1` is the applied `σ_xx = 1`, and the reaction of the
-/// symmetry plane `x = 0` balances the applied traction, `∫_{x=0} σ n = (−1, 0)` within 2 %.
+/// symmetry plane `x = 0` (`reaction_parts`) balances the applied traction, `∫_{x=0} σ n =
+/// (−1, 0)` within 2 %, while the plane `y = 0` carries none.
 #[test]
 fn the_plate_with_a_hole_is_in_equilibrium() {
-    let solution = plate(1235);
+    let solution = plate(
+        1235,
+        Some(vec!["x <= 0.000000001".into(), "y <= 0.000000001".into()]),
+    );
     let report = &solution.report;
     eprintln!("{:?}", report.mechanics);
     let stress = solution.stress.as_ref().unwrap();
@@ -167,20 +171,30 @@ fn the_plate_with_a_hole_is_in_equilibrium() {
     }
     let far = far / count as f64;
     assert!((far - 1.0).abs() < 0.03, "σ_xx near x = 1: {far}");
-    let reaction = &report.mechanics.as_ref().unwrap().reactions[0];
-    eprintln!("reaction of the symmetry planes: {reaction:?}");
-    assert!((reaction[0] + 1.0).abs() < 0.02, "{reaction:?}");
-    assert!(reaction[1].abs() < 0.02, "{reaction:?}");
+    let reactions = &report.mechanics.as_ref().unwrap().reactions;
+    eprintln!("reactions of the symmetry planes x = 0, y = 0: {reactions:?}");
+    let [x_plane, y_plane] = &reactions[..] else {
+        panic!("{reactions:?}")
+    };
+    assert!((x_plane[0] + 1.0).abs() < 0.02, "{x_plane:?}");
+    assert!(x_plane[1].abs() < 0.02, "{x_plane:?}");
+    assert!(
+        y_plane[0].abs() < 0.02 && y_plane[1].abs() < 0.02,
+        "{y_plane:?}"
+    );
 }
 
 /// `examples/plate-hole.toml` with `n` interior nodes.
-fn plate(n: usize) -> Solution<2> {
+fn plate(n: usize, reaction_parts: Option<Vec<String>>) -> Solution<2> {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../examples/plate-hole.toml"
     );
     let mut setup: Setup = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     setup.cloud.n = Some(n);
+    if let ProblemSetup::Elasticity(e) = &mut setup.problem {
+        e.reaction_parts = reaction_parts;
+    }
     solve(&setup)
 }
 
