@@ -584,6 +584,13 @@ fn the_plate_with_a_hole_reports_its_stress_concentration() {
         (report["reactions"][0][0].as_f64().unwrap() + 1.0).abs() < 0.02,
         "{report}"
     );
+    // The plane y = 0 (the example's second `reaction_parts`) carries no net force.
+    assert_eq!(report["reaction_parts"][1], "y <= 0.000001", "{report}");
+    let y_plane = &report["reactions"][1];
+    assert!(
+        y_plane[0].as_f64().unwrap().abs() < 0.02 && y_plane[1].as_f64().unwrap().abs() < 0.02,
+        "{report}"
+    );
     // The largest nodal σ₁ (a boundary node's recovered stress) falls short of the peak.
     assert!(
         report["max_principal_stress"].as_f64().unwrap() > 2.5,
