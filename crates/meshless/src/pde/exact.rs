@@ -5,7 +5,19 @@
 //! ([`super::elasticity::Material`]).
 
 use crate::Point;
-use exmex::{Differentiate, Express, FlatEx};
+use exmex::{
+    literal_matcher_from_pattern, Differentiate, Express, FlatEx, FloatOpsFactory, MatchLiteral,
+};
+
+// exmex's default number literal, `^(\.?[0-9]+(\.[0-9]+)?)`, has no exponent, so `1e-9` did
+// not parse; this one also takes `1e-9`, `2.5E+3` and `.5e2`.
+literal_matcher_from_pattern!(
+    NumberWithExponent,
+    r"^(\.[0-9]+|[0-9]+(\.[0-9]+)?)([eE][+-]?[0-9]+)?"
+);
+
+/// A parsed expression of `f64`s with exmex's float operators.
+type Expression = FlatEx<f64, FloatOpsFactory<f64>, NumberWithExponent>;
 use nalgebra::SMatrix;
 
 /// An exact solution `u` of a scalar problem.
@@ -96,7 +108,7 @@ impl<const D: usize> ExactSolution<D> for SineProduct<D> {
 #[derive(Debug, Clone)]
 pub struct CoordinateExpression<const D: usize> {
     text: String,
-    expression: FlatEx<f64>,
+    expression: Expression,
     /// For each variable of `expression` (in exmex's order), its coordinate index.
     coordinates: Vec<usize>,
 }
@@ -117,7 +129,7 @@ impl<const D: usize> CoordinateExpression<D> {
         Self::from_flat(text, syntax(text)?)
     }
 
-    fn from_flat(text: &str, expression: FlatEx<f64>) -> Result<Self, ExpressionError> {
+    fn from_flat(text: &str, expression: Expression) -> Result<Self, ExpressionError> {
         let coordinates = bind_variables(text, &expression, &COORDINATE_NAMES[..D])?;
         Ok(CoordinateExpression {
             text: text.to_string(),
@@ -205,8 +217,8 @@ pub enum ExpressionError {
 }
 
 /// Parses `text` with exmex.
-fn syntax(text: &str) -> Result<FlatEx<f64>, ExpressionError> {
-    exmex::parse::<f64>(text).map_err(|e| ExpressionError::Syntax {
+fn syntax(text: &str) -> Result<Expression, ExpressionError> {
+    Expression::parse(text).map_err(|e| ExpressionError::Syntax {
         text: text.to_string(),
         message: e.to_string(),
     })
@@ -215,7 +227,7 @@ fn syntax(text: &str) -> Result<FlatEx<f64>, ExpressionError> {
 /// For each variable of `expression` (in exmex's order), its index in `allowed`.
 fn bind_variables(
     text: &str,
-    expression: &FlatEx<f64>,
+    expression: &Expression,
     allowed: &[&str],
 ) -> Result<Vec<usize>, ExpressionError> {
     expression
@@ -240,7 +252,7 @@ fn bind_variables(
 #[derive(Debug, Clone)]
 pub struct BoundaryExpression<const D: usize> {
     text: String,
-    expression: FlatEx<f64>,
+    expression: Expression,
     /// For each variable of `expression`, its slot in `[x_0..x_D, n_0..n_D]`.
     slots: Vec<usize>,
 }
@@ -579,5 +591,23 @@ mod tests {
         assert!(no_z.contains("`nz`") && no_z.contains("nx, ny"), "{no_z}");
         let p = Predicate::<2>::parse("y >= 0.5").unwrap();
         assert!(p.holds(&Point::<2>::new(0.0, 0.5)) && !p.holds(&Point::<2>::new(0.0, 0.4)));
+    }
+
+    /// Numbers may carry an exponent (`1e-9`, `2.5E+3`, `.5e1`), in expressions, in their
+    /// derivatives and in predicates; `E` alone stays Euler's number and `2e` is no number.
+    #[test]
+    fn numbers_take_an_exponent() {
+        let x = Point::<2>::new(0.5, 2.0);
+        let u = ExpressionSolution::<2>::parse("2.5E+3 * x + .5e1 * y^2 - 1e-9").unwrap();
+        assert!((u.value(&x) - (1250.0 + 20.0 - 1e-9)).abs() < 1e-9);
+        assert!((u.gradient(&x)[0] - 2500.0).abs() < 1e-9);
+        assert!((u.gradient(&x)[1] - 20.0).abs() < 1e-12);
+        let e = ExpressionSolution::<2>::parse("E * x").unwrap();
+        assert!((e.value(&x) - std::f64::consts::E / 2.0).abs() < 1e-15);
+        let near = Predicate::<2>::parse("x <= 1e-9").unwrap();
+        assert!(
+            near.holds(&Point::<2>::new(1e-10, 0.0)) && !near.holds(&Point::<2>::new(1e-8, 0.0))
+        );
+        assert!(ExpressionSolution::<2>::parse("2e * x").is_err());
     }
 }
