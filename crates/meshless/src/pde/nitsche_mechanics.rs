@@ -1,6 +1,8 @@
 //! The engineering quantities of a Nitsche elasticity run ([`super::elasticity`], thesis
 //! §4.1.3), in the report the trace formulation writes ([`MechanicsReport`]): the reaction of
-//! the Dirichlet part, the largest principal stress and, with `[problem.sif]`, the stress
+//! the Dirichlet part, the largest principal stress, the stress concentration of
+//! `[problem.stress_concentration]` (read off the displacement `u_h(x_i)` at the nodes, as the
+//! trace formulation reads its nodal displacements) and, with `[problem.sif]`, the stress
 //! intensity factor of a crack tip on a symmetry plane (§4.4, [`super::sif`]).
 //!
 //! The theta integral (4.60) is evaluated with the formulation's own quadrature: the cells of
@@ -15,7 +17,7 @@ use super::nitsche::{Formulation, NitscheParams};
 use super::run::{Discretisation, SampledSolution};
 use super::setup::{ElasticitySetup, Setup};
 use super::sif::SolvedField;
-use super::trace_elasticity::{part_reactions, MechanicsReport};
+use super::trace_elasticity::{part_reactions, stress_concentration, MechanicsReport};
 use super::PdeResult;
 use crate::Point;
 use nalgebra::SMatrix;
@@ -37,6 +39,7 @@ pub(super) fn mechanics<const D: usize>(
     let params: NitscheParams = setup.discretisation.nitsche();
     let domain = setup.domain.domain::<D>()?;
     let crack = elasticity.sif.as_ref().map(|s| s.check(&domain)).transpose()?;
+    let concentration = elasticity.concentration::<D>()?;
     let u = &solved.values;
     let sampling = &disc.sampling;
     let material = &problem.material;
@@ -58,6 +61,17 @@ pub(super) fn mechanics<const D: usize>(
         |best, (k, p)| if p > best.1 { (k, p) } else { best },
     );
 
+    // The displacement at the nodes, `u_h(x_i) = Σ_j φ_j(x_i) u_j` (the MLS shape functions do
+    // not interpolate: the unknowns are not the nodal displacements).
+    let displacement = sampling.node_values.kron_identity(D).mul_vec(u);
+    let stress_concentration = stress_concentration(
+        concentration,
+        (&disc.points, &displacement),
+        (&disc.points, stress),
+        disc.h,
+        setup.discretisation.kernel,
+        material,
+    )?;
     let sif = crack
         .map(|crack| {
             // The quadrature of the bulk term: the cells (EFG) or the nodes (nodal form).
@@ -76,7 +90,6 @@ pub(super) fn mechanics<const D: usize>(
             let gradients = displacement_gradients(&gradient, &volumes, u);
             let stresses: Vec<SMatrix<f64, D, D>> =
                 gradients.iter().map(|g| material.stress(g)).collect();
-            let displacement = sampling.node_values.kron_identity(D).mul_vec(u);
             let field = SolvedField {
                 points: &points,
                 volumes: &volumes,
@@ -91,7 +104,7 @@ pub(super) fn mechanics<const D: usize>(
         })
         .transpose()?;
     Ok(MechanicsReport {
-        stress_concentration: None,
+        stress_concentration,
         reactions,
         reaction_parts: parts.map(|p| p.into_iter().map(|(text, _)| text).collect()),
         max_principal_stress: max_principal,

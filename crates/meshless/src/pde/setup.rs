@@ -971,7 +971,7 @@ pub struct ElasticitySetup {
     /// `tangential` (thesis 4.52; the trace formulation only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub constrain: Option<Constraint>,
-    /// Report `stress_concentration` (the trace formulation only).
+    /// Report `stress_concentration` (the trace and Nitsche formulations).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stress_concentration: Option<Box<ConcentrationSetup>>,
     /// Report `sif`, the stress intensity factor of a crack tip on a symmetry plane (the
@@ -1714,9 +1714,9 @@ impl Setup {
         Ok(())
     }
 
-    /// The mechanics keys of elasticity: a partial `constrain` and `sif` (2-D only, checked
-    /// against the domain) for the trace formulation and the Nitsche formulations of
-    /// [`super::elasticity`], `stress_concentration` for the trace formulation only.
+    /// The mechanics keys of elasticity: a partial `constrain`, `stress_concentration` and
+    /// `sif` (2-D only, checked against the domain) for the trace formulation and the Nitsche
+    /// formulations of [`super::elasticity`].
     fn validate_trace_elasticity(&self, d: usize) -> PdeResult<()> {
         let ProblemSetup::Elasticity(e) = &self.problem else {
             return Ok(());
@@ -1732,20 +1732,15 @@ impl Setup {
             (
                 "stress_concentration",
                 e.stress_concentration.is_some(),
-                trace,
+                trace || nitsche,
             ),
             ("sif", e.sif.is_some(), trace || nitsche),
         ];
         if let Some((key, _, _)) = keys.iter().find(|(_, given, read)| *given && !*read) {
             return Err(invalid(
                 format!("problem.{key}"),
-                if *key == "stress_concentration" {
-                    "only for `formulation = \"trace\"` (thesis §4.3.5)"
-                } else {
-                    "only for `formulation = \"trace\"` (thesis §4.3.5) and the Nitsche \
-                     formulations `nodal-sfem`, `efg-gauss`, `efg-fmls`, `efg-dmls` (thesis \
-                     §4.1.3)"
-                },
+                "only for `formulation = \"trace\"` (thesis §4.3.5) and the Nitsche \
+                 formulations `nodal-sfem`, `efg-gauss`, `efg-fmls`, `efg-dmls` (thesis §4.1.3)",
             ));
         }
         if self.discretisation.is_weak() {

@@ -833,7 +833,7 @@ pub fn dirichlet_stokes_error<const D: usize>(operators: &TraceOperators<D>) -> 
 }
 
 /// The defect of (4.47), `r_j = Σ_i A_ij − t_j`, on all of `C`.
-fn compatibility_defect<const D: usize>(operators: &TraceOperators<D>) -> Vec<Point<D>> {
+pub(super) fn compatibility_defect<const D: usize>(operators: &TraceOperators<D>) -> Vec<Point<D>> {
     let n = operators.cloud.n_interior;
     let mut defect = operators.gradient.column_sums();
     for (r, t) in defect[n..].iter_mut().zip(&operators.boundary) {

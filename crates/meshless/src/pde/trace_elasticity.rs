@@ -252,6 +252,39 @@ pub fn assemble_trace_elasticity<const D: usize>(
     })
 }
 
+/// The Stokes error (4.50) of the elastic trace system, for vector test functions `v = P w`
+/// (`w` on the interior nodes, `P` the prolongation with its constrained directions): the
+/// defect `r_j = Σ_i A_ij − t_j` of (4.47) acts on `v` as the `D × D` tensor
+/// `ℓ(v)_{da} = Σ_j r_{j,d} v_{j,a} = c_{da}·w` with `c_{da} = Pᵀ (r_{·,d} ⊗ e_a)`, so
+/// `sup_{‖w‖_{L²(C̊)} = 1} |ℓ(v)|_F = (λ_max(G))^{1/2}`,
+/// `G_{(da),(d'a')} = Σ_{k∈C̊} c_{da,k} · c_{d'a',k} / V_k`. With the Dirichlet part on all of
+/// `∂C` (`P` vanishes there) it is the scalar [`super::trace::dirichlet_stokes_error`].
+pub fn stokes_error<const D: usize>(
+    operators: &TraceOperators<D>,
+    system: &TraceElasticSystem<D>,
+) -> f64 {
+    let defect = super::trace::compatibility_defect(operators);
+    let c: Vec<Vec<f64>> = (0..D * D)
+        .map(|da| {
+            let (d, a) = (da / D, da % D);
+            let mut tensor = vec![0.0; D * defect.len()];
+            for (j, r) in defect.iter().enumerate() {
+                tensor[D * j + a] = r[d];
+            }
+            system.prolongation.transpose_mul_vec(&tensor)
+        })
+        .collect();
+    let volumes = &operators.volumes[..operators.cloud.n_interior];
+    let gram = DMatrix::<f64>::from_fn(D * D, D * D, |r, s| {
+        volumes
+            .iter()
+            .enumerate()
+            .map(|(k, v)| (0..D).map(|l| c[r][D * k + l] * c[s][D * k + l]).sum::<f64>() / v)
+            .sum()
+    });
+    gram.symmetric_eigenvalues().max().max(0.0).sqrt()
+}
+
 /// The prolongation `P` and the lift `q` of the prescribed parts `prescribed` (`Π_b u_D(x_b)`)
 /// with the projectors `projectors`, owner by owner ([`condense_owner`]).
 fn condense<const D: usize>(
@@ -556,6 +589,46 @@ pub fn largest_principal<const D: usize>(
         .reduce(f64::max)
 }
 
+/// The peak `σ₁ / σ_nominal` of `problem.stress_concentration` (`None` without one): the
+/// largest nodal principal stress of `stress` at the points `at` holds
+/// ([`ConcentrationEstimator::Largest`]), or the largest principal stress at `point` of the
+/// least-squares fit ([`stress_at_point`]) of the nodal displacements `displacement` of `nodes`
+/// ([`ConcentrationEstimator::Point`], radius in units of `h`).
+///
+/// # Errors
+/// [`stress_at_point`]'s, for a fit its nodes cannot determine.
+pub(super) fn stress_concentration<const D: usize>(
+    concentration: Option<(ConcentrationEstimator<D>, f64)>,
+    (nodes, displacement): (&[Point<D>], &[f64]),
+    (stress_points, stress): (&[Point<D>], &StressFields<D>),
+    h: f64,
+    kernel: Kernel,
+    material: &Material,
+) -> PdeResult<Option<f64>> {
+    let Some((estimator, nominal)) = concentration else {
+        return Ok(None);
+    };
+    let peak = match estimator {
+        ConcentrationEstimator::Largest(at) => largest_principal(stress_points, stress, &at),
+        ConcentrationEstimator::Point {
+            point,
+            radius,
+            order,
+        } => Some(
+            principal_stresses(&stress_at_point(
+                nodes,
+                displacement,
+                &point,
+                radius * h,
+                order,
+                kernel,
+                material,
+            )?)[0],
+        ),
+    };
+    Ok(peak.map(|p| p / nominal))
+}
+
 /// The trace formulation of an elasticity set-up: the trace cloud and corrected operators of
 /// [`super::trace`], the condensed system (4.54), solve (the rigid-body motions as the near
 /// null space), the interior error norms, the stress at every node, the reaction of the
@@ -665,30 +738,14 @@ pub(super) fn run<const D: usize>(
         .map(|k| operators.cloud.points[operators.cloud.n_interior + k])
         .collect();
     let mechanics = MechanicsReport {
-        stress_concentration: concentration
-            .map(|(estimator, nominal)| {
-                let peak = match estimator {
-                    ConcentrationEstimator::Largest(at) => largest_principal(&points, &stress, &at),
-                    ConcentrationEstimator::Point {
-                        point,
-                        radius,
-                        order,
-                    } => Some(
-                        principal_stresses(&stress_at_point(
-                            &points[..n],
-                            &values[..D * n],
-                            &point,
-                            radius * h,
-                            order,
-                            disc.kernel,
-                            material,
-                        )?)[0],
-                    ),
-                };
-                Ok::<_, PdeError>(peak.map(|p| p / nominal))
-            })
-            .transpose()?
-            .flatten(),
+        stress_concentration: stress_concentration(
+            concentration,
+            (&points[..n], &values[..D * n]),
+            (&points, &stress),
+            h,
+            disc.kernel,
+            material,
+        )?,
         reactions: part_reactions(&parts, "Dirichlet node", &dirichlet_points, |part| {
             reaction(&operators, &system, &values, part)
         })?,
@@ -699,6 +756,7 @@ pub(super) fn run<const D: usize>(
         max_principal_at: points[k_max].as_slice().to_vec(),
         sif,
     };
+    let stokes = stokes_error(&operators, &system);
     let errors_s = phase.elapsed().as_secs_f64();
     let cloud = &operators.cloud;
     let report = RunReport {
@@ -710,7 +768,7 @@ pub(super) fn run<const D: usize>(
         n_cells: 0,
         nnz: system.matrix.nnz(),
         stabilisation: taylor.delta,
-        stokes_error: None,
+        stokes_error: Some(stokes),
         stokes_error_linear: None,
         n_interior: Some(cloud.n_interior),
         n_boundary_nodes: Some(cloud.n_boundary()),

@@ -7,7 +7,7 @@
 
 use meshless::pde::setup::{
     BallSetup, ConcentrationSetup, CorrectionName, CorrectionSetup, DomainSetup, ElasticitySetup,
-    FormulationName, MeshSetup, NodalGradientName, WeightName,
+    FormulationName, MeshSetup, NodalGradientName, PoissonSetup, WeightName,
 };
 use meshless::pde::{run, Constraint, PdeError, ProblemSetup, Setup, Solution};
 use meshless::progress::Silent;
@@ -110,6 +110,35 @@ fn the_corrected_trace_elasticity_passes_the_patch_test_and_the_uncorrected_does
         eprintln!("{name}, uncorrected: nodal {e:.3e}");
         assert!(e > 1e-4, "{name}, uncorrected: {e:e}");
     }
+}
+
+/// The Stokes error (4.50) of the elastic trace system (`trace_elasticity::stokes_error`):
+/// with the displacement prescribed on all of `∂C` it is the scalar one of the Poisson trace
+/// system on the same cloud (its Gram is the scalar Gram ⊗ I); the full correction of (4.47)
+/// makes it vanish, with symmetry planes too; uncorrected it is of order one (Fig. 4.18).
+#[test]
+fn the_elastic_trace_stokes_error_is_the_scalar_one_and_the_correction_removes_it() {
+    for correction in [NONE, FULL] {
+        let elastic = solve(&trace(disk(), affine(), correction)).report;
+        let mut scalar = trace(disk(), affine(), correction);
+        scalar.problem = PoissonSetup::exact("1 + x - y").into();
+        let scalar = run::<2>(&scalar, &Silent).unwrap().report;
+        let (e, s) = (elastic.stokes_error.unwrap(), scalar.stokes_error.unwrap());
+        eprintln!("{correction:?}: elastic {e:.6e}, scalar {s:.6e}");
+        assert!((e - s).abs() <= 1e-10 * s.max(1e-12), "{e:e} against {s:e}");
+    }
+    let uncorrected = solve(&trace(disk(), affine(), NONE)).report;
+    assert!(uncorrected.stokes_error.unwrap() > 1e-2);
+    let planes = with_symmetry_planes(affine());
+    let corrected = solve(&trace(quarter_plate(), planes.clone(), FULL)).report;
+    let uncorrected = solve(&trace(quarter_plate(), planes, NONE)).report;
+    let (c, u) = (
+        corrected.stokes_error.unwrap(),
+        uncorrected.stokes_error.unwrap(),
+    );
+    eprintln!("plate, symmetry planes: corrected {c:.3e}, uncorrected {u:.3e}");
+    assert!(c < 1e-9, "{c:e}");
+    assert!(u > 1e-2, "{u:e}");
 }
 
 /// A rigid-body motion (translation and infinitesimal rotation) prescribed on the boundary
@@ -253,7 +282,7 @@ fn key_of(setup: &Setup) -> String {
     }
 }
 
-/// Bad input names its key: a stress concentration with a Nitsche formulation, a traction given in the prescribed direction of a Dirichlet part, a zero
+/// Bad input names its key: a stress concentration with efg-vc, a traction given in the prescribed direction of a Dirichlet part, a zero
 /// nominal stress, disks cut out of something other than a 2-D box, overlapping disks.
 #[test]
 fn bad_trace_elasticity_input_names_its_key() {
@@ -268,6 +297,9 @@ fn bad_trace_elasticity_input_names_its_key() {
     };
     e.constrain = None;
     e.stress_concentration = Some(Box::new(ConcentrationSetup::at("x < 0.1", 1.0)));
+    // The Nitsche formulations report it too; efg-vc, with its own assembly, does not.
+    nitsche.validate().unwrap();
+    nitsche.discretisation.formulation = FormulationName::EfgVc;
     assert_eq!(key_of(&nitsche), "problem.stress_concentration");
 
     // σ e_x on every part, x = 0 included, where the normal displacement is prescribed.
