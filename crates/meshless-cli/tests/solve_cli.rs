@@ -621,6 +621,32 @@ fn the_plate_with_a_hole_reports_its_stress_concentration() {
     assert!(dir.join("study.json").exists());
 }
 
+/// The plate with a hole with EFG Nitsche on a polygon meshed by constrained Delaunay
+/// triangles (`plate-hole-nitsche.toml`): `stress_concentration` at reduced size, the reaction
+/// of `x = 0` balancing the unit load (the Nitsche traction of the faces integrates it
+/// exactly) and none on `y = 0`; its study lists `stress_concentration` per run.
+#[test]
+fn the_nitsche_plate_with_a_hole_reports_its_stress_concentration() {
+    let case = examples().join("plate-hole-nitsche.toml");
+    let report = json(&["solve", s(&case), "--n", "2500", "--json"]);
+    // Measured 3.65 at 2 500 interior nodes, 3.37 at 40 000 (reference 3.3601).
+    let concentration = report["stress_concentration"].as_f64().unwrap();
+    assert!((3.3..=3.8).contains(&concentration), "{report}");
+    let reactions = &report["reactions"];
+    assert!(
+        (reactions[0][0].as_f64().unwrap() + 1.0).abs() < 1e-9,
+        "{report}"
+    );
+    assert!(reactions[1][1].as_f64().unwrap().abs() < 1e-9, "{report}");
+    let study = examples().join("study-plate-hole-nitsche.toml");
+    let report = json(&["study", s(&study), "--sizes", "1000,2000", "--json"]);
+    let runs = report["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    for run in runs {
+        assert!(run["stress_concentration"].as_f64().unwrap() > 3.0, "{run}");
+    }
+}
+
 /// The centre-cracked plate (thesis §4.4, Fig. 4.29), the contract of `crack-centre.toml`:
 /// `meshless solve --json` reports `sif` with `theta`, `lls0`, `lls1` and `lls2`, each
 /// `{mean, rel_std}` of `K/(σ√(πa))` over its pairs (theta measured 1.0295 at this size, the

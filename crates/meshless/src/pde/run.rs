@@ -133,15 +133,16 @@ fn check_support_fits<const D: usize>(h: f64, domain: &Domain<D>) -> PdeResult<(
 
 /// The mesh builders of a space dimension (2 and 3 are the dimensions with builders).
 pub trait MeshBuilders<const D: usize> {
-    /// The mesh of the builder of `section` for the box `[lower, upper]`, where
-    /// `cell_size(fill)` is the target size of a cell of volume `fill · size^D`.
+    /// The mesh of the builder of `section` for `domain` — a box, or in 2-D with the Delaunay
+    /// builder a polygon with holes (its edges are constrained) — where `cell_size(fill)` is
+    /// the target size of a cell of volume `fill · size^D`.
     ///
     /// # Errors
-    /// [`PdeError::InvalidSetup`] for a builder of the other dimension, and the builders'.
+    /// [`PdeError::InvalidSetup`] for a builder of the other dimension or a domain it cannot
+    /// mesh (naming `domain`), and the builders'.
     fn build(
         section: &MeshSetup,
-        lower: Point<D>,
-        upper: Point<D>,
+        domain: &Domain<D>,
         cell_size: &dyn Fn(f64) -> f64,
     ) -> PdeResult<Mesh<D>>;
 }
@@ -202,12 +203,13 @@ where
     }
 }
 
-/// The integration mesh of a `[mesh]` table on the box `domain`: read from the table's `file`,
-/// or built with the cell size of `size`, `cells` or `cells_per_node · n_nodes` cells.
+/// The integration mesh of a `[mesh]` table on `domain`: read from the table's `file` (a box
+/// domain), or built with the cell size of `size`, `cells` or `cells_per_node · n_nodes` cells
+/// (on a box, or by the Delaunay builder on a 2-D polygon, [`MeshBuilders::build`]).
 ///
 /// # Errors
-/// [`PdeError::InvalidSetup`] for a bad table ([`MeshSetup::validate`]), a domain that is not
-/// a box or not `D`-dimensional, and an unreadable file; the builders' errors.
+/// [`PdeError::InvalidSetup`] for a bad table ([`MeshSetup::validate`]), a domain the mesh
+/// cannot cover or not `D`-dimensional, and an unreadable file; the builders' errors.
 pub fn build_mesh<const D: usize>(
     section: &MeshSetup,
     domain: &DomainSetup,
@@ -217,19 +219,16 @@ where
     Builders: MeshBuilders<D>,
 {
     section.validate(D)?;
-    if !domain.is_box() {
-        return Err(PdeError::InvalidSetup {
-            key: "domain".into(),
-            message: "a mesh is built on a `box` domain".into(),
-        });
-    }
+    let is_box = domain.is_box();
     let domain = domain.domain::<D>()?;
     match &section.file {
+        Some(_) if !is_box => Err(not_meshable(
+            "a mesh file is the integration mesh of a `box` domain",
+        )),
         Some(path) => read_mesh(path),
         None => {
-            let (lower, upper) = domain.bounding_box();
             let size = |fill| cell_size(section, domain.measure(), n_nodes, fill, D);
-            Builders::build(section, lower, upper, &size)
+            Builders::build(section, &domain, &size)
         }
     }
 }
@@ -302,6 +301,25 @@ fn boxes<const D: usize>(
     }
 }
 
+/// A domain the mesh builders cannot cover, naming `domain`.
+fn not_meshable(message: &str) -> PdeError {
+    PdeError::InvalidSetup {
+        key: "domain".into(),
+        message: message.into(),
+    }
+}
+
+/// `domain` if it is a box.
+fn box_of<const D: usize>(domain: &Domain<D>) -> PdeResult<(Point<D>, Point<D>)> {
+    match domain {
+        Domain::Box { lower, upper } => Ok((*lower, *upper)),
+        _ => Err(not_meshable(
+            "a mesh is built on a `box` domain, or on a 2-D `polygon` (holes and `gmsh` \
+             boundaries included) by `builder = \"delaunay\"`",
+        )),
+    }
+}
+
 fn wrong_dimension(message: &str) -> PdeError {
     PdeError::InvalidSetup {
         key: "mesh.builder".into(),
@@ -322,23 +340,39 @@ fn read_mesh<const D: usize>(path: &Path) -> PdeResult<Mesh<D>> {
 impl MeshBuilders<2> for Builders {
     fn build(
         section: &MeshSetup,
-        lower: Point<2>,
-        upper: Point<2>,
+        domain: &Domain<2>,
         cell_size: &dyn Fn(f64) -> f64,
     ) -> PdeResult<Mesh<2>> {
         // Structured triangles have area size²/2, Delaunay ones about size²·√3/4.
+        let delaunay = |planar| {
+            triangulate(
+                &planar,
+                TriangulationParams::with_size(cell_size(3f64.sqrt() / 4.0)),
+            )
+        };
         Ok(match section.builder {
             MeshBuilder::Structured => {
+                let (lower, upper) = box_of(domain)?;
                 let cells = boxes(section, upper - lower, || cell_size(0.5));
                 structured::triangles(lower, upper, cells, None)?
             }
             MeshBuilder::Tetrahedra => {
                 return Err(wrong_dimension("`tetrahedra` builds 3-D meshes only"))
             }
-            MeshBuilder::Delaunay => triangulate(
-                &PlanarDomain::Box { lower, upper },
-                TriangulationParams::with_size(cell_size(3f64.sqrt() / 4.0)),
-            )?,
+            MeshBuilder::Delaunay => match domain {
+                Domain::Polygon(polygon) => {
+                    let ring = |l: &Vec<[f64; 2]>| l.iter().map(|&p| Point::<2>::from(p)).collect();
+                    let (outer, holes) = polygon.loops().split_first().expect("an outer loop");
+                    delaunay(PlanarDomain::Polygon {
+                        outer: ring(outer),
+                        holes: holes.iter().map(ring).collect(),
+                    })?
+                }
+                _ => {
+                    let (lower, upper) = box_of(domain)?;
+                    delaunay(PlanarDomain::Box { lower, upper })?
+                }
+            },
         })
     }
 }
@@ -346,11 +380,11 @@ impl MeshBuilders<2> for Builders {
 impl MeshBuilders<3> for Builders {
     fn build(
         section: &MeshSetup,
-        lower: Point<3>,
-        upper: Point<3>,
+        domain: &Domain<3>,
         cell_size: &dyn Fn(f64) -> f64,
     ) -> PdeResult<Mesh<3>> {
         // A hexahedron has volume size³, each of its six Kuhn tetrahedra size³/6.
+        let (lower, upper) = box_of(domain)?;
         Ok(match section.builder {
             MeshBuilder::Structured => {
                 let cells = boxes(section, upper - lower, || cell_size(1.0));

@@ -150,7 +150,17 @@ impl DomainSetup {
         }
     }
 
-    /// Whether the domain is a box (the only shape the mesh builders take).
+    /// Whether the domain is a polygon: `polygon` (with its `holes`) or a `gmsh` boundary,
+    /// without cracks.
+    pub fn is_polygon(&self) -> bool {
+        (self.polygon.is_some() || self.gmsh.is_some())
+            && self.ball.is_none()
+            && self.corners.is_none()
+            && self.ball_holes.is_empty()
+            && self.cracks.is_empty()
+    }
+
+    /// Whether the domain is a box (the shape every mesh builder takes).
     pub fn is_box(&self) -> bool {
         self.ball.is_none()
             && self.polygon.is_none()
@@ -1575,12 +1585,16 @@ impl Setup {
             }
             (Some(mesh), false) => mesh,
         };
-        if !self.domain.is_box() {
+        let polygon = self.domain.is_polygon()
+            && mesh.builder == MeshBuilder::Delaunay
+            && mesh.file.is_none();
+        if !(self.domain.is_box() || polygon) {
             return Err(invalid(
                 "domain",
-                "the mesh formulations take a `box` domain; a ball, a polygon or a box with \
-                 `ball_holes` needs \
-                 `formulation = \"weak-boundary-nodes\"` or `\"trace\"`",
+                "the mesh formulations take a `box` domain, or a 2-D `polygon` (with `holes`, \
+                 or a `gmsh` boundary) meshed by `[mesh] builder = \"delaunay\"`; a ball or a \
+                 box with `ball_holes` needs `formulation = \"weak-boundary-nodes\"` or \
+                 `\"trace\"`",
             ));
         }
         mesh.validate(self.dimension())

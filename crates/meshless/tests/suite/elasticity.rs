@@ -4,7 +4,8 @@
 
 use meshless::pde::elasticity::{self, ElasticityProblem};
 use meshless::pde::setup::{
-    DomainSetup, ElasticitySetup, FormulationName, MeshSetup, PoissonSetup,
+    BallSetup, ConcentrationSetup, DomainSetup, ElasticitySetup, FormulationName, MeshBuilder,
+    MeshSetup, PoissonSetup,
 };
 use meshless::pde::{
     run, AffineDisplacement, Constraint, Discretisation, GalerkinFlux, Material, PdeError, Plane,
@@ -253,6 +254,123 @@ fn bad_elasticity_setups_name_their_key() {
         p.plane = Some(Plane::Strain);
     }
     assert_eq!(key_of(&solid), "problem.plane");
+}
+
+/// The stress concentration of a Nitsche run (`[problem.stress_concentration]`, read off the
+/// nodal displacements `u_h(x_i)`): under an affine displacement both estimators — the largest
+/// nodal principal stress where `at` holds, and the cubic fit at `point` — give the exact
+/// constant `σ₁ / σ_nominal`, in 2-D and 3-D, for EFG and the nodal SFEM form.
+#[test]
+fn the_nitsche_stress_concentration_is_exact_under_an_affine_displacement() {
+    let estimators = |point: Vec<f64>| {
+        [
+            ConcentrationSetup {
+                at: Some("x >= 0.25".into()),
+                point: None,
+                radius: None,
+                order: None,
+                nominal: 0.5,
+            },
+            ConcentrationSetup {
+                at: None,
+                point: Some(point),
+                radius: None,
+                order: None,
+                nominal: 0.5,
+            },
+        ]
+    };
+    let exact = ["0.1 + 0.3*x - 0.2*y", "-0.2 + 0.5*x + 0.4*y"];
+    let material = Material::new(1.0, 0.3, 2, Plane::Stress).unwrap();
+    let gradient = SMatrix::<f64, 2, 2>::new(0.3, 0.5, -0.2, 0.4);
+    let sigma_1 = elasticity::principal_stresses(&material.stress(&gradient))[0];
+    for formulation in [FormulationName::EfgGauss, FormulationName::NodalSfem] {
+        for concentration in estimators(vec![0.5, 0.5]) {
+            let mut problem = ElasticitySetup::exact(1.0, 0.3, &exact).with_neumann("y >= 0.5");
+            problem.stress_concentration = Some(Box::new(concentration.clone()));
+            let mut setup = square(problem, 400);
+            setup.discretisation.formulation = formulation;
+            let report = run::<2>(&setup, &Silent).unwrap().report;
+            let k = report.mechanics.unwrap().stress_concentration.unwrap();
+            let defect = (k - sigma_1 / 0.5).abs() / (sigma_1 / 0.5);
+            eprintln!("{formulation:?}, {concentration:?}: {k} ({defect:.1e})");
+            assert!(defect < 1e-9, "{formulation:?}, {concentration:?}: {k}");
+        }
+    }
+    let exact = [
+        "0.3*x - 0.2*y + 0.1*z",
+        "0.5*x + 0.4*y - 0.3*z",
+        "1 - 0.1*x + 0.2*z",
+    ];
+    let material = Material::new(1.0, 0.25, 3, Plane::Stress).unwrap();
+    let gradient = SMatrix::<f64, 3, 3>::new(0.3, 0.5, -0.1, -0.2, 0.4, 0.0, 0.1, -0.3, 0.2);
+    let sigma_1 = elasticity::principal_stresses(&material.stress(&gradient))[0];
+    for concentration in estimators(vec![0.5, 0.5, 0.5]) {
+        let mut problem = ElasticitySetup::exact(1.0, 0.25, &exact);
+        problem.stress_concentration = Some(Box::new(concentration.clone()));
+        let report = run::<3>(&cube(problem, 400), &Silent).unwrap().report;
+        let k = report.mechanics.unwrap().stress_concentration.unwrap();
+        assert!(
+            (k - sigma_1 / 0.5).abs() < 1e-9 * (sigma_1 / 0.5),
+            "3-D, {concentration:?}: {k} against {}",
+            sigma_1 / 0.5
+        );
+    }
+}
+
+/// The quarter plate `[0,1]² ∖ B(0, 0.2)` as a polygon, the hole in `chords` chords.
+fn polygonal_quarter_plate(chords: usize) -> DomainSetup {
+    let mut outer = vec![[0.2, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    outer.extend((0..chords).map(|k| {
+        let t = std::f64::consts::FRAC_PI_2 * (1.0 - k as f64 / chords as f64);
+        [0.2 * t.cos(), 0.2 * t.sin()]
+    }));
+    DomainSetup {
+        polygon: Some(outer),
+        ..DomainSetup::default()
+    }
+}
+
+/// The mesh formulations on a polygon with a hole (`[mesh] builder = "delaunay"`: the
+/// constrained Delaunay triangulation keeps every edge, so the mesh covers the polygon):
+/// EFG Gauss-MLS and the nodal SFEM form pass the patch test on the quarter plate with a
+/// polygonal hole, symmetry planes on `x = 0`, `y = 0` and tractions `σ n` elsewhere, the
+/// hole included; the domains no builder covers are refused naming `domain`.
+#[test]
+fn the_mesh_formulations_pass_the_patch_test_on_a_polygon_with_a_hole() {
+    let exact = ["0.1 + 0.3*x - 0.2*y", "-0.2 + 0.5*x + 0.4*y"];
+    let mut problem = ElasticitySetup::exact(1.0, 0.3, &exact).with_neumann("x * y > 1e-9");
+    problem.constrain = Some(Constraint::Normal);
+    let mut setup = square(problem, 600);
+    setup.domain = polygonal_quarter_plate(12);
+    setup.mesh.as_mut().unwrap().builder = MeshBuilder::Delaunay;
+    for formulation in [FormulationName::EfgGauss, FormulationName::NodalSfem] {
+        setup.discretisation.formulation = formulation;
+        let errors = run::<2>(&setup, &Silent).unwrap().report.errors.unwrap();
+        eprintln!("{formulation:?}: {errors:?}");
+        assert!(
+            errors.l2_cloud.unwrap() < 1e-10 && errors.h1_cloud.unwrap() < 1e-10,
+            "{formulation:?}: {errors:?}"
+        );
+    }
+
+    let refused = |edit: &dyn Fn(&mut Setup)| {
+        let mut bad = setup.clone();
+        edit(&mut bad);
+        key_of(&bad)
+    };
+    let structured = |s: &mut Setup| s.mesh.as_mut().unwrap().builder = MeshBuilder::Structured;
+    assert_eq!(refused(&structured), "domain");
+    let file = |s: &mut Setup| s.mesh.as_mut().unwrap().file = Some("plate.msh".into());
+    assert_eq!(refused(&file), "domain");
+    let ball_holes = |s: &mut Setup| {
+        s.domain = DomainSetup::new_box(vec![0.0, 0.0, 1.0, 1.0]);
+        s.domain.ball_holes = vec![BallSetup {
+            center: vec![0.5, 0.5],
+            radius: 0.2,
+        }];
+    };
+    assert_eq!(refused(&ball_holes), "domain");
 }
 
 /// Traction on the whole boundary leaves the rigid-body motions free: refused, not solved.
