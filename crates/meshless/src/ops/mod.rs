@@ -14,9 +14,11 @@ pub mod construction;
 pub mod correction;
 pub mod diagnostics;
 pub mod mls;
+pub mod mls_position;
 pub mod pipeline;
 pub mod sfem;
 pub mod sph;
+pub mod volume_sfem;
 pub mod volumes;
 
 use crate::sparse::VecCsr;

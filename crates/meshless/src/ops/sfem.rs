@@ -23,6 +23,7 @@
 
 use super::consistent::ConsistentSampling;
 use super::mls::{shape_functions, ShapeFunctions};
+use super::volume_sfem::VolumeSfem;
 use super::Operators;
 use crate::kernel::Weight;
 use crate::mesh::Mesh;
@@ -89,6 +90,9 @@ pub struct MeshSampling<const D: usize> {
     /// consistent EFG formulation ([`super::consistent`]); `None` unless asked for with
     /// [`MeshSampling::with_consistent`].
     pub consistent: Option<Arc<ConsistentSampling<D>>>,
+    /// The volume-based SFEM operators ([`super::volume_sfem`]) of the formulation
+    /// `nodal-vsfem`; `None` unless asked for with [`MeshSampling::with_volume_sfem`].
+    pub volume_sfem: Option<Arc<VolumeSfem<D>>>,
 }
 
 impl<const D: usize> MeshSampling<D> {
@@ -244,6 +248,7 @@ impl<const D: usize> MeshSampling<D> {
             n_faces,
             n_curved_faces,
             consistent: None,
+            volume_sfem: None,
         })
     }
 
@@ -263,6 +268,25 @@ impl<const D: usize> MeshSampling<D> {
     ) -> Result<Self> {
         self.consistent = Some(Arc::new(ConsistentSampling::new(
             mesh, points, h, order, weight,
+        )?));
+        Ok(self)
+    }
+
+    /// The same sampling with the volume-based SFEM operators of [`VolumeSfem::new`] (same
+    /// `mesh`, `points`, `h`, `order` and `weight` as [`MeshSampling::new`]).
+    ///
+    /// # Errors
+    /// As [`VolumeSfem::new`].
+    pub fn with_volume_sfem(
+        mut self,
+        mesh: &Mesh<D>,
+        points: &[Point<D>],
+        h: f64,
+        order: usize,
+        weight: Weight,
+    ) -> Result<Self> {
+        self.volume_sfem = Some(Arc::new(VolumeSfem::new(
+            mesh, &self, points, h, order, weight,
         )?));
         Ok(self)
     }
