@@ -76,6 +76,7 @@ fn every_study_example_runs_at_reduced_size() {
         "study-efg-gauss.toml",
         "study-efg-fmls.toml",
         "study-efg-dmls.toml",
+        "study-vsfem.toml",
     ] {
         let case = coarsened(name, &out);
         let dir = out.join(name.trim_end_matches(".toml"));
@@ -90,6 +91,10 @@ fn every_study_example_runs_at_reduced_size() {
         ]);
         assert_eq!(report["runs"].as_array().unwrap().len(), 2, "{name}");
         let rate = report["rates"]["l2_cloud"].as_f64().unwrap();
+        assert!(
+            report["rates"]["l2_mesh"].as_f64().is_some(),
+            "{name}: {report}"
+        );
         // One-point DMLS fails the patch test and need not converge (Fig. 4.5).
         if name != "study-efg-dmls.toml" {
             assert!(rate > 0.0, "{name}: errors decrease with h ({report})");

@@ -400,6 +400,12 @@ impl<const D: usize> NitscheParts<D> {
             Formulation::Consistent(_) => {
                 unreachable!("assembled by super::consistent_elasticity")
             }
+            Formulation::NodalVsfem => {
+                return Err(PdeError::InvalidSetup {
+                    key: "discretisation.formulation".into(),
+                    message: "`nodal-vsfem` is implemented for the Poisson problem only".into(),
+                })
+            }
         };
         let strain = StrainOperators::new(&gradient);
         let flux = strain.traction(material, &restriction, sampling);

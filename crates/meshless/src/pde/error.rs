@@ -40,7 +40,8 @@ pub enum PdeError {
     #[error(
         "node {node} at {position:?} has SFEM volume {volume:.3e} ≤ 0: its linear MLS shape \
          function is mostly negative on the integration cells (typically a node in a corner); \
-         add a boundary row of nodes, or increase h"
+         add a boundary row of nodes, increase h, or refine the integration mesh (a cloud too \
+         fine for its mesh is under-integrated)"
     )]
     NonPositiveVolume {
         node: usize,

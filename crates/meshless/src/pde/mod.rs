@@ -14,6 +14,7 @@ pub mod error;
 pub mod exact;
 pub mod nitsche;
 pub mod nitsche_mechanics;
+pub mod nitsche_vsfem;
 pub mod norms;
 pub mod point_stress;
 pub mod run;

@@ -39,6 +39,9 @@ use crate::Point;
 pub enum Formulation {
     /// The nodal operator form (Def. 4.1) with classical mesh-integrated SFEM operators.
     NodalSfem,
+    /// The nodal operator form with the volume-based mesh-integrated SFEM operators and the
+    /// swapped set `(V, A*, Γᵀ)` ([`super::nitsche_vsfem`], §3.7.2, Fig. 4.2 right column).
+    NodalVsfem,
     /// Meshless Galerkin with the given cell gradient (§4.2.2).
     Galerkin(CellGradientKind),
     /// Meshless Galerkin on a degree-2 cell rule with variationally consistent gradients
@@ -146,6 +149,9 @@ pub fn assemble<const D: usize>(
     if let Formulation::Consistent(consistency) = params.formulation {
         return super::consistent::assemble(sampling, points, h, problem, params, consistency);
     }
+    if params.formulation == Formulation::NodalVsfem {
+        return super::nitsche_vsfem::assemble(sampling, points, h, problem, params);
+    }
     check_parameters(
         sampling,
         h,
@@ -186,6 +192,7 @@ pub fn assemble<const D: usize>(
             )
         }
         Formulation::Consistent(_) => unreachable!("assembled by super::consistent above"),
+        Formulation::NodalVsfem => unreachable!("assembled by super::nitsche_vsfem above"),
     };
     let gamma = params.penalty / h;
     let phi_faces = &sampling.boundary_values;
@@ -247,6 +254,9 @@ pub(super) fn check_parameters<const D: usize>(
         Formulation::Galerkin(kind) => kind,
         // Several points per cell: no rank bound is known to be binding.
         Formulation::Consistent(_) => return Ok(()),
+        // The node-position derivatives put a diagonal term in A*: no rank bound binds;
+        // under-integration shows in the solve instead (super::nitsche_vsfem).
+        Formulation::NodalVsfem => return Ok(()),
     };
     let samples = sampling.rank_bound(kind);
     if params.stabilisation == 0.0 && samples < sampling.n_nodes() {

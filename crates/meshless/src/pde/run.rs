@@ -192,6 +192,9 @@ where
         if disc.formulation == FormulationName::EfgVc {
             sampling = sampling.with_consistent(&mesh, &points, h, disc.order, disc.weight())?;
         }
+        if disc.formulation == FormulationName::NodalVsfem {
+            sampling = sampling.with_volume_sfem(&mesh, &points, h, disc.order, disc.weight())?;
+        }
         Ok(Discretisation {
             points,
             h,

@@ -593,6 +593,10 @@ impl MeshSetup {
 pub enum FormulationName {
     /// Nodal Nitsche with classical mesh-integrated SFEM operators (Def. 4.1, Fig. 4.2).
     NodalSfem,
+    /// Nodal Nitsche with volume-based mesh-integrated SFEM operators and the swapped set
+    /// `(V, A*, Γᵀ)` (§3.7.2, Fig. 4.2 right column, [`super::nitsche_vsfem`]); Poisson,
+    /// linear MLS with a regular weight.
+    NodalVsfem,
     /// EFG with Gauss-MLS cell gradients (4.20).
     EfgGauss,
     /// EFG with one-point FMLS cell gradients (4.21).
@@ -618,6 +622,7 @@ impl FormulationName {
     pub fn formulation(self) -> Option<Formulation> {
         match self {
             FormulationName::NodalSfem => Some(Formulation::NodalSfem),
+            FormulationName::NodalVsfem => Some(Formulation::NodalVsfem),
             FormulationName::EfgGauss => Some(Formulation::Galerkin(CellGradientKind::GaussMls)),
             FormulationName::EfgFmls => Some(Formulation::Galerkin(CellGradientKind::OnePointFmls)),
             FormulationName::EfgDmls => Some(Formulation::Galerkin(CellGradientKind::OnePointDmls)),
@@ -1597,10 +1602,43 @@ impl Setup {
         check_delta("discretisation.stabilisation", disc.stabilisation)?;
         self.validate_weak()?;
         self.validate_consistent()?;
+        self.validate_vsfem()?;
         if !(1..=2).contains(&disc.order) {
             return Err(invalid(
                 "discretisation.order",
                 format!("the MLS order must be 1 or 2, got {}", disc.order),
+            ));
+        }
+        Ok(())
+    }
+
+    /// `nodal-vsfem`: the Poisson problem with linear MLS and a regular weight (the
+    /// node-position derivatives of [`crate::ops::mls_position`]).
+    fn validate_vsfem(&self) -> PdeResult<()> {
+        let disc = &self.discretisation;
+        if disc.formulation != FormulationName::NodalVsfem {
+            return Ok(());
+        }
+        if matches!(self.problem, ProblemSetup::Elasticity(_)) {
+            return Err(invalid(
+                "discretisation.formulation",
+                "`nodal-vsfem` is implemented for the Poisson problem only",
+            ));
+        }
+        if disc.order != 1 {
+            return Err(invalid(
+                "discretisation.order",
+                format!(
+                    "`nodal-vsfem` needs linear MLS (order = 1), got {}",
+                    disc.order
+                ),
+            ));
+        }
+        if disc.weight().is_singular() {
+            return Err(invalid(
+                "discretisation.weight",
+                "`nodal-vsfem` needs a regular weight (the node-position derivatives of the \
+                 singular-weight MLS are not defined at nodes)",
             ));
         }
         Ok(())

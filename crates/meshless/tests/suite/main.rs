@@ -26,4 +26,5 @@ mod trace;
 mod trace_domains;
 mod trace_elasticity;
 mod volume;
+mod volume_sfem;
 mod weak_form;
