@@ -5,7 +5,8 @@
 //! **Which gradient is consistent (decided by the patch test).** The primal set
 //! `(V, A, Γ)` of the volume function has a gradient of order 0 only (`Σ_j A_ij x_jᵀ ≠ V_i I`,
 //! linear MLS is not affine-covariant), so the patch test of Prop. 4.1 fails with it
-//! (errors of order 1e-3 on the test of the suite). Its dual `A* = −Aᵀ + Γᵀ` is
+//! (L² cloud error 9.8 % on the suite's test; it asserts > 1 %). Its dual
+//! `A* = −Aᵀ + Γᵀ` is
 //! first-order consistent, so the formulation uses the swapped set `(V, ∇' = A*, Γ' = Γᵀ)`,
 //! compatible because `Σ_j A_ij = 0`; with it the patch test holds to round-off (≤ 1e-10),
 //! as the digest argued. [`VsfemGradient::Primal`] keeps the other choice for that comparison.

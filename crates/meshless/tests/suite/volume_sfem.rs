@@ -350,7 +350,9 @@ fn patch_test_holds_with_the_dual_gradient_and_fails_with_the_primal() {
             "A*, δ = {delta}: {e:?}"
         );
         let e = solve_with(&points, h, &sampling, &exact, delta, VsfemGradient::Primal);
-        assert!(e.l2_cloud.unwrap() > 1e-6, "A, δ = {delta}: {e:?}");
+        // Printed for the module doc and README (`-- --nocapture`).
+        eprintln!("patch test with the primal A, δ = {delta}: {e:?}");
+        assert!(e.l2_cloud.unwrap() > 1e-2, "A, δ = {delta}: {e:?}");
     }
     // The library's pipeline (`Formulation::NodalVsfem`) is the dual one.
     let problem = PoissonProblem::manufactured(&exact, 1.0, top_half);
