@@ -23,6 +23,7 @@
 //!   flux, `F·n = g`. It is read from the boundary flux `g(x, n)` as
 //!   `F_a(x) = g(x, e_a)`, exact when `g` is linear in `n` (`g = κ∇u·n` of a manufactured
 //!   problem, or a case file's `neumann_data` written as a flux dotted with `nx, ny[, nz]`);
+//!   any other datum is refused (`check_flux_is_linear`);
 //! - Dirichlet, (1.42)-type: `b_k −= Σ_{v∈∂M_D} Σ_i φ_i(x_v) (κ A*_ik/V_i) · d_v` with
 //!   `d_v = ∂/∂x_v ∫_Ω u_D` by eq. 1.42 (exact for affine `u_D`, which is what makes the patch
 //!   test exact: `Σ_j (∂V_j/∂x_v) u_j` is the same derivative of the one-point rule), plus the
@@ -171,6 +172,7 @@ pub fn assemble_with<const D: usize>(
         }
         Ok(f)
     };
+    check_flux_is_linear(sampling, &faces, &problem.neumann, &flux_at)?;
     match gradient {
         VsfemGradient::Dual => {
             let mut f = vec![vec![0.0; vertices.len()]; D];
@@ -254,4 +256,42 @@ fn add(target: &mut [f64], values: &[f64], scale: f64) {
     for (t, v) in target.iter_mut().zip(values) {
         *t += scale * v;
     }
+}
+
+/// The Neumann term reads the datum as the flux `F_a(x) = g(x, e_a)`, which is the datum only if
+/// `g` is linear in the normal, `g(x, n) = F(x) · n`; checked at the centroid of every Neumann
+/// face with its unit normal, so that a datum such as a constant `g = 1` is refused, not turned
+/// into the wrong flux.
+///
+/// # Errors
+/// [`PdeError::InvalidSetup`] naming `problem.neumann_data` at the first face where
+/// `|g(x, n) − F(x)·n| > 1e-8 max(1, |F(x)|)`.
+fn check_flux_is_linear<const D: usize>(
+    sampling: &MeshSampling<D>,
+    faces: &Faces,
+    neumann: &dyn Fn(&Point<D>, &Point<D>) -> f64,
+    flux_at: &dyn Fn(&Point<D>) -> PdeResult<Point<D>>,
+) -> PdeResult<()> {
+    for (face, _) in sampling.boundary_faces.iter().zip(&faces.neumann).filter(|(_, &n)| n) {
+        let (x, area) = (&face.centroid, face.vector_area.norm());
+        if area == 0.0 {
+            continue;
+        }
+        let normal = face.vector_area / area;
+        let (g, f) = (neumann(x, &normal), flux_at(x)?);
+        if (g - f.dot(&normal)).abs() > 1e-8 * f.norm().max(1.0) {
+            return Err(PdeError::InvalidSetup {
+                key: "problem.neumann_data".into(),
+                message: format!(
+                    "`nodal-vsfem` reads the Neumann datum as a flux dotted with the normal, \
+                     g(x, n) = F(x)·n with F_a = g(x, e_a); at {:?} with n = {:?} the datum is \
+                     {g} but F·n = {}: write it linear in `nx, ny[, nz]` (e.g. `2*nx - ny`)",
+                    x.as_slice(),
+                    normal.as_slice(),
+                    f.dot(&normal)
+                ),
+            });
+        }
+    }
+    Ok(())
 }

@@ -466,3 +466,42 @@ fn nodal_vsfem_refuses_elasticity_quadratic_mls_and_the_singular_weight() {
     assert_eq!(key(&elasticity), "discretisation.formulation");
     fig_4_2(0.05).validate().expect("the Fig. 4.2 set-up is valid");
 }
+
+/// The (3.92) Neumann term needs a flux field: a datum linear in the normal (`g = F·n`, here a
+/// constant flux dotted with `n`) is solved, one that is not (the constant `g = 1`, whose
+/// `F_a = g(x, e_a)` would be `(1, 1)`) is refused naming `problem.neumann_data`, not turned
+/// into the wrong flux.
+#[test]
+fn nodal_vsfem_refuses_a_neumann_datum_that_is_not_a_flux() {
+    let problem = |neumann_data: &str| {
+        let mut setup = fig_4_2(0.05);
+        setup.cloud.n = Some(600);
+        setup.problem = PoissonSetup {
+            exact: None,
+            source: Some("0".into()),
+            dirichlet_data: Some("x - 2*y".into()),
+            neumann_data: Some(neumann_data.into()),
+            ..PoissonSetup::exact("0").with_neumann("y >= 0.5")
+        }
+        .into();
+        meshless::pde::run::<2>(&setup, &Silent)
+    };
+    // u = x − 2y: the flux ∇u = (1, −2), so g = nx − 2 ny; the linear datum solves exactly.
+    let solved = problem("nx - 2*ny").expect("a flux datum");
+    let exact: Vec<f64> = solved.points.iter().map(|x| x[0] - 2.0 * x[1]).collect();
+    let worst = solved
+        .values
+        .iter()
+        .zip(&exact)
+        .fold(0.0f64, |m, (u, e)| m.max((u - e).abs()));
+    assert!(worst < 1e-9, "{worst:e}");
+    match problem("1") {
+        Err(PdeError::InvalidSetup { key, message }) => {
+            assert_eq!(key, "problem.neumann_data", "{message}")
+        }
+        other => panic!(
+            "expected problem.neumann_data, got {:?}",
+            other.map(|s| s.report)
+        ),
+    }
+}
