@@ -23,6 +23,7 @@ pub mod sif;
 pub mod trace;
 pub mod trace_elasticity;
 pub mod weak;
+pub mod weak_elasticity;
 
 pub use elasticity::{ElasticityProblem, Material, Plane, StressFields};
 pub use error::{PdeError, PdeResult};

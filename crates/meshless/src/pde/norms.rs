@@ -132,13 +132,14 @@ pub fn error_norms<const D: usize>(
 /// The error norms of a displacement `u` (`D` components per node, interleaved) against
 /// `exact`: each sum of [`ErrorNorms`] summed over the components, i.e. with the Euclidean
 /// norm of the displacement and the Frobenius norm of its gradient (the weights are those of
-/// one component).
+/// one component); the mesh-integrated L² error with the reconstruction on `sampling`, if
+/// given (a mesh-free formulation has none).
 ///
 /// # Panics
 /// If `u.len() != D points.len()` or the other lengths disagree.
 #[track_caller]
 pub fn displacement_error_norms<const D: usize>(
-    sampling: &MeshSampling<D>,
+    sampling: Option<&MeshSampling<D>>,
     volumes: &[f64],
     nodal_gradient: &[CsrMatrix; D],
     points: &[Point<D>],
@@ -146,7 +147,7 @@ pub fn displacement_error_norms<const D: usize>(
     exact: &dyn ExactDisplacement<D>,
 ) -> ErrorNorms {
     assert_eq!(u.len(), D * points.len(), "{D} values per node");
-    let per_component: Vec<[SquaredSums; 3]> = (0..D)
+    let per_component: Vec<[Option<SquaredSums>; 3]> = (0..D)
         .map(|l| {
             let component: Vec<f64> = u.iter().skip(l).step_by(D).copied().collect();
             let value = |x: &Point<D>| exact.displacement(x)[l];
@@ -159,20 +160,23 @@ pub fn displacement_error_norms<const D: usize>(
                 &value,
                 &gradient,
             );
-            [l2_cloud, mesh_sums(sampling, &component, &value), h1_cloud]
+            let l2_mesh = sampling.map(|sampling| mesh_sums(sampling, &component, &value));
+            [Some(l2_cloud), l2_mesh, Some(h1_cloud)]
         })
         .collect();
     let total = |k: usize| {
-        let mut sum = per_component[0][k];
+        let first = per_component[0][k]?;
+        let mut sum = first;
         for sums in &per_component[1..] {
-            sum = sum + sums[k];
+            sum = sum + sums[k]?;
         }
-        SquaredSums {
-            weight: per_component[0][k].weight,
+        Some(SquaredSums {
+            weight: first.weight,
             ..sum
-        }
+        })
     };
-    ErrorNorms::from_sums(total(0), Some(total(1)), total(2))
+    let (l2_cloud, h1_cloud) = (total(0).expect("cloud sums"), total(2).expect("H¹ sums"));
+    ErrorNorms::from_sums(l2_cloud, total(1), h1_cloud)
 }
 
 /// `Σ_{i<n} term(i)` of the three sums of [`SquaredSums`], in a fixed order.

@@ -447,7 +447,7 @@ impl<const D: usize> SampledSolution<D> {
         exact: &dyn ExactDisplacement<D>,
     ) -> ErrorNorms {
         displacement_error_norms(
-            sampling,
+            Some(sampling),
             &self.system.volumes,
             &self.system.nodal_gradient,
             points,
@@ -880,16 +880,23 @@ fn run_weak<const D: usize>(
     let h = operators_report.h;
     let operators_s = phase.elapsed().as_secs_f64();
 
+    let poisson = match &setup.problem {
+        ProblemSetup::Poisson(poisson) => poisson,
+        ProblemSetup::Elasticity(elasticity) => {
+            return super::weak_elasticity::run(
+                setup,
+                elasticity,
+                cloud,
+                &operators,
+                &operators_report,
+                [cloud_s, operators_s],
+                progress,
+                start,
+            )
+        }
+    };
     progress.report(Progress::Phase("assembly"));
     let phase = Instant::now();
-    let ProblemSetup::Poisson(poisson) = &setup.problem else {
-        return Err(PdeError::InvalidSetup {
-            key: "discretisation.formulation".into(),
-            message: "`weak-boundary-nodes` solves Poisson problems only; elasticity runs on \
-                      the mesh formulations"
-                .into(),
-        });
-    };
     let (exact, problem) = poisson.parse::<D>()?;
     let taylor = disc.taylor();
     let system = assemble_weak(

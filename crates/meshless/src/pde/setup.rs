@@ -986,7 +986,7 @@ pub struct ElasticitySetup {
     /// `tangential` (thesis 4.52; the trace formulation only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub constrain: Option<Constraint>,
-    /// Report `stress_concentration` (the trace and Nitsche formulations).
+    /// Report `stress_concentration` (the trace, Nitsche and weak-form formulations).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stress_concentration: Option<Box<ConcentrationSetup>>,
     /// Report `sif`, the stress intensity factor of a crack tip on a symmetry plane (the
@@ -1766,9 +1766,9 @@ impl Setup {
         Ok(())
     }
 
-    /// The mechanics keys of elasticity: a partial `constrain`, `stress_concentration` and
-    /// `sif` (2-D only, checked against the domain) for the trace formulation and the Nitsche
-    /// formulations of [`super::elasticity`].
+    /// The mechanics keys of elasticity: a partial `constrain` and `sif` (2-D only, checked
+    /// against the domain) for the trace formulation and the Nitsche formulations of
+    /// [`super::elasticity`], `stress_concentration` for those and the weak form.
     fn validate_trace_elasticity(&self, d: usize) -> PdeResult<()> {
         let ProblemSetup::Elasticity(e) = &self.problem else {
             return Ok(());
@@ -1779,24 +1779,26 @@ impl Setup {
             self.discretisation.formulation.formulation(),
             Some(Formulation::NodalSfem | Formulation::Galerkin(_))
         );
+        let weak = self.discretisation.is_weak();
+        const TRACE_NITSCHE: &str = "`formulation = \"trace\"` (thesis §4.3.5) and the \
+             Nitsche formulations `nodal-sfem`, `efg-gauss`, `efg-fmls`, `efg-dmls` (thesis §4.1.3)";
         let keys = [
-            ("constrain", partial, trace || nitsche),
+            ("constrain", partial, trace || nitsche, TRACE_NITSCHE),
             (
                 "stress_concentration",
                 e.stress_concentration.is_some(),
-                trace || nitsche,
+                trace || nitsche || weak,
+                "the trace, Nitsche (`nodal-sfem`, `efg-gauss`, `efg-fmls`, `efg-dmls`) and \
+                 `weak-boundary-nodes` formulations",
             ),
-            ("sif", e.sif.is_some(), trace || nitsche),
+            ("sif", e.sif.is_some(), trace || nitsche, TRACE_NITSCHE),
         ];
-        if let Some((key, _, _)) = keys.iter().find(|(_, given, read)| *given && !*read) {
+        if let Some((key, _, _, readers)) = keys.iter().find(|(_, given, read, _)| *given && !*read)
+        {
             return Err(invalid(
                 format!("problem.{key}"),
-                "only for `formulation = \"trace\"` (thesis §4.3.5) and the Nitsche \
-                 formulations `nodal-sfem`, `efg-gauss`, `efg-fmls`, `efg-dmls` (thesis §4.1.3)",
+                format!("only for {readers}"),
             ));
-        }
-        if self.discretisation.is_weak() {
-            return Ok(());
         }
         if let Some(sif) = &e.sif {
             if d != 2 {

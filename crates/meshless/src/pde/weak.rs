@@ -70,23 +70,8 @@ pub fn assemble_weak<const D: usize>(
     assert_eq!(points.len(), operators.n_nodes(), "one point per node");
     check_parameters(h, problem.diffusivity, taylor)?;
     let volumes = &operators.volumes;
-    if let Some(i) = volumes.iter().position(|v| v.is_nan() || *v <= 0.0) {
-        return Err(PdeError::NonPositiveVolume {
-            node: i,
-            position: points[i].as_slice().to_vec(),
-            volume: volumes[i],
-        });
-    }
     let n = points.len();
-    let mut dirichlet = vec![false; n];
-    for &i in &boundary.indices {
-        dirichlet[i] = !(problem.is_neumann)(&points[i]);
-    }
-    if !dirichlet.contains(&true) {
-        return Err(PdeError::NoDirichletNode {
-            boundary_nodes: boundary.indices.len(),
-        });
-    }
+    let dirichlet = dirichlet_nodes(volumes, points, boundary, &problem.is_neumann)?;
     let kappa = problem.diffusivity;
     let gradient = components(&operators.gradient);
     let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
@@ -159,8 +144,39 @@ pub(crate) fn check_parameters(h: f64, diffusivity: f64, taylor: &TaylorParams) 
     Ok(())
 }
 
-/// `K` with the rows and columns of the `fixed` nodes replaced by those of the identity.
-fn eliminate(matrix: &CsrMatrix, fixed: &[bool]) -> CsrMatrix {
+/// Whether each node is a Dirichlet node (a boundary node where `is_neumann` fails), after
+/// checking the volumes (shared with [`super::weak_elasticity`]).
+///
+/// # Errors
+/// [`PdeError::NonPositiveVolume`] for a volume that is not positive,
+/// [`PdeError::NoDirichletNode`] if no boundary node is Dirichlet.
+pub(super) fn dirichlet_nodes<const D: usize>(
+    volumes: &[f64],
+    points: &[Point<D>],
+    boundary: &BoundaryNodes<D>,
+    is_neumann: &dyn Fn(&Point<D>) -> bool,
+) -> PdeResult<Vec<bool>> {
+    if let Some(i) = volumes.iter().position(|v| v.is_nan() || *v <= 0.0) {
+        return Err(PdeError::NonPositiveVolume {
+            node: i,
+            position: points[i].as_slice().to_vec(),
+            volume: volumes[i],
+        });
+    }
+    let mut dirichlet = vec![false; points.len()];
+    for &i in &boundary.indices {
+        dirichlet[i] = !is_neumann(&points[i]);
+    }
+    if !dirichlet.contains(&true) {
+        return Err(PdeError::NoDirichletNode {
+            boundary_nodes: boundary.indices.len(),
+        });
+    }
+    Ok(dirichlet)
+}
+
+/// `K` with the rows and columns of the `fixed` rows replaced by those of the identity.
+pub(super) fn eliminate(matrix: &CsrMatrix, fixed: &[bool]) -> CsrMatrix {
     let rows = (0..matrix.n_rows())
         .into_par_iter()
         .map(|r| {

@@ -12,8 +12,8 @@ use meshless::ops::pipeline::{
     build_operators, BoundaryRule, Construction, NodalVolumes, OperatorSetup,
 };
 use meshless::pde::setup::{
-    BallSetup, CorrectionName, CorrectionSetup, DomainSetup, FormulationName, MeshSetup,
-    NodalGradientName, PoissonSetup, WeightName,
+    BallSetup, ConcentrationSetup, CorrectionName, CorrectionSetup, DomainSetup, ElasticitySetup,
+    FormulationName, MeshSetup, NodalGradientName, PoissonSetup, WeightName,
 };
 use meshless::pde::weak::{taylor_stabilisation, TaylorParams};
 use meshless::pde::{run, PdeError, RunReport, Setup};
@@ -117,6 +117,96 @@ fn the_patch_test_holds_on_a_disk_and_on_a_polygon_with_a_hole() {
         let report = solve(&setup);
         assert!(l2(&report) < 1e-10, "{:?}: {report:?}", setup.domain);
     }
+}
+
+/// The weak form of `weak` with the elasticity problem `problem` in place of Poisson.
+fn weak_elastic(problem: ElasticitySetup, correction: CorrectionSetup, n: usize) -> Setup {
+    let mut setup = weak(AFFINE, NodalGradientName::Dmls, correction);
+    setup.problem = problem.into();
+    setup.cloud.n = Some(n);
+    setup
+}
+
+/// Elasticity in the corrected weak form with boundary nodes (issue 13, item 1): an affine
+/// displacement (constant stress, tractions `σ n` on `y ≥ ½`) is reproduced to round-off,
+/// stress included, with and without the Taylor term, and not without the correction; the
+/// stress concentration of a constant stress is its principal value.
+#[test]
+fn elasticity_in_the_corrected_weak_form_passes_the_patch_test() {
+    let exact = ["0.1 + 0.3*x - 0.2*y", "-0.2 + 0.5*x + 0.4*y"];
+    for delta in [0.0, 0.3] {
+        let mut problem = ElasticitySetup::exact(1.0, 0.3, &exact).with_neumann("y >= 0.5");
+        problem.stress_concentration = Some(Box::new(ConcentrationSetup::at("x > 0.5", 1.0)));
+        let mut setup = weak_elastic(problem, FULL, 900);
+        setup.discretisation.taylor_delta = Some(delta);
+        let solution = run::<2>(&setup, &Silent).unwrap();
+        let errors = solution.report.errors.unwrap();
+        assert!(
+            errors.l2_cloud.unwrap() < 1e-10 && errors.h1_cloud.unwrap() < 1e-10,
+            "δ = {delta}: {errors:?}"
+        );
+        let mechanics = solution.report.mechanics.as_ref().unwrap();
+        // σ of ∇u = [[0.3, 0.5], [-0.2, 0.4]] (∂_k u_l) in plane stress, Y = 1, ν = 0.3.
+        let material =
+            meshless::pde::Material::new(1.0, 0.3, 2, meshless::pde::Plane::Stress).unwrap();
+        let sigma = material.stress(&nalgebra::SMatrix::<f64, 2, 2>::new(0.3, 0.5, -0.2, 0.4));
+        let sigma_1 = meshless::pde::elasticity::principal_stresses(&sigma)[0];
+        let k = mechanics.stress_concentration.unwrap();
+        assert!((k - sigma_1).abs() < 1e-9, "{k} against {sigma_1}");
+        let stress = solution.stress.as_ref().unwrap();
+        let worst = stress.stress.iter().fold(0.0f64, |m, s| m.max((s - sigma).norm()));
+        assert!(worst < 1e-9, "δ = {delta}: stress off by {worst:e}");
+    }
+    let problem = ElasticitySetup::exact(1.0, 0.3, &exact).with_neumann("y >= 0.5");
+    let uncorrected = run::<2>(&weak_elastic(problem, NONE, 900), &Silent).unwrap();
+    let l2 = uncorrected.report.errors.unwrap().l2_cloud.unwrap();
+    assert!(l2 > 1e-4, "uncorrected: {l2:e}");
+}
+
+/// The reactions of the weak form balance the applied loads exactly (`K` annihilates the
+/// translations): a strip stretched by prescribed displacements on `x = 0` and `x = 1`,
+/// traction-free elsewhere, no body force — the two reactions are equal and opposite to
+/// round-off, the one on `x = 1` pulls (0.0103 for the strain 0.01 of a unit square); and a
+/// manufactured displacement converges.
+#[test]
+fn elasticity_in_the_weak_form_balances_its_reactions_and_converges() {
+    let texts = |t: [&str; 2]| Some(t.iter().map(|s| s.to_string()).collect());
+    let stretch = ElasticitySetup {
+        exact: None,
+        body_force: texts(["0", "0"]),
+        dirichlet_data: texts(["0.01 * x", "0"]),
+        neumann_data: texts(["0", "0"]),
+        neumann: Some("(x - 1e-9) min (1 - 1e-9 - x) > 0".into()),
+        reaction_parts: Some(vec!["x < 0.5".into(), "x > 0.5".into()]),
+        ..ElasticitySetup::exact(1.0, 0.3, &["0", "0"])
+    };
+    let report = run::<2>(&weak_elastic(stretch, FULL, 900), &Silent).unwrap().report;
+    let reactions = &report.mechanics.as_ref().unwrap().reactions;
+    let (left, right) = (&reactions[0], &reactions[1]);
+    eprintln!("reactions: {left:?}, {right:?}");
+    assert!(right[0] > 1e-3, "{reactions:?}");
+    for a in 0..2 {
+        assert!((left[a] + right[a]).abs() < 1e-12, "{reactions:?}");
+    }
+
+    // A smooth displacement, tractions on y ≥ ½: L² and H¹ errors fall at about h^0.9 over
+    // 900 … 6 400 nodes (measured 0.94 and 0.90), as the scalar weak form does on a smooth
+    // solution at these sizes (0.84 and 0.93 for u = 0.1 sin 2x cos y): the uniform volumes
+    // `|Ω|/n` of the boundary-node cloud integrate to first order.
+    let exact = ["0.1 * sin(2*x) * cos(y)", "0.1 * x * y * y"];
+    let problem = ElasticitySetup::exact(1.0, 0.3, &exact).with_neumann("y >= 0.5");
+    let report = study(&weak_elastic(problem, FULL, 900), &[900, 1600, 3600, 6400]);
+    let errors: Vec<f64> = report
+        .runs
+        .iter()
+        .map(|r| r.errors.unwrap().l2_cloud.unwrap())
+        .collect();
+    assert!(errors.windows(2).all(|e| e[1] < e[0]), "{errors:?}");
+    let (l2, h1) = (
+        report.rates.l2_cloud.unwrap(),
+        report.rates.h1_cloud.unwrap(),
+    );
+    assert!(l2 >= 0.8 && h1 >= 0.8, "{:?}", report.rates);
 }
 
 /// Fig. 4.11: corrected RSPH1 and DMLS on Halton clouds converge at about h^1.8 (asserted
