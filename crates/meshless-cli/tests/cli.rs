@@ -596,6 +596,11 @@ fn hydro_refuses_bad_and_unknown_keys_by_name() {
     fails_with(&["hydro", flow.to_str().unwrap()], "poiseuille");
     let both = temp_file("hydro-both.toml", &format!("{base}end_time = 1.0\n"));
     fails_with(&["hydro", both.to_str().unwrap()], "steps");
+    let late = temp_file(
+        "hydro-checkpoints.toml",
+        &base.replace("steps = 10", "end_time = 0.1\ncheckpoints = [0.05, 0.2]"),
+    );
+    fails_with(&["hydro", late.to_str().unwrap()], "checkpoints");
     let ok = temp_file("hydro-ok.toml", base);
     fails_with(
         &["hydro", ok.to_str().unwrap(), "--particles", "3"],

@@ -146,5 +146,14 @@ pub fn run_hydro_command(args: &HydroArgs) -> Result<()> {
         optional(report.max_speed_error)
     );
     println!("density variation        {:.3e}", report.density_variation);
+    for c in &report.checkpoints {
+        println!(
+            "at t = {:<8}         max speed ratio {:.5}, error {} ({} steps)",
+            c.time,
+            c.max_speed_ratio,
+            optional(c.max_speed_error),
+            c.steps
+        );
+    }
     Ok(())
 }

@@ -42,6 +42,7 @@
 //! step's end are evaluated with the half-step velocity.
 
 use super::eos::EquationOfState;
+use super::pairs::PairList;
 use crate::kernel::Kernel;
 use crate::neighbors::PeriodicBox;
 use crate::sparse::Graph;
@@ -317,24 +318,35 @@ pub struct Simulation<const D: usize, V> {
     pub time: f64,
     /// `∫ −Σ v·F^ν dt` so far (trapezoidal rule), so that `H + dissipated` is conserved.
     pub dissipated: f64,
+    /// The neighbour list of the pair evaluation ([`Fluid::evaluate_with`]), kept between
+    /// steps.
+    pub pairs: Option<PairList<D>>,
 }
 
 impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
-    /// Starts at `time = 0` (positions are wrapped into a periodic box).
+    /// Starts at `time = 0` (positions are wrapped into a periodic box). Forces are evaluated
+    /// by [`Fluid::evaluate_with`]: pair by pair on a reused neighbour list for SPH volumes.
     ///
     /// # Errors
-    /// As [`Fluid::evaluate`].
+    /// As [`Fluid::evaluate_with`].
     pub fn new(fluid: Fluid<D, V>, mut state: State<D>) -> Result<Self> {
         for x in &mut state.positions {
             *x = fluid.space.wrap(x);
         }
-        let evaluation = fluid.evaluate(&state.positions, &state.velocities, &state.masses)?;
+        let mut pairs = None;
+        let evaluation = fluid.evaluate_with(
+            &mut pairs,
+            &state.positions,
+            &state.velocities,
+            &state.masses,
+        )?;
         Ok(Simulation {
             fluid,
             state,
             evaluation,
             time: 0.0,
             dissipated: 0.0,
+            pairs,
         })
     }
 
@@ -342,7 +354,7 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
     /// `v ← v + ½Δt a(x, v)`, `x ← x + Δt v`, `v ← v + ½Δt a(x, v)`.
     ///
     /// # Errors
-    /// As [`Fluid::evaluate`]; the state is then left at the drifted positions.
+    /// As [`Fluid::evaluate_with`]; the state is then left at the drifted positions.
     pub fn step(&mut self, dt: f64) -> Result<()> {
         let before = self.evaluation.dissipation;
         let state = &mut self.state;
@@ -359,9 +371,12 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
                 *v += f * (0.5 * dt / m);
                 *x = space.wrap(&(*x + *v * dt + g * shifting));
             });
-        self.evaluation =
-            self.fluid
-                .evaluate(&state.positions, &state.velocities, &state.masses)?;
+        self.evaluation = self.fluid.evaluate_with(
+            &mut self.pairs,
+            &state.positions,
+            &state.velocities,
+            &state.masses,
+        )?;
         let forces = self.evaluation.total_forces();
         state
             .velocities

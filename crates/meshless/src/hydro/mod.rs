@@ -11,13 +11,18 @@
 //!
 //! Optional ALE shifting (eq. 3.72) keeps a stretched cloud regular ([`Fluid::shifting`]).
 //!
+//! For SPH volumes the time loop evaluates the forces pair by pair on a neighbour list reused
+//! over several steps ([`pairs`]), the same forces to round-off without the sparse `∂V/∂X`.
+//!
 //! Not built: walls, the energy equation of a non-barotropic ideal gas (so no Sod shock tube
 //! yet), the Gresho vortex.
 
 pub mod dynamics;
 pub mod eos;
+pub mod pairs;
 pub mod setup;
 
 pub use dynamics::{Evaluation, Fluid, Simulation, Space, State, ViscousForm};
 pub use eos::{EquationOfState, EquationOfStateKind};
-pub use setup::{run_hydro, Boundary, Flow, Frame, HydroReport, HydroSetup};
+pub use pairs::PairList;
+pub use setup::{run_hydro, Boundary, Checkpoint, Flow, Frame, HydroReport, HydroSetup};

@@ -113,6 +113,11 @@ pub struct HydroSetup {
     /// is given.
     #[serde(default = "default_frames")]
     pub frames: usize,
+    /// Times, ascending, in `(0, end_time]`, that the run lands on exactly (the step before
+    /// each is shortened) and where the report records the maximum speed
+    /// ([`HydroReport::checkpoints`]); empty by default.
+    #[serde(default)]
+    pub checkpoints: Vec<f64>,
 }
 
 fn one() -> f64 {
@@ -158,6 +163,7 @@ impl HydroSetup {
             shifting: 0.0,
             seed: default_seed(),
             frames: default_frames(),
+            checkpoints: Vec::new(),
         }
     }
 
@@ -233,6 +239,21 @@ impl HydroSetup {
         }
         if self.frames == 0 {
             return bad("frames", "at least one frame is needed".into());
+        }
+        let mut previous = 0.0;
+        for &t in &self.checkpoints {
+            if !(t.is_finite() && t > previous) {
+                return bad(
+                    "checkpoints",
+                    format!("{t} is not a finite time after {previous} (times must ascend from 0)"),
+                );
+            }
+            previous = t;
+        }
+        if let (Some(end), Some(&last)) = (self.end_time, self.checkpoints.last()) {
+            if last > end {
+                return bad("checkpoints", format!("{last} is after end_time = {end}"));
+            }
         }
         // Three cells of size h per side of the unit box: the periodic search needs them.
         let m = self.lattice_side();
@@ -322,6 +343,23 @@ pub struct HydroReport {
     pub exact_max_speed_ratio: Option<f64>,
     /// `max_i |ρ_i/ρ₀ − 1|` at the end.
     pub density_variation: f64,
+    /// The maximum speed at each time of [`HydroSetup::checkpoints`] that the run reached.
+    pub checkpoints: Vec<Checkpoint>,
+}
+
+/// The maximum speed at one checkpoint time (stable snake_case keys: scripts read them).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Checkpoint {
+    /// The time.
+    pub time: f64,
+    /// Steps taken so far.
+    pub steps: usize,
+    /// `s(t)/s(0)`, `s` the maximum particle speed.
+    pub max_speed_ratio: f64,
+    /// `e^{−8π²νt}` (Taylor–Green only).
+    pub exact_max_speed_ratio: Option<f64>,
+    /// `|s(t)/s(0) − e^{−8π²νt}| / e^{−8π²νt}` (Taylor–Green only).
+    pub max_speed_error: Option<f64>,
 }
 
 fn initial_state<const D: usize>(
@@ -491,6 +529,7 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
     let (mut momentum_error, mut angular_error, mut energy_error) = (0.0_f64, 0.0_f64, 0.0_f64);
     let clock = std::time::Instant::now();
     let mut steps = 0;
+    let mut checkpoints: Vec<Checkpoint> = Vec::new();
     loop {
         let done = match (setup.steps, setup.end_time) {
             (Some(total), _) => steps >= total,
@@ -506,8 +545,28 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
         if let (None, Some(end)) = (setup.steps, setup.end_time) {
             dt = dt.min(end - sim.time);
         }
+        // Land on the next checkpoint exactly: a step that would end past it, or within
+        // 1e-12 of it, is cut to it.
+        let target = setup.checkpoints.get(checkpoints.len()).copied();
+        let landing = target.filter(|&t| sim.time + dt >= t - 1e-12 * t.max(1.0));
+        if let Some(t) = landing {
+            dt = t - sim.time;
+        }
         sim.step(dt)?;
         steps += 1;
+        if let Some(t) = landing {
+            sim.time = t;
+            let ratio = max_speed(&sim.state.velocities) / speed0.max(f64::MIN_POSITIVE);
+            let exact = (setup.flow == Flow::TaylorGreen)
+                .then(|| (-8.0 * PI * PI * sim.fluid.viscosity * t).exp());
+            checkpoints.push(Checkpoint {
+                time: t,
+                steps,
+                max_speed_ratio: ratio,
+                exact_max_speed_ratio: exact,
+                max_speed_error: exact.map(|e| (ratio - e).abs() / e),
+            });
+        }
         momentum_error = momentum_error.max((sim.momentum() - momentum0).norm() / momentum_scale);
         angular_error = angular_error.max(
             (sim.angular_momentum(&centre) - angular0).norm()
@@ -565,5 +624,6 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
             .iter()
             .map(|r| (r / rho0 - 1.0).abs())
             .fold(0.0, f64::max),
+        checkpoints,
     })
 }

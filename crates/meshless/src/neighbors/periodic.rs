@@ -10,6 +10,8 @@ use crate::{Error, Point, Result};
 pub struct PeriodicBox<const D: usize> {
     lower: Point<D>,
     lengths: Point<D>,
+    /// `1/L_a`: the minimum image multiplies instead of dividing.
+    inverse: Point<D>,
 }
 
 impl<const D: usize> PeriodicBox<D> {
@@ -29,7 +31,11 @@ impl<const D: usize> PeriodicBox<D> {
                 });
             }
         }
-        Ok(PeriodicBox { lower, lengths })
+        Ok(PeriodicBox {
+            lower,
+            lengths,
+            inverse: lengths.map(|l| 1.0 / l),
+        })
     }
 
     /// The unit box `[0, 1)^D`.
@@ -37,6 +43,7 @@ impl<const D: usize> PeriodicBox<D> {
         PeriodicBox {
             lower: Point::zeros(),
             lengths: Point::repeat(1.0),
+            inverse: Point::repeat(1.0),
         }
     }
 
@@ -59,9 +66,46 @@ impl<const D: usize> PeriodicBox<D> {
         })
     }
 
-    /// The minimum-image separation of `d = x_j − x_i`: each component in `[−L_a/2, L_a/2]`.
+    /// The minimum-image separation of `d = x_j − x_i`: each component in `[−L_a/2, L_a/2]`,
+    /// exactly odd in `d` (`minimum_image(−d) = −minimum_image(d)`, which the pair forces of
+    /// `crate::hydro` rely on for momentum conservation).
+    #[inline]
     pub fn minimum_image(&self, d: &Point<D>) -> Point<D> {
-        Point::from_fn(|a, _| d[a] - self.lengths[a] * (d[a] / self.lengths[a]).round())
+        Point::from_fn(|a, _| d[a] - self.lengths[a] * round_half_away(d[a] * self.inverse[a]))
+    }
+
+    /// [`PeriodicBox::minimum_image`] of `d = x_j − x_i` for two points of the box
+    /// (`|d_a| < L_a`, as for [`PeriodicBox::wrap`]ped points), by one comparison per axis
+    /// instead of a rounding; exactly odd in `d` too. Each component is in `[−L_a/2, L_a/2]`.
+    #[inline]
+    pub fn minimum_image_within(&self, d: &Point<D>) -> Point<D> {
+        Point::from_fn(|a, _| {
+            let (l, t) = (self.lengths[a], d[a]);
+            if t > 0.5 * l {
+                t - l
+            } else if t < -0.5 * l {
+                t + l
+            } else {
+                t
+            }
+        })
+    }
+}
+
+/// `t` rounded to the nearest integer, halves away from zero, as [`f64::round`] but inlined:
+/// without SSE4.1 `round` is a library call, and it was a seventh of a hydrodynamics step.
+/// For `|t| < 2^52` a truncating conversion of `|t| + ½` (exactly odd, as it depends on `|t|`
+/// and the sign only); `f64::round` beyond, and for NaN.
+#[inline]
+fn round_half_away(t: f64) -> f64 {
+    let a = t.abs();
+    if a < 4_503_599_627_370_496.0 {
+        // `a + ½` may round up to an integer only for `a` within an ulp below a half-integer
+        // (0.49999999999999994 gives 1, not 0): a separation within an ulp of `L/2` then
+        // comes out as its image, an ulp past `−L/2`, far beyond any support radius.
+        ((a + 0.5) as i64 as f64).copysign(t)
+    } else {
+        t.round()
     }
 }
 
@@ -213,6 +257,31 @@ pub fn periodic_neighbor_graph<const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_inlined_rounding_is_rounding_and_odd() {
+        let mut rng = crate::cloud::SplitMix64::new(7);
+        let mut values = vec![0.0, 0.5, 1.5, 2.5, 0.49, 0.51, 1e15 + 0.5, 1e17, 3e300];
+        values.extend((0..1000).map(|_| 40.0 * (rng.next_f64() - 0.5)));
+        for t in values {
+            for t in [t, -t] {
+                assert_eq!(round_half_away(t), t.round(), "{t}");
+            }
+        }
+        assert!(round_half_away(f64::NAN).is_nan());
+        let b = PeriodicBox::new(Point::<2>::zeros(), Point::<2>::new(1.0, 0.7)).unwrap();
+        for _ in 0..1000 {
+            let d = Point::<2>::new(3.0 * rng.next_f64() - 1.5, 3.0 * rng.next_f64() - 1.5);
+            let m = b.minimum_image(&d);
+            assert_eq!(b.minimum_image(&-d), -m);
+            assert!(m[0].abs() <= 0.5 && m[1].abs() <= 0.35, "{m:?}");
+            // Two points of the box: the comparison form gives the same image.
+            let (x, y) = (b.wrap(&d), b.wrap(&(d * 0.7 + Point::<2>::new(0.3, 0.1))));
+            let w = b.minimum_image_within(&(y - x));
+            assert!((w - b.minimum_image(&(y - x))).norm() < 1e-15, "{w:?}");
+            assert_eq!(b.minimum_image_within(&(x - y)), -w);
+        }
+    }
     use crate::cloud::SplitMix64;
 
     /// The `O(n²)` reference: minimum images within `radius`.

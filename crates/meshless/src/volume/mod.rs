@@ -63,6 +63,26 @@ pub trait VolumeFunction<const D: usize>: Sync {
         extended.push(*x);
         self.volumes(&extended)
     }
+
+    /// `Some` when these are equal-mass SPH volumes `V_i = 1/Σ_j W_h(x_j − x_i)` (the sum over
+    /// the nearest periodic images in a box, or over free space): then `∂V_i/∂x_j` is the pair
+    /// term `−V_i² ∇W_h(x_j − x_i)` and a caller may evaluate sums over `∂V/∂X` pair by pair on
+    /// a neighbour list of its own (`crate::hydro` reuses one over several steps) instead of
+    /// building [`VolumeFunction::sensitivities`]. `None` (the default) for any other volumes.
+    fn sph_pairs(&self) -> Option<SphPairs<D>> {
+        None
+    }
+}
+
+/// The pair structure of equal-mass SPH volumes ([`VolumeFunction::sph_pairs`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SphPairs<const D: usize> {
+    /// The kernel profile.
+    pub kernel: crate::kernel::Kernel,
+    /// Its support radius.
+    pub h: f64,
+    /// The periodic box whose nearest images are summed, or `None` in free space.
+    pub periodic_box: Option<crate::neighbors::PeriodicBox<D>>,
 }
 
 /// Volumes and their first derivatives: everything the operators are made of.

@@ -104,6 +104,14 @@ impl<const D: usize> VolumeFunction<D> for PeriodicSphVolumes<D> {
         })
     }
 
+    fn sph_pairs(&self) -> Option<super::SphPairs<D>> {
+        Some(super::SphPairs {
+            kernel: self.kernel,
+            h: self.h,
+            periodic_box: Some(self.periodic_box),
+        })
+    }
+
     /// # Errors
     /// [`Error::Unsupported`]: Sibson insertion is not defined for periodic volumes here.
     fn volumes_with_node(&self, _: &[Point<D>], _: &Point<D>) -> Result<Vec<f64>> {

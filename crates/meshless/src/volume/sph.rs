@@ -206,6 +206,15 @@ impl<const D: usize> VolumeFunction<D> for SphVolumes {
         })
     }
 
+    /// `Some` for equal masses only.
+    fn sph_pairs(&self) -> Option<super::SphPairs<D>> {
+        self.masses.is_none().then_some(super::SphPairs {
+            kernel: self.kernel,
+            h: self.h,
+            periodic_box: None,
+        })
+    }
+
     /// # Errors
     /// [`Error::Unsupported`] with masses: the inserted node's mass is not defined.
     fn volumes_with_node(&self, points: &[Point<D>], x: &Point<D>) -> Result<Vec<f64>> {

@@ -4,8 +4,8 @@
 
 use meshless::cloud::SplitMix64;
 use meshless::hydro::{
-    run_hydro, Boundary, EquationOfState, EquationOfStateKind, Flow, Fluid, HydroSetup, Space,
-    ViscousForm,
+    run_hydro, Boundary, EquationOfState, EquationOfStateKind, Evaluation, Flow, Fluid, HydroSetup,
+    Simulation, Space, State, ViscousForm,
 };
 use meshless::kernel::Kernel;
 use meshless::neighbors::PeriodicBox;
@@ -214,6 +214,168 @@ fn the_viscous_force_is_the_laplacian_of_a_shear_flow() {
     assert!((0.08..0.18).contains(&central), "central: {central}");
 }
 
+/// `max_i |a_i − b_i| / max_i |b_i|` over the points.
+fn relative_difference(a: &[Point<2>], b: &[Point<2>]) -> f64 {
+    let scale = b.iter().map(|b| b.norm()).fold(0.0, f64::max);
+    a.iter().zip(b).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max) / scale
+}
+
+fn assert_same_evaluation(pairs: &Evaluation<2>, general: &Evaluation<2>, what: &str) {
+    let scalar = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(a, b)| (a - b).abs() / b.abs().max(1e-300))
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        scalar(&pairs.volumes, &general.volumes) < 1e-13,
+        "{what}: volumes"
+    );
+    assert!(
+        scalar(&pairs.densities, &general.densities) < 1e-13,
+        "{what}: densities"
+    );
+    let forces = [
+        (&pairs.pressure_forces, &general.pressure_forces, "pressure"),
+        (&pairs.viscous_forces, &general.viscous_forces, "viscous"),
+        (
+            &pairs.total_volume_gradient,
+            &general.total_volume_gradient,
+            "∂V_tot/∂x",
+        ),
+    ];
+    for (a, b, name) in forces {
+        let d = relative_difference(a, b);
+        assert!(d < 1e-12, "{what}: {name} forces differ by {d:e}");
+    }
+    let d = (pairs.dissipation - general.dissipation).abs() / general.dissipation.abs();
+    assert!(d < 1e-11, "{what}: dissipation differs by {d:e}");
+}
+
+#[test]
+fn the_pair_evaluation_on_a_reused_neighbour_list_is_the_sparse_one() {
+    // Fluid::evaluate_with (pair by pair, a neighbour list of radius h + s reused while no
+    // particle has moved s/2) against Fluid::evaluate (the sparse ∂V/∂X): periodic and free,
+    // each viscous form with artificial viscosity; at the build positions, after a move small
+    // enough to keep the list, and after one that forces a rebuild.
+    let (x, v) = jittered(14, 1.0, 3);
+    let h = 3.0 / 14.0 * 0.9;
+    let periodic_box = PeriodicBox::unit();
+    for form in [ViscousForm::Central, ViscousForm::Morris] {
+        let periodic = Fluid {
+            viscous_form: form,
+            ..fluid(
+                PeriodicSphVolumes::new(h, Kernel::WendlandC2, periodic_box).unwrap(),
+                Space::Periodic(periodic_box),
+                h,
+            )
+        };
+        let free = Fluid {
+            viscous_form: form,
+            ..fluid(
+                SphVolumes::new(h, Kernel::WendlandC2).unwrap(),
+                Space::Free,
+                h,
+            )
+        };
+        let m = masses(&x, &periodic.volumes, 4);
+        let mut list = None;
+        let e = periodic.evaluate_with(&mut list, &x, &v, &m).unwrap();
+        assert_same_evaluation(&e, &periodic.evaluate(&x, &v, &m).unwrap(), "periodic");
+        let skin = list.as_ref().unwrap().skin();
+        assert!((skin - meshless::hydro::pairs::SKIN_RATIO * h).abs() < 1e-15);
+        // Every particle moves by 0.45 s (kept), then by 0.6 s more (rebuilt).
+        let mut rng = SplitMix64::new(9);
+        let mut moved = x.clone();
+        for (step, builds) in [(0.45, 1), (0.6, 2)] {
+            for y in &mut moved {
+                let angle = 2.0 * PI * rng.next_f64();
+                *y += Point::<2>::new(angle.cos(), angle.sin()) * (step * skin);
+            }
+            let e = periodic.evaluate_with(&mut list, &moved, &v, &m).unwrap();
+            assert_eq!(list.as_ref().unwrap().builds(), builds);
+            let general = periodic.evaluate(&moved, &v, &m).unwrap();
+            assert_same_evaluation(&e, &general, "periodic, moved");
+        }
+        let mut list = None;
+        let e = free.evaluate_with(&mut list, &x, &v, &m).unwrap();
+        assert_same_evaluation(&e, &free.evaluate(&x, &v, &m).unwrap(), "free");
+        // The pair forces still sum to zero and exert no torque in free space.
+        let f = e.total_forces();
+        let scale: f64 = f.iter().map(|f| f.norm()).sum();
+        assert!(f.iter().sum::<Point<2>>().norm() < 1e-13 * scale);
+        let torque: f64 = x.iter().zip(&f).map(|(x, f)| x[0] * f[1] - x[1] * f[0]).sum();
+        if form == ViscousForm::Central {
+            assert!(torque.abs() < 1e-13 * scale, "Σ x × F = {torque}");
+        }
+    }
+}
+
+/// SPH volumes that hide their pair structure, so that Fluid::evaluate_with takes the sparse
+/// path.
+struct Sparse<V>(V);
+
+impl<V: VolumeFunction<2>> VolumeFunction<2> for Sparse<V> {
+    fn volumes(&self, points: &[Point<2>]) -> meshless::Result<Vec<f64>> {
+        self.0.volumes(points)
+    }
+    fn sensitivities(
+        &self,
+        points: &[Point<2>],
+    ) -> meshless::Result<meshless::volume::VolumeSensitivities<2>> {
+        self.0.sensitivities(points)
+    }
+}
+
+#[test]
+fn a_run_on_the_pair_path_follows_the_sparse_path() {
+    // 200 leapfrog steps of a jittered periodic cloud with viscosity, artificial viscosity and
+    // shifting, with the pair evaluation and with the sparse one: the trajectories agree to
+    // round-off, and the neighbour list was rebuilt only now and then.
+    let (x, v) = jittered(16, 1.0, 5);
+    let h = 3.0 / 16.0;
+    let periodic_box = PeriodicBox::unit();
+    let volumes = PeriodicSphVolumes::new(h, Kernel::WendlandC2, periodic_box).unwrap();
+    let m = masses(&x, &volumes, 6);
+    let state = State {
+        positions: x,
+        velocities: v,
+        masses: m,
+    };
+    let with_pairs = Fluid {
+        shifting: 1e-4,
+        ..fluid(volumes.clone(), Space::Periodic(periodic_box), h)
+    };
+    let sparse = Fluid {
+        volumes: Sparse(volumes),
+        eos: with_pairs.eos,
+        space: with_pairs.space,
+        kernel: with_pairs.kernel,
+        h,
+        viscosity: with_pairs.viscosity,
+        viscous_form: with_pairs.viscous_form,
+        artificial_viscosity: with_pairs.artificial_viscosity,
+        shifting: with_pairs.shifting,
+    };
+    assert!(with_pairs.sph_pairs().is_some() && sparse.sph_pairs().is_none());
+    let mut a = Simulation::new(with_pairs, state.clone()).unwrap();
+    let mut b = Simulation::new(sparse, state).unwrap();
+    for _ in 0..200 {
+        a.step(2e-3).unwrap();
+        b.step(2e-3).unwrap();
+    }
+    let builds = a.pairs.as_ref().unwrap().builds();
+    assert!((2..100).contains(&builds), "{builds} builds");
+    assert!(b.pairs.is_none());
+    let dx = relative_difference(&a.state.positions, &b.state.positions);
+    let dv = relative_difference(&a.state.velocities, &b.state.velocities);
+    assert!(
+        dx < 1e-11 && dv < 1e-9,
+        "positions {dx:e}, velocities {dv:e}"
+    );
+    assert!((a.dissipated - b.dissipated).abs() < 1e-9 * b.dissipated.abs());
+}
+
 fn periodic_random(particles: usize, steps: usize) -> HydroSetup {
     let text = std::fs::read_to_string(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -313,6 +475,34 @@ fn taylor_green_decays_at_the_viscous_rate_at_small_size() {
 }
 
 #[test]
+fn checkpoints_land_on_their_times_and_match_a_run_that_ends_there() {
+    // A run to t = 0.2 with checkpoints at 0.1 and 0.2 records, at 0.1, the maximum speed of a
+    // run that ends at 0.1 (the same steps), and at 0.2 the end report's.
+    let short = run_hydro::<2>(
+        &HydroSetup::taylor_green(2, 400, 100.0, 0.1),
+        &Silent,
+        |_| Ok(()),
+    )
+    .unwrap();
+    let setup = HydroSetup {
+        checkpoints: vec![0.1, 0.2],
+        ..HydroSetup::taylor_green(2, 400, 100.0, 0.2)
+    };
+    let long = run_hydro::<2>(&setup, &Silent, |_| Ok(())).unwrap();
+    assert_eq!(long.checkpoints.len(), 2, "{long:?}");
+    let (first, last) = (&long.checkpoints[0], &long.checkpoints[1]);
+    assert_eq!((first.time, last.time), (0.1, 0.2));
+    assert_eq!(first.steps, short.steps);
+    assert!((first.max_speed_ratio - short.max_speed_ratio).abs() < 1e-14);
+    assert_eq!(first.max_speed_error, short.max_speed_error);
+    assert_eq!(last.steps, long.steps);
+    assert_eq!(last.max_speed_ratio, long.max_speed_ratio);
+    assert!(first.max_speed_ratio > last.max_speed_ratio);
+    // Without checkpoints the report has none.
+    assert!(short.checkpoints.is_empty());
+}
+
+#[test]
 fn bad_settings_name_their_key() {
     let key = |setup: HydroSetup| match setup.validate() {
         Err(Error::InvalidSetting { key, .. }) => key,
@@ -397,6 +587,15 @@ fn bad_settings_name_their_key() {
         "smoothing_ratio"
     );
     assert_eq!(key(HydroSetup { frames: 0, ..tg() }), "frames");
+    for bad in [vec![0.5, 0.5], vec![-0.1], vec![f64::NAN], vec![0.5, 2.0]] {
+        assert_eq!(
+            key(HydroSetup {
+                checkpoints: bad,
+                ..tg()
+            }),
+            "checkpoints"
+        );
+    }
     assert_eq!(
         key(HydroSetup {
             shifting: -1.0,
