@@ -641,6 +641,15 @@ pub struct StressFields<const D: usize> {
 }
 
 impl<const D: usize> StressFields<D> {
+    /// The node of the largest first principal stress and that stress (the first node on a
+    /// tie; `(0, −∞)` without nodes).
+    pub fn largest_principal(&self) -> (usize, f64) {
+        self.principal.iter().map(|p| p[0]).enumerate().fold(
+            (0, f64::NEG_INFINITY),
+            |best, (k, p)| if p > best.1 { (k, p) } else { best },
+        )
+    }
+
     /// The stress fields of the interleaved displacement `u` with the nodal gradient and
     /// volumes of `system`.
     ///

@@ -56,10 +56,7 @@ pub(super) fn mechanics<const D: usize>(
             Ok(faces.iter().filter(|(x, _)| part(x)).map(|(_, force)| force).sum())
         })?
     };
-    let (k_max, max_principal) = stress.principal.iter().map(|p| p[0]).enumerate().fold(
-        (0, f64::NEG_INFINITY),
-        |best, (k, p)| if p > best.1 { (k, p) } else { best },
-    );
+    let (k_max, max_principal) = stress.largest_principal();
 
     // The displacement at the nodes, `u_h(x_i) = Σ_j φ_j(x_i) u_j` (the MLS shape functions do
     // not interpolate: the unknowns are not the nodal displacements).

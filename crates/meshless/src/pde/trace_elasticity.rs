@@ -589,6 +589,23 @@ pub fn largest_principal<const D: usize>(
         .reduce(f64::max)
 }
 
+/// The exact displacement `u` at `points`, `D` values per point, interleaved.
+///
+/// # Errors
+/// [`PdeError::NonFiniteDatum`] where it is not finite.
+pub(super) fn exact_displacements<const D: usize>(
+    u: &dyn ExactDisplacement<D>,
+    points: &[Point<D>],
+) -> PdeResult<Vec<f64>> {
+    let mut values = Vec::with_capacity(D * points.len());
+    for x in points {
+        for c in u.displacement(x).iter() {
+            values.push(finite("exact solution", x, *c)?);
+        }
+    }
+    Ok(values)
+}
+
 /// The peak `σ₁ / σ_nominal` of `problem.stress_concentration` (`None` without one): the
 /// largest nodal principal stress of `stress` at the points `at` holds
 /// ([`ConcentrationEstimator::Largest`]), or the largest principal stress at `point` of the
@@ -692,30 +709,13 @@ pub(super) fn run<const D: usize>(
     let stress = stress_fields(&operators, &problem.material, &gradients, h, disc.kernel)?;
     let exact_values = exact
         .as_deref()
-        .map(|u| {
-            let mut values = Vec::with_capacity(D * points.len());
-            for x in &points {
-                for c in u.displacement(x).iter() {
-                    values.push(finite("exact solution", x, *c)?);
-                }
-            }
-            Ok::<_, PdeError>(values)
-        })
+        .map(|u| exact_displacements(u, &points))
         .transpose()?;
     let errors = exact.as_deref().map(|u| {
         let (l2, h1) = error_sums(&operators, &values, &gradients, u);
         ErrorNorms::from_sums(l2, None, h1)
     });
-    let (k_max, max_principal) = stress.principal.iter().map(|p| p[0]).enumerate().fold(
-        (0, f64::NEG_INFINITY),
-        |best, (k, p)| {
-            if p > best.1 {
-                (k, p)
-            } else {
-                best
-            }
-        },
-    );
+    let (k_max, max_principal) = stress.largest_principal();
     let material = &problem.material;
     let sif = crack
         .map(|crack| {

@@ -19,12 +19,13 @@
 //! reactions of all the Dirichlet nodes balance the applied loads exactly.
 
 use super::elasticity::{rigid_body_modes, ElasticityProblem, StrainOperators, StressFields};
-use super::exact::ExactDisplacement;
 use super::nitsche::{finite, LinearSystem};
 use super::norms::displacement_error_norms;
 use super::run::{ProblemKind, RunReport, Solution, Timings};
 use super::setup::{ElasticitySetup, Setup};
-use super::trace_elasticity::{part_reactions, stress_concentration, MechanicsReport};
+use super::trace_elasticity::{
+    exact_displacements, part_reactions, stress_concentration, MechanicsReport,
+};
 use super::weak::{
     check_parameters, dirichlet_nodes, eliminate, taylor_stabilisation, TaylorParams,
 };
@@ -200,18 +201,7 @@ pub(super) fn run<const D: usize>(
     let phase = Instant::now();
     let points = &cloud.points;
     let material = &problem.material;
-    let exact_values = exact
-        .as_deref()
-        .map(|u| {
-            let mut values = Vec::with_capacity(D * points.len());
-            for x in points {
-                for c in u.displacement(x).iter() {
-                    values.push(finite("exact solution", x, *c)?);
-                }
-            }
-            Ok::<_, super::PdeError>(values)
-        })
-        .transpose()?;
+    let exact_values = exact.as_deref().map(|u| exact_displacements(u, points)).transpose()?;
     let errors = exact.as_deref().map(|u| {
         let system = &weak.system;
         displacement_error_norms(
@@ -235,10 +225,7 @@ pub(super) fn run<const D: usize>(
         .filter(|&i| weak.dirichlet[i])
         .map(|i| points[i])
         .collect();
-    let (k_max, max_principal) = stress.principal.iter().map(|p| p[0]).enumerate().fold(
-        (0, f64::NEG_INFINITY),
-        |best, (k, p)| if p > best.1 { (k, p) } else { best },
-    );
+    let (k_max, max_principal) = stress.largest_principal();
     let mechanics = MechanicsReport {
         stress_concentration: stress_concentration(
             concentration,
