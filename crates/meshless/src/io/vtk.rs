@@ -253,6 +253,47 @@ pub fn write_pvd(path: impl AsRef<Path>, series: &[(f64, String)]) -> Result<()>
     })
 }
 
+/// Writes the index (`.pvtu`) of a point cloud written in pieces by [`write_point_cloud`]:
+/// the files `pieces`, relative to the index, holding the point fields `fields` (name and
+/// component count, as written: vectors padded to 3, tensors to 9). ParaView opens the index
+/// as one data set.
+///
+/// # Errors
+/// [`Error::Io`].
+pub fn write_pvtu(
+    path: impl AsRef<Path>,
+    pieces: &[String],
+    fields: &[(&str, usize)],
+) -> Result<()> {
+    super::atomic::write_atomically(path.as_ref(), |w| {
+        writeln!(w, "<?xml version=\"1.0\"?>")?;
+        writeln!(
+            w,
+            "<VTKFile type=\"PUnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\">"
+        )?;
+        writeln!(w, "  <PUnstructuredGrid GhostLevel=\"0\">")?;
+        writeln!(w, "    <PPointData>")?;
+        for (name, components) in fields {
+            writeln!(
+                w,
+                "      <PDataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"{components}\"/>"
+            )?;
+        }
+        writeln!(w, "    </PPointData>")?;
+        writeln!(w, "    <PPoints>")?;
+        writeln!(
+            w,
+            "      <PDataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\"/>"
+        )?;
+        writeln!(w, "    </PPoints>")?;
+        for piece in pieces {
+            writeln!(w, "    <Piece Source=\"{piece}\"/>")?;
+        }
+        writeln!(w, "  </PUnstructuredGrid>")?;
+        writeln!(w, "</VTKFile>")
+    })
+}
+
 /// What a `.vtu` file holds: counts and field names.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VtuSummary {

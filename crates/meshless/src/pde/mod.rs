@@ -38,8 +38,8 @@ pub use norms::{
     RELATIVE_NORM_FLOOR,
 };
 pub use run::{
-    run, solve_sampled, Discretisation, EllipticProblem, MeanConstraint, RunReport,
-    SampledSolution, Solution, Timings,
+    run, run_with, solve_sampled, solve_sampled_with, Discretisation, EllipticProblem,
+    MeanConstraint, RunReport, SampledSolution, Solution, Timings,
 };
 pub use setup::{ElasticitySetup, FormulationName, ProblemSetup, Setup};
 pub use trace_elasticity::{Constraint, MechanicsReport};

@@ -29,7 +29,7 @@ use crate::ops::pipeline::{
 };
 use crate::ops::sfem::MeshSampling;
 use crate::progress::{Progress, ProgressSink};
-use crate::solve::{solve, solve_near_null, SolveInfo, SolverParams};
+use crate::solve::{OwnStack, SolveInfo, SolverParams, SystemSolver};
 use crate::sparse::CsrMatrix;
 use crate::sum::deterministic_sum;
 use crate::Point;
@@ -470,6 +470,26 @@ pub fn solve_sampled<const D: usize, P: EllipticProblem<D>>(
     solver: &SolverParams,
     progress: &dyn ProgressSink,
 ) -> PdeResult<SampledSolution<D>> {
+    solve_sampled_with(
+        problem, sampling, points, h, params, solver, &OwnStack, progress,
+    )
+}
+
+/// [`solve_sampled`] with the systems solved by `engine`.
+///
+/// # Errors
+/// As [`solve_sampled`].
+#[allow(clippy::too_many_arguments)]
+pub fn solve_sampled_with<const D: usize, P: EllipticProblem<D>>(
+    problem: &P,
+    sampling: &MeshSampling<D>,
+    points: &[Point<D>],
+    h: f64,
+    params: &NitscheParams,
+    solver: &SolverParams,
+    engine: &dyn SystemSolver,
+    progress: &dyn ProgressSink,
+) -> PdeResult<SampledSolution<D>> {
     progress.report(Progress::Phase("assembly"));
     let phase = Instant::now();
     let system = problem.assemble(sampling, points, h, params)?;
@@ -479,10 +499,10 @@ pub fn solve_sampled<const D: usize, P: EllipticProblem<D>>(
     let near_null = problem.near_null_space(points);
     let (values, info, mean_constraint) = if system.floating_constant {
         let (values, info, constraint) =
-            solve_zero_mean(&system.matrix, &system.rhs, &system.volumes, solver)?;
+            solve_zero_mean(&system.matrix, &system.rhs, &system.volumes, solver, engine)?;
         (values, info, Some(constraint))
     } else {
-        let (values, info) = solve_near_null(&system.matrix, &system.rhs, solver, &near_null)?;
+        let (values, info) = engine.solve(&system.matrix, &system.rhs, solver, &near_null)?;
         (values, info, None)
     };
     Ok(SampledSolution {
@@ -519,6 +539,7 @@ fn solve_zero_mean(
     rhs: &[f64],
     volumes: &[f64],
     solver: &SolverParams,
+    engine: &dyn SystemSolver,
 ) -> PdeResult<(Vec<f64>, SolveInfo, MeanConstraint)> {
     let n = rhs.len();
     let sum = deterministic_sum(n, |i| rhs[i]);
@@ -532,7 +553,7 @@ fn solve_zero_mean(
     let mut rhs: Vec<f64> = rhs.iter().map(|b| b - sum / n as f64).collect();
     rhs[pin] = 0.0;
     let matrix = matrix.pinned(pin);
-    let (mut values, info) = solve(&matrix, &rhs, solver)?;
+    let (mut values, info) = engine.solve(&matrix, &rhs, solver, &[vec![1.0; n]])?;
     let mean = volume_mean(&values, volumes);
     values.iter_mut().for_each(|u| *u -= mean);
     Ok((
@@ -702,20 +723,38 @@ pub fn run<const D: usize>(setup: &Setup, progress: &dyn ProgressSink) -> PdeRes
 where
     Builders: MeshBuilders<D>,
 {
+    run_with(setup, progress, &OwnStack)
+}
+
+/// [`run`] with every linear system solved by `engine` (PETSc in `meshless-petsc`).
+///
+/// # Errors
+/// As [`run`].
+///
+/// # Panics
+/// If `setup.dimension() != D`.
+pub fn run_with<const D: usize>(
+    setup: &Setup,
+    progress: &dyn ProgressSink,
+    engine: &dyn SystemSolver,
+) -> PdeResult<Solution<D>>
+where
+    Builders: MeshBuilders<D>,
+{
     let start = Instant::now();
     setup.validate()?;
     if setup.discretisation.is_weak() {
-        return run_weak(setup, progress, start);
+        return run_weak(setup, progress, engine, start);
     }
     if setup.discretisation.is_trace() {
-        return run_trace(setup, progress, start);
+        return run_trace(setup, progress, engine, start);
     }
     let disc = Discretisation::<D>::build(setup, progress)?;
     match &setup.problem {
         ProblemSetup::Poisson(poisson) => {
             let (exact, problem) = poisson.parse::<D>()?;
             let exact = exact.as_deref().map(|u| Exact::Scalar(u));
-            finish(setup, disc, &problem, exact, None, start, progress)
+            finish(setup, disc, &problem, exact, None, start, progress, engine)
         }
         ProblemSetup::Elasticity(elasticity) => {
             let (exact, problem) = elasticity.parse::<D>()?;
@@ -726,7 +765,9 @@ where
                 )
             };
             let material = Some((problem.material, &mechanics as &Mechanics<'_, D>));
-            finish(setup, disc, &problem, exact, material, start, progress)
+            finish(
+                setup, disc, &problem, exact, material, start, progress, engine,
+            )
         }
     }
 }
@@ -737,6 +778,7 @@ type Mechanics<'a, const D: usize> = dyn Fn(&Discretisation<D>, &SampledSolution
 
 /// Solves `problem` on `disc` and measures it: the part of [`run`] every problem shares
 /// (an elasticity problem brings its material and mechanics).
+#[allow(clippy::too_many_arguments)]
 fn finish<const D: usize, P: EllipticProblem<D>>(
     setup: &Setup,
     disc: Discretisation<D>,
@@ -745,15 +787,17 @@ fn finish<const D: usize, P: EllipticProblem<D>>(
     material: Option<(Material, &Mechanics<'_, D>)>,
     start: Instant,
     progress: &dyn ProgressSink,
+    engine: &dyn SystemSolver,
 ) -> PdeResult<Solution<D>> {
     let params = setup.discretisation.nitsche();
-    let solved = solve_sampled(
+    let solved = solve_sampled_with(
         problem,
         &disc.sampling,
         &disc.points,
         disc.h,
         &params,
         &setup.solver.params(D),
+        engine,
         progress,
     )?;
 
@@ -840,6 +884,7 @@ fn finish<const D: usize, P: EllipticProblem<D>>(
 fn run_weak<const D: usize>(
     setup: &Setup,
     progress: &dyn ProgressSink,
+    engine: &dyn SystemSolver,
     start: Instant,
 ) -> PdeResult<Solution<D>> {
     progress.report(Progress::Phase("cloud"));
@@ -891,6 +936,7 @@ fn run_weak<const D: usize>(
                 &operators_report,
                 [cloud_s, operators_s],
                 progress,
+                engine,
                 start,
             )
         }
@@ -910,7 +956,13 @@ fn run_weak<const D: usize>(
     let assembly_s = phase.elapsed().as_secs_f64();
     progress.report(Progress::Phase("solve"));
     let phase = Instant::now();
-    let (values, solver) = solve(&system.matrix, &system.rhs, &setup.solver.params(D))?;
+    let ones = vec![1.0; system.rhs.len()];
+    let (values, solver) = engine.solve(
+        &system.matrix,
+        &system.rhs,
+        &setup.solver.params(D),
+        &[ones],
+    )?;
     let solve_s = phase.elapsed().as_secs_f64();
 
     progress.report(Progress::Phase("errors"));
@@ -1046,6 +1098,7 @@ pub(super) fn trace_cover<const D: usize>(
 fn run_trace<const D: usize>(
     setup: &Setup,
     progress: &dyn ProgressSink,
+    engine: &dyn SystemSolver,
     start: Instant,
 ) -> PdeResult<Solution<D>> {
     use super::trace::{
@@ -1055,7 +1108,7 @@ fn run_trace<const D: usize>(
     let poisson = match &setup.problem {
         ProblemSetup::Poisson(poisson) => poisson,
         ProblemSetup::Elasticity(elasticity) => {
-            return super::trace_elasticity::run(setup, elasticity, progress, start)
+            return super::trace_elasticity::run(setup, elasticity, progress, engine, start)
         }
     };
     let (exact, problem) = poisson.parse::<D>()?;
@@ -1096,10 +1149,11 @@ fn run_trace<const D: usize>(
     let params = setup.solver.params(D);
     let (interior, solver, mean_constraint) = if system.floating_constant {
         let (values, info, constraint) =
-            solve_zero_mean(&system.matrix, &system.rhs, volumes, &params)?;
+            solve_zero_mean(&system.matrix, &system.rhs, volumes, &params, engine)?;
         (values, info, Some(constraint))
     } else {
-        let (values, info) = solve(&system.matrix, &system.rhs, &params)?;
+        let ones = vec![1.0; system.rhs.len()];
+        let (values, info) = engine.solve(&system.matrix, &system.rhs, &params, &[ones])?;
         (values, info, None)
     };
     let solve_s = phase.elapsed().as_secs_f64();
@@ -1206,6 +1260,50 @@ impl<const D: usize> Solution<D> {
         let cell_arrays = self.arrays(&self.reconstruction, self.exact_cells.as_deref());
         write_mesh(&cells, mesh, &[], &fields(&cell_arrays))?;
         Ok(vec![nodes, cells])
+    }
+
+    /// Writes the nodes `nodes` (a range of node indices) with the fields of
+    /// `solution.vtu` to `path`: one rank's piece of a distributed run, indexed by a `.pvtu`
+    /// ([`crate::io::vtk::write_pvtu`]). Returns each field's name and component count.
+    ///
+    /// # Errors
+    /// [`PdeError::Data`] with the I/O failure.
+    ///
+    /// # Panics
+    /// If `nodes` reaches past the last node.
+    pub fn write_vtu_piece(
+        &self,
+        path: &Path,
+        nodes: std::ops::Range<usize>,
+    ) -> PdeResult<Vec<(&'static str, usize)>> {
+        let c = self.components;
+        let dofs = nodes.start * c..nodes.end * c;
+        let exact = self.exact.as_deref().map(|e| &e[dofs.clone()]);
+        let mut arrays = self.arrays(&self.values[dofs], exact);
+        if let Some(stress) = &self.stress {
+            let r = nodes.clone();
+            arrays.push(("stress", Array::Tensor(stress.stress[r.clone()].to_vec())));
+            arrays.push((
+                "von_mises",
+                Array::Scalar(stress.von_mises[r.clone()].to_vec()),
+            ));
+            arrays.push((
+                "principal_stress",
+                Array::Vector(stress.principal[r].to_vec()),
+            ));
+        }
+        write_point_cloud(path, &self.points[nodes], &fields(&arrays))?;
+        Ok(arrays
+            .iter()
+            .map(|(name, array)| {
+                let components = match array {
+                    Array::Scalar(_) => 1,
+                    Array::Vector(_) => 3,
+                    Array::Tensor(_) => 9,
+                };
+                (*name, components)
+            })
+            .collect())
     }
 
     /// The solution, and `exact` and `error = values − exact` when `exact` is known, as scalars

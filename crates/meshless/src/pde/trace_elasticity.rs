@@ -52,7 +52,7 @@ use crate::ops::correction::CorrectionError;
 use crate::ops::mls::shape_functions;
 use crate::ops::Operators;
 use crate::progress::{Progress, ProgressSink};
-use crate::solve::solve_near_null;
+use crate::solve::SystemSolver;
 use crate::sparse::{CsrMatrix, VecCsr};
 use crate::Point;
 use nalgebra::{DMatrix, SMatrix};
@@ -655,6 +655,7 @@ pub(super) fn run<const D: usize>(
     setup: &Setup,
     elasticity: &ElasticitySetup,
     progress: &dyn ProgressSink,
+    engine: &dyn SystemSolver,
     start: Instant,
 ) -> PdeResult<Solution<D>> {
     progress.report(Progress::Phase("cloud"));
@@ -693,7 +694,7 @@ pub(super) fn run<const D: usize>(
     let phase = Instant::now();
     let n = operators.cloud.n_interior;
     let near_null = rigid_body_modes(&operators.cloud.points[..n]);
-    let (interior, solver) = solve_near_null(
+    let (interior, solver) = engine.solve(
         &system.matrix,
         &system.rhs,
         &setup.solver.params(D),

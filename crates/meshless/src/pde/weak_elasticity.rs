@@ -35,7 +35,7 @@ use crate::ops::pipeline::OperatorsReport;
 use crate::ops::sfem::components;
 use crate::ops::Operators;
 use crate::progress::{Progress, ProgressSink};
-use crate::solve::solve_near_null;
+use crate::solve::SystemSolver;
 use crate::sparse::CsrMatrix;
 use crate::Point;
 use std::time::Instant;
@@ -166,6 +166,7 @@ pub(super) fn run<const D: usize>(
     operators_report: &OperatorsReport,
     [cloud_s, operators_s]: [f64; 2],
     progress: &dyn ProgressSink,
+    engine: &dyn SystemSolver,
     start: Instant,
 ) -> PdeResult<Solution<D>> {
     let (exact, problem) = elasticity.parse::<D>()?;
@@ -189,7 +190,7 @@ pub(super) fn run<const D: usize>(
     progress.report(Progress::Phase("solve"));
     let phase = Instant::now();
     let near_null = rigid_body_modes(&cloud.points);
-    let (values, solver) = solve_near_null(
+    let (values, solver) = engine.solve(
         &weak.system.matrix,
         &weak.system.rhs,
         &setup.solver.params(D),

@@ -132,6 +132,46 @@ pub enum SolveError {
     /// A direct solve returned a solution whose residual exceeds the tolerance.
     #[error("{kind} solution has relative residual {residual:.3e} (the matrix is singular or ill-conditioned)")]
     Inaccurate { kind: &'static str, residual: f64 },
+    /// Another engine ([`SystemSolver`]) failed: PETSc's error or divergence, in its words.
+    #[error("{engine}: {message}")]
+    Engine {
+        engine: &'static str,
+        message: String,
+    },
+}
+
+/// The engine that solves the assembled systems of the pipeline ([`crate::pde::run::run_with`]):
+/// the library's own stack ([`OwnStack`]) or another one, such as PETSc on MPI (the
+/// `meshless-petsc` crate), so that every formulation runs on either.
+pub trait SystemSolver {
+    /// Solves `K x = b` as `params` asks; `near_null` spans the near null space (the constants,
+    /// or the rigid-body motions of elasticity), for multigrid set-ups.
+    ///
+    /// # Errors
+    /// [`SolveError`] as [`solve_near_null`].
+    fn solve(
+        &self,
+        k: &CsrMatrix,
+        b: &[f64],
+        params: &SolverParams,
+        near_null: &[Vec<f64>],
+    ) -> Result<(Vec<f64>, SolveInfo), SolveError>;
+}
+
+/// The library's own solver stack: [`solve_near_null`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OwnStack;
+
+impl SystemSolver for OwnStack {
+    fn solve(
+        &self,
+        k: &CsrMatrix,
+        b: &[f64],
+        params: &SolverParams,
+        near_null: &[Vec<f64>],
+    ) -> Result<(Vec<f64>, SolveInfo), SolveError> {
+        solve_near_null(k, b, params, near_null)
+    }
 }
 
 impl SolveError {
