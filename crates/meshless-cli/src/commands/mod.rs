@@ -7,6 +7,7 @@ pub mod common;
 pub mod hydro;
 pub mod mesh;
 pub mod operators;
+pub mod petsc;
 pub mod plot;
 pub mod progress;
 pub mod solve;

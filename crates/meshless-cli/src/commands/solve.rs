@@ -19,16 +19,23 @@ pub struct SolveArgs {
     case: PathBuf,
     /// Print a JSON document instead of a table.
     #[arg(long)]
-    json: bool,
+    pub json: bool,
     /// Directory for solution.vtu and reconstruction.vtu (created if missing).
     #[arg(long)]
-    out: Option<PathBuf>,
+    pub out: Option<PathBuf>,
     /// Override the number of interior nodes of the case.
     #[arg(long)]
     n: Option<usize>,
     /// No progress bar.
     #[arg(long)]
-    quiet: bool,
+    pub quiet: bool,
+    /// Solve with PETSc on the ranks of `mpirun -n N meshless solve CASE --petsc` (a build
+    /// with the `petsc` feature); writes `solution.pvtu` and one `solution-<rank>.vtu` a rank.
+    #[arg(long)]
+    pub petsc: bool,
+    /// PETSc options, after `--` (with `--petsc`): `-- -ksp_type gmres -pc_type hypre`.
+    #[arg(last = true, allow_hyphen_values = true)]
+    pub petsc_options: Vec<String>,
 }
 
 /// Prints one run as a table.
@@ -132,6 +139,15 @@ pub fn run_solve(args: &SolveArgs) -> Result<()> {
     let mut setup = case::read(&args.case)?;
     if let Some(n) = args.n {
         setup.cloud.n = Some(n);
+    }
+    if args.petsc {
+        return super::petsc::run_solve(&setup, args);
+    }
+    if !args.petsc_options.is_empty() {
+        anyhow::bail!(
+            "PETSc options ({}) are given but --petsc is not",
+            args.petsc_options.join(" ")
+        );
     }
     let report = match setup.dimension() {
         2 => solve_in::<2>(&setup, args)?,

@@ -1,0 +1,276 @@
+//! The distributed solver against the serial library, on 1, 2 and 3 MPI ranks
+//! (oversubscribed): each test re-runs its own binary under `mpirun -n N` with
+//! `MESHLESS_PETSC_CHILD` set, and the child runs the check on every rank.
+#![cfg(not(meshless_no_petsc))]
+
+use meshless::pde::run::{run, run_with};
+use meshless::pde::Setup;
+use meshless::progress::Silent;
+use meshless::solve::{SolverParams, SystemSolver};
+use meshless::sparse::CsrMatrix;
+use meshless_petsc::{Error, PetscSolver, Session};
+use std::process::Command;
+
+/// Runs the test `name` of this binary on `ranks` MPI ranks; panics with the ranks' output
+/// unless every rank succeeded.
+fn on_ranks(name: &str, ranks: usize) {
+    let output = Command::new("mpirun")
+        .args(["--oversubscribe", "-n", &ranks.to_string()])
+        .arg(std::env::current_exe().unwrap())
+        .args(["--exact", name, "--nocapture", "--test-threads=1"])
+        .env("MESHLESS_PETSC_CHILD", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("RAYON_NUM_THREADS", "1")
+        .output()
+        .expect("mpirun (openmpi-bin) on the PATH");
+    assert!(
+        output.status.success(),
+        "{name} on {ranks} ranks failed:\n{}\n{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+/// Whether this process is a rank started by [`on_ranks`].
+fn child() -> bool {
+    std::env::var_os("MESHLESS_PETSC_CHILD").is_some()
+}
+
+/// One PETSc session per child process (PETSc starts once per process).
+fn session() -> Session {
+    Session::initialize(&[]).expect("PETSc starts")
+}
+
+fn relative_difference(a: &[f64], b: &[f64]) -> f64 {
+    let diff: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
+    let norm: f64 = b.iter().map(|y| y * y).sum();
+    (diff / norm).sqrt()
+}
+
+/// Each case solved serially by the library and by PETSc on every rank: the same nodal
+/// values to `1e-10` relative.
+fn compare_cases(cases: &[(&str, usize, &str)]) {
+    let session = session();
+    for (label, dimension, text) in cases {
+        let setup: Setup = toml::from_str(text).unwrap();
+        let solver = PetscSolver::new(&session);
+        let (serial, distributed) = match dimension {
+            2 => (
+                run::<2>(&setup, &Silent).unwrap().values,
+                run_with::<2>(&setup, &Silent, &solver).unwrap().values,
+            ),
+            _ => (
+                run::<3>(&setup, &Silent).unwrap().values,
+                run_with::<3>(&setup, &Silent, &solver).unwrap().values,
+            ),
+        };
+        let difference = relative_difference(&distributed, &serial);
+        let record = &solver.records()[0];
+        assert_eq!(record.rows_per_rank.len(), session.size());
+        assert_eq!(record.rows_per_rank.iter().sum::<usize>(), record.rows);
+        assert!(
+            difference <= 1e-10,
+            "{label} on {} ranks ({}+{}): relative difference {difference:.3e}",
+            session.size(),
+            record.ksp_type,
+            record.pc_type
+        );
+        if session.rank() == 0 {
+            println!(
+                "{label}: {} ranks, {}+{}, rows {:?}, difference {difference:.2e}",
+                session.size(),
+                record.ksp_type,
+                record.pc_type,
+                record.rows_per_rank
+            );
+        }
+    }
+}
+
+const POISSON_2D: &str = r#"
+[domain]
+box = [0.0, 0.0, 1.0, 1.0]
+[cloud]
+kind = "halton"
+n = 600
+[smoothing]
+factor = 4.0
+[mesh]
+builder = "structured"
+cells_per_node = 2.5
+[discretisation]
+formulation = "efg-gauss"
+penalty = 10.0
+stabilisation = 10.0
+[problem]
+exact = "sin(2*PI*x) * sin(PI*y)"
+neumann = "y >= 0.5"
+[solver]
+"#;
+
+const POISSON_3D: &str = r#"
+[domain]
+box = [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]
+[cloud]
+kind = "halton"
+n = 400
+[smoothing]
+factor = 4.0
+[mesh]
+builder = "structured"
+cells_per_node = 1.0
+[discretisation]
+formulation = "efg-gauss"
+penalty = 10.0
+stabilisation = 10.0
+[problem]
+exact = "sin(PI*x) * sin(PI*y) * sin(PI*z)"
+[solver]
+"#;
+
+const ELASTICITY_2D: &str = r#"
+[domain]
+box = [0.0, 0.0, 1.0, 1.0]
+[cloud]
+kind = "halton"
+n = 500
+[smoothing]
+factor = 4.0
+[mesh]
+builder = "structured"
+cells_per_node = 2.5
+[discretisation]
+formulation = "efg-gauss"
+penalty = 10.0
+stabilisation = 10.0
+[problem]
+kind = "elasticity"
+young = 1.0
+poisson = 0.3
+plane = "stress"
+exact = ["sin(PI*x) * cos(PI*y)", "x*y + sin(2*PI*x) * sin(PI*y)"]
+neumann = "y >= 0.5"
+[solver]
+"#;
+
+const WEAK_2D: &str = r#"
+[domain]
+box = [0.0, 0.0, 1.0, 1.0]
+[cloud]
+kind = "halton"
+n = 500
+[discretisation]
+formulation = "weak-boundary-nodes"
+gradient = "dmls"
+weight = "singular"
+correction = "full"
+taylor_alpha = 20.0
+[problem]
+exact = "sin(2*PI*x) * sin(PI*y)"
+[solver]
+"#;
+
+fn with_solver(case: &str, solver: &str) -> String {
+    format!("{case}{solver}\n")
+}
+
+fn all_cases() -> Vec<(String, usize, String)> {
+    let direct = "kind = \"direct\"";
+    let amg = "kind = \"amg\"\ntolerance = 1e-13";
+    vec![
+        (
+            "poisson-2d direct".into(),
+            2,
+            with_solver(POISSON_2D, direct),
+        ),
+        ("poisson-2d amg".into(), 2, with_solver(POISSON_2D, amg)),
+        (
+            "poisson-3d direct".into(),
+            3,
+            with_solver(POISSON_3D, direct),
+        ),
+        ("poisson-3d amg".into(), 3, with_solver(POISSON_3D, amg)),
+        (
+            "elasticity-2d direct".into(),
+            2,
+            with_solver(ELASTICITY_2D, direct),
+        ),
+        (
+            "elasticity-2d amg".into(),
+            2,
+            with_solver(ELASTICITY_2D, amg),
+        ),
+        ("weak-2d direct".into(), 2, with_solver(WEAK_2D, direct)),
+    ]
+}
+
+#[test]
+fn every_rank_count_gives_the_serial_solution() {
+    if child() {
+        let cases = all_cases();
+        let borrowed: Vec<(&str, usize, &str)> =
+            cases.iter().map(|(l, d, t)| (l.as_str(), *d, t.as_str())).collect();
+        compare_cases(&borrowed);
+        return;
+    }
+    for ranks in [1, 2, 3] {
+        on_ranks("every_rank_count_gives_the_serial_solution", ranks);
+    }
+}
+
+#[test]
+fn a_rank_without_rows_is_an_error_on_every_rank() {
+    if child() {
+        let session = session();
+        let k = CsrMatrix::diagonal(&[1.0, 2.0]);
+        let result = PetscSolver::new(&session).solve(
+            &k,
+            &[1.0, 1.0],
+            &SolverParams::default(),
+            &[vec![1.0; 2]],
+        );
+        let message = result.unwrap_err().to_string();
+        assert!(message.contains("would own no unknowns"), "{message}");
+        return;
+    }
+    on_ranks("a_rank_without_rows_is_an_error_on_every_rank", 3);
+}
+
+#[test]
+fn a_divergent_krylov_solve_is_an_error_naming_petsc_reason() {
+    if child() {
+        // One CG iteration cannot solve a 1-D Laplacian of 50 unknowns.
+        let session = session();
+        let n = 50;
+        let rows = (0..n)
+            .map(|i| {
+                let mut row = vec![(i as u32, 2.0)];
+                if i > 0 {
+                    row.insert(0, (i as u32 - 1, -1.0));
+                }
+                if i + 1 < n {
+                    row.push((i as u32 + 1, -1.0));
+                }
+                row
+            })
+            .collect();
+        let k = CsrMatrix::from_rows(n, rows);
+        let mut params = SolverParams::with_kind(meshless::solve::SolverKind::Cg);
+        params.max_iterations = 1;
+        let result = PetscSolver::new(&session).solve(&k, &vec![1.0; n], &params, &[]);
+        let message = result.unwrap_err().to_string();
+        assert!(message.contains("DIVERGED_ITS"), "{message}");
+        return;
+    }
+    on_ranks(
+        "a_divergent_krylov_solve_is_an_error_naming_petsc_reason",
+        2,
+    );
+}
+
+#[test]
+fn the_error_type_says_how_to_get_petsc() {
+    let message = Error::NotInstalled.to_string();
+    assert!(message.contains("libpetsc-real-dev"), "{message}");
+}
