@@ -726,3 +726,24 @@ fn the_third_order_examples_run_at_reduced_size() {
         "{text}"
     );
 }
+
+#[test]
+fn petsc_options_without_petsc_are_refused() {
+    let case = examples().join("poisson-square.toml");
+    let out = common::meshless(&["solve", s(&case), "--n", "400", "--", "-ksp_type", "cg"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--petsc is not"), "{stderr}");
+}
+
+/// Without the `petsc` feature, `--petsc` says how to get it (issue 17: "running --petsc
+/// without MPI").
+#[cfg(not(feature = "petsc"))]
+#[test]
+fn petsc_without_the_feature_says_how_to_build_it() {
+    let case = examples().join("poisson-square.toml");
+    let out = common::meshless(&["solve", s(&case), "--n", "400", "--petsc"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--features petsc"), "{stderr}");
+}

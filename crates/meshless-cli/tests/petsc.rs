@@ -1,0 +1,131 @@
+//! `mpirun -n N meshless solve CASE --petsc` end to end (a build with the `petsc` feature:
+//! `cargo test --release -p meshless-cli --features petsc --test petsc`): the distributed
+//! report equals the serial one, the pieces and their `.pvtu` index are written, and PETSc's
+//! refusals reach the user once, from rank 0.
+#![cfg(feature = "petsc")]
+
+mod common;
+
+use common::json;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("meshless-petsc-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn case() -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/poisson-square.toml");
+    path.to_str().unwrap().to_string()
+}
+
+/// `mpirun -n ranks meshless args`.
+fn mpirun(ranks: usize, args: &[&str]) -> Output {
+    Command::new("mpirun")
+        .args(["--oversubscribe", "-n", &ranks.to_string()])
+        .arg(env!("CARGO_BIN_EXE_meshless"))
+        .args(args)
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("RAYON_NUM_THREADS", "1")
+        .output()
+        .expect("mpirun (openmpi-bin) on the PATH")
+}
+
+fn error_of(key: &str, report: &Value) -> f64 {
+    report["errors"][key].as_f64().unwrap()
+}
+
+#[test]
+fn two_ranks_report_the_serial_errors_and_write_pieces_with_an_index() {
+    let out = scratch("pieces");
+    let case = case();
+    let serial = json(&["solve", &case, "--n", "1500", "--json", "--quiet"]);
+    let mut args: Vec<&str> = vec!["solve", &case, "--n", "1500", "--json", "--quiet"];
+    args.extend(["--petsc", "--out", out.to_str().unwrap()]);
+    let run = mpirun(2, &args);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let report: Value = serde_json::from_slice(&run.stdout).expect("one JSON report, from rank 0");
+    assert_eq!(report["solver"]["kind"], "petsc");
+    assert_eq!(report["petsc"]["ranks"], 2);
+    let solve = &report["petsc"]["solves"][0];
+    assert_eq!(solve["ksp_type"], "preonly");
+    assert_eq!(solve["pc_type"], "cholesky");
+    let rows: Vec<u64> = solve["rows_per_rank"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r.as_u64().unwrap())
+        .collect();
+    assert_eq!(rows.len(), 2);
+    assert!(rows.iter().all(|&r| r > 0));
+    let n_nodes = report["n_nodes"].as_u64().unwrap();
+    assert_eq!(rows.iter().sum::<u64>(), n_nodes);
+    assert_eq!(report["n_nodes"], serial["n_nodes"]);
+    for key in ["l2_cloud", "l2_mesh", "h1_cloud"] {
+        let (a, b) = (error_of(key, &report), error_of(key, &serial));
+        assert!((a - b).abs() <= 1e-10 * b, "{key}: {a} against {b}");
+    }
+    assert_eq!(report["petsc"]["seconds_per_rank"].as_array().unwrap().len(), 2);
+    assert!(report["petsc"]["peak_memory_per_rank"][1].as_u64().unwrap() > 0);
+    let index = std::fs::read_to_string(out.join("solution.pvtu")).unwrap();
+    assert!(index.contains("<Piece Source=\"solution-0.vtu\"/>"), "{index}");
+    assert!(index.contains("<Piece Source=\"solution-1.vtu\"/>"), "{index}");
+    for name in ["solution", "exact", "error"] {
+        assert!(index.contains(&format!("Name=\"{name}\"")), "{index}");
+    }
+    let points: usize = (0..2)
+        .map(|r| {
+            let piece = out.join(format!("solution-{r}.vtu"));
+            let summary = meshless::io::vtk::read_summary(piece).unwrap();
+            assert_eq!(summary.point_fields, ["solution", "exact", "error"]);
+            summary.n_points
+        })
+        .sum();
+    assert_eq!(points as u64, n_nodes);
+}
+
+/// The run fails with one `error:` line (rank 0's) naming `needle`.
+fn refused_once(args: &[&str], needle: &str) {
+    let run = mpirun(2, args);
+    assert!(!run.status.success());
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "{stderr}");
+    assert!(errors[0].contains(needle), "{stderr}");
+}
+
+#[test]
+fn an_option_petsc_rejects_or_never_reads_is_one_error_from_rank_0() {
+    let case = case();
+    let base = ["solve", &case, "--n", "800", "--quiet", "--petsc", "--"];
+    let with = |extra: &[&'static str]| {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend(extra);
+        args
+    };
+    refused_once(&with(&["-ksp_type", "nonsense"]), "KSP type nonsense");
+    refused_once(&with(&["-ksp_rtoll", "1e-3"]), "-ksp_rtoll");
+}
+
+#[test]
+fn petsc_options_choose_the_solver_and_a_failing_case_fails_on_every_rank() {
+    let case = case();
+    let run = mpirun(
+        3,
+        &[
+            "solve", &case, "--n", "800", "--quiet", "--json", "--petsc", "--", "-ksp_type",
+            "gmres", "-pc_type", "bjacobi", "-ksp_rtol", "1e-12",
+        ],
+    );
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let report: Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(report["petsc"]["solves"][0]["ksp_type"], "gmres");
+    assert_eq!(report["petsc"]["solves"][0]["pc_type"], "bjacobi");
+    assert!(report["solver"]["iterations"].as_u64().unwrap() > 1);
+    // A case the pipeline refuses (a one-node cloud) fails alike on every rank: one message.
+    refused_once(&["solve", &case, "--n", "1", "--quiet", "--petsc"], "SFEM volume");
+}
