@@ -47,7 +47,11 @@ fn two_ranks_report_the_serial_errors_and_write_pieces_with_an_index() {
     let mut args: Vec<&str> = vec!["solve", &case, "--n", "1500", "--json", "--quiet"];
     args.extend(["--petsc", "--out", out.to_str().unwrap()]);
     let run = mpirun(2, &args);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let report: Value = serde_json::from_slice(&run.stdout).expect("one JSON report, from rank 0");
     assert_eq!(report["solver"]["kind"], "petsc");
     assert_eq!(report["petsc"]["ranks"], 2);
@@ -69,11 +73,20 @@ fn two_ranks_report_the_serial_errors_and_write_pieces_with_an_index() {
         let (a, b) = (error_of(key, &report), error_of(key, &serial));
         assert!((a - b).abs() <= 1e-10 * b, "{key}: {a} against {b}");
     }
-    assert_eq!(report["petsc"]["seconds_per_rank"].as_array().unwrap().len(), 2);
+    assert_eq!(
+        report["petsc"]["seconds_per_rank"].as_array().unwrap().len(),
+        2
+    );
     assert!(report["petsc"]["peak_memory_per_rank"][1].as_u64().unwrap() > 0);
     let index = std::fs::read_to_string(out.join("solution.pvtu")).unwrap();
-    assert!(index.contains("<Piece Source=\"solution-0.vtu\"/>"), "{index}");
-    assert!(index.contains("<Piece Source=\"solution-1.vtu\"/>"), "{index}");
+    assert!(
+        index.contains("<Piece Source=\"solution-0.vtu\"/>"),
+        "{index}"
+    );
+    assert!(
+        index.contains("<Piece Source=\"solution-1.vtu\"/>"),
+        "{index}"
+    );
     for name in ["solution", "exact", "error"] {
         assert!(index.contains(&format!("Name=\"{name}\"")), "{index}");
     }
@@ -117,15 +130,34 @@ fn petsc_options_choose_the_solver_and_a_failing_case_fails_on_every_rank() {
     let run = mpirun(
         3,
         &[
-            "solve", &case, "--n", "800", "--quiet", "--json", "--petsc", "--", "-ksp_type",
-            "gmres", "-pc_type", "bjacobi", "-ksp_rtol", "1e-12",
+            "solve",
+            &case,
+            "--n",
+            "800",
+            "--quiet",
+            "--json",
+            "--petsc",
+            "--",
+            "-ksp_type",
+            "gmres",
+            "-pc_type",
+            "bjacobi",
+            "-ksp_rtol",
+            "1e-12",
         ],
     );
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let report: Value = serde_json::from_slice(&run.stdout).unwrap();
     assert_eq!(report["petsc"]["solves"][0]["ksp_type"], "gmres");
     assert_eq!(report["petsc"]["solves"][0]["pc_type"], "bjacobi");
     assert!(report["solver"]["iterations"].as_u64().unwrap() > 1);
     // A case the pipeline refuses (a one-node cloud) fails alike on every rank: one message.
-    refused_once(&["solve", &case, "--n", "1", "--quiet", "--petsc"], "SFEM volume");
+    refused_once(
+        &["solve", &case, "--n", "1", "--quiet", "--petsc"],
+        "SFEM volume",
+    );
 }

@@ -15,7 +15,11 @@
 //! | `lu` | `preonly` | `lu`, MUMPS |
 //! | `cg` | `cg` | `jacobi` |
 //! | `bicgstab` | `bcgs` | `jacobi` |
-//! | `amg` | `cg` | `gamg`, with the near null space of the problem |
+//! | `amg` | `cg` | `gamg` |
+//!
+//! The problem's near null space (the constants, or the rigid-body motions of elasticity) is
+//! attached to the matrix (`MatSetNearNullSpace`) whatever the method, so a GAMG chosen by the
+//! options sees it too.
 //!
 //! CG stops on the unpreconditioned residual `‖b − Kx‖ ≤ tolerance ‖b‖`, the library's own
 //! criterion, unless `-ksp_norm_type` is given. A negative `KSPConvergedReason` becomes
@@ -186,8 +190,8 @@ impl<'s> PetscSolver<'s> {
         let rhs = distributed(b)?;
         let solution = distributed(&vec![0.0; n])?;
 
-        let amg = params.kind == SolverKind::Amg;
-        let _near = if amg && !near_null.is_empty() {
+        // Given whatever the method, so that `-pc_type gamg` from the options sees it too.
+        let _near = if !near_null.is_empty() {
             // MatNullSpaceCreate wants orthonormal vectors.
             let vectors = orthonormal(near_null)
                 .iter()
