@@ -2,13 +2,15 @@
 //! The `[hydro]` table is run by the library ([`meshless::hydro::run_hydro`]); the table (or
 //! `--json`) gives the conservation errors and, for the Taylor–Green vortex, the error of the
 //! maximum speed. With `--out`, `hydro.json`, the snapshots `hydro-NNNN.vtu` and their time
-//! series `hydro.pvd` for ParaView.
+//! series `hydro.pvd` for ParaView, and for `flow = "sod"` the density profile of the last
+//! snapshot against the exact Riemann solution, `sod-profile.csv` (`x, y, density,
+//! exact_density`, sorted by `x`).
 
 use super::common::{json_report, prepare_out_dir};
 use super::progress::Bar;
 use anyhow::{Context, Result};
 use clap::Args;
-use meshless::hydro::{run_hydro, Frame, HydroReport, HydroSetup};
+use meshless::hydro::{run_hydro, Flow, Frame, HydroReport, HydroSetup};
 use meshless::io::vtk::{write_point_cloud, write_pvd, Field, FieldValues};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -58,25 +60,56 @@ fn read(path: &Path) -> Result<HydroSetup> {
 
 fn write_frame<const D: usize>(dir: &Path, frame: &Frame<'_, D>) -> meshless::Result<String> {
     let name = format!("hydro-{:04}.vtu", frame.index);
-    write_point_cloud(
-        dir.join(&name),
-        frame.positions,
-        &[
-            Field {
-                name: "velocity",
-                values: FieldValues::Vector(frame.velocities),
-            },
-            Field {
-                name: "density",
-                values: FieldValues::Scalar(frame.densities),
-            },
-            Field {
-                name: "pressure",
-                values: FieldValues::Scalar(frame.pressures),
-            },
-        ],
-    )?;
+    let mut fields = vec![
+        Field {
+            name: "velocity",
+            values: FieldValues::Vector(frame.velocities),
+        },
+        Field {
+            name: "density",
+            values: FieldValues::Scalar(frame.densities),
+        },
+        Field {
+            name: "pressure",
+            values: FieldValues::Scalar(frame.pressures),
+        },
+    ];
+    if !frame.energies.is_empty() {
+        fields.push(Field {
+            name: "internal_energy",
+            values: FieldValues::Scalar(frame.energies),
+        });
+    }
+    write_point_cloud(dir.join(&name), frame.positions, &fields)?;
     Ok(name)
+}
+
+/// `sod-profile.csv`: `x, y, density, exact_density` of every particle of `frame`, by `x`.
+fn write_sod_profile<const D: usize>(
+    dir: &Path,
+    setup: &HydroSetup,
+    frame: &Frame<'_, D>,
+) -> meshless::Result<()> {
+    let problem = setup.sod_problem();
+    let mut rows: Vec<(f64, f64, f64, f64)> = frame
+        .positions
+        .iter()
+        .zip(frame.densities)
+        .map(|(x, &rho)| {
+            let exact = problem.double_tube(x[0], frame.time).map_or(f64::NAN, |s| s.density);
+            (x[0], x[1], rho, exact)
+        })
+        .collect();
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let mut text = String::from("x,y,density,exact_density\n");
+    for (x, y, rho, exact) in rows {
+        text.push_str(&format!("{x},{y},{rho},{exact}\n"));
+    }
+    let path = dir.join("sod-profile.csv");
+    std::fs::write(&path, text).map_err(|e| meshless::Error::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
 }
 
 fn run<const D: usize>(setup: &HydroSetup, out: Option<&Path>, bar: &Bar) -> Result<HydroReport> {
@@ -86,6 +119,10 @@ fn run<const D: usize>(setup: &HydroSetup, out: Option<&Path>, bar: &Bar) -> Res
             let name = write_frame(dir, frame)?;
             series.push((frame.time, name));
             write_pvd(dir.join("hydro.pvd"), &series)?;
+            // The last snapshot is at the end time.
+            if setup.flow == Flow::Sod && frame.index + 1 == setup.frames {
+                write_sod_profile(dir, setup, frame)?;
+            }
         }
         Ok(())
     })?;
@@ -146,6 +183,12 @@ pub fn run_hydro_command(args: &HydroArgs) -> Result<()> {
         optional(report.max_speed_error)
     );
     println!("density variation        {:.3e}", report.density_variation);
+    if let Some(e) = report.density_l1_error {
+        println!("density L¹ error         {e:.4e}");
+    }
+    if let Some(e) = report.velocity_l1_error {
+        println!("velocity L¹ error        {e:.4e}");
+    }
     for c in &report.checkpoints {
         println!(
             "at t = {:<8}         max speed ratio {:.5}, error {} ({} steps)",

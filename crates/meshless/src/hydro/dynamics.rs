@@ -36,18 +36,37 @@
 //! Here `x_ij = x_i − x_j` (the nearest image in a periodic box), `v_ij = v_i − v_j`, `h` the
 //! support radius and `η² = 0.0025 h²` (PySPH's `0.01 h_SPH²` with `h_SPH = h/2`).
 //!
+//! **Ideal gas** (`P_i = (γ−1)ρ_i e_i`, [`EquationOfStateKind::IdealGas`]): each particle
+//! carries its specific internal energy `e_i`. App. G's Lagrangian (G.8) with `u` replaced by
+//! `e_i(ρ_i, s_i)` at constant specific entropy `s_i` gives the same momentum equation (G.9),
+//! `P_i = ρ_i² ∂e_i/∂ρ_i`, and, from `dρ_i/dt = −(ρ_i/V_i) dV_i/dt` (mass conservation G.1–G.3)
+//! and the first law `de = (P/ρ²) dρ`, the compatible energy equation
+//!
+//! `m_i de_i/dt = −P_i dV_i/dt + q_i = −P_i Σ_j ∂V_i/∂x_j · v_j + q_i`,
+//!
+//! with `q_i = −½ Σ_j f_ij · v_ij` the heat of the viscous pair forces `f_ij = −f_ji` (physical
+//! and artificial). The semi-discrete system conserves `H = Σ_i (½ m_i|v_i|² + m_i e_i)`
+//! exactly: `dH/dt = Σ_i v_i · Σ_j P_j ∂V_j/∂x_i − Σ_i P_i Σ_j ∂V_i/∂x_j · v_j
+//! + Σ_i v_i · F^ν_i + Σ_i q_i`, where the first two sums are the same double sum and
+//! `Σ_i q_i = −½ Σ_ij f_ij · (v_i − v_j) = −Σ_i v_i · F^ν_i` by antisymmetry. For SPH volumes
+//! `−P_i dV_i/dt = P_i V_i² Σ_j v_ij · ∇_i W_ij`, the classical SPH energy equation of the
+//! number-density form. The step integrates the adiabatic part exactly along the drift
+//! (`e_i ∝ V_i^{1−γ}`, i.e. `P_i/ρ_i^γ` constant), so without viscosity the step is the
+//! symplectic leapfrog of the Hamiltonian `H(X)` and the energy error is bounded and `O(Δt²)`;
+//! the heat `q_i` is added in the two half kicks, with the velocities of the viscous forces.
+//!
 //! The integrator is velocity Verlet (kick–drift–kick leapfrog), symplectic and time-reversible
 //! for the inviscid system, so the energy error is bounded and `O(Δt²)`; it conserves momentum
 //! and angular momentum exactly in exact arithmetic. Velocity-dependent (viscous) forces of a
 //! step's end are evaluated with the half-step velocity.
 
-use super::eos::EquationOfState;
+use super::eos::{EquationOfState, EquationOfStateKind};
 use super::pairs::PairList;
 use crate::kernel::Kernel;
 use crate::neighbors::PeriodicBox;
 use crate::sparse::Graph;
 use crate::volume::VolumeFunction;
-use crate::{Point, Result};
+use crate::{Error, Point, Result};
 use rayon::prelude::*;
 
 /// Where the particles move: free space (a cluster without boundary) or a periodic box.
@@ -121,6 +140,20 @@ pub struct State<const D: usize> {
     pub velocities: Vec<Point<D>>,
     /// `m_i = ρ_i V_i(X)`.
     pub masses: Vec<f64>,
+    /// The specific internal energies `e_i` of an ideal gas (empty for a barotropic law).
+    pub energies: Vec<f64>,
+}
+
+/// The thermodynamic input of an evaluation besides the densities.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Thermo<'a> {
+    /// None: a barotropic law `P(ρ)`.
+    Barotropic,
+    /// The specific internal energies `e_i` of an ideal gas at the evaluated positions.
+    Energies(&'a [f64]),
+    /// The entropic functions `A_i = P_i/ρ_i^γ` of an ideal gas, constant along an adiabatic
+    /// motion: `e_i = A_i ρ_i^{γ−1}/(γ−1)` at the evaluated densities.
+    Entropies(&'a [f64]),
 }
 
 /// The fields and forces of one configuration.
@@ -130,14 +163,21 @@ pub struct Evaluation<const D: usize> {
     pub volumes: Vec<f64>,
     /// `ρ_i = m_i / V_i`.
     pub densities: Vec<f64>,
-    /// `P(ρ_i)`.
+    /// `P(ρ_i)`, or `(γ−1)ρ_i e_i` for an ideal gas.
     pub pressures: Vec<f64>,
+    /// The specific internal energies `e_i` of an ideal gas (empty for a barotropic law).
+    pub energies: Vec<f64>,
+    /// The sound speeds `c_i`.
+    pub sound_speeds: Vec<f64>,
     /// `Σ_j P_j ∂V_j/∂x_i`.
     pub pressure_forces: Vec<Point<D>>,
     /// `F^ν_i + F^Π_i`.
     pub viscous_forces: Vec<Point<D>>,
     /// `−Σ_i v_i · (F^ν_i + F^Π_i) ≥ 0`, the rate at which viscosity removes energy.
     pub dissipation: f64,
+    /// `q_i = −½ Σ_j f_ij · v_ij`, the heat of the viscous pair forces on particle `i`
+    /// (`Σ_i q_i` is the dissipation); an ideal gas adds it to `m_i de_i/dt`.
+    pub heating: Vec<f64>,
     /// `∂V_tot/∂x_i = Σ_j ∂V_j/∂x_i`, the direction of ALE shifting.
     pub total_volume_gradient: Vec<Point<D>>,
 }
@@ -153,14 +193,67 @@ impl<const D: usize> Evaluation<D> {
     }
 }
 
-impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
-    /// Volumes, densities, pressures and forces at `positions` with `velocities`.
-    ///
-    /// The viscous sums run over the stencil of `∂V/∂X`: for SPH volumes the pairs within `h`
-    /// (one neighbour search per evaluation).
+impl<const D: usize, V> Fluid<D, V> {
+    /// The thermodynamic input that `state` gives this fluid's law.
+    pub fn thermo_of<'a>(&self, state: &'a State<D>) -> Thermo<'a> {
+        if self.eos.is_ideal_gas() {
+            Thermo::Energies(&state.energies)
+        } else {
+            Thermo::Barotropic
+        }
+    }
+
+    /// Pressures, specific internal energies (ideal gas; empty otherwise) and sound speeds at
+    /// `densities`.
     ///
     /// # Errors
-    /// As [`VolumeFunction::sensitivities`].
+    /// [`Error::InvalidSetting`] (`equation_of_state`) for an ideal gas without one energy or
+    /// entropic function per particle.
+    pub fn thermodynamics(
+        &self,
+        densities: &[f64],
+        thermo: Thermo<'_>,
+    ) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+        let eos = &self.eos;
+        let n = densities.len();
+        if eos.kind != EquationOfStateKind::IdealGas {
+            let pressures = densities.iter().map(|&r| eos.pressure(r)).collect();
+            let sounds = densities.iter().map(|&r| eos.sound_speed_at(r)).collect();
+            return Ok((pressures, Vec::new(), sounds));
+        }
+        let g = eos.gamma;
+        let energies: Vec<f64> = match thermo {
+            Thermo::Energies(e) if e.len() == n => e.to_vec(),
+            Thermo::Entropies(a) if a.len() == n => densities
+                .iter()
+                .zip(a)
+                .map(|(r, a)| a * r.powf(g - 1.0) / (g - 1.0))
+                .collect(),
+            _ => {
+                return Err(Error::InvalidSetting {
+                    key: "equation_of_state",
+                    message: format!(
+                        "an ideal gas needs the specific internal energy of each of the {n} \
+                         particles"
+                    ),
+                })
+            }
+        };
+        let pressures = densities
+            .iter()
+            .zip(&energies)
+            .map(|(&r, &e)| eos.gas_pressure(r, e))
+            .collect();
+        let sounds = energies.iter().map(|&e| eos.gas_sound_speed(e)).collect();
+        Ok((pressures, energies, sounds))
+    }
+}
+
+impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
+    /// [`Fluid::evaluate_thermo`] for a barotropic law.
+    ///
+    /// # Errors
+    /// As [`Fluid::evaluate_thermo`] (an ideal gas needs its energies).
     ///
     /// # Panics
     /// If the three slices differ in length.
@@ -171,6 +264,27 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         velocities: &[Point<D>],
         masses: &[f64],
     ) -> Result<Evaluation<D>> {
+        self.evaluate_thermo(positions, velocities, masses, Thermo::Barotropic)
+    }
+
+    /// Volumes, densities, pressures and forces at `positions` with `velocities`.
+    ///
+    /// The viscous sums run over the stencil of `∂V/∂X`: for SPH volumes the pairs within `h`
+    /// (one neighbour search per evaluation).
+    ///
+    /// # Errors
+    /// As [`VolumeFunction::sensitivities`] and [`Fluid::thermodynamics`].
+    ///
+    /// # Panics
+    /// If the three slices differ in length.
+    #[track_caller]
+    pub fn evaluate_thermo(
+        &self,
+        positions: &[Point<D>],
+        velocities: &[Point<D>],
+        masses: &[f64],
+        thermo: Thermo<'_>,
+    ) -> Result<Evaluation<D>> {
         assert_eq!(
             positions.len(),
             velocities.len(),
@@ -180,7 +294,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         let sensitivities = self.volumes.sensitivities(positions)?;
         let volumes = sensitivities.volumes;
         let densities: Vec<f64> = masses.iter().zip(&volumes).map(|(m, v)| m / v).collect();
-        let pressures: Vec<f64> = densities.iter().map(|&r| self.eos.pressure(r)).collect();
+        let (pressures, energies, sound_speeds) = self.thermodynamics(&densities, thermo)?;
         // F_i = Σ_j P_j ∂V_j/∂x_i: row j of ∂V/∂X scattered with weight P_j (a transposed
         // product without building the transpose).
         let derivatives = &sensitivities.node_derivatives;
@@ -193,11 +307,15 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                 total_volume_gradient[i as usize] += d;
             }
         }
-        let viscous_forces = if self.viscosity > 0.0 || self.artificial_viscosity > 0.0 {
+        let (viscous_forces, heating) = if self.viscosity > 0.0 || self.artificial_viscosity > 0.0 {
             let graph = derivatives.graph();
-            self.viscous_forces(graph, positions, velocities, masses, &volumes, &densities)
+            let fields = [&volumes[..], &densities, &sound_speeds];
+            self.viscous_forces(graph, positions, velocities, masses, fields)
         } else {
-            vec![Point::zeros(); positions.len()]
+            (
+                vec![Point::zeros(); positions.len()],
+                vec![0.0; positions.len()],
+            )
         };
         let dissipation = -velocities
             .iter()
@@ -208,30 +326,33 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
             volumes,
             densities,
             pressures,
+            energies,
+            sound_speeds,
             pressure_forces,
             viscous_forces,
             dissipation,
+            heating,
             total_volume_gradient,
         })
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// The viscous forces and their heat `q_i = −½ Σ_j f_ij · v_ij`; `fields` are the
+    /// volumes, densities and sound speeds.
     fn viscous_forces(
         &self,
         graph: &Graph,
         x: &[Point<D>],
         v: &[Point<D>],
         m: &[f64],
-        volumes: &[f64],
-        rho: &[f64],
-    ) -> Vec<Point<D>> {
+        [volumes, rho, sounds]: [&[f64]; 3],
+    ) -> (Vec<Point<D>>, Vec<f64>) {
         let c = self.kernel.normalisation::<D>(self.h);
         let eta2 = 0.0025 * self.h * self.h;
         let central = 2.0 * (D as f64 + 2.0);
         (0..x.len())
             .into_par_iter()
             .map(|i| {
-                let mut f = Point::<D>::zeros();
+                let (mut f, mut heat) = (Point::<D>::zeros(), 0.0);
                 for &j in graph.row(i) {
                     let j = j as usize;
                     if j == i {
@@ -244,6 +365,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                     let vij = v[i] - v[j];
                     let approach = vij.dot(&xij) / (xij.norm_squared() + eta2);
                     let mut scale = 0.0;
+                    let mut pair = Point::<D>::zeros();
                     if self.viscosity > 0.0 {
                         let mu = self.viscosity * 0.5 * (rho[i] + rho[j]);
                         match self.viscous_form {
@@ -252,22 +374,23 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                             }
                             ViscousForm::Morris => {
                                 let radial = xij.dot(&grad) / (xij.norm_squared() + eta2);
-                                f += vij * (2.0 * mu * (volumes[i] * volumes[j]) * radial);
+                                pair = vij * (2.0 * mu * (volumes[i] * volumes[j]) * radial);
                             }
                         }
                     }
                     if self.artificial_viscosity > 0.0 && approach < 0.0 {
-                        let sound = 0.5
-                            * (self.eos.sound_speed_at(rho[i]) + self.eos.sound_speed_at(rho[j]));
+                        let sound = 0.5 * (sounds[i] + sounds[j]);
                         let pi = -self.artificial_viscosity * sound * (0.5 * self.h) * approach
                             / (0.5 * (rho[i] + rho[j]));
                         scale -= (m[i] * m[j]) * pi;
                     }
-                    f += grad * scale;
+                    pair += grad * scale;
+                    f += pair;
+                    heat -= 0.5 * pair.dot(&vij);
                 }
-                f
+                (f, heat)
             })
-            .collect()
+            .unzip()
     }
 
     /// The largest stable step: `Δt = courant · h / max_i(c_i + |v_i|)`, and with viscosity at
@@ -276,8 +399,8 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         let signal = state
             .velocities
             .iter()
-            .zip(&eval.densities)
-            .map(|(v, &r)| self.eos.sound_speed_at(r) + v.norm())
+            .zip(&eval.sound_speeds)
+            .map(|(v, &c)| c + v.norm())
             .fold(0.0, f64::max);
         let mut dt = courant * self.h / signal.max(f64::MIN_POSITIVE);
         if self.viscosity > 0.0 {
@@ -286,7 +409,8 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         dt
     }
 
-    /// `H = Σ_i m_i(½|v_i|² + u(ρ_i))`: (kinetic, internal).
+    /// `H = Σ_i m_i(½|v_i|² + u(ρ_i))` (`u(ρ_i)` is `e_i` for an ideal gas): (kinetic,
+    /// internal).
     pub fn energy(&self, state: &State<D>, eval: &Evaluation<D>) -> (f64, f64) {
         let kinetic = state
             .velocities
@@ -294,12 +418,15 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
             .zip(&state.masses)
             .map(|(v, m)| 0.5 * m * v.norm_squared())
             .sum();
-        let internal = eval
-            .densities
-            .iter()
-            .zip(&state.masses)
-            .map(|(&r, m)| m * self.eos.internal_energy(r))
-            .sum();
+        let internal = if self.eos.is_ideal_gas() {
+            state.energies.iter().zip(&state.masses).map(|(e, m)| m * e).sum()
+        } else {
+            eval.densities
+                .iter()
+                .zip(&state.masses)
+                .map(|(&r, m)| m * self.eos.internal_energy(r))
+                .sum()
+        };
         (kinetic, internal)
     }
 }
@@ -316,7 +443,8 @@ pub struct Simulation<const D: usize, V> {
     pub evaluation: Evaluation<D>,
     /// The time.
     pub time: f64,
-    /// `∫ −Σ v·F^ν dt` so far (trapezoidal rule), so that `H + dissipated` is conserved.
+    /// `∫ −Σ v·F^ν dt` so far (trapezoidal rule), so that `H + dissipated` is conserved (0 for
+    /// an ideal gas, whose internal energy takes up that heat).
     pub dissipated: f64,
     /// The neighbour list of the pair evaluation ([`Fluid::evaluate_with`]), kept between
     /// steps.
@@ -334,11 +462,12 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
             *x = fluid.space.wrap(x);
         }
         let mut pairs = None;
-        let evaluation = fluid.evaluate_with(
+        let evaluation = fluid.evaluate_with_thermo(
             &mut pairs,
             &state.positions,
             &state.velocities,
             &state.masses,
+            fluid.thermo_of(&state),
         )?;
         Ok(Simulation {
             fluid,
@@ -351,13 +480,34 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
     }
 
     /// One kick–drift–kick step of length `dt`:
-    /// `v ← v + ½Δt a(x, v)`, `x ← x + Δt v`, `v ← v + ½Δt a(x, v)`.
+    /// `v ← v + ½Δt a(x, v)`, `x ← x + Δt v`, `v ← v + ½Δt a(x, v)`; for an ideal gas also
+    /// `e ← e + ½Δt q/m` in each kick and `e ← e (V(x_old)/V(x_new))^{γ−1}` (the adiabatic
+    /// energy equation, exactly) over the drift (module doc).
     ///
     /// # Errors
-    /// As [`Fluid::evaluate_with`]; the state is then left at the drifted positions.
+    /// As [`Fluid::evaluate_with_thermo`]; the state is then left at the drifted positions.
     pub fn step(&mut self, dt: f64) -> Result<()> {
         let before = self.evaluation.dissipation;
+        let gas = self.fluid.eos.is_ideal_gas();
+        let g = self.fluid.eos.gamma;
         let state = &mut self.state;
+        // The heat of the first half kick, then the entropic functions A_i = P_i/ρ_i^γ that
+        // the drift keeps.
+        let entropies: Vec<f64> = if gas {
+            let eval = &self.evaluation;
+            state
+                .energies
+                .iter_mut()
+                .zip(&state.masses)
+                .zip(eval.heating.iter().zip(&eval.densities))
+                .map(|((e, m), (q, rho))| {
+                    *e += 0.5 * dt * q / m;
+                    (g - 1.0) * *e / rho.powf(g - 1.0)
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         let space = self.fluid.space;
         let forces = self.evaluation.total_forces();
         let shifting = self.fluid.shifting;
@@ -371,11 +521,17 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
                 *v += f * (0.5 * dt / m);
                 *x = space.wrap(&(*x + *v * dt + g * shifting));
             });
-        self.evaluation = self.fluid.evaluate_with(
+        let thermo = if gas {
+            Thermo::Entropies(&entropies)
+        } else {
+            Thermo::Barotropic
+        };
+        self.evaluation = self.fluid.evaluate_with_thermo(
             &mut self.pairs,
             &state.positions,
             &state.velocities,
             &state.masses,
+            thermo,
         )?;
         let forces = self.evaluation.total_forces();
         state
@@ -383,7 +539,20 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
             .par_iter_mut()
             .zip(forces.par_iter().zip(&state.masses))
             .for_each(|(v, (f, m))| *v += f * (0.5 * dt / m));
-        self.dissipated += 0.5 * dt * (before + self.evaluation.dissipation);
+        if gas {
+            // The heat of the second half kick; the reported pressures and sound speeds follow
+            // (the forces of the next first kick keep the pressures before it).
+            let eval = &mut self.evaluation;
+            let eos = self.fluid.eos;
+            for (i, e) in eval.energies.iter_mut().enumerate() {
+                *e += 0.5 * dt * eval.heating[i] / state.masses[i];
+                eval.pressures[i] = eos.gas_pressure(eval.densities[i], *e);
+                eval.sound_speeds[i] = eos.gas_sound_speed(*e);
+            }
+            state.energies.clone_from(&eval.energies);
+        } else {
+            self.dissipated += 0.5 * dt * (before + self.evaluation.dissipation);
+        }
         self.time += dt;
         Ok(())
     }

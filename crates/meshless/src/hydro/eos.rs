@@ -1,10 +1,12 @@
 //! Barotropic equations of state `P(ρ)` with their specific internal energy `u(ρ)`, related by
 //! `P = ρ² u'(ρ)` (thesis App. G, eq. G.8), so that `H = Σ_i m_i (½|v_i|² + u(ρ_i))` is the
-//! energy that the momentum equation (G.9) conserves.
+//! energy that the momentum equation (G.9) conserves; and the ideal gas `P = (γ−1)ρe`, whose
+//! specific internal energy `e_i` each particle carries (its energy equation is in
+//! [`super::dynamics`]).
 
 use serde::{Deserialize, Serialize};
 
-/// Which barotropic law (names in case files: `linear`, `tait`, `isentropic`).
+/// Which law (names in case files: `linear`, `tait`, `isentropic`, `ideal-gas`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum EquationOfStateKind {
@@ -15,6 +17,11 @@ pub enum EquationOfStateKind {
     Tait,
     /// Isentropic ideal gas, `P = Kρ^γ` with `K = c₀²/(γρ₀^{γ−1})` (sound speed `c₀` at `ρ₀`).
     Isentropic,
+    /// Ideal gas, `P = (γ−1)ρe` with the specific internal energy `e` of each particle
+    /// ([`EquationOfState::gas_pressure`]). Where a density alone is given (the barotropic
+    /// methods of [`EquationOfState`]) it is the isentrope through `ρ₀` with sound speed `c₀`,
+    /// the [`EquationOfStateKind::Isentropic`] law.
+    IdealGas,
 }
 
 /// A barotropic equation of state with reference density `ρ₀`, sound speed `c₀` at `ρ₀`,
@@ -53,7 +60,9 @@ impl EquationOfState {
         match self.kind {
             EquationOfStateKind::Linear => c * c * (rho - rho0) + p0,
             EquationOfStateKind::Tait => self.tait_b() * ((rho / rho0).powf(g) - 1.0) + p0,
-            EquationOfStateKind::Isentropic => self.isentropic_k() * rho.powf(g),
+            EquationOfStateKind::Isentropic | EquationOfStateKind::IdealGas => {
+                self.isentropic_k() * rho.powf(g)
+            }
         }
     }
 
@@ -69,7 +78,9 @@ impl EquationOfState {
         let rho = match self.kind {
             EquationOfStateKind::Linear => rho0 + (p - p0) / (c * c),
             EquationOfStateKind::Tait => rho0 * ((p - p0) / self.tait_b() + 1.0).powf(1.0 / g),
-            EquationOfStateKind::Isentropic => (p / self.isentropic_k()).powf(1.0 / g),
+            EquationOfStateKind::Isentropic | EquationOfStateKind::IdealGas => {
+                (p / self.isentropic_k()).powf(1.0 / g)
+            }
         };
         (rho.is_finite() && rho > 0.0).then_some(rho)
     }
@@ -95,7 +106,9 @@ impl EquationOfState {
                 b * (rho.powf(g - 1.0) - rho0.powf(g - 1.0)) / ((g - 1.0) * rho0.powf(g))
                     + (b - p0) * (1.0 / rho - 1.0 / rho0)
             }
-            EquationOfStateKind::Isentropic => self.isentropic_k() * rho.powf(g - 1.0) / (g - 1.0),
+            EquationOfStateKind::Isentropic | EquationOfStateKind::IdealGas => {
+                self.isentropic_k() * rho.powf(g - 1.0) / (g - 1.0)
+            }
         }
     }
 
@@ -104,10 +117,25 @@ impl EquationOfState {
         let (c, rho0, g) = (self.sound_speed, self.density, self.gamma);
         match self.kind {
             EquationOfStateKind::Linear => c,
-            EquationOfStateKind::Tait | EquationOfStateKind::Isentropic => {
-                c * (rho / rho0).powf(0.5 * (g - 1.0))
-            }
+            EquationOfStateKind::Tait
+            | EquationOfStateKind::Isentropic
+            | EquationOfStateKind::IdealGas => c * (rho / rho0).powf(0.5 * (g - 1.0)),
         }
+    }
+
+    /// Whether the law is the ideal gas, whose state needs `e` besides `ρ`.
+    pub fn is_ideal_gas(&self) -> bool {
+        self.kind == EquationOfStateKind::IdealGas
+    }
+
+    /// The ideal-gas pressure `(γ−1)ρe`.
+    pub fn gas_pressure(&self, rho: f64, e: f64) -> f64 {
+        (self.gamma - 1.0) * rho * e
+    }
+
+    /// The ideal-gas sound speed `√(γP/ρ) = √(γ(γ−1)e)` (0 for `e ≤ 0`).
+    pub fn gas_sound_speed(&self, e: f64) -> f64 {
+        (self.gamma * (self.gamma - 1.0) * e).max(0.0).sqrt()
     }
 }
 
@@ -121,6 +149,7 @@ mod tests {
             EquationOfStateKind::Linear,
             EquationOfStateKind::Tait,
             EquationOfStateKind::Isentropic,
+            EquationOfStateKind::IdealGas,
         ] {
             let eos = EquationOfState {
                 kind,
@@ -145,6 +174,13 @@ mod tests {
                 assert!((eos.density_at(p).unwrap() - rho).abs() < 1e-12, "{kind:?}");
             }
             assert!((eos.sound_speed_at(1.3) - 7.0).abs() < 1e-12);
+            if kind == EquationOfStateKind::IdealGas {
+                // On its isentrope the gas law gives the barotropic pressure and sound speed.
+                let (rho, e) = (1.45, eos.internal_energy(1.45));
+                assert!((eos.gas_pressure(rho, e) - eos.pressure(rho)).abs() < 1e-12);
+                assert!((eos.gas_sound_speed(e) - eos.sound_speed_at(rho)).abs() < 1e-12);
+                assert_eq!(eos.gas_sound_speed(-1.0), 0.0);
+            }
         }
     }
 }

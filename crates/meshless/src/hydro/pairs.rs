@@ -21,7 +21,7 @@
 //! particle has moved `s/2` or more from there: until then every pair within `h` is on it
 //! (`|x_ij| ≥ |x_ij^0| − |δ_i| − |δ_j| > h + s − s`), and the kernel vanishes beyond `h`.
 
-use super::dynamics::{Evaluation, Fluid, Space, ViscousForm};
+use super::dynamics::{Evaluation, Fluid, Space, Thermo, ViscousForm};
 use crate::neighbors::{neighbor_graph, periodic_neighbor_graph, NeighborSearch};
 use crate::sparse::Graph;
 use crate::volume::{SphPairs, VolumeFunction};
@@ -113,12 +113,10 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         (same_space && pairs.h == self.h && pairs.kernel == self.kernel).then_some(pairs)
     }
 
-    /// [`Fluid::evaluate`], pair by pair on `list` where [`Fluid::sph_pairs`] applies
-    /// (building or rebuilding `list` when it does not cover `positions`), through the sparse
-    /// `∂V/∂X` otherwise (`list` is then left alone).
+    /// [`Fluid::evaluate_with_thermo`] for a barotropic law.
     ///
     /// # Errors
-    /// As [`Fluid::evaluate`]; [`Error::DuplicateNode`] for two particles at the same place.
+    /// As [`Fluid::evaluate_with_thermo`].
     ///
     /// # Panics
     /// If the three slices differ in length.
@@ -130,8 +128,30 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         velocities: &[Point<D>],
         masses: &[f64],
     ) -> Result<Evaluation<D>> {
+        self.evaluate_with_thermo(list, positions, velocities, masses, Thermo::Barotropic)
+    }
+
+    /// [`Fluid::evaluate_thermo`], pair by pair on `list` where [`Fluid::sph_pairs`] applies
+    /// (building or rebuilding `list` when it does not cover `positions`), through the sparse
+    /// `∂V/∂X` otherwise (`list` is then left alone).
+    ///
+    /// # Errors
+    /// As [`Fluid::evaluate_thermo`]; [`Error::DuplicateNode`] for two particles at the same
+    /// place.
+    ///
+    /// # Panics
+    /// If the three slices differ in length.
+    #[track_caller]
+    pub fn evaluate_with_thermo(
+        &self,
+        list: &mut Option<PairList<D>>,
+        positions: &[Point<D>],
+        velocities: &[Point<D>],
+        masses: &[f64],
+        thermo: Thermo<'_>,
+    ) -> Result<Evaluation<D>> {
         let Some(pairs) = self.sph_pairs() else {
-            return self.evaluate(positions, velocities, masses);
+            return self.evaluate_thermo(positions, velocities, masses, thermo);
         };
         assert_eq!(
             positions.len(),
@@ -144,7 +164,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
             *list = Some(PairList::build(&pairs, positions, builds)?);
         }
         let list = list.as_mut().expect("built above");
-        self.evaluate_pairs(list, positions, velocities, masses)
+        self.evaluate_pairs(list, positions, velocities, masses, thermo)
     }
 
     fn evaluate_pairs(
@@ -153,6 +173,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         x: &[Point<D>],
         v: &[Point<D>],
         m: &[f64],
+        thermo: Thermo<'_>,
     ) -> Result<Evaluation<D>> {
         let (kernel, h, space) = (self.kernel, self.h, self.space);
         let (h2, inverse_h) = (h * h, 1.0 / h);
@@ -212,7 +233,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
             })
             .collect::<Result<_>>()?;
         let densities: Vec<f64> = m.iter().zip(&volumes).map(|(m, v)| m / v).collect();
-        let pressures: Vec<f64> = densities.iter().map(|&r| self.eos.pressure(r)).collect();
+        let (pressures, energies, sound_speeds) = self.thermodynamics(&densities, thermo)?;
         let squares: Vec<(f64, f64)> = volumes
             .iter()
             .zip(&pressures)
@@ -222,7 +243,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         let artificial = self.artificial_viscosity > 0.0;
         let eta2 = 0.0025 * h2;
         let central = 2.0 * (D as f64 + 2.0);
-        let rows: Vec<[Point<D>; 3]> = list
+        let rows: Vec<([Point<D>; 3], f64)> = list
             .near
             .par_iter()
             .enumerate()
@@ -232,6 +253,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                     Point::<D>::zeros(),
                     Point::<D>::zeros(),
                 );
+                let mut heat = 0.0;
                 for n in near {
                     let (j, xij) = (n.j as usize, n.xij);
                     let grad = xij * n.gradient;
@@ -245,6 +267,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                     let vij = v[i] - v[j];
                     let approach = vij.dot(&xij) / (r2 + eta2);
                     let mut scale = 0.0;
+                    let mut pair = Point::<D>::zeros();
                     if viscous {
                         let mu = self.viscosity * 0.5 * (densities[i] + densities[j]);
                         match self.viscous_form {
@@ -253,34 +276,38 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                             }
                             ViscousForm::Morris => {
                                 let radial = xij.dot(&grad) / (r2 + eta2);
-                                friction += vij * (2.0 * mu * (volumes[i] * volumes[j]) * radial);
+                                pair = vij * (2.0 * mu * (volumes[i] * volumes[j]) * radial);
                             }
                         }
                     }
                     if artificial && approach < 0.0 {
-                        let sound = 0.5
-                            * (self.eos.sound_speed_at(densities[i])
-                                + self.eos.sound_speed_at(densities[j]));
+                        let sound = 0.5 * (sound_speeds[i] + sound_speeds[j]);
                         let pi = -self.artificial_viscosity * sound * (0.5 * h) * approach
                             / (0.5 * (densities[i] + densities[j]));
                         scale -= (m[i] * m[j]) * pi;
                     }
-                    friction += grad * scale;
+                    pair += grad * scale;
+                    friction += pair;
+                    heat -= 0.5 * pair.dot(&vij);
                 }
-                [pressure, shift, friction]
+                ([pressure, shift, friction], heat)
             })
             .collect();
-        let pressure_forces = rows.iter().map(|r| r[0]).collect();
-        let total_volume_gradient = rows.iter().map(|r| r[1]).collect();
-        let viscous_forces: Vec<Point<D>> = rows.iter().map(|r| r[2]).collect();
+        let pressure_forces = rows.iter().map(|r| r.0[0]).collect();
+        let total_volume_gradient = rows.iter().map(|r| r.0[1]).collect();
+        let viscous_forces: Vec<Point<D>> = rows.iter().map(|r| r.0[2]).collect();
+        let heating = rows.iter().map(|r| r.1).collect();
         let dissipation = -v.iter().zip(&viscous_forces).map(|(v, f)| v.dot(f)).sum::<f64>();
         Ok(Evaluation {
             volumes,
             densities,
             pressures,
+            energies,
+            sound_speeds,
             pressure_forces,
             viscous_forces,
             dissipation,
+            heating,
             total_volume_gradient,
         })
     }

@@ -8,9 +8,28 @@
 //!
 //! with `ν = U·1/Re`; the maximum speed decays as `e^{−8π²t/Re}`. The particles start on a
 //! Cartesian lattice with this velocity and the density `ρ(P₀ + p)` of the equation of state.
+//!
+//! Sod's shock tube (`flow = "sod"`, an ideal gas): the periodic double tube of
+//! [`RiemannProblem::double_tube`], `(ρ, P) = (1, 1)` on `x < ½` and `(0.125, 0.1)` on
+//! `x ≥ ½`, at rest, so that Sod's problem sits at `x = ½` and its mirror image at `x = 0 ≡ 1`
+//! and no wall is needed. The particles sit on one Cartesian lattice for both states, with
+//! unequal masses `m_i = ρ_i V_i(X)`: the volumes of App. G are geometric (they depend on the
+//! positions, not on the masses), so one lattice keeps the cloud regular across the contact
+//! and fits the periodic rows in `y` (an equal-mass cloud needs spacings in the ratio
+//! `8^{1/D}`, which no lattice of the box fits), and the initial pressure is exactly continuous
+//! across the contact. The report's `density_l1_error` is `Σ_i V_i |ρ_i − ρ(x_i, T)| / Σ_i V_i`
+//! against the exact solution; the run must end before the waves of the two interfaces meet
+//! ([`RiemannProblem::double_tube_end`], 0.1427 for `γ = 1.4`).
+//!
+//! The Gresho vortex (`flow = "gresho"`, an ideal gas, Gresho & Chan 1990, Liska & Wendroff
+//! 2003): about the centre of the unit box, `ρ = ρ₀`, azimuthal speed `U v̂(r)` and pressure
+//! `ρ₀U² P̂(r)`, `v̂ = 5r, 2 − 5r, 0` and `P̂ = 5 + 12.5r², 9 + 12.5r² − 20r + 4 ln 5r,
+//! 3 + 4 ln 2` on `r < 0.2`, `0.2 ≤ r < 0.4`, `r ≥ 0.4`: `P̂' = v̂²/r`, so the flow is stationary.
+//! The report's `velocity_l1_error` is `Σ_i V_i |v_i − v(x_i)| / (U Σ_i V_i)` at the end.
 
 use super::dynamics::{Fluid, Simulation, Space, State, ViscousForm};
 use super::eos::{EquationOfState, EquationOfStateKind};
+use super::riemann::RiemannProblem;
 use crate::cloud::{CloudKind, PointCloud, SplitMix64};
 use crate::geometry::Domain;
 use crate::kernel::Kernel;
@@ -42,6 +61,38 @@ pub enum Flow {
     Random,
     /// At rest.
     Rest,
+    /// Sod's shock tube as a periodic double tube along `x` (module doc; an ideal gas).
+    Sod,
+    /// The stationary Gresho vortex (module doc; an ideal gas).
+    Gresho,
+}
+
+/// The azimuthal speed `v̂(r)` and pressure `P̂(r)` of the unit Gresho vortex (module doc).
+pub fn gresho_profile(r: f64) -> (f64, f64) {
+    if r < 0.2 {
+        (5.0 * r, 5.0 + 12.5 * r * r)
+    } else if r < 0.4 {
+        (
+            2.0 - 5.0 * r,
+            9.0 + 12.5 * r * r - 20.0 * r + 4.0 * (5.0 * r).ln(),
+        )
+    } else {
+        (0.0, 3.0 + 4.0 * std::f64::consts::LN_2)
+    }
+}
+
+/// The Gresho velocity of amplitude `speed` at `x` (in the `x`–`y` plane about the centre of
+/// the unit box) and its pressure over `ρ₀U²`.
+fn gresho_state<const D: usize>(x: &Point<D>, speed: f64) -> (Point<D>, f64) {
+    let (dx, dy) = (x[0] - 0.5, x[1] - 0.5);
+    let r = dx.hypot(dy);
+    let (v, p) = gresho_profile(r);
+    let mut velocity = Point::<D>::zeros();
+    if r > 0.0 {
+        velocity[0] = -speed * v * dy / r;
+        velocity[1] = speed * v * dx / r;
+    }
+    (velocity, p)
 }
 
 /// The settings of one hydrodynamics run (the `[hydro]` table of a case file).
@@ -78,7 +129,7 @@ pub struct HydroSetup {
     /// `P₀` of the linear and Tait laws.
     #[serde(default)]
     pub background_pressure: f64,
-    /// `γ`; default 7 (Tait) or 1.4 (isentropic).
+    /// `γ`; default 7 (Tait) or 1.4 (isentropic, ideal gas).
     #[serde(default)]
     pub gamma: Option<f64>,
     /// The end time (give this or `steps`).
@@ -173,7 +224,9 @@ impl HydroSetup {
     /// [`Error::InvalidSetting`] for a dimension other than 2 or 3, fewer than `4^D`
     /// particles, a non-positive speed, Reynolds number, sound speed, density, Courant number,
     /// time step or smoothing ratio, `γ ≤ 1`, a negative artificial viscosity or shifting, both or neither
-    /// of `end_time` and `steps`, a `taylor-green` flow in free space, or no frame.
+    /// of `end_time` and `steps`, a `taylor-green` flow in free space, a `sod` or `gresho` flow
+    /// with a barotropic law or in free space, a `sod` run given by `steps` or past the time
+    /// its waves meet, or no frame.
     pub fn validate(&self) -> Result<()> {
         let bad = |key: &'static str, message: String| Err(Error::InvalidSetting { key, message });
         if !(2..=3).contains(&self.dimension) {
@@ -237,6 +290,46 @@ impl HydroSetup {
                 "the Taylor–Green vortex needs boundary = \"periodic\"".into(),
             );
         }
+        if matches!(self.flow, Flow::Sod | Flow::Gresho) {
+            let name = if self.flow == Flow::Sod {
+                "the Sod shock tube"
+            } else {
+                "the Gresho vortex"
+            };
+            if self.equation_of_state != EquationOfStateKind::IdealGas {
+                return bad(
+                    "equation_of_state",
+                    format!(
+                        "{name} needs equation_of_state = \"ideal-gas\" (it has {:?}, a \
+                         barotropic law)",
+                        self.equation_of_state
+                    ),
+                );
+            }
+            if self.boundary == Boundary::Free {
+                return bad("boundary", format!("{name} needs boundary = \"periodic\""));
+            }
+        }
+        if self.flow == Flow::Sod {
+            if self.steps.is_some() {
+                return bad(
+                    "steps",
+                    "the Sod shock tube runs to an end_time, not a step count".into(),
+                );
+            }
+            let limit = self.sod_problem().double_tube_end().unwrap_or(0.0);
+            if let Some(end) = self.end_time {
+                if end > limit {
+                    return bad(
+                        "end_time",
+                        format!(
+                            "{end} is after {limit:.4}, when the waves of the two interfaces \
+                             of the periodic tube meet"
+                        ),
+                    );
+                }
+            }
+        }
         if self.frames == 0 {
             return bad("frames", "at least one frame is needed".into());
         }
@@ -278,10 +371,15 @@ impl HydroSetup {
         self.reynolds.map_or(0.0, |re| self.speed / re)
     }
 
+    /// Sod's Riemann problem with this `γ`.
+    pub fn sod_problem(&self) -> RiemannProblem {
+        RiemannProblem::sod(self.equation_of_state().gamma)
+    }
+
     /// The equation of state of these settings.
     pub fn equation_of_state(&self) -> EquationOfState {
         let gamma = self.gamma.unwrap_or(match self.equation_of_state {
-            EquationOfStateKind::Isentropic => 1.4,
+            EquationOfStateKind::Isentropic | EquationOfStateKind::IdealGas => 1.4,
             _ => 7.0,
         });
         EquationOfState {
@@ -309,6 +407,8 @@ pub struct Frame<'a, const D: usize> {
     pub densities: &'a [f64],
     /// `P_i`.
     pub pressures: &'a [f64],
+    /// The specific internal energies `e_i` of an ideal gas (empty for a barotropic law).
+    pub energies: &'a [f64],
 }
 
 /// What a run reports (stable snake_case keys: scripts read them).
@@ -326,7 +426,8 @@ pub struct HydroReport {
     pub end_time: f64,
     /// The support radius `h`.
     pub h: f64,
-    /// `max_t |Σ m v(t) − Σ m v(0)| / Σ m|v(0)|`.
+    /// `max_t |Σ m v(t) − Σ m v(0)| / Σ m|v(0)|` (over `Σ m c(0)`, `c` the sound speed, for
+    /// a start at rest).
     pub momentum_error: f64,
     /// `max_t |L(t) − L(0)| / Σ m|x − x̄||v|` at `t = 0` (`L` about the initial centre of mass;
     /// `None` in a periodic box, where angular momentum is not conserved).
@@ -337,12 +438,17 @@ pub struct HydroReport {
     /// `|s(T)/s(0) − e^{−8π²νT}| / e^{−8π²νT}` for the Taylor–Green vortex, `s` the maximum
     /// particle speed (`None` without an exact solution).
     pub max_speed_error: Option<f64>,
-    /// `s(T)/s(0)`.
+    /// `s(T)/s(0)` (over the largest initial sound speed for a start at rest).
     pub max_speed_ratio: f64,
     /// The exact ratio `e^{−8π²νT}` (Taylor–Green only).
     pub exact_max_speed_ratio: Option<f64>,
     /// `max_i |ρ_i/ρ₀ − 1|` at the end.
     pub density_variation: f64,
+    /// `Σ_i V_i |ρ_i − ρ(x_i, T)| / Σ_i V_i` against the exact solution at the end (Sod only).
+    pub density_l1_error: Option<f64>,
+    /// `Σ_i V_i |v_i − v(x_i)| / (U Σ_i V_i)` against the stationary solution at the end
+    /// (Gresho only).
+    pub velocity_l1_error: Option<f64>,
     /// The maximum speed at each time of [`HydroSetup::checkpoints`] that the run reached.
     pub checkpoints: Vec<Checkpoint>,
 }
@@ -362,9 +468,10 @@ pub struct Checkpoint {
     pub max_speed_error: Option<f64>,
 }
 
-fn initial_state<const D: usize>(
-    setup: &HydroSetup,
-) -> Result<(Vec<Point<D>>, Vec<Point<D>>, Vec<f64>)> {
+/// Positions, velocities, densities and (ideal gas; empty otherwise) specific internal energies.
+type InitialState<const D: usize> = (Vec<Point<D>>, Vec<Point<D>>, Vec<f64>, Vec<f64>);
+
+fn initial_state<const D: usize>(setup: &HydroSetup) -> Result<InitialState<D>> {
     let side = setup.lattice_side();
     let positions = PointCloud::generate(
         &Domain::<D>::unit_box(),
@@ -377,7 +484,30 @@ fn initial_state<const D: usize>(
     let mut rng = SplitMix64::new(setup.seed);
     let mut velocities = Vec::with_capacity(positions.len());
     let mut densities = Vec::with_capacity(positions.len());
+    let mut energies = Vec::new();
+    let gas = eos.is_ideal_gas();
+    let g = eos.gamma;
     for x in &positions {
+        // Sod and Gresho give density and pressure, hence e = P/((γ−1)ρ).
+        match setup.flow {
+            Flow::Sod => {
+                let problem = setup.sod_problem();
+                let s = problem.double_tube(x[0], 0.0).expect("Sod's data are physical");
+                velocities.push(Point::zeros());
+                densities.push(s.density);
+                energies.push(s.pressure / ((g - 1.0) * s.density));
+                continue;
+            }
+            Flow::Gresho => {
+                let (v, p) = gresho_state(x, u);
+                let p = setup.density * u * u * p;
+                velocities.push(v);
+                densities.push(setup.density);
+                energies.push(p / ((g - 1.0) * setup.density));
+                continue;
+            }
+            _ => {}
+        }
         let (v, p) = match setup.flow {
             Flow::TaylorGreen => {
                 let (a, b) = (2.0 * PI * x[0], 2.0 * PI * x[1]);
@@ -391,9 +521,12 @@ fn initial_state<const D: usize>(
             }
             Flow::Random => (Point::from_fn(|_, _| u * (2.0 * rng.next_f64() - 1.0)), 0.0),
             Flow::Rest => (Point::zeros(), 0.0),
+            Flow::Sod | Flow::Gresho => unreachable!("handled above"),
         };
         let reference = match eos.kind {
-            EquationOfStateKind::Isentropic => eos.pressure(eos.density),
+            EquationOfStateKind::Isentropic | EquationOfStateKind::IdealGas => {
+                eos.pressure(eos.density)
+            }
             _ => eos.background_pressure,
         };
         let rho = eos.density_at(reference + p).ok_or_else(|| Error::InvalidSetting {
@@ -405,8 +538,12 @@ fn initial_state<const D: usize>(
         })?;
         velocities.push(v);
         densities.push(rho);
+        if gas {
+            // On the isentrope through ρ₀: P = Kρ^γ = (γ−1)ρe.
+            energies.push(eos.internal_energy(rho));
+        }
     }
-    Ok((positions, velocities, densities))
+    Ok((positions, velocities, densities, energies))
 }
 
 /// Runs `setup` in dimension `D`; `progress` hears of every step and `frame` receives
@@ -450,7 +587,7 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
     progress: &dyn ProgressSink,
     frame: &mut dyn FnMut(&Frame<'_, D>) -> Result<()>,
 ) -> Result<HydroReport> {
-    let (positions, velocities, densities) = initial_state::<D>(setup)?;
+    let (positions, velocities, densities, energies) = initial_state::<D>(setup)?;
     // m_i = ρ_i V_i(X), exactly: the densities of the first evaluation are the initial ones.
     let masses = volumes
         .volumes(&positions)?
@@ -475,6 +612,7 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
             positions,
             velocities,
             masses,
+            energies,
         },
     )?;
     let n = sim.state.positions.len();
@@ -488,14 +626,21 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
         .sum::<Point<D>>()
         / total_mass;
     let momentum0 = sim.momentum();
-    let momentum_scale = sim
-        .state
-        .velocities
-        .iter()
-        .zip(&sim.state.masses)
-        .map(|(v, m)| m * v.norm())
-        .sum::<f64>()
-        .max(f64::MIN_POSITIVE);
+    // A start at rest (Sod) has no momentum or speed to compare with: its scale is the
+    // sound speed, Σ m_i c_i and max c_i.
+    let at_rest = sim.state.velocities.iter().all(|v| *v == Point::<D>::zeros());
+    let sounds = &sim.evaluation.sound_speeds;
+    let momentum_scale = if at_rest {
+        sim.state.masses.iter().zip(sounds).map(|(m, c)| m * c).sum::<f64>()
+    } else {
+        sim.state
+            .velocities
+            .iter()
+            .zip(&sim.state.masses)
+            .map(|(v, m)| m * v.norm())
+            .sum::<f64>()
+    }
+    .max(f64::MIN_POSITIVE);
     let angular0 = sim.angular_momentum(&centre);
     let angular_scale = sim
         .state
@@ -510,7 +655,11 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
     let energy0 = kinetic0 + internal0;
     let energy_scale = if kinetic0 > 0.0 { kinetic0 } else { 1.0 };
     let max_speed = |v: &[Point<D>]| v.iter().map(|v| v.norm()).fold(0.0, f64::max);
-    let speed0 = max_speed(&sim.state.velocities);
+    let speed0 = if at_rest {
+        sounds.iter().copied().fold(0.0, f64::max)
+    } else {
+        max_speed(&sim.state.velocities)
+    };
 
     let emit = |sim: &Simulation<D, V>,
                 index: usize,
@@ -522,6 +671,7 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
             velocities: &sim.state.velocities,
             densities: &sim.evaluation.densities,
             pressures: &sim.evaluation.pressures,
+            energies: &sim.state.energies,
         })
     };
     emit(&sim, 0, frame)?;
@@ -605,6 +755,26 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
     let exact = (setup.flow == Flow::TaylorGreen)
         .then(|| (-8.0 * PI * PI * sim.fluid.viscosity * sim.time).exp());
     let rho0 = setup.density;
+    let volume_average = |error: &dyn Fn(usize) -> f64| {
+        let volumes = &sim.evaluation.volumes;
+        let total: f64 = volumes.iter().sum();
+        volumes.iter().enumerate().map(|(i, v)| v * error(i)).sum::<f64>() / total
+    };
+    let density_l1_error = (setup.flow == Flow::Sod).then(|| {
+        let problem = setup.sod_problem();
+        volume_average(&|i| {
+            let exact = problem
+                .double_tube(sim.state.positions[i][0], sim.time)
+                .expect("Sod's data are physical");
+            (sim.evaluation.densities[i] - exact.density).abs()
+        })
+    });
+    let velocity_l1_error = (setup.flow == Flow::Gresho).then(|| {
+        volume_average(&|i| {
+            let (exact, _) = gresho_state(&sim.state.positions[i], setup.speed);
+            (sim.state.velocities[i] - exact).norm() / setup.speed
+        })
+    });
     Ok(HydroReport {
         particles: n,
         steps,
@@ -624,6 +794,8 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
             .iter()
             .map(|r| (r / rho0 - 1.0).abs())
             .fold(0.0, f64::max),
+        density_l1_error,
+        velocity_l1_error,
         checkpoints,
     })
 }

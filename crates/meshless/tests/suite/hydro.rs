@@ -4,8 +4,8 @@
 
 use meshless::cloud::SplitMix64;
 use meshless::hydro::{
-    run_hydro, Boundary, EquationOfState, EquationOfStateKind, Evaluation, Flow, Fluid, HydroSetup,
-    Simulation, Space, State, ViscousForm,
+    gresho_profile, run_hydro, Boundary, EquationOfState, EquationOfStateKind, Evaluation, Flow,
+    Fluid, HydroSetup, RiemannProblem, Simulation, Space, State, Thermo, ViscousForm,
 };
 use meshless::kernel::Kernel;
 use meshless::neighbors::PeriodicBox;
@@ -250,6 +250,23 @@ fn assert_same_evaluation(pairs: &Evaluation<2>, general: &Evaluation<2>, what: 
     }
     let d = (pairs.dissipation - general.dissipation).abs() / general.dissipation.abs();
     assert!(d < 1e-11, "{what}: dissipation differs by {d:e}");
+    let scale = general.heating.iter().map(|q| q.abs()).fold(0.0, f64::max);
+    let d = pairs
+        .heating
+        .iter()
+        .zip(&general.heating)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(d < 1e-11 * scale, "{what}: heating differs by {d:e}");
+    assert_eq!(pairs.energies.len(), general.energies.len());
+    assert!(
+        scalar(&pairs.pressures, &general.pressures) < 1e-12,
+        "{what}: pressures"
+    );
+    assert!(
+        scalar(&pairs.sound_speeds, &general.sound_speeds) < 1e-12,
+        "{what}: sound speeds"
+    );
 }
 
 #[test]
@@ -341,6 +358,7 @@ fn a_run_on_the_pair_path_follows_the_sparse_path() {
         positions: x,
         velocities: v,
         masses: m,
+        energies: Vec::new(),
     };
     let with_pairs = Fluid {
         shifting: 1e-4,
@@ -620,4 +638,351 @@ fn bad_settings_name_their_key() {
             ..
         })
     ));
+}
+
+fn ideal_gas() -> EquationOfState {
+    EquationOfState {
+        kind: EquationOfStateKind::IdealGas,
+        gamma: 1.4,
+        ..eos()
+    }
+}
+
+/// Specific internal energies in `[1, 2)`.
+fn random_energies(n: usize, seed: u64) -> Vec<f64> {
+    let mut rng = SplitMix64::new(seed);
+    (0..n).map(|_| 1.0 + rng.next_f64()).collect()
+}
+
+#[test]
+fn the_ideal_gas_energy_equation_is_compatible_with_the_pressure_force() {
+    // m_i de_i/dt = −P_i Σ_j ∂V_i/∂x_j · v_j + q_i (dynamics module doc):
+    // (1) Σ_i v_i · Σ_j P_j ∂V_j/∂x_i = Σ_i P_i (∂V/∂X v)_i to round-off (the same double sum),
+    //     and Σ_i q_i = −Σ_i v_i · F^ν_i, so H = Σ ½m|v|² + m e is conserved semi-discretely;
+    // (2) the adiabatic energy e_i = A_i ρ_i^{γ−1}/(γ−1) that the step carries along the drift
+    //     has exactly that rate: a central difference of m_i e_i along x + εv;
+    // (3) the pair path gives the sparse path's heating, pressures and sound speeds.
+    let (x, v) = jittered(12, 1.0, 11);
+    let h = 0.25;
+    let periodic_box = PeriodicBox::unit();
+    let volumes = PeriodicSphVolumes::new(h, Kernel::WendlandC2, periodic_box).unwrap();
+    let mut model = fluid(volumes, Space::Periodic(periodic_box), h);
+    model.eos = ideal_gas();
+    let m = masses(&x, &model.volumes, 12);
+    let e = random_energies(x.len(), 13);
+    let eval = model.evaluate_thermo(&x, &v, &m, Thermo::Energies(&e)).unwrap();
+    assert_eq!(eval.energies, e);
+    for (i, e) in e.iter().enumerate() {
+        let p = 0.4 * eval.densities[i] * e;
+        assert!((eval.pressures[i] - p).abs() < 1e-14 * p);
+        assert!((eval.sound_speeds[i] - (1.4 * 0.4 * e).sqrt()).abs() < 1e-14);
+    }
+    let rates = model
+        .volumes
+        .sensitivities(&x)
+        .unwrap()
+        .node_derivatives
+        .apply_vector(&v);
+    let work: f64 = v.iter().zip(&eval.pressure_forces).map(|(v, f)| v.dot(f)).sum();
+    let compression: f64 = eval.pressures.iter().zip(&rates).map(|(p, r)| p * r).sum();
+    let scale: f64 = eval.pressures.iter().zip(&rates).map(|(p, r)| (p * r).abs()).sum();
+    assert!(
+        (work - compression).abs() < 1e-13 * scale,
+        "{work} vs {compression}"
+    );
+    let viscous_work: f64 = v.iter().zip(&eval.viscous_forces).map(|(v, f)| v.dot(f)).sum();
+    let heat: f64 = eval.heating.iter().sum();
+    assert!(heat > 0.0 && (heat + viscous_work).abs() < 1e-13 * heat);
+    assert!((heat - eval.dissipation).abs() < 1e-13 * heat);
+
+    let entropies: Vec<f64> = e
+        .iter()
+        .zip(&eval.densities)
+        .map(|(e, r)| 0.4 * e / r.powf(0.4))
+        .collect();
+    let internal = |eps: f64| -> Vec<f64> {
+        let y: Vec<Point<2>> = x.iter().zip(&v).map(|(x, v)| x + v * eps).collect();
+        let at = model
+            .evaluate_thermo(&y, &v, &m, Thermo::Entropies(&entropies))
+            .unwrap();
+        at.energies.iter().zip(&m).map(|(e, m)| e * m).collect()
+    };
+    let eps = 1e-6;
+    let (plus, minus) = (internal(eps), internal(-eps));
+    let rate_scale = eval
+        .pressures
+        .iter()
+        .zip(&rates)
+        .map(|(p, r)| (p * r).abs())
+        .fold(0.0, f64::max);
+    for i in 0..x.len() {
+        let fd = (plus[i] - minus[i]) / (2.0 * eps);
+        let exact = -eval.pressures[i] * rates[i];
+        assert!(
+            (fd - exact).abs() < 1e-6 * rate_scale,
+            "{i}: {fd} vs {exact}"
+        );
+    }
+
+    let mut list = None;
+    let pairs = model
+        .evaluate_with_thermo(&mut list, &x, &v, &m, Thermo::Energies(&e))
+        .unwrap();
+    assert!(list.is_some());
+    assert_same_evaluation(&pairs, &eval, "ideal gas");
+}
+
+#[test]
+fn an_ideal_gas_without_its_energies_is_refused_by_name() {
+    let (x, v) = jittered(8, 1.0, 3);
+    let h = 0.3;
+    let periodic_box = PeriodicBox::unit();
+    let volumes = PeriodicSphVolumes::new(h, Kernel::WendlandC2, periodic_box).unwrap();
+    let mut model = fluid(volumes, Space::Periodic(periodic_box), h);
+    model.eos = ideal_gas();
+    let m = masses(&x, &model.volumes, 4);
+    for result in [
+        model.evaluate(&x, &v, &m),
+        model.evaluate_thermo(&x, &v, &m, Thermo::Energies(&[1.0])),
+        model.evaluate_with(&mut None, &x, &v, &m),
+    ] {
+        assert!(
+            matches!(
+                result,
+                Err(Error::InvalidSetting {
+                    key: "equation_of_state",
+                    ..
+                })
+            ),
+            "{result:?}"
+        );
+    }
+    let state = State {
+        positions: x,
+        velocities: v,
+        masses: m,
+        energies: Vec::new(),
+    };
+    assert!(matches!(
+        Simulation::new(model, state),
+        Err(Error::InvalidSetting {
+            key: "equation_of_state",
+            ..
+        })
+    ));
+}
+
+fn ideal_gas_random(particles: usize, steps: usize) -> HydroSetup {
+    HydroSetup {
+        equation_of_state: EquationOfStateKind::IdealGas,
+        gamma: Some(1.4),
+        ..periodic_random(particles, steps)
+    }
+}
+
+#[test]
+fn the_ideal_gas_conserves_energy_to_second_order_and_momentum_to_round_off() {
+    // Inviscid, fixed steps: the step is the symplectic leapfrog of H(X) (the adiabatic part
+    // integrated exactly along the drift), so the energy error is O(Δt²).
+    let error = |dt: f64, artificial: f64| {
+        let mut setup = ideal_gas_random(144, 1);
+        setup.reynolds = None;
+        setup.artificial_viscosity = artificial;
+        setup.steps = None;
+        setup.end_time = Some(0.08);
+        setup.time_step = Some(dt);
+        run_hydro::<2>(&setup, &Silent, |_| Ok(())).unwrap()
+    };
+    let (coarse, fine) = (error(2e-3, 0.0), error(1e-3, 0.0));
+    let ratio = coarse.energy_error / fine.energy_error;
+    assert!(
+        (3.2..5.0).contains(&ratio),
+        "{:.3e} / {:.3e} = {ratio}",
+        coarse.energy_error,
+        fine.energy_error
+    );
+    assert!(coarse.energy_error < 1e-2, "{coarse:?}");
+    // With artificial viscosity (α = 1, which takes 75 % of the kinetic energy by t = 0.08)
+    // its heat goes into e and the energy error falls with the step, to first order only: the
+    // heat of a kick uses the velocities of the viscous forces, not the kick's mean velocity.
+    // Measured 6.1e-2 and 2.9e-2 of K(0) (ratio 2.1).
+    let (coarse, fine) = (error(2e-3, 1.0), error(1e-3, 1.0));
+    let ratio = coarse.energy_error / fine.energy_error;
+    assert!(coarse.energy_error < 0.1, "{coarse:?}");
+    assert!((1.6..3.0).contains(&ratio), "{ratio}");
+    // Momentum to round-off over 1 000 steps, with viscosity and artificial viscosity.
+    let mut setup = ideal_gas_random(144, 1000);
+    setup.artificial_viscosity = 1.0;
+    let report = run_hydro::<2>(&setup, &Silent, |_| Ok(())).unwrap();
+    assert!(report.momentum_error < 1e-12, "{report:?}");
+    // And angular momentum too in a free cluster with the central viscous form.
+    // (A gentle gas, c₀ = 1: a free cluster of gas expands.)
+    setup.boundary = Boundary::Free;
+    setup.speed = 0.2;
+    setup.sound_speed = Some(1.0);
+    setup.viscous_form = ViscousForm::Central;
+    let report = run_hydro::<2>(&setup, &Silent, |_| Ok(())).unwrap();
+    assert!(report.momentum_error < 1e-12, "{report:?}");
+    assert!(report.angular_momentum_error.unwrap() < 1e-12, "{report:?}");
+}
+
+#[test]
+fn a_uniform_ideal_gas_at_rest_stays_uniform() {
+    // A lattice at rest with one density and one energy: every force cancels by symmetry, so
+    // velocities, densities and energies keep their values to round-off.
+    let setup = HydroSetup {
+        flow: Flow::Rest,
+        artificial_viscosity: 1.0,
+        ..ideal_gas_random(400, 50)
+    };
+    let mut first = (Vec::new(), Vec::new());
+    let mut last = (Vec::new(), Vec::new(), Vec::new());
+    let report = run_hydro::<2>(&setup, &Silent, |frame| {
+        if frame.index == 0 {
+            first = (frame.densities.to_vec(), frame.energies.to_vec());
+        }
+        last = (
+            frame.densities.to_vec(),
+            frame.energies.to_vec(),
+            frame.velocities.to_vec(),
+        );
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(report.steps, 50);
+    assert_eq!(first.1.len(), 400);
+    let e0 = first.1[0];
+    assert!(e0 > 0.0);
+    for i in 0..400 {
+        assert!((last.0[i] - first.0[i]).abs() < 1e-12, "density {i}");
+        assert!((last.1[i] - e0).abs() < 1e-12 * e0, "energy {i}");
+        assert!(last.2[i].norm() < 1e-12, "velocity {i}: {:?}", last.2[i]);
+    }
+}
+
+fn sod(particles: usize) -> HydroSetup {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/sod.toml"),
+    )
+    .unwrap();
+    let table: toml::Table = toml::from_str(&text).unwrap();
+    let mut setup: HydroSetup = table["hydro"].clone().try_into().unwrap();
+    setup.particles = particles;
+    setup
+}
+
+#[test]
+fn sod_starts_on_the_exact_data_and_its_density_error_falls_with_resolution() {
+    // examples/sod.toml (the periodic double tube, h = 4Δx) at 50² and 100² to t = 0.1:
+    // measured L¹ density errors 0.0373 and 0.0219 (rate 0.77; SPH gets about first order).
+    let setup = sod(2500);
+    let problem = RiemannProblem::sod(1.4);
+    let report = run_hydro::<2>(&setup, &Silent, |frame| {
+        if frame.index == 0 {
+            for (x, (rho, e)) in
+                frame.positions.iter().zip(frame.densities.iter().zip(frame.energies))
+            {
+                let s = problem.double_tube(x[0], 0.0).unwrap();
+                assert!((rho - s.density).abs() < 1e-13 * s.density);
+                assert!((0.4 * rho * e - s.pressure).abs() < 1e-13);
+            }
+        }
+        Ok(())
+    })
+    .unwrap();
+    let fine = run_hydro::<2>(&sod(10_000), &Silent, |_| Ok(())).unwrap();
+    let (a, b) = (
+        report.density_l1_error.unwrap(),
+        fine.density_l1_error.unwrap(),
+    );
+    assert!(b < 0.8 * a && b < 0.03, "L¹ density error {a} → {b}");
+    assert!((report.end_time - 0.1).abs() < 1e-12);
+    for r in [&report, &fine] {
+        assert!(r.momentum_error < 1e-12, "{r:?}");
+        assert!(r.energy_error < 3e-3, "{r:?}");
+        assert_eq!(r.max_speed_error, None);
+        assert_eq!(r.velocity_l1_error, None);
+    }
+}
+
+#[test]
+fn the_gresho_vortex_stays_close_to_its_stationary_state_at_small_size() {
+    // The pressure of the Gresho profile balances it: P̂' = v̂²/r (a central difference), and
+    // it is continuous at r = 0.2 and 0.4.
+    for r in [0.05, 0.15, 0.25, 0.35, 0.45] {
+        let eps = 1e-6;
+        let dp = (gresho_profile(r + eps).1 - gresho_profile(r - eps).1) / (2.0 * eps);
+        let v = gresho_profile(r).0;
+        assert!((dp - v * v / r).abs() < 1e-6, "r = {r}");
+    }
+    for r in [0.2, 0.4] {
+        let (a, b) = (gresho_profile(r - 1e-12), gresho_profile(r + 1e-12));
+        assert!((a.0 - b.0).abs() < 1e-9 && (a.1 - b.1).abs() < 1e-9);
+    }
+    // examples/gresho.toml at 30² to t = 0.5: measured velocity L¹ error 0.06 (a vortex
+    // without its pressure, or with the wrong sign of the pressure force, flies apart).
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/gresho.toml"),
+    )
+    .unwrap();
+    let table: toml::Table = toml::from_str(&text).unwrap();
+    let mut setup: HydroSetup = table["hydro"].clone().try_into().unwrap();
+    setup.particles = 900;
+    setup.end_time = Some(0.5);
+    let report = run_hydro::<2>(&setup, &Silent, |_| Ok(())).unwrap();
+    let error = report.velocity_l1_error.unwrap();
+    assert!(error < 0.1, "{report:?}");
+    assert!(report.momentum_error < 1e-12, "{report:?}");
+    assert_eq!(report.density_l1_error, None);
+}
+
+#[test]
+fn bad_ideal_gas_settings_name_their_key() {
+    let key = |setup: HydroSetup| match setup.validate() {
+        Err(Error::InvalidSetting { key, .. }) => key,
+        other => panic!("{other:?}"),
+    };
+    let barotropic = HydroSetup {
+        equation_of_state: EquationOfStateKind::Tait,
+        ..sod(400)
+    };
+    assert_eq!(key(barotropic), "equation_of_state");
+    assert_eq!(
+        key(HydroSetup {
+            flow: Flow::Gresho,
+            equation_of_state: EquationOfStateKind::Isentropic,
+            ..sod(400)
+        }),
+        "equation_of_state"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            boundary: Boundary::Free,
+            ..sod(400)
+        }),
+        "boundary"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            end_time: Some(0.2),
+            ..sod(400)
+        }),
+        "end_time"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            end_time: None,
+            steps: Some(10),
+            ..sod(400)
+        }),
+        "steps"
+    );
+    assert_eq!(
+        key(HydroSetup {
+            gamma: Some(1.0),
+            ..sod(400)
+        }),
+        "gamma"
+    );
+    assert!(sod(400).validate().is_ok());
 }
