@@ -585,6 +585,62 @@ fn hydro_reports_the_contract_keys_and_writes_a_time_series() {
     assert!(r["momentum_error"].as_f64().unwrap() < 1e-12, "{r}");
 }
 
+/// `examples/sod.toml` at 30² (to its t = 0.1) reports `density_l1_error` and, with `--out`,
+/// writes `sod-profile.csv` (x, y, density, exact density of every particle, sorted by x) and
+/// an `internal_energy` field in the snapshots; `examples/gresho.toml` at 20² to t = 0.1
+/// reports `velocity_l1_error`.
+#[test]
+fn hydro_runs_sod_and_gresho_with_their_exact_solutions() {
+    let case = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/sod.toml");
+    let out = std::env::temp_dir().join(format!("meshless-sod-{}", std::process::id()));
+    let r = json(&[
+        "hydro",
+        case.to_str().unwrap(),
+        "--particles",
+        "900",
+        "--json",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r["particles"], 900, "{r}");
+    assert!((r["end_time"].as_f64().unwrap() - 0.1).abs() < 1e-12, "{r}");
+    let l1 = r["density_l1_error"].as_f64().unwrap();
+    assert!(l1 > 0.0 && l1 < 0.08, "{r}");
+    assert!(r["momentum_error"].as_f64().unwrap() < 1e-12, "{r}");
+    assert!(r["velocity_l1_error"].is_null() && r["max_speed_error"].is_null());
+    let csv = std::fs::read_to_string(out.join("sod-profile.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("x,y,density,exact_density"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 900);
+    assert!(rows.windows(2).all(|w| w[0][0] <= w[1][0]));
+    // The exact density of the plateau left of the contact, ρ*_L = 0.42632, is in the file.
+    assert!(rows.iter().any(|r| (r[3] - 0.42632).abs() < 1e-4));
+    let mean: f64 = rows.iter().map(|r| (r[2] - r[3]).abs()).sum::<f64>() / 900.0;
+    assert!((mean - l1).abs() < 0.2 * l1, "{mean} vs {l1}");
+    let last = std::fs::read_to_string(out.join("hydro-0010.vtu")).unwrap();
+    assert!(last.contains("internal_energy"));
+    std::fs::remove_dir_all(&out).unwrap();
+
+    let case = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/gresho.toml");
+    let r = json(&[
+        "hydro",
+        case.to_str().unwrap(),
+        "--particles",
+        "400",
+        "--end-time",
+        "0.1",
+        "--json",
+        "--quiet",
+    ]);
+    let l1 = r["velocity_l1_error"].as_f64().unwrap();
+    assert!(l1 > 0.0 && l1 < 0.1, "{r}");
+    assert!(r["density_l1_error"].is_null(), "{r}");
+}
+
 #[test]
 fn hydro_refuses_bad_and_unknown_keys_by_name() {
     let base = "[hydro]\ndimension = 2\nparticles = 400\nflow = \"random\"\nsteps = 10\n";
@@ -606,4 +662,20 @@ fn hydro_refuses_bad_and_unknown_keys_by_name() {
         &["hydro", ok.to_str().unwrap(), "--particles", "3"],
         "particles",
     );
+    let sod = "[hydro]\ndimension = 2\nparticles = 400\nflow = \"sod\"\nend_time = 0.1\n";
+    let barotropic = temp_file(
+        "hydro-sod-tait.toml",
+        &format!("{sod}equation_of_state = \"tait\"\n"),
+    );
+    fails_with(
+        &["hydro", barotropic.to_str().unwrap()],
+        "equation_of_state",
+    );
+    let gas = format!("{sod}equation_of_state = \"ideal-gas\"\n");
+    let gamma = temp_file("hydro-sod-gamma.toml", &format!("{gas}gamma = 0.9\n"));
+    fails_with(&["hydro", gamma.to_str().unwrap()], "gamma");
+    let late = temp_file("hydro-sod-late.toml", &gas.replace("0.1", "0.3"));
+    fails_with(&["hydro", late.to_str().unwrap()], "end_time");
+    let ok = temp_file("hydro-sod.toml", &gas);
+    fails_with(&["hydro", ok.to_str().unwrap(), "--steps", "5"], "steps");
 }
