@@ -24,13 +24,13 @@
 //! `c = 200` (README, "Third order").
 
 use super::nitsche::{
-    boundary_terms, check_parameters, finite, nitsche_terms, stabilisation, Faces, LinearSystem,
-    NitscheParams,
+    boundary_terms, check_parameters, finite, nitsche_terms, Faces, LinearSystem, NitscheParams,
+    Stabilisation,
 };
 use super::{PdeError, PdeResult, PoissonProblem};
 use crate::ops::consistent::{Consistency, ConsistentSampling};
 use crate::ops::sfem::MeshSampling;
-use crate::sparse::CsrMatrix;
+use crate::sparse::{CsrMatrix, GramSum};
 use crate::Point;
 
 /// Assembles the system of the module doc with the correction `consistency`.
@@ -71,8 +71,10 @@ pub fn assemble<const D: usize>(
     let nodal_gradient: [CsrMatrix; D] =
         std::array::from_fn(|a| quadrature.node_gradients[a].scale_rows(&volumes));
     let kappa_weights: Vec<f64> = weights.iter().map(|w| kappa * w).collect();
-    let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = gradients.cells.iter().map(|g| (g, g)).collect();
-    let bulk = CsrMatrix::weighted_gram_sum(&pairs, &kappa_weights);
+    let bulk = gradients
+        .cells
+        .iter()
+        .fold(GramSum::new(), |sum, g| sum.gram(g, &kappa_weights, g));
 
     let faces = Faces::new(sampling, &problem.is_neumann);
     let boundary = quadrature.boundary_points();
@@ -91,11 +93,13 @@ pub fn assemble<const D: usize>(
         .reduce(|total, m| total.linear_combination(1.0, &m, 1.0))
         .expect("D ≥ 1");
     let gamma = params.penalty / h;
-    let mut matrix = nitsche_terms(&phi, &dirichlet, &areas, &bulk, &flux, gamma);
-    if params.stabilisation > 0.0 {
-        let s = stabilisation(sampling, &volumes, params.stabilisation, h);
-        matrix = matrix.linear_combination(1.0, &s, 1.0);
+    let stabilisation = (params.stabilisation > 0.0)
+        .then(|| Stabilisation::new(sampling, &volumes, params.stabilisation, h));
+    let mut sum = nitsche_terms(bulk, &phi, &dirichlet, &areas, &flux, gamma);
+    if let Some(s) = &stabilisation {
+        sum = s.add_to(sum);
     }
+    let matrix = sum.assemble();
 
     let source: Vec<f64> = quadrature
         .rules

@@ -30,13 +30,13 @@
 use super::consistent::{cell_points, positive_volumes};
 use super::elasticity::{ElasticityProblem, StrainOperators};
 use super::nitsche::{
-    boundary_terms, check_parameters, finite, nitsche_terms, stabilisation, Faces, LinearSystem,
-    NitscheParams,
+    boundary_terms, check_parameters, finite, nitsche_terms, Faces, LinearSystem, NitscheParams,
+    Stabilisation,
 };
 use super::{PdeError, PdeResult};
 use crate::ops::consistent::Consistency;
 use crate::ops::sfem::MeshSampling;
-use crate::sparse::CsrMatrix;
+use crate::sparse::{CsrMatrix, GramSum};
 use crate::Point;
 
 /// Assembles the system of the module doc with the correction `consistency`; the unknowns are
@@ -81,7 +81,8 @@ pub fn assemble<const D: usize>(
 
     let weights = &quadrature.rules.weights;
     let weighted: [CsrMatrix; D] = std::array::from_fn(|a| gradients.cells[a].scale_rows(weights));
-    let bulk = StrainOperators::new(&weighted).stiffness(material, weights);
+    let strain = StrainOperators::new(&weighted);
+    let bulk = strain.stiffness_terms(GramSum::new(), material, weights);
 
     let boundary = quadrature.boundary_points();
     // |w_e n_e| and the outward unit normal of each boundary point.
@@ -99,19 +100,22 @@ pub fn assemble<const D: usize>(
         .iter()
         .map(|(k, _, _)| if faces.neumann[*k] { 0.0 } else { 1.0 })
         .collect();
-    let mut matrix = nitsche_terms(
+    let stabilisation = (params.stabilisation > 0.0).then(|| {
+        let delta = params.stabilisation * 2.0 * material.mu;
+        Stabilisation::new(sampling, &volumes, delta, h).kron_identity(D)
+    });
+    let mut sum = nitsche_terms(
+        bulk,
         &phi,
         &per_component(&dirichlet),
         &per_component(&areas),
-        &bulk,
         &flux,
         gamma,
     );
-    if params.stabilisation > 0.0 {
-        let delta = params.stabilisation * 2.0 * material.mu;
-        let s = stabilisation(sampling, &volumes, delta, h).kron_identity(D);
-        matrix = matrix.linear_combination(1.0, &s, 1.0);
+    if let Some(s) = &stabilisation {
+        sum = s.add_to(sum);
     }
+    let matrix = sum.assemble();
 
     let mut force = Vec::with_capacity(D * weights.len());
     for (x, w) in quadrature.rules.points.iter().zip(weights) {

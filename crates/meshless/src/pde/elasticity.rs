@@ -34,12 +34,12 @@
 use super::exact::ExactDisplacement;
 use super::nitsche::{
     boundary_terms, cell_to_face, check_parameters, finite, nitsche_terms, nodal_to_face,
-    nodal_volumes, stabilisation, Faces,
+    nodal_volumes, Faces, Stabilisation,
 };
 use super::trace_elasticity::Constraint;
 use super::{Formulation, LinearSystem, NitscheParams, PdeError, PdeResult, PointPredicate};
 use crate::ops::sfem::MeshSampling;
-use crate::sparse::CsrMatrix;
+use crate::sparse::{CsrMatrix, GramSum};
 use crate::Point;
 use nalgebra::{Matrix3, SMatrix};
 use serde::{Deserialize, Serialize};
@@ -254,7 +254,9 @@ pub fn assemble<const D: usize>(
     }
     let parts = NitscheParts::new(sampling, points, h, problem, params)?;
     let material = &problem.material;
-    let bulk = parts.strain.stiffness(material, &parts.point_volumes);
+    let bulk = parts
+        .strain
+        .stiffness_terms(GramSum::new(), material, &parts.point_volumes);
     let ones = vec![1.0; parts.phi_prescribed.n_rows()];
     let areas: Vec<f64> = parts
         .faces
@@ -262,19 +264,22 @@ pub fn assemble<const D: usize>(
         .iter()
         .flat_map(|&a| std::iter::repeat_n(a, D))
         .collect();
-    let mut matrix = nitsche_terms(
+    let stabilisation = (params.stabilisation > 0.0).then(|| {
+        let delta = params.stabilisation * 2.0 * material.mu;
+        Stabilisation::new(sampling, &parts.volumes, delta, h).kron_identity(D)
+    });
+    let mut sum = nitsche_terms(
+        bulk,
         &parts.phi_prescribed,
         &ones,
         &areas,
-        &bulk,
         &parts.flux_prescribed,
         parts.gamma,
     );
-    if params.stabilisation > 0.0 {
-        let delta = params.stabilisation * 2.0 * material.mu;
-        let stabilisation = stabilisation(sampling, &parts.volumes, delta, h).kron_identity(D);
-        matrix = matrix.linear_combination(1.0, &stabilisation, 1.0);
+    if let Some(s) = &stabilisation {
+        sum = s.add_to(sum);
     }
+    let matrix = sum.assemble();
 
     let boundary = boundary_terms(
         &parts.phi_prescribed,
@@ -456,13 +461,23 @@ impl<const D: usize> StrainOperators<D> {
 
     /// `Σ_{kl} E^{klᵀ} diag(2μ/V) E^{kl} + Divᵀ diag(λ/V) Div`.
     pub(crate) fn stiffness(&self, material: &Material, volumes: &[f64]) -> CsrMatrix {
+        self.stiffness_terms(GramSum::new(), material, volumes).assemble()
+    }
+
+    /// `sum` plus the terms of [`StrainOperators::stiffness`], to be assembled in one pass
+    /// with the Nitsche terms.
+    pub(crate) fn stiffness_terms<'a>(
+        &'a self,
+        sum: GramSum<'a>,
+        material: &Material,
+        volumes: &[f64],
+    ) -> GramSum<'a> {
         let shear: Vec<f64> = volumes.iter().map(|v| 2.0 * material.mu / v).collect();
         let dilatation: Vec<f64> = volumes.iter().map(|v| material.lambda / v).collect();
-        let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = self.strain.iter().map(|e| (e, e)).collect();
-        CsrMatrix::weighted_gram_sum(&pairs, &shear).linear_combination(
-            1.0,
-            &CsrMatrix::weighted_gram(&self.divergence, &dilatation, &self.divergence),
-            1.0,
+        self.strain.iter().fold(sum, |sum, e| sum.gram(e, &shear, e)).gram(
+            &self.divergence,
+            &dilatation,
+            &self.divergence,
         )
     }
 

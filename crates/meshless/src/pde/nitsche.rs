@@ -30,7 +30,7 @@ use super::PoissonProblem;
 use super::{PdeError, PdeResult};
 use crate::ops::consistent::Consistency;
 use crate::ops::sfem::{CellGradientKind, MeshSampling};
-use crate::sparse::CsrMatrix;
+use crate::sparse::{CsrMatrix, GramSum};
 use crate::Point;
 
 /// Which discretisation of the Nitsche form to assemble.
@@ -163,9 +163,12 @@ pub fn assemble<const D: usize>(
     let faces = Faces::new(sampling, &problem.is_neumann);
     let floating_constant = faces.all_neumann();
     let kappa = problem.diffusivity;
-    let (bulk, flux, mut rhs) = match params.formulation {
+    // The bulk's gradient (rows the integration points) and weights κ/V, the flux and the source.
+    let galerkin_gradient;
+    let (gradient, bulk_weights, flux, mut rhs) = match params.formulation {
         Formulation::NodalSfem => (
-            nodal_bulk(&nodal_gradient, &volumes, kappa),
+            &nodal_gradient,
+            volumes.iter().map(|v| kappa / v).collect::<Vec<f64>>(),
             scalar_flux(
                 sampling,
                 &nodal_gradient,
@@ -179,12 +182,13 @@ pub fn assemble<const D: usize>(
                 .collect::<PdeResult<_>>()?,
         ),
         Formulation::Galerkin(kind) => {
-            let gradient = sampling.cell_gradient(kind);
+            galerkin_gradient = sampling.cell_gradient(kind);
             (
-                galerkin_bulk(sampling, &gradient, kappa),
+                &galerkin_gradient,
+                sampling.cell_volumes.iter().map(|v| kappa / v).collect(),
                 scalar_flux(
                     sampling,
-                    &gradient,
+                    &galerkin_gradient,
                     &cell_to_face(sampling, &volumes, params.galerkin_flux),
                     kappa,
                 ),
@@ -195,19 +199,25 @@ pub fn assemble<const D: usize>(
         Formulation::NodalVsfem => unreachable!("assembled by super::nitsche_vsfem above"),
     };
     let gamma = params.penalty / h;
-    let phi_faces = &sampling.boundary_values;
-    let mut matrix = nitsche_terms(
-        phi_faces,
+    let stabilisation = (params.stabilisation > 0.0)
+        .then(|| Stabilisation::new(sampling, &volumes, params.stabilisation, h));
+    // Nodal bulk (4.27) `Σ_i κ A_ij · A_ik / V_i`, Galerkin bulk (4.19) `Σ_c κ A_{c,j} · A_{c,k}
+    // / V(c)`, the Nitsche terms and the stabilisation, in one pass.
+    let bulk = gradient
+        .iter()
+        .fold(GramSum::new(), |sum, g| sum.gram(g, &bulk_weights, g));
+    let mut sum = nitsche_terms(
+        bulk,
+        &sampling.boundary_values,
         &faces.dirichlet(),
         &faces.areas,
-        &bulk,
         &flux,
         gamma,
     );
-    if params.stabilisation > 0.0 {
-        let stabilisation = stabilisation(sampling, &volumes, params.stabilisation, h);
-        matrix = matrix.linear_combination(1.0, &stabilisation, 1.0);
+    if let Some(s) = &stabilisation {
+        sum = s.add_to(sum);
     }
+    let matrix = sum.assemble();
     let boundary = boundary_rhs(sampling, &faces, &flux, problem, gamma)?;
     for (b, g) in rhs.iter_mut().zip(&boundary) {
         *b += g;
@@ -319,28 +329,6 @@ impl Faces {
     }
 }
 
-/// Nodal bulk (4.27): `K_jk = Σ_i κ A_ij · A_ik / V_i`.
-fn nodal_bulk<const D: usize>(
-    nodal_gradient: &[CsrMatrix; D],
-    volumes: &[f64],
-    kappa: f64,
-) -> CsrMatrix {
-    let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
-    let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = nodal_gradient.iter().map(|a| (a, a)).collect();
-    CsrMatrix::weighted_gram_sum(&pairs, &weights)
-}
-
-/// Galerkin bulk (4.19): `K_jk = Σ_c κ A_{c,j} · A_{c,k} / V(c)`.
-fn galerkin_bulk<const D: usize>(
-    sampling: &MeshSampling<D>,
-    gradient: &[CsrMatrix; D],
-    kappa: f64,
-) -> CsrMatrix {
-    let weights: Vec<f64> = sampling.cell_volumes.iter().map(|v| kappa / v).collect();
-    let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = gradient.iter().map(|a| (a, a)).collect();
-    CsrMatrix::weighted_gram_sum(&pairs, &weights)
-}
-
 /// The scalar Nitsche flux `(F u)_F = κ Γ(F) · (R G u)_F`, with `G` the gradient (one matrix
 /// per component, rows the integration points `p`, `(G u)_p = V_p ∇u(p)`) and `R` the
 /// restriction of `V_p ∇u(p)` to `∇u` at the faces ([`nodal_to_face`], [`cell_to_face`]).
@@ -350,12 +338,14 @@ fn scalar_flux<const D: usize>(
     restriction: &CsrMatrix,
     kappa: f64,
 ) -> CsrMatrix {
-    let restriction_t = restriction.transpose();
-    let ones = vec![kappa; restriction.n_cols()];
-    sum(gradient.iter().enumerate().map(|(a, grad)| {
-        CsrMatrix::weighted_gram(&restriction_t, &ones, grad)
-            .scale_rows(&face_components(sampling, a))
-    }))
+    gradient
+        .iter()
+        .enumerate()
+        .fold(GramSum::new(), |sum, (a, grad)| {
+            let along: Vec<f64> = face_components(sampling, a).iter().map(|g| kappa * g).collect();
+            sum.product(restriction.scale_rows(&along), grad)
+        })
+        .assemble()
 }
 
 /// `R` of the nodal form, `Φ_F diag(1/V_i)`: `∇u(x_F) = Σ_i φ_i(x_F) ∇_i u`, the SFEM
@@ -433,37 +423,61 @@ fn face_components<const D: usize>(sampling: &MeshSampling<D>, a: usize) -> Vec<
     sampling.boundary_faces.iter().map(|f| f.vector_area[a]).collect()
 }
 
-/// `K_bulk − Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ`, with one row of `Φ` (face values), of `F`
-/// (fluxes) and of `[D]` and `|Γ|` per boundary datum: per face for a scalar unknown, per face
-/// and component for a vector one.
-pub(super) fn nitsche_terms(
-    phi_faces: &CsrMatrix,
+/// Adds the Nitsche terms `− Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ` to `sum` (the bulk), with one row
+/// of `Φ` (face values), of `F` (fluxes) and of `[D]` and `|Γ|` per boundary datum: per face
+/// for a scalar unknown, per face and component for a vector one.
+pub(super) fn nitsche_terms<'a>(
+    sum: GramSum<'a>,
+    phi_faces: &'a CsrMatrix,
     dirichlet: &[f64],
     areas: &[f64],
-    bulk: &CsrMatrix,
-    flux: &CsrMatrix,
+    flux: &'a CsrMatrix,
     gamma: f64,
-) -> CsrMatrix {
-    let consistency = CsrMatrix::weighted_gram(phi_faces, dirichlet, flux);
-    let penalty_weights: Vec<f64> =
-        dirichlet.iter().zip(areas).map(|(d, s)| gamma * d * s).collect();
-    let penalty = CsrMatrix::weighted_gram(phi_faces, &penalty_weights, phi_faces);
-    bulk.linear_combination(1.0, &consistency, -1.0)
-        .linear_combination(1.0, &consistency.transpose(), -1.0)
-        .linear_combination(1.0, &penalty, 1.0)
+) -> GramSum<'a> {
+    let minus: Vec<f64> = dirichlet.iter().map(|d| -d).collect();
+    let penalty: Vec<f64> = dirichlet.iter().zip(areas).map(|(d, s)| gamma * d * s).collect();
+    sum.gram(phi_faces, &minus, flux)
+        .gram(flux, &minus, phi_faces)
+        .gram(phi_faces, &penalty, phi_faces)
 }
 
-/// Stabilisation (4.15) `S = (I − Φ_C)ᵀ diag(δ V_i / h²) (I − Φ_C)`.
-pub(super) fn stabilisation<const D: usize>(
-    sampling: &MeshSampling<D>,
-    volumes: &[f64],
-    delta: f64,
-    h: f64,
-) -> CsrMatrix {
-    let identity = CsrMatrix::diagonal(&vec![1.0; sampling.n_nodes()]);
-    let defect = identity.linear_combination(1.0, &sampling.node_values, -1.0);
-    let weights: Vec<f64> = volumes.iter().map(|v| delta * v / (h * h)).collect();
-    CsrMatrix::weighted_gram(&defect, &weights, &defect)
+/// The stabilisation (4.15) `S = (I − Φ_C)ᵀ diag(δ V_i / h²) (I − Φ_C)`, kept as its factors
+/// so that it is assembled with the other terms.
+pub(super) struct Stabilisation {
+    /// `I − Φ_C`, `(Φ_C)_ij = φ_j(x_i)`.
+    defect: CsrMatrix,
+    /// `δ V_i / h²`.
+    weights: Vec<f64>,
+}
+
+impl Stabilisation {
+    /// `S` of the nodes of `sampling` with volumes `V_i`.
+    pub fn new<const D: usize>(
+        sampling: &MeshSampling<D>,
+        volumes: &[f64],
+        delta: f64,
+        h: f64,
+    ) -> Self {
+        let identity = CsrMatrix::diagonal(&vec![1.0; sampling.n_nodes()]);
+        Stabilisation {
+            defect: identity.linear_combination(1.0, &sampling.node_values, -1.0),
+            weights: volumes.iter().map(|v| delta * v / (h * h)).collect(),
+        }
+    }
+
+    /// `S ⊗ I_d`, acting on `d`-component fields stored node by node:
+    /// `(Δ ⊗ I)ᵀ (W ⊗ I) (Δ ⊗ I) = (Δᵀ W Δ) ⊗ I`.
+    pub fn kron_identity(self, d: usize) -> Self {
+        Stabilisation {
+            defect: self.defect.kron_identity(d),
+            weights: self.weights.iter().flat_map(|&w| std::iter::repeat_n(w, d)).collect(),
+        }
+    }
+
+    /// `sum + S`.
+    pub fn add_to<'a>(&'a self, sum: GramSum<'a>) -> GramSum<'a> {
+        sum.gram(&self.defect, &self.weights, &self.defect)
+    }
 }
 
 /// The boundary part of `b`: `Φᵀ[N]|Γ| g + γ Φᵀ[D]|Γ| u_D − Fᵀ[D] u_D` (4.24).
@@ -512,9 +526,4 @@ pub(super) fn boundary_terms(
     let boundary = phi_faces.transpose_mul_vec(face_data);
     let transposed = flux.transpose_mul_vec(dirichlet_values);
     boundary.iter().zip(&transposed).map(|(g, t)| g - t).collect()
-}
-
-fn sum(mut terms: impl Iterator<Item = CsrMatrix>) -> CsrMatrix {
-    let first = terms.next().expect("at least one term");
-    terms.fold(first, |total, m| total.linear_combination(1.0, &m, 1.0))
 }

@@ -33,13 +33,13 @@
 //! Under-integration (a cloud too fine for the mesh) is reported by the solver: see
 //! [`super::run`] and the suite.
 
-use super::nitsche::{finite, nodal_volumes, stabilisation, Faces, LinearSystem, NitscheParams};
+use super::nitsche::{finite, nodal_volumes, Faces, LinearSystem, NitscheParams, Stabilisation};
 use super::PoissonProblem;
 use super::{PdeError, PdeResult};
 use crate::mesh::quadrature::boundary_vertex_integral_derivatives;
 use crate::ops::sfem::MeshSampling;
 use crate::ops::volume_sfem::VolumeSfem;
-use crate::sparse::CsrMatrix;
+use crate::sparse::{CsrMatrix, GramSum};
 use crate::Point;
 
 /// Which gradient of the volume-based SFEM operators the Nitsche form uses (module doc).
@@ -134,10 +134,7 @@ pub fn assemble_with<const D: usize>(
         VsfemGradient::Primal => boundary_d,
     };
     let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
-    let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = grad.iter().map(|g| (g, g)).collect();
-    let bulk = CsrMatrix::weighted_gram_sum(&pairs, &weights);
-    let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = grad.iter().zip(&boundary_d).collect();
-    let consistency = CsrMatrix::weighted_gram_sum(&pairs, &weights);
+    let minus: Vec<f64> = weights.iter().map(|w| -w).collect();
     let faces = Faces::new(sampling, &problem.is_neumann);
     let gamma = params.penalty / h;
     let penalty_weights: Vec<f64> = faces
@@ -147,15 +144,21 @@ pub fn assemble_with<const D: usize>(
         .map(|(d, s)| gamma * d * s)
         .collect();
     let phi_faces = &sampling.boundary_values;
-    let penalty = CsrMatrix::weighted_gram(phi_faces, &penalty_weights, phi_faces);
-    let mut matrix = bulk
-        .linear_combination(1.0, &consistency, -1.0)
-        .linear_combination(1.0, &consistency.transpose(), -1.0)
-        .linear_combination(1.0, &penalty, 1.0);
-    if params.stabilisation > 0.0 {
-        let s = stabilisation(sampling, &volumes, params.stabilisation, h);
-        matrix = matrix.linear_combination(1.0, &s, 1.0);
+    let stabilisation = (params.stabilisation > 0.0)
+        .then(|| Stabilisation::new(sampling, &volumes, params.stabilisation, h));
+    // Bulk `Σ_a A'_aᵀ diag(κ/V) A'_a`, consistency `C = Σ_a A'_aᵀ diag(κ/V) Γ'_a` and its
+    // transpose, penalty and stabilisation, in one pass.
+    let mut sum = grad
+        .iter()
+        .zip(&boundary_d)
+        .fold(GramSum::new(), |sum, (g, b)| {
+            sum.gram(g, &weights, g).gram(g, &minus, b).gram(b, &minus, g)
+        })
+        .gram(phi_faces, &penalty_weights, phi_faces);
+    if let Some(s) = &stabilisation {
+        sum = s.add_to(sum);
     }
+    let matrix = sum.assemble();
 
     // Source.
     let mut rhs: Vec<f64> = points

@@ -341,60 +341,20 @@ impl CsrMatrix {
         Self::weighted_gram_sum(&[(x, y)], w)
     }
 
-    /// `Σ_t X_tᵀ diag(w) Y_t` in one Gustavson pass, e.g. the bulk stiffness
+    /// `Σ_t X_tᵀ diag(w) Y_t` in one pass ([`super::GramSum`]), e.g. the bulk stiffness
     /// `Σ_a A_aᵀ W A_a` of a `D`-component gradient: one product instead of `D` products and
-    /// `D − 1` sums (a third of the 3-D Galerkin assembly time).
+    /// `D − 1` sums.
     ///
     /// # Panics
     /// If `terms` is empty, or the `X_t`, `Y_t` and `w` disagree in their number of rows, or
-    /// the `Y_t` (or the `X_t`) in their number of columns.
+    /// the products in their shapes.
     #[track_caller]
     pub fn weighted_gram_sum(terms: &[(&Self, &Self)], w: &[f64]) -> Self {
-        let (x0, y0) = terms.first().expect("at least one term");
-        for (x, y) in terms {
-            assert_eq!(x.n_rows(), y.n_rows(), "row counts of X and Y");
-            assert_eq!(w.len(), x.n_rows(), "one weight per row");
-            assert_eq!(x.n_cols, x0.n_cols, "column counts of the X");
-            assert_eq!(y.n_cols, y0.n_cols, "column counts of the Y");
-        }
-        let transposes: Vec<Self> = terms.iter().map(|(x, _)| x.transpose()).collect();
-        let n_cols = y0.n_cols;
-        let rows = (0..x0.n_cols)
-            .into_par_iter()
-            .map_init(
-                || (vec![0.0; n_cols], vec![false; n_cols], Vec::new()),
-                |(accumulator, seen, pattern), j| {
-                    for (xt, (_, y)) in transposes.iter().zip(terms) {
-                        let (samples, x_values) = xt.row(j);
-                        for (&r, &x_rj) in samples.iter().zip(x_values) {
-                            let scale = x_rj * w[r as usize];
-                            let (columns, y_values) = y.row(r as usize);
-                            for (&k, &y_rk) in columns.iter().zip(y_values) {
-                                if !seen[k as usize] {
-                                    seen[k as usize] = true;
-                                    pattern.push(k);
-                                }
-                                accumulator[k as usize] += scale * y_rk;
-                            }
-                        }
-                    }
-                    // Sorted here, the row passes from_rows' sort in one linear scan.
-                    pattern.sort_unstable();
-                    let row: Vec<(u32, f64)> = pattern
-                        .iter()
-                        .map(|&k| {
-                            let v = accumulator[k as usize];
-                            accumulator[k as usize] = 0.0;
-                            seen[k as usize] = false;
-                            (k, v)
-                        })
-                        .collect();
-                    pattern.clear();
-                    row
-                },
-            )
-            .collect();
-        Self::from_rows(n_cols, rows)
+        assert!(!terms.is_empty(), "at least one term");
+        terms
+            .iter()
+            .fold(super::GramSum::new(), |sum, (x, y)| sum.gram(x, w, y))
+            .assemble()
     }
 
     /// Whether `|M_jk − M_kj| ≤ tolerance · max|M|` for every entry.

@@ -3,9 +3,11 @@
 //! a pattern).
 
 mod csr;
+mod gram;
 mod graph;
 
 pub use csr::CsrMatrix;
+pub use gram::{GramSum, Pattern};
 pub use graph::Graph;
 
 use crate::{Point, Result};

@@ -285,3 +285,129 @@ fn too_coarse_unstabilised_meshes_are_refused() {
         );
     }
 }
+
+/// A dense row-major matrix.
+type Dense = Vec<Vec<f64>>;
+
+/// `M` as a dense row-major array.
+fn dense(m: &meshless::sparse::CsrMatrix) -> Dense {
+    (0..m.n_rows())
+        .map(|r| (0..m.n_cols()).map(|k| m.get(r, k)).collect())
+        .collect()
+}
+
+#[test]
+fn the_one_pass_assembly_is_the_term_by_term_nitsche_matrix() {
+    // The module-doc formula of `pde::nitsche`, term by term in dense arithmetic, against the
+    // one-pass assembly (`sparse::GramSum`): bulk, consistency and its transpose, penalty and
+    // stabilisation, with Neumann and Dirichlet faces, for the Galerkin and the nodal forms.
+    let (points, h, sampling) = setup(100, 10);
+    let n = points.len();
+    let exact = SineProduct {
+        wave_numbers: Point::<2>::new(1.0, 2.0),
+    };
+    let problem = PoissonProblem::manufactured(&exact, 1.3, top_half::<2>);
+    let (kappa, penalty, delta) = (1.3, 10.0, 10.0);
+    let gamma = penalty / h;
+    let volumes = sampling.volumes();
+    let phi_f = dense(&sampling.boundary_values);
+    let phi_c = dense(&sampling.node_values);
+    let faces = &sampling.boundary_faces;
+    let dirichlet: Vec<f64> = faces
+        .iter()
+        .map(|f| if top_half(&f.centroid) { 0.0 } else { 1.0 })
+        .collect();
+    assert!(dirichlet.contains(&0.0) && dirichlet.contains(&1.0));
+    for formulation in [
+        Formulation::Galerkin(CellGradientKind::GaussMls),
+        Formulation::NodalSfem,
+    ] {
+        // Rows of the bulk gradient, their weights, and the flux F_{F,k}.
+        let (gradient, weights, flux): (Vec<Dense>, Vec<f64>, Dense) = match formulation {
+            Formulation::NodalSfem => {
+                let a: Vec<_> = sampling.nodal_gradient_components().iter().map(dense).collect();
+                let flux = faces
+                    .iter()
+                    .enumerate()
+                    .map(|(f, face)| {
+                        (0..n)
+                            .map(|k| {
+                                (0..n)
+                                    .map(|i| {
+                                        phi_f[f][i] / volumes[i]
+                                            * (0..2)
+                                                .map(|c| face.vector_area[c] * a[c][i][k])
+                                                .sum::<f64>()
+                                    })
+                                    .sum::<f64>()
+                                    * kappa
+                            })
+                            .collect()
+                    })
+                    .collect();
+                (a, volumes.iter().map(|v| kappa / v).collect(), flux)
+            }
+            _ => {
+                let g: Vec<_> = sampling
+                    .cell_gradient(CellGradientKind::GaussMls)
+                    .iter()
+                    .map(dense)
+                    .collect();
+                let flux = faces
+                    .iter()
+                    .map(|face| {
+                        let c = face.cell;
+                        (0..n)
+                            .map(|k| {
+                                kappa
+                                    * (0..2).map(|a| face.vector_area[a] * g[a][c][k]).sum::<f64>()
+                                    / sampling.cell_volumes[c]
+                            })
+                            .collect()
+                    })
+                    .collect();
+                let w = sampling.cell_volumes.iter().map(|v| kappa / v).collect();
+                (g, w, flux)
+            }
+        };
+        let mut expected = vec![vec![0.0; n]; n];
+        for (j, row) in expected.iter_mut().enumerate() {
+            for (k, e) in row.iter_mut().enumerate() {
+                for (r, w) in weights.iter().enumerate() {
+                    *e += w * (0..2).map(|a| gradient[a][r][j] * gradient[a][r][k]).sum::<f64>();
+                }
+                for (f, face) in faces.iter().enumerate() {
+                    let d = dirichlet[f];
+                    *e -= d * (phi_f[f][j] * flux[f][k] + flux[f][j] * phi_f[f][k]);
+                    *e += gamma * d * face.vector_area.norm() * phi_f[f][j] * phi_f[f][k];
+                }
+                for i in 0..n {
+                    let defect = |j: usize| f64::from(u8::from(i == j)) - phi_c[i][j];
+                    *e += delta * volumes[i] / (h * h) * defect(j) * defect(k);
+                }
+            }
+        }
+        let mut params = NitscheParams::new(formulation).with_stabilisation(delta);
+        params.penalty = penalty;
+        let system = assemble(&sampling, &points, h, &problem, &params).expect("assemble");
+        let matrix = dense(&system.matrix);
+        let scale = expected.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        let worst = matrix
+            .iter()
+            .flatten()
+            .zip(expected.iter().flatten())
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            worst <= 1e-12 * scale,
+            "{formulation:?}: max |K − K_ref| = {worst:e} against max |K| = {scale:e}"
+        );
+        // The stored pattern holds every non-zero of the reference.
+        for (j, row) in expected.iter().enumerate() {
+            for (k, e) in row.iter().enumerate() {
+                if e.abs() > 1e-12 * scale {
+                    assert!(system.matrix.row(j).0.binary_search(&(k as u32)).is_ok());
+                }
+            }
+        }
+    }
+}
