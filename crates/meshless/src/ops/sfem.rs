@@ -28,7 +28,7 @@ use super::Operators;
 use crate::kernel::Weight;
 use crate::mesh::Mesh;
 use crate::neighbors::CellList;
-use crate::sparse::{CsrMatrix, Graph, VecCsr};
+use crate::sparse::{CsrMatrix, GramSum, Graph, VecCsr};
 use crate::{Error, Point, Result};
 use nalgebra::SMatrix;
 use rayon::prelude::*;
@@ -373,6 +373,17 @@ impl<const D: usize> MeshSampling<D> {
         })
     }
 
+    /// The nodal SFEM gradient (2.80–2.81) as its two factors, `A_a = Φ_Cᵀ A^{Gauss}_a`
+    /// ([`NodalGradient::Factored`]): what the EFG form needs to evaluate nodal gradients,
+    /// without forming the product (it has the two-hop pattern of a stiffness matrix, and
+    /// forming it was half the 2-D EFG assembly time).
+    pub fn nodal_gradient(&self) -> NodalGradient<D> {
+        NodalGradient::Factored {
+            cell_values_t: self.cell_values.transpose(),
+            cell_gradient: self.gauss_gradient.clone(),
+        }
+    }
+
     /// The symmetric boundary operator (2.79) restricted to the boundary faces with
     /// `keep[F]` (all faces if `None`), one matrix per component:
     /// `Γ_ij = Σ_F Γ(F) φ_i(x_F) φ_j(x_F)`.
@@ -412,6 +423,60 @@ impl<const D: usize> MeshSampling<D> {
             vector_operator(&self.nodal_gradient_components()),
             vector_operator(&self.boundary_components(None)),
         )
+    }
+}
+
+/// A nodal gradient `V_i ∇_i u = Σ_j A_ij u_j`, one operator per component `a`: stored, or as
+/// the product `A_a = Pᵀ G_a` of a cell gradient `G_a` (rows the cells) and the transposed
+/// sampled shape functions `Pᵀ` (`P_cj = φ_j(x_c)`), applied in two products.
+#[derive(Debug, Clone)]
+pub enum NodalGradient<const D: usize> {
+    /// The matrices `A_a`.
+    Assembled([CsrMatrix; D]),
+    /// `A_a = cell_values_t · cell_gradient[a]`.
+    Factored {
+        /// `Pᵀ`, one row per node.
+        cell_values_t: CsrMatrix,
+        /// `G_a`, one row per cell.
+        cell_gradient: [CsrMatrix; D],
+    },
+}
+
+impl<const D: usize> NodalGradient<D> {
+    /// `A_a u`.
+    ///
+    /// # Panics
+    /// If `a ≥ D` or `u` does not have one value per column.
+    #[track_caller]
+    pub fn mul_vec(&self, a: usize, u: &[f64]) -> Vec<f64> {
+        match self {
+            NodalGradient::Assembled(matrices) => matrices[a].mul_vec(u),
+            NodalGradient::Factored {
+                cell_values_t,
+                cell_gradient,
+            } => cell_values_t.mul_vec(&cell_gradient[a].mul_vec(u)),
+        }
+    }
+
+    /// The matrices `A_a` (formed if factored).
+    pub fn assembled(&self) -> [CsrMatrix; D] {
+        match self {
+            NodalGradient::Assembled(matrices) => matrices.clone(),
+            NodalGradient::Factored {
+                cell_values_t,
+                cell_gradient,
+            } => std::array::from_fn(|a| {
+                GramSum::new()
+                    .product(cell_values_t.clone(), &cell_gradient[a])
+                    .assemble()
+            }),
+        }
+    }
+}
+
+impl<const D: usize> From<[CsrMatrix; D]> for NodalGradient<D> {
+    fn from(matrices: [CsrMatrix; D]) -> Self {
+        NodalGradient::Assembled(matrices)
     }
 }
 

@@ -129,7 +129,7 @@ pub fn assemble<const D: usize>(
         matrix,
         rhs,
         volumes,
-        nodal_gradient,
+        nodal_gradient: nodal_gradient.into(),
         floating_constant: faces.all_neumann(),
     })
 }

@@ -150,7 +150,7 @@ pub fn assemble<const D: usize>(
         matrix,
         rhs,
         volumes,
-        nodal_gradient,
+        nodal_gradient: nodal_gradient.into(),
         // A pure-traction problem is refused above.
         floating_constant: false,
     })

@@ -296,7 +296,7 @@ pub fn assemble<const D: usize>(
         matrix,
         rhs,
         volumes: parts.volumes,
-        nodal_gradient: parts.nodal_gradient,
+        nodal_gradient: parts.nodal_gradient.into(),
         // A pure-traction problem is refused ([`PdeError::PureTraction`]).
         floating_constant: false,
     })
@@ -678,7 +678,7 @@ impl<const D: usize> StressFields<D> {
         let derivatives: Vec<Vec<f64>> = (0..D * D)
             .map(|kl| {
                 let component: Vec<f64> = u.iter().skip(kl % D).step_by(D).copied().collect();
-                system.nodal_gradient[kl / D].mul_vec(&component)
+                system.nodal_gradient.mul_vec(kl / D, &component)
             })
             .collect();
         let stress: Vec<SMatrix<f64, D, D>> = (0..n)

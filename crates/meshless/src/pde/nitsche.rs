@@ -29,7 +29,7 @@
 use super::PoissonProblem;
 use super::{PdeError, PdeResult};
 use crate::ops::consistent::Consistency;
-use crate::ops::sfem::{CellGradientKind, MeshSampling};
+use crate::ops::sfem::{CellGradientKind, MeshSampling, NodalGradient};
 use crate::sparse::{CsrMatrix, GramSum};
 use crate::Point;
 
@@ -112,8 +112,9 @@ pub struct LinearSystem<const D: usize> {
     pub rhs: Vec<f64>,
     /// The SFEM nodal volumes `V_i` (2.77).
     pub volumes: Vec<f64>,
-    /// The nodal SFEM gradient components `A_ij` (also used by the discrete H¹ norm).
-    pub nodal_gradient: [CsrMatrix; D],
+    /// The nodal SFEM gradient components `A_ij` (also used by the discrete H¹ norm); factored
+    /// for the EFG forms, which need it only for the norms.
+    pub nodal_gradient: NodalGradient<D>,
     /// Pure Neumann: the constants are the null space of `K` (`K 1 = 0` by the partition of
     /// unity) and the solve fixes them by the zero mean `Σ_i V_i u_i = 0`
     /// ([`super::run::solve_sampled`]).
@@ -159,28 +160,28 @@ pub fn assemble<const D: usize>(
         params,
     )?;
     let volumes = nodal_volumes(sampling, points)?;
-    let nodal_gradient = sampling.nodal_gradient_components();
+    // The nodal form's bulk needs the nodal gradient's matrices; the EFG forms keep it factored.
+    let nodal_matrices = (params.formulation == Formulation::NodalSfem)
+        .then(|| sampling.nodal_gradient_components());
     let faces = Faces::new(sampling, &problem.is_neumann);
     let floating_constant = faces.all_neumann();
     let kappa = problem.diffusivity;
     // The bulk's gradient (rows the integration points) and weights κ/V, the flux and the source.
     let galerkin_gradient;
     let (gradient, bulk_weights, flux, mut rhs) = match params.formulation {
-        Formulation::NodalSfem => (
-            &nodal_gradient,
-            volumes.iter().map(|v| kappa / v).collect::<Vec<f64>>(),
-            scalar_flux(
-                sampling,
-                &nodal_gradient,
-                &nodal_to_face(sampling, &volumes),
-                kappa,
-            ),
-            points
-                .iter()
-                .zip(&volumes)
-                .map(|(x, v)| Ok(v * finite("source", x, (problem.source)(x))?))
-                .collect::<PdeResult<_>>()?,
-        ),
+        Formulation::NodalSfem => {
+            let nodal = nodal_matrices.as_ref().expect("formed for the nodal form");
+            (
+                nodal,
+                volumes.iter().map(|v| kappa / v).collect::<Vec<f64>>(),
+                scalar_flux(sampling, nodal, &nodal_to_face(sampling, &volumes), kappa),
+                points
+                    .iter()
+                    .zip(&volumes)
+                    .map(|(x, v)| Ok(v * finite("source", x, (problem.source)(x))?))
+                    .collect::<PdeResult<_>>()?,
+            )
+        }
         Formulation::Galerkin(kind) => {
             galerkin_gradient = sampling.cell_gradient(kind);
             (
@@ -226,7 +227,7 @@ pub fn assemble<const D: usize>(
         matrix,
         rhs,
         volumes,
-        nodal_gradient,
+        nodal_gradient: nodal_matrices.map_or_else(|| sampling.nodal_gradient(), Into::into),
         floating_constant,
     })
 }

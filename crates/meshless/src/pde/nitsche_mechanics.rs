@@ -81,7 +81,7 @@ pub(super) fn mechanics<const D: usize>(
                 _ => (
                     disc.points.clone(),
                     solved.system.volumes.clone(),
-                    solved.system.nodal_gradient.clone(),
+                    solved.system.nodal_gradient.assembled(),
                 ),
             };
             let gradients = displacement_gradients(&gradient, &volumes, u);

@@ -250,7 +250,7 @@ pub fn assemble_with<const D: usize>(
         matrix,
         rhs,
         volumes,
-        nodal_gradient: grad,
+        nodal_gradient: grad.into(),
         floating_constant: faces.all_neumann(),
     })
 }

@@ -2,8 +2,7 @@
 //! fixed order: bit-identical for any number of threads).
 
 use super::exact::{ExactDisplacement, ExactSolution};
-use crate::ops::sfem::MeshSampling;
-use crate::sparse::CsrMatrix;
+use crate::ops::sfem::{MeshSampling, NodalGradient};
 use crate::sum::deterministic_reduce;
 use crate::Point;
 
@@ -119,7 +118,7 @@ impl std::ops::Add for SquaredSums {
 pub fn error_norms<const D: usize>(
     sampling: &MeshSampling<D>,
     volumes: &[f64],
-    nodal_gradient: &[CsrMatrix; D],
+    nodal_gradient: &NodalGradient<D>,
     points: &[Point<D>],
     u: &[f64],
     exact: &dyn ExactSolution<D>,
@@ -141,7 +140,7 @@ pub fn error_norms<const D: usize>(
 pub fn displacement_error_norms<const D: usize>(
     sampling: Option<&MeshSampling<D>>,
     volumes: &[f64],
-    nodal_gradient: &[CsrMatrix; D],
+    nodal_gradient: &NodalGradient<D>,
     points: &[Point<D>],
     u: &[f64],
     exact: &dyn ExactDisplacement<D>,
@@ -208,7 +207,7 @@ fn mesh_sums<const D: usize>(
 #[track_caller]
 pub fn cloud_sums<const D: usize>(
     volumes: &[f64],
-    nodal_gradient: &[CsrMatrix; D],
+    nodal_gradient: &NodalGradient<D>,
     points: &[Point<D>],
     u: &[f64],
     exact: &dyn ExactSolution<D>,
@@ -227,7 +226,7 @@ pub fn cloud_sums<const D: usize>(
 #[track_caller]
 fn field_sums<const D: usize>(
     volumes: &[f64],
-    nodal_gradient: &[CsrMatrix; D],
+    nodal_gradient: &NodalGradient<D>,
     points: &[Point<D>],
     u: &[f64],
     value: &(dyn Fn(&Point<D>) -> f64 + Sync),
@@ -243,7 +242,7 @@ fn field_sums<const D: usize>(
             volumes[i],
         )
     });
-    let components: Vec<Vec<f64>> = nodal_gradient.iter().map(|a| a.mul_vec(u)).collect();
+    let components: Vec<Vec<f64>> = (0..D).map(|a| nodal_gradient.mul_vec(a, u)).collect();
     let h1_cloud = sums(u.len(), &|i| {
         let g = gradient(&points[i]);
         let discrete = Point::<D>::from_fn(|a, _| components[a][i] / volumes[i]);

@@ -113,7 +113,7 @@ pub fn assemble_weak<const D: usize>(
         matrix: eliminate(&matrix, &dirichlet),
         rhs,
         volumes: volumes.clone(),
-        nodal_gradient: gradient,
+        nodal_gradient: gradient.into(),
         // A weak form without a Dirichlet node is refused ([`PdeError::NoDirichletNode`]).
         floating_constant: false,
     })

@@ -127,7 +127,7 @@ pub fn assemble_weak_elasticity<const D: usize>(
             matrix: eliminate(&stiffness, &fixed),
             rhs,
             volumes: volumes.clone(),
-            nodal_gradient: gradient,
+            nodal_gradient: gradient.into(),
             floating_constant: false,
         },
         stiffness,

@@ -411,3 +411,29 @@ fn the_one_pass_assembly_is_the_term_by_term_nitsche_matrix() {
         }
     }
 }
+
+#[test]
+fn the_factored_nodal_gradient_is_the_assembled_one() {
+    // The EFG forms keep A_a = Φ_Cᵀ A^{Gauss}_a factored (ops::sfem::NodalGradient); applied,
+    // and formed, it is the nodal SFEM gradient of the nodal form.
+    let (points, _, sampling) = setup(300, 12);
+    let factored = sampling.nodal_gradient();
+    let assembled = sampling.nodal_gradient_components();
+    let u: Vec<f64> = points.iter().map(|x| (3.0 * x[0]).sin() + x[1] * x[1]).collect();
+    for (a, matrix) in assembled.iter().enumerate() {
+        let (f, m) = (factored.mul_vec(a, &u), matrix.mul_vec(&u));
+        let scale = m.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        for (i, (x, y)) in f.iter().zip(&m).enumerate() {
+            assert!(
+                (x - y).abs() <= 1e-12 * scale,
+                "component {a}, node {i}: {x} against {y}"
+            );
+        }
+        let formed = &factored.assembled()[a];
+        assert_eq!(formed.offsets(), matrix.offsets());
+        let largest = matrix.values().iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        for (x, y) in formed.values().iter().zip(matrix.values()) {
+            assert!((x - y).abs() <= 1e-12 * largest);
+        }
+    }
+}
