@@ -248,6 +248,17 @@ MESHLESS_CONFIGS = {
     # A residual of 1e-7 is far below the discretisation error (≥ 1e-4) we are after.
     "efg-d10-r1-cg7": dict(P1_2D, formulation="efg-gauss", delta=10.0, ratio=1.0,
                            solver="cg", tolerance=1e-7),
+    # Smoothed-aggregation AMG-CG (issue 11), at the thesis's support (factor 4, ~16 nodes a
+    # support) and narrower ones (3.75, 3.5: ~14 and ~12), which the positive stabilisation
+    # weights of pde::nitsche::nodal_weights admit.
+    "efg-d10-r1-amg": dict(P1_2D, formulation="efg-gauss", delta=10.0, ratio=1.0,
+                           solver="amg", tolerance=1e-7),
+    "efg-f3.75-d10-r1-amg": dict(P1_2D, formulation="efg-gauss", factor=3.75, delta=10.0,
+                                 ratio=1.0, solver="amg", tolerance=1e-7),
+    "efg-f3.5-d10-r1-amg": dict(P1_2D, formulation="efg-gauss", factor=3.5, delta=10.0,
+                                ratio=1.0, solver="amg", tolerance=1e-7),
+    "efg-f3.5-d10-r1-direct": dict(P1_2D, formulation="efg-gauss", factor=3.5, delta=10.0,
+                                   ratio=1.0, solver="direct", tolerance=1e-10),
     # Third order (issue 18): quadratic MLS with variationally consistent cell gradients.
     "vc-d1-direct": dict(VC_2D, solver="direct", tolerance=1e-10),
     "vc-d1-amg": dict(VC_2D, solver="amg", tolerance=ITERATIVE_TOLERANCE),
@@ -258,7 +269,7 @@ MESHLESS_CONFIGS = {
     "3d-vc-d1-amg": dict(VC_3D, solver="amg", tolerance=ITERATIVE_TOLERANCE),
 }
 DEFAULT_CONFIGS = {
-    (2, 1): "efg-d10-r1-direct",
+    (2, 1): "efg-f3.5-d10-r1-amg",
     (2, 2): "vc-d1-direct",
     (3, 1): "3d-efg-d10-cg",
     (3, 2): "3d-vc-d1-cg",

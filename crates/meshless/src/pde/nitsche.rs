@@ -110,7 +110,8 @@ pub struct LinearSystem<const D: usize> {
     pub matrix: CsrMatrix,
     /// `b`.
     pub rhs: Vec<f64>,
-    /// The SFEM nodal volumes `V_i` (2.77).
+    /// The SFEM nodal volumes `V_i` (2.77); for the owner-cell EFG form, the positive nodal
+    /// weights of [`nodal_weights`] (`V_i` where it is positive).
     pub volumes: Vec<f64>,
     /// The nodal SFEM gradient components `A_ij` (also used by the discrete H¹ norm); factored
     /// for the EFG forms, which need it only for the norms.
@@ -128,7 +129,8 @@ pub struct LinearSystem<const D: usize> {
 /// [`PdeError::InvalidParameter`] if `h`, the penalty or the diffusivity is not a positive
 /// finite number or `δ < 0`; [`PdeError::SingularUnstabilisedSystem`] if `δ = 0` on a mesh too
 /// coarse for the cloud ([`MeshSampling::rank_bound`] below the number of nodes);
-/// [`PdeError::NonPositiveVolume`] if a nodal SFEM volume is not positive;
+/// [`PdeError::NonPositiveVolume`] if a nodal SFEM volume is not positive (for the owner-cell EFG
+/// form: if a node has no positive weight, [`nodal_weights`]);
 /// [`PdeError::NonFiniteDatum`] if the source or a boundary datum is NaN or infinite where it
 /// is evaluated.
 ///
@@ -159,7 +161,12 @@ pub fn assemble<const D: usize>(
         ("the diffusivity", problem.diffusivity),
         params,
     )?;
-    let volumes = nodal_volumes(sampling, points)?;
+    // The owner-cell EFG form uses the nodal volumes only as weights (stabilisation, norms,
+    // zero mean), where a positive fallback is sound; the nodal forms divide by them.
+    let volumes = match (params.formulation, params.galerkin_flux) {
+        (Formulation::Galerkin(_), GalerkinFlux::OwnerCell) => nodal_weights(sampling, points)?,
+        _ => nodal_volumes(sampling, points)?,
+    };
     // The nodal form's bulk needs the nodal gradient's matrices; the EFG forms keep it factored.
     let nodal_matrices = (params.formulation == Formulation::NodalSfem)
         .then(|| sampling.nodal_gradient_components());
@@ -296,6 +303,53 @@ pub(super) fn nodal_volumes<const D: usize>(
         });
     }
     Ok(volumes)
+}
+
+/// The nodal weights of the owner-cell EFG form (the stabilisation (4.15) `δ ω_i / h²`, the
+/// nodal norms and the zero mean): the SFEM volume `ω_i = V_i = Σ_c φ_i(x_c) V(c)` (2.77)
+/// where it is positive, else the mass of the shape function on the cells,
+/// `ω_i = Σ_c |φ_i(x_c)| V(c)`.
+///
+/// The stabilisation `Σ_i ω_i (u_i − (Φ_C u)_i)²` is a nodal quadrature of
+/// `∫ (u − Π u)²`: any positive weights of the size of a node's share of `Ω` keep it
+/// positive semi-definite and vanishing on the reproduced (affine) fields, so the patch test
+/// and the consistency of the form do not depend on them; a negative weight would make it
+/// indefinite. With narrow supports (about 9 nodes each) and one cell per node, a linear MLS
+/// shape function can be mostly negative on the few centroids of its support (`V_i ≤ 0`) at
+/// a few nodes, near corners or inside; `Σ_c |φ_i(x_c)| V(c) ≥ |V_i|` is the natural positive
+/// measure of the same support (equal to `V_i` when `φ_i ≥ 0` at every centroid). Every
+/// cloud with positive SFEM volumes keeps `ω = V` exactly.
+///
+/// # Errors
+/// [`PdeError::NonPositiveVolume`] naming the first node no centroid sees (`ω_i = 0`).
+pub(super) fn nodal_weights<const D: usize>(
+    sampling: &MeshSampling<D>,
+    points: &[Point<D>],
+) -> PdeResult<Vec<f64>> {
+    let mut weights = sampling.volumes();
+    if weights.iter().all(|v| *v > 0.0) {
+        return Ok(weights);
+    }
+    let mut mass = vec![0.0; sampling.n_nodes()];
+    for (c, volume) in sampling.cell_volumes.iter().enumerate() {
+        let (nodes, values) = sampling.cell_values.row(c);
+        for (&j, phi) in nodes.iter().zip(values) {
+            mass[j as usize] += phi.abs() * volume;
+        }
+    }
+    for (w, m) in weights.iter_mut().zip(&mass) {
+        if w.is_nan() || *w <= 0.0 {
+            *w = *m;
+        }
+    }
+    if let Some(i) = weights.iter().position(|w| w.is_nan() || *w <= 0.0) {
+        return Err(PdeError::NonPositiveVolume {
+            node: i,
+            position: points[i].as_slice().to_vec(),
+            volume: weights[i],
+        });
+    }
+    Ok(weights)
 }
 
 /// The boundary faces split into `∂Ω_N` and `∂Ω_D`, with their scalar areas `|Γ(F)|`.

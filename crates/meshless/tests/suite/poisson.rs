@@ -8,7 +8,8 @@ use meshless::mesh::structured;
 use meshless::ops::diagnostics;
 use meshless::ops::sfem::{CellGradientKind, MeshSampling};
 use meshless::pde::{
-    assemble, Affine, Formulation, GalerkinFlux, NitscheParams, PoissonProblem, SineProduct,
+    assemble, Affine, Formulation, GalerkinFlux, NitscheParams, PdeError, PoissonProblem,
+    SineProduct,
 };
 use meshless::study::log_log_slope;
 use meshless::Point;
@@ -436,4 +437,76 @@ fn the_factored_nodal_gradient_is_the_assembled_one() {
             assert!((x - y).abs() <= 1e-12 * largest);
         }
     }
+}
+
+#[test]
+fn narrow_supports_weight_the_stabilisation_positively_and_keep_the_patch_test() {
+    // h = 3 sqrt(|Ω|/(π n)) (about 9 nodes a support) and one cell per node: linear MLS
+    // shape functions of a few nodes are mostly negative on their centroids (V_i ≤ 0). The
+    // nodal form divides by V_i and refuses; the owner-cell EFG form weights its
+    // stabilisation by Σ_c |φ_i(x_c)| V(c) there (pde::nitsche::nodal_weights) and still
+    // reproduces affine fields.
+    let domain = Domain::<2>::unit_box();
+    let cloud = PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, 500)
+        .and_then(|c| c.with_boundary_row(&domain, 4 * (500f64).sqrt() as usize))
+        .expect("cloud");
+    let n = cloud.n_nodes();
+    let h = 3.0 * (1.0 / (std::f64::consts::PI * n as f64)).sqrt();
+    let m = ((n as f64 / 2.0).sqrt()).round() as usize;
+    let mesh = structured::triangles(Point::<2>::zeros(), Point::<2>::new(1.0, 1.0), [m, m], None)
+        .expect("mesh");
+    let points = cloud.points;
+    let sampling = MeshSampling::new(&mesh, &points, h, 1, Weight::default()).expect("MLS");
+    let sfem_volumes = sampling.volumes();
+    let negative: Vec<usize> = (0..n).filter(|&i| sfem_volumes[i] <= 0.0).collect();
+    assert!(!negative.is_empty(), "the case exercises the fallback");
+    let exact = Affine {
+        slope: Point::<2>::new(0.7, -1.3),
+        offset: 0.4,
+    };
+    let problem = PoissonProblem::manufactured(&exact, 1.0, top_half::<2>);
+    // The nodal form and the nodal-reconstruction flux divide by V_i: refused, naming a node.
+    let mut nodal_flux = NitscheParams::new(Formulation::Galerkin(CellGradientKind::GaussMls))
+        .with_stabilisation(10.0);
+    nodal_flux.galerkin_flux = GalerkinFlux::NodalReconstruction;
+    for params in [
+        NitscheParams::new(Formulation::NodalSfem).with_stabilisation(10.0),
+        nodal_flux,
+    ] {
+        match assemble(&sampling, &points, h, &problem, &params) {
+            Err(PdeError::NonPositiveVolume { node, volume, .. }) => {
+                assert_eq!(node, negative[0]);
+                assert_eq!(volume, sfem_volumes[node]);
+            }
+            other => panic!("{params:?}: expected NonPositiveVolume, got {other:?}"),
+        }
+    }
+    let params = NitscheParams::new(Formulation::Galerkin(CellGradientKind::GaussMls))
+        .with_stabilisation(10.0);
+    let system = assemble(&sampling, &points, h, &problem, &params).expect("EFG assembles");
+    let mut mass = vec![0.0; n];
+    for (c, v) in sampling.cell_volumes.iter().enumerate() {
+        let (nodes, values) = sampling.cell_values.row(c);
+        for (&j, phi) in nodes.iter().zip(values) {
+            mass[j as usize] += phi.abs() * v;
+        }
+    }
+    for i in 0..n {
+        let expected = if sfem_volumes[i] > 0.0 {
+            sfem_volumes[i]
+        } else {
+            mass[i]
+        };
+        assert!(
+            system.volumes[i] > 0.0,
+            "node {i}: weight {}",
+            system.volumes[i]
+        );
+        assert_eq!(system.volumes[i], expected, "node {i}");
+    }
+    let errors = solve_case(&points, h, &sampling, &exact, &params);
+    assert!(
+        errors.l2_cloud.unwrap() < 1e-10 && errors.l2_mesh.unwrap() < 1e-10,
+        "patch test with narrow supports: {errors:?}"
+    );
 }
