@@ -680,6 +680,34 @@ fn the_centre_crack_reports_its_stress_intensity_factors() {
     }
 }
 
+/// The 2-D peer problem of `bench/peers/` (issue 11) in its contract configuration, at reduced
+/// sizes: AMG-CG reports its levels, and `l2_mesh` falls like `1/n` (measured 2.98e-2 at 2 180
+/// nodes and 7.78e-3 at 8 360 with `factor = 3.5`, 2.83e-2 and 7.41e-3 with 4).
+#[test]
+fn the_peer_problem_runs_at_reduced_size_and_converges() {
+    let case = examples().join("poisson-peer.toml");
+    let coarse = json(&["solve", s(&case), "--n", "2000", "--json"]);
+    let fine = json(&["solve", s(&case), "--n", "8000", "--json"]);
+    for report in [&coarse, &fine] {
+        assert_eq!(report["solver"]["kind"], "amg", "{report}");
+        assert!(
+            report["solver"]["levels"].as_u64().unwrap() >= 2,
+            "{report}"
+        );
+        assert!(
+            report["solver"]["residual"].as_f64().unwrap() <= 1e-7,
+            "{report}"
+        );
+    }
+    let (e_coarse, e_fine) = (
+        coarse["errors"]["l2_mesh"].as_f64().unwrap(),
+        fine["errors"]["l2_mesh"].as_f64().unwrap(),
+    );
+    assert!(e_coarse < 0.04, "{coarse}");
+    // Four times the nodes: second order in h is a factor 4; ask for 3.
+    assert!(e_fine < e_coarse / 3.0, "{e_coarse} -> {e_fine}");
+}
+
 /// The third-order examples of issue 18 (Poisson and elasticity) run at reduced size and
 /// report their contract keys:
 /// the study's `rates.l2_mesh`, `rates.l2_cloud` and `rates.h1_cloud`, and `solve`'s
@@ -725,32 +753,4 @@ fn the_third_order_examples_run_at_reduced_size() {
         text.contains("max_principal") && !text.contains("reaction"),
         "{text}"
     );
-}
-
-/// The 2-D peer problem of `bench/peers/` (issue 11) in its contract configuration, at reduced
-/// sizes: AMG-CG reports its levels, and `l2_mesh` falls like `1/n` (measured 2.98e-2 at 2 180
-/// nodes and 7.78e-3 at 8 360 with `factor = 3.5`, 2.83e-2 and 7.41e-3 with 4).
-#[test]
-fn the_peer_problem_runs_at_reduced_size_and_converges() {
-    let case = examples().join("poisson-peer.toml");
-    let coarse = json(&["solve", s(&case), "--n", "2000", "--json"]);
-    let fine = json(&["solve", s(&case), "--n", "8000", "--json"]);
-    for report in [&coarse, &fine] {
-        assert_eq!(report["solver"]["kind"], "amg", "{report}");
-        assert!(
-            report["solver"]["levels"].as_u64().unwrap() >= 2,
-            "{report}"
-        );
-        assert!(
-            report["solver"]["residual"].as_f64().unwrap() <= 1e-7,
-            "{report}"
-        );
-    }
-    let (e_coarse, e_fine) = (
-        coarse["errors"]["l2_mesh"].as_f64().unwrap(),
-        fine["errors"]["l2_mesh"].as_f64().unwrap(),
-    );
-    assert!(e_coarse < 0.04, "{coarse}");
-    // Four times the nodes: second order in h is a factor 4; ask for 3.
-    assert!(e_fine < e_coarse / 3.0, "{e_coarse} -> {e_fine}");
 }
