@@ -29,8 +29,8 @@
 use super::PoissonProblem;
 use super::{PdeError, PdeResult};
 use crate::ops::consistent::Consistency;
-use crate::ops::sfem::{CellGradientKind, MeshSampling};
-use crate::sparse::CsrMatrix;
+use crate::ops::sfem::{CellGradientKind, MeshSampling, NodalGradient};
+use crate::sparse::{CsrMatrix, GramSum};
 use crate::Point;
 
 /// Which discretisation of the Nitsche form to assemble.
@@ -110,10 +110,12 @@ pub struct LinearSystem<const D: usize> {
     pub matrix: CsrMatrix,
     /// `b`.
     pub rhs: Vec<f64>,
-    /// The SFEM nodal volumes `V_i` (2.77).
+    /// The SFEM nodal volumes `V_i` (2.77); for the owner-cell EFG form, the positive nodal
+    /// weights of [`nodal_weights`] (`V_i` where it is positive).
     pub volumes: Vec<f64>,
-    /// The nodal SFEM gradient components `A_ij` (also used by the discrete H¹ norm).
-    pub nodal_gradient: [CsrMatrix; D],
+    /// The nodal SFEM gradient components `A_ij` (also used by the discrete H¹ norm); factored
+    /// for the EFG forms, which need it only for the norms.
+    pub nodal_gradient: NodalGradient<D>,
     /// Pure Neumann: the constants are the null space of `K` (`K 1 = 0` by the partition of
     /// unity) and the solve fixes them by the zero mean `Σ_i V_i u_i = 0`
     /// ([`super::run::solve_sampled`]).
@@ -127,7 +129,8 @@ pub struct LinearSystem<const D: usize> {
 /// [`PdeError::InvalidParameter`] if `h`, the penalty or the diffusivity is not a positive
 /// finite number or `δ < 0`; [`PdeError::SingularUnstabilisedSystem`] if `δ = 0` on a mesh too
 /// coarse for the cloud ([`MeshSampling::rank_bound`] below the number of nodes);
-/// [`PdeError::NonPositiveVolume`] if a nodal SFEM volume is not positive;
+/// [`PdeError::NonPositiveVolume`] if a nodal SFEM volume is not positive (for the owner-cell EFG
+/// form: if a node has no positive weight, [`nodal_weights`]);
 /// [`PdeError::NonFiniteDatum`] if the source or a boundary datum is NaN or infinite where it
 /// is evaluated.
 ///
@@ -158,33 +161,42 @@ pub fn assemble<const D: usize>(
         ("the diffusivity", problem.diffusivity),
         params,
     )?;
-    let volumes = nodal_volumes(sampling, points)?;
-    let nodal_gradient = sampling.nodal_gradient_components();
+    // The owner-cell EFG form uses the nodal volumes only as weights (stabilisation, norms,
+    // zero mean), where a positive fallback is sound; the nodal forms divide by them.
+    let volumes = match (params.formulation, params.galerkin_flux) {
+        (Formulation::Galerkin(_), GalerkinFlux::OwnerCell) => nodal_weights(sampling, points)?,
+        _ => nodal_volumes(sampling, points)?,
+    };
+    // The nodal form's bulk needs the nodal gradient's matrices; the EFG forms keep it factored.
+    let nodal_matrices = (params.formulation == Formulation::NodalSfem)
+        .then(|| sampling.nodal_gradient_components());
     let faces = Faces::new(sampling, &problem.is_neumann);
     let floating_constant = faces.all_neumann();
     let kappa = problem.diffusivity;
-    let (bulk, flux, mut rhs) = match params.formulation {
-        Formulation::NodalSfem => (
-            nodal_bulk(&nodal_gradient, &volumes, kappa),
-            scalar_flux(
-                sampling,
-                &nodal_gradient,
-                &nodal_to_face(sampling, &volumes),
-                kappa,
-            ),
-            points
-                .iter()
-                .zip(&volumes)
-                .map(|(x, v)| Ok(v * finite("source", x, (problem.source)(x))?))
-                .collect::<PdeResult<_>>()?,
-        ),
-        Formulation::Galerkin(kind) => {
-            let gradient = sampling.cell_gradient(kind);
+    // The bulk's gradient (rows the integration points) and weights κ/V, the flux and the source.
+    let galerkin_gradient;
+    let (gradient, bulk_weights, flux, mut rhs) = match params.formulation {
+        Formulation::NodalSfem => {
+            let nodal = nodal_matrices.as_ref().expect("formed for the nodal form");
             (
-                galerkin_bulk(sampling, &gradient, kappa),
+                nodal,
+                volumes.iter().map(|v| kappa / v).collect::<Vec<f64>>(),
+                scalar_flux(sampling, nodal, &nodal_to_face(sampling, &volumes), kappa),
+                points
+                    .iter()
+                    .zip(&volumes)
+                    .map(|(x, v)| Ok(v * finite("source", x, (problem.source)(x))?))
+                    .collect::<PdeResult<_>>()?,
+            )
+        }
+        Formulation::Galerkin(kind) => {
+            galerkin_gradient = sampling.cell_gradient(kind);
+            (
+                &galerkin_gradient,
+                sampling.cell_volumes.iter().map(|v| kappa / v).collect(),
                 scalar_flux(
                     sampling,
-                    &gradient,
+                    &galerkin_gradient,
                     &cell_to_face(sampling, &volumes, params.galerkin_flux),
                     kappa,
                 ),
@@ -195,19 +207,25 @@ pub fn assemble<const D: usize>(
         Formulation::NodalVsfem => unreachable!("assembled by super::nitsche_vsfem above"),
     };
     let gamma = params.penalty / h;
-    let phi_faces = &sampling.boundary_values;
-    let mut matrix = nitsche_terms(
-        phi_faces,
+    let stabilisation = (params.stabilisation > 0.0)
+        .then(|| Stabilisation::new(sampling, &volumes, params.stabilisation, h));
+    // Nodal bulk (4.27) `Σ_i κ A_ij · A_ik / V_i`, Galerkin bulk (4.19) `Σ_c κ A_{c,j} · A_{c,k}
+    // / V(c)`, the Nitsche terms and the stabilisation, in one pass.
+    let bulk = gradient
+        .iter()
+        .fold(GramSum::new(), |sum, g| sum.gram(g, &bulk_weights, g));
+    let mut sum = nitsche_terms(
+        bulk,
+        &sampling.boundary_values,
         &faces.dirichlet(),
         &faces.areas,
-        &bulk,
         &flux,
         gamma,
     );
-    if params.stabilisation > 0.0 {
-        let stabilisation = stabilisation(sampling, &volumes, params.stabilisation, h);
-        matrix = matrix.linear_combination(1.0, &stabilisation, 1.0);
+    if let Some(s) = &stabilisation {
+        sum = s.add_to(sum);
     }
+    let matrix = sum.assemble();
     let boundary = boundary_rhs(sampling, &faces, &flux, problem, gamma)?;
     for (b, g) in rhs.iter_mut().zip(&boundary) {
         *b += g;
@@ -216,7 +234,7 @@ pub fn assemble<const D: usize>(
         matrix,
         rhs,
         volumes,
-        nodal_gradient,
+        nodal_gradient: nodal_matrices.map_or_else(|| sampling.nodal_gradient(), Into::into),
         floating_constant,
     })
 }
@@ -287,6 +305,53 @@ pub(super) fn nodal_volumes<const D: usize>(
     Ok(volumes)
 }
 
+/// The nodal weights of the owner-cell EFG form (the stabilisation (4.15) `δ ω_i / h²`, the
+/// nodal norms and the zero mean): the SFEM volume `ω_i = V_i = Σ_c φ_i(x_c) V(c)` (2.77)
+/// where it is positive, else the mass of the shape function on the cells,
+/// `ω_i = Σ_c |φ_i(x_c)| V(c)`.
+///
+/// The stabilisation `Σ_i ω_i (u_i − (Φ_C u)_i)²` is a nodal quadrature of
+/// `∫ (u − Π u)²`: any positive weights of the size of a node's share of `Ω` keep it
+/// positive semi-definite and vanishing on the reproduced (affine) fields, so the patch test
+/// and the consistency of the form do not depend on them; a negative weight would make it
+/// indefinite. With narrow supports (about 9 nodes each) and one cell per node, a linear MLS
+/// shape function can be mostly negative on the few centroids of its support (`V_i ≤ 0`) at
+/// a few nodes, near corners or inside; `Σ_c |φ_i(x_c)| V(c) ≥ |V_i|` is the natural positive
+/// measure of the same support (equal to `V_i` when `φ_i ≥ 0` at every centroid). Every
+/// cloud with positive SFEM volumes keeps `ω = V` exactly.
+///
+/// # Errors
+/// [`PdeError::NonPositiveVolume`] naming the first node no centroid sees (`ω_i = 0`).
+pub(super) fn nodal_weights<const D: usize>(
+    sampling: &MeshSampling<D>,
+    points: &[Point<D>],
+) -> PdeResult<Vec<f64>> {
+    let mut weights = sampling.volumes();
+    if weights.iter().all(|v| *v > 0.0) {
+        return Ok(weights);
+    }
+    let mut mass = vec![0.0; sampling.n_nodes()];
+    for (c, volume) in sampling.cell_volumes.iter().enumerate() {
+        let (nodes, values) = sampling.cell_values.row(c);
+        for (&j, phi) in nodes.iter().zip(values) {
+            mass[j as usize] += phi.abs() * volume;
+        }
+    }
+    for (w, m) in weights.iter_mut().zip(&mass) {
+        if w.is_nan() || *w <= 0.0 {
+            *w = *m;
+        }
+    }
+    if let Some(i) = weights.iter().position(|w| w.is_nan() || *w <= 0.0) {
+        return Err(PdeError::NonPositiveVolume {
+            node: i,
+            position: points[i].as_slice().to_vec(),
+            volume: weights[i],
+        });
+    }
+    Ok(weights)
+}
+
 /// The boundary faces split into `∂Ω_N` and `∂Ω_D`, with their scalar areas `|Γ(F)|`.
 pub(super) struct Faces {
     /// Whether each face is on `∂Ω_N`.
@@ -319,28 +384,6 @@ impl Faces {
     }
 }
 
-/// Nodal bulk (4.27): `K_jk = Σ_i κ A_ij · A_ik / V_i`.
-fn nodal_bulk<const D: usize>(
-    nodal_gradient: &[CsrMatrix; D],
-    volumes: &[f64],
-    kappa: f64,
-) -> CsrMatrix {
-    let weights: Vec<f64> = volumes.iter().map(|v| kappa / v).collect();
-    let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = nodal_gradient.iter().map(|a| (a, a)).collect();
-    CsrMatrix::weighted_gram_sum(&pairs, &weights)
-}
-
-/// Galerkin bulk (4.19): `K_jk = Σ_c κ A_{c,j} · A_{c,k} / V(c)`.
-fn galerkin_bulk<const D: usize>(
-    sampling: &MeshSampling<D>,
-    gradient: &[CsrMatrix; D],
-    kappa: f64,
-) -> CsrMatrix {
-    let weights: Vec<f64> = sampling.cell_volumes.iter().map(|v| kappa / v).collect();
-    let pairs: Vec<(&CsrMatrix, &CsrMatrix)> = gradient.iter().map(|a| (a, a)).collect();
-    CsrMatrix::weighted_gram_sum(&pairs, &weights)
-}
-
 /// The scalar Nitsche flux `(F u)_F = κ Γ(F) · (R G u)_F`, with `G` the gradient (one matrix
 /// per component, rows the integration points `p`, `(G u)_p = V_p ∇u(p)`) and `R` the
 /// restriction of `V_p ∇u(p)` to `∇u` at the faces ([`nodal_to_face`], [`cell_to_face`]).
@@ -350,12 +393,14 @@ fn scalar_flux<const D: usize>(
     restriction: &CsrMatrix,
     kappa: f64,
 ) -> CsrMatrix {
-    let restriction_t = restriction.transpose();
-    let ones = vec![kappa; restriction.n_cols()];
-    sum(gradient.iter().enumerate().map(|(a, grad)| {
-        CsrMatrix::weighted_gram(&restriction_t, &ones, grad)
-            .scale_rows(&face_components(sampling, a))
-    }))
+    gradient
+        .iter()
+        .enumerate()
+        .fold(GramSum::new(), |sum, (a, grad)| {
+            let along: Vec<f64> = face_components(sampling, a).iter().map(|g| kappa * g).collect();
+            sum.product(restriction.scale_rows(&along), grad)
+        })
+        .assemble()
 }
 
 /// `R` of the nodal form, `Φ_F diag(1/V_i)`: `∇u(x_F) = Σ_i φ_i(x_F) ∇_i u`, the SFEM
@@ -433,37 +478,61 @@ fn face_components<const D: usize>(sampling: &MeshSampling<D>, a: usize) -> Vec<
     sampling.boundary_faces.iter().map(|f| f.vector_area[a]).collect()
 }
 
-/// `K_bulk − Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ`, with one row of `Φ` (face values), of `F`
-/// (fluxes) and of `[D]` and `|Γ|` per boundary datum: per face for a scalar unknown, per face
-/// and component for a vector one.
-pub(super) fn nitsche_terms(
-    phi_faces: &CsrMatrix,
+/// Adds the Nitsche terms `− Φᵀ[D]F − Fᵀ[D]Φ + γ Φᵀ[D]|Γ|Φ` to `sum` (the bulk), with one row
+/// of `Φ` (face values), of `F` (fluxes) and of `[D]` and `|Γ|` per boundary datum: per face
+/// for a scalar unknown, per face and component for a vector one.
+pub(super) fn nitsche_terms<'a>(
+    sum: GramSum<'a>,
+    phi_faces: &'a CsrMatrix,
     dirichlet: &[f64],
     areas: &[f64],
-    bulk: &CsrMatrix,
-    flux: &CsrMatrix,
+    flux: &'a CsrMatrix,
     gamma: f64,
-) -> CsrMatrix {
-    let consistency = CsrMatrix::weighted_gram(phi_faces, dirichlet, flux);
-    let penalty_weights: Vec<f64> =
-        dirichlet.iter().zip(areas).map(|(d, s)| gamma * d * s).collect();
-    let penalty = CsrMatrix::weighted_gram(phi_faces, &penalty_weights, phi_faces);
-    bulk.linear_combination(1.0, &consistency, -1.0)
-        .linear_combination(1.0, &consistency.transpose(), -1.0)
-        .linear_combination(1.0, &penalty, 1.0)
+) -> GramSum<'a> {
+    let minus: Vec<f64> = dirichlet.iter().map(|d| -d).collect();
+    let penalty: Vec<f64> = dirichlet.iter().zip(areas).map(|(d, s)| gamma * d * s).collect();
+    sum.gram(phi_faces, &minus, flux)
+        .gram(flux, &minus, phi_faces)
+        .gram(phi_faces, &penalty, phi_faces)
 }
 
-/// Stabilisation (4.15) `S = (I − Φ_C)ᵀ diag(δ V_i / h²) (I − Φ_C)`.
-pub(super) fn stabilisation<const D: usize>(
-    sampling: &MeshSampling<D>,
-    volumes: &[f64],
-    delta: f64,
-    h: f64,
-) -> CsrMatrix {
-    let identity = CsrMatrix::diagonal(&vec![1.0; sampling.n_nodes()]);
-    let defect = identity.linear_combination(1.0, &sampling.node_values, -1.0);
-    let weights: Vec<f64> = volumes.iter().map(|v| delta * v / (h * h)).collect();
-    CsrMatrix::weighted_gram(&defect, &weights, &defect)
+/// The stabilisation (4.15) `S = (I − Φ_C)ᵀ diag(δ V_i / h²) (I − Φ_C)`, kept as its factors
+/// so that it is assembled with the other terms.
+pub(super) struct Stabilisation {
+    /// `I − Φ_C`, `(Φ_C)_ij = φ_j(x_i)`.
+    defect: CsrMatrix,
+    /// `δ V_i / h²`.
+    weights: Vec<f64>,
+}
+
+impl Stabilisation {
+    /// `S` of the nodes of `sampling` with volumes `V_i`.
+    pub fn new<const D: usize>(
+        sampling: &MeshSampling<D>,
+        volumes: &[f64],
+        delta: f64,
+        h: f64,
+    ) -> Self {
+        let identity = CsrMatrix::diagonal(&vec![1.0; sampling.n_nodes()]);
+        Stabilisation {
+            defect: identity.linear_combination(1.0, &sampling.node_values, -1.0),
+            weights: volumes.iter().map(|v| delta * v / (h * h)).collect(),
+        }
+    }
+
+    /// `S ⊗ I_d`, acting on `d`-component fields stored node by node:
+    /// `(Δ ⊗ I)ᵀ (W ⊗ I) (Δ ⊗ I) = (Δᵀ W Δ) ⊗ I`.
+    pub fn kron_identity(self, d: usize) -> Self {
+        Stabilisation {
+            defect: self.defect.kron_identity(d),
+            weights: self.weights.iter().flat_map(|&w| std::iter::repeat_n(w, d)).collect(),
+        }
+    }
+
+    /// `sum + S`.
+    pub fn add_to<'a>(&'a self, sum: GramSum<'a>) -> GramSum<'a> {
+        sum.gram(&self.defect, &self.weights, &self.defect)
+    }
 }
 
 /// The boundary part of `b`: `Φᵀ[N]|Γ| g + γ Φᵀ[D]|Γ| u_D − Fᵀ[D] u_D` (4.24).
@@ -512,9 +581,4 @@ pub(super) fn boundary_terms(
     let boundary = phi_faces.transpose_mul_vec(face_data);
     let transposed = flux.transpose_mul_vec(dirichlet_values);
     boundary.iter().zip(&transposed).map(|(g, t)| g - t).collect()
-}
-
-fn sum(mut terms: impl Iterator<Item = CsrMatrix>) -> CsrMatrix {
-    let first = terms.next().expect("at least one term");
-    terms.fold(first, |total, m| total.linear_combination(1.0, &m, 1.0))
 }

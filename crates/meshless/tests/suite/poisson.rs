@@ -8,7 +8,8 @@ use meshless::mesh::structured;
 use meshless::ops::diagnostics;
 use meshless::ops::sfem::{CellGradientKind, MeshSampling};
 use meshless::pde::{
-    assemble, Affine, Formulation, GalerkinFlux, NitscheParams, PoissonProblem, SineProduct,
+    assemble, Affine, Formulation, GalerkinFlux, NitscheParams, PdeError, PoissonProblem,
+    SineProduct,
 };
 use meshless::study::log_log_slope;
 use meshless::Point;
@@ -284,4 +285,228 @@ fn too_coarse_unstabilised_meshes_are_refused() {
             "{formulation:?}: {error}"
         );
     }
+}
+
+/// A dense row-major matrix.
+type Dense = Vec<Vec<f64>>;
+
+/// `M` as a dense row-major array.
+fn dense(m: &meshless::sparse::CsrMatrix) -> Dense {
+    (0..m.n_rows())
+        .map(|r| (0..m.n_cols()).map(|k| m.get(r, k)).collect())
+        .collect()
+}
+
+#[test]
+fn the_one_pass_assembly_is_the_term_by_term_nitsche_matrix() {
+    // The module-doc formula of `pde::nitsche`, term by term in dense arithmetic, against the
+    // one-pass assembly (`sparse::GramSum`): bulk, consistency and its transpose, penalty and
+    // stabilisation, with Neumann and Dirichlet faces, for the Galerkin and the nodal forms.
+    let (points, h, sampling) = setup(100, 10);
+    let n = points.len();
+    let exact = SineProduct {
+        wave_numbers: Point::<2>::new(1.0, 2.0),
+    };
+    let problem = PoissonProblem::manufactured(&exact, 1.3, top_half::<2>);
+    let (kappa, penalty, delta) = (1.3, 10.0, 10.0);
+    let gamma = penalty / h;
+    let volumes = sampling.volumes();
+    let phi_f = dense(&sampling.boundary_values);
+    let phi_c = dense(&sampling.node_values);
+    let faces = &sampling.boundary_faces;
+    let dirichlet: Vec<f64> = faces
+        .iter()
+        .map(|f| if top_half(&f.centroid) { 0.0 } else { 1.0 })
+        .collect();
+    assert!(dirichlet.contains(&0.0) && dirichlet.contains(&1.0));
+    for formulation in [
+        Formulation::Galerkin(CellGradientKind::GaussMls),
+        Formulation::NodalSfem,
+    ] {
+        // Rows of the bulk gradient, their weights, and the flux F_{F,k}.
+        let (gradient, weights, flux): (Vec<Dense>, Vec<f64>, Dense) = match formulation {
+            Formulation::NodalSfem => {
+                let a: Vec<_> = sampling.nodal_gradient_components().iter().map(dense).collect();
+                let flux = faces
+                    .iter()
+                    .enumerate()
+                    .map(|(f, face)| {
+                        (0..n)
+                            .map(|k| {
+                                (0..n)
+                                    .map(|i| {
+                                        phi_f[f][i] / volumes[i]
+                                            * (0..2)
+                                                .map(|c| face.vector_area[c] * a[c][i][k])
+                                                .sum::<f64>()
+                                    })
+                                    .sum::<f64>()
+                                    * kappa
+                            })
+                            .collect()
+                    })
+                    .collect();
+                (a, volumes.iter().map(|v| kappa / v).collect(), flux)
+            }
+            _ => {
+                let g: Vec<_> = sampling
+                    .cell_gradient(CellGradientKind::GaussMls)
+                    .iter()
+                    .map(dense)
+                    .collect();
+                let flux = faces
+                    .iter()
+                    .map(|face| {
+                        let c = face.cell;
+                        (0..n)
+                            .map(|k| {
+                                kappa
+                                    * (0..2).map(|a| face.vector_area[a] * g[a][c][k]).sum::<f64>()
+                                    / sampling.cell_volumes[c]
+                            })
+                            .collect()
+                    })
+                    .collect();
+                let w = sampling.cell_volumes.iter().map(|v| kappa / v).collect();
+                (g, w, flux)
+            }
+        };
+        let mut expected = vec![vec![0.0; n]; n];
+        for (j, row) in expected.iter_mut().enumerate() {
+            for (k, e) in row.iter_mut().enumerate() {
+                for (r, w) in weights.iter().enumerate() {
+                    *e += w * (0..2).map(|a| gradient[a][r][j] * gradient[a][r][k]).sum::<f64>();
+                }
+                for (f, face) in faces.iter().enumerate() {
+                    let d = dirichlet[f];
+                    *e -= d * (phi_f[f][j] * flux[f][k] + flux[f][j] * phi_f[f][k]);
+                    *e += gamma * d * face.vector_area.norm() * phi_f[f][j] * phi_f[f][k];
+                }
+                for i in 0..n {
+                    let defect = |j: usize| f64::from(u8::from(i == j)) - phi_c[i][j];
+                    *e += delta * volumes[i] / (h * h) * defect(j) * defect(k);
+                }
+            }
+        }
+        let mut params = NitscheParams::new(formulation).with_stabilisation(delta);
+        params.penalty = penalty;
+        let system = assemble(&sampling, &points, h, &problem, &params).expect("assemble");
+        let matrix = dense(&system.matrix);
+        let scale = expected.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        let worst = matrix
+            .iter()
+            .flatten()
+            .zip(expected.iter().flatten())
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            worst <= 1e-12 * scale,
+            "{formulation:?}: max |K − K_ref| = {worst:e} against max |K| = {scale:e}"
+        );
+        // The stored pattern holds every non-zero of the reference.
+        for (j, row) in expected.iter().enumerate() {
+            for (k, e) in row.iter().enumerate() {
+                if e.abs() > 1e-12 * scale {
+                    assert!(system.matrix.row(j).0.binary_search(&(k as u32)).is_ok());
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_factored_nodal_gradient_is_the_assembled_one() {
+    // The EFG forms keep A_a = Φ_Cᵀ A^{Gauss}_a factored (ops::sfem::NodalGradient); applied,
+    // and formed, it is the nodal SFEM gradient of the nodal form.
+    let (points, _, sampling) = setup(300, 12);
+    let factored = sampling.nodal_gradient();
+    let assembled = sampling.nodal_gradient_components();
+    let u: Vec<f64> = points.iter().map(|x| (3.0 * x[0]).sin() + x[1] * x[1]).collect();
+    for (a, matrix) in assembled.iter().enumerate() {
+        let (f, m) = (factored.mul_vec(a, &u), matrix.mul_vec(&u));
+        let scale = m.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        for (i, (x, y)) in f.iter().zip(&m).enumerate() {
+            assert!(
+                (x - y).abs() <= 1e-12 * scale,
+                "component {a}, node {i}: {x} against {y}"
+            );
+        }
+        let formed = &factored.assembled()[a];
+        assert_eq!(formed.offsets(), matrix.offsets());
+        let largest = matrix.values().iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        for (x, y) in formed.values().iter().zip(matrix.values()) {
+            assert!((x - y).abs() <= 1e-12 * largest);
+        }
+    }
+}
+
+#[test]
+fn narrow_supports_weight_the_stabilisation_positively_and_keep_the_patch_test() {
+    // h = 3 sqrt(|Ω|/(π n)) (about 9 nodes a support) and one cell per node: linear MLS
+    // shape functions of a few nodes are mostly negative on their centroids (V_i ≤ 0). The
+    // nodal form divides by V_i and refuses; the owner-cell EFG form weights its
+    // stabilisation by Σ_c |φ_i(x_c)| V(c) there (pde::nitsche::nodal_weights) and still
+    // reproduces affine fields.
+    let domain = Domain::<2>::unit_box();
+    let cloud = PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, 500)
+        .and_then(|c| c.with_boundary_row(&domain, 4 * (500f64).sqrt() as usize))
+        .expect("cloud");
+    let n = cloud.n_nodes();
+    let h = 3.0 * (1.0 / (std::f64::consts::PI * n as f64)).sqrt();
+    let m = ((n as f64 / 2.0).sqrt()).round() as usize;
+    let mesh = structured::triangles(Point::<2>::zeros(), Point::<2>::new(1.0, 1.0), [m, m], None)
+        .expect("mesh");
+    let points = cloud.points;
+    let sampling = MeshSampling::new(&mesh, &points, h, 1, Weight::default()).expect("MLS");
+    let sfem_volumes = sampling.volumes();
+    let negative: Vec<usize> = (0..n).filter(|&i| sfem_volumes[i] <= 0.0).collect();
+    assert!(!negative.is_empty(), "the case exercises the fallback");
+    let exact = Affine {
+        slope: Point::<2>::new(0.7, -1.3),
+        offset: 0.4,
+    };
+    let problem = PoissonProblem::manufactured(&exact, 1.0, top_half::<2>);
+    // The nodal form and the nodal-reconstruction flux divide by V_i: refused, naming a node.
+    let mut nodal_flux = NitscheParams::new(Formulation::Galerkin(CellGradientKind::GaussMls))
+        .with_stabilisation(10.0);
+    nodal_flux.galerkin_flux = GalerkinFlux::NodalReconstruction;
+    for params in [
+        NitscheParams::new(Formulation::NodalSfem).with_stabilisation(10.0),
+        nodal_flux,
+    ] {
+        match assemble(&sampling, &points, h, &problem, &params) {
+            Err(PdeError::NonPositiveVolume { node, volume, .. }) => {
+                assert_eq!(node, negative[0]);
+                assert_eq!(volume, sfem_volumes[node]);
+            }
+            other => panic!("{params:?}: expected NonPositiveVolume, got {other:?}"),
+        }
+    }
+    let params = NitscheParams::new(Formulation::Galerkin(CellGradientKind::GaussMls))
+        .with_stabilisation(10.0);
+    let system = assemble(&sampling, &points, h, &problem, &params).expect("EFG assembles");
+    let mut mass = vec![0.0; n];
+    for (c, v) in sampling.cell_volumes.iter().enumerate() {
+        let (nodes, values) = sampling.cell_values.row(c);
+        for (&j, phi) in nodes.iter().zip(values) {
+            mass[j as usize] += phi.abs() * v;
+        }
+    }
+    for i in 0..n {
+        let expected = if sfem_volumes[i] > 0.0 {
+            sfem_volumes[i]
+        } else {
+            mass[i]
+        };
+        assert!(
+            system.volumes[i] > 0.0,
+            "node {i}: weight {}",
+            system.volumes[i]
+        );
+        assert_eq!(system.volumes[i], expected, "node {i}");
+    }
+    let errors = solve_case(&points, h, &sampling, &exact, &params);
+    assert!(
+        errors.l2_cloud.unwrap() < 1e-10 && errors.l2_mesh.unwrap() < 1e-10,
+        "patch test with narrow supports: {errors:?}"
+    );
 }
