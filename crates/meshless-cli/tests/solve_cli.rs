@@ -104,6 +104,40 @@ fn every_study_example_runs_at_reduced_size() {
     }
 }
 
+/// Fig. 4.4 at reduced size: the δ sweep of volume-based SFEM is stable as δ → 0 (δ = 0 and
+/// δ = 1e-3 give the same errors to 1 %) and a moderate δ lowers the cloud error.
+#[test]
+fn the_vsfem_delta_sweep_is_stable_as_delta_vanishes() {
+    let out = scratch("vsfem-delta");
+    let case = coarsened("study-vsfem-delta.toml", &out);
+    let report = json(&["study", s(&case), "--sizes", "400,900", "--json"]);
+    let runs = report["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2 * 7, "two sizes × seven δ");
+    let error = |n: u64, delta: f64, key: &str| -> f64 {
+        let run = runs
+            .iter()
+            .find(|r| {
+                r["n_nodes"].as_u64() == Some(n) && r["stabilisation"].as_f64() == Some(delta)
+            })
+            .unwrap_or_else(|| panic!("a run with {n} nodes and δ = {delta}"));
+        run["errors"][key].as_f64().unwrap()
+    };
+    let sizes: Vec<u64> = runs.iter().map(|r| r["n_nodes"].as_u64().unwrap()).collect();
+    for n in [sizes[0], *sizes.last().unwrap()] {
+        for key in ["l2_cloud", "l2_mesh"] {
+            let (zero, small) = (error(n, 0.0, key), error(n, 1e-3, key));
+            assert!(
+                (zero - small).abs() <= 0.01 * zero,
+                "{n} nodes, {key}: {zero} vs {small}"
+            );
+        }
+        assert!(
+            error(n, 10.0, "l2_cloud") < error(n, 0.0, "l2_cloud"),
+            "{n} nodes"
+        );
+    }
+}
+
 #[test]
 fn malformed_case_files_name_the_key() {
     let dir = scratch("bad");
