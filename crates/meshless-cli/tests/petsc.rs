@@ -155,9 +155,9 @@ fn petsc_options_choose_the_solver_and_a_failing_case_fails_on_every_rank() {
     assert_eq!(report["petsc"]["solves"][0]["ksp_type"], "gmres");
     assert_eq!(report["petsc"]["solves"][0]["pc_type"], "bjacobi");
     assert!(report["solver"]["iterations"].as_u64().unwrap() > 1);
-    // A case the pipeline refuses (a one-node cloud) fails alike on every rank: one message.
+    // A case the pipeline refuses (an empty cloud) fails alike on every rank: one message.
     refused_once(
-        &["solve", &case, "--n", "1", "--quiet", "--petsc"],
-        "SFEM volume",
+        &["solve", &case, "--n", "0", "--quiet", "--petsc"],
+        "at least one node",
     );
 }
