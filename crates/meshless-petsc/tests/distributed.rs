@@ -3,9 +3,19 @@
 //! `MESHLESS_PETSC_CHILD` set, and the child runs the check on every rank.
 #![cfg(not(meshless_no_petsc))]
 
+use meshless::cloud::{CloudKind, PointCloud};
+use meshless::geometry::Domain;
+use meshless::kernel::Kernel;
+use meshless::neighbors::NeighborSearch;
+use meshless::ops::construction::GradientKind;
+use meshless::ops::correction::{CorrectionParams, CorrectionSolver};
+use meshless::ops::pipeline::{
+    build_operators, build_operators_with, BoundaryRule, Construction, NodalVolumes, OperatorSetup,
+};
 use meshless::pde::run::{run, run_with};
 use meshless::pde::Setup;
 use meshless::progress::Silent;
+use meshless::smoothing::SmoothingRule;
 use meshless::solve::{SolverParams, SystemSolver};
 use meshless::sparse::CsrMatrix;
 use meshless_petsc::{Error, PetscSolver, Session};
@@ -216,6 +226,93 @@ fn every_rank_count_gives_the_serial_solution() {
     }
     for ranks in [1, 2, 3] {
         on_ranks("every_rank_count_gives_the_serial_solution", ranks);
+    }
+}
+
+/// The operator set-up of the correction cases: singular-weight DMLS on Halton nodes with a
+/// boundary row, fully corrected by `solver` (Chiu's gradient, Prop. 2.5).
+fn correction_setup(solver: CorrectionSolver) -> OperatorSetup {
+    let mut params = CorrectionParams::default().with_solver(solver);
+    params.tolerance = 1e-12;
+    OperatorSetup {
+        construction: Construction::Gradient(GradientKind::Dmls {
+            order: 1,
+            singular: true,
+        }),
+        kernel: Kernel::WendlandC2,
+        volumes: NodalVolumes::Uniform,
+        boundary: BoundaryRule::Row {
+            nodes: None,
+            project: false,
+        },
+        smoothing: SmoothingRule::Spacing(2.6),
+        search: NeighborSearch::CellList,
+        correction: Some(params),
+    }
+}
+
+/// The gradient corrected serially and with PETSc on every rank: the largest entry difference
+/// relative to the largest entry, and the PETSc method.
+fn compare_correction<const D: usize>(
+    session: &Session,
+    solver: CorrectionSolver,
+    n: usize,
+) -> (f64, String) {
+    let setup = correction_setup(solver);
+    let domain = Domain::<D>::unit_box();
+    let cloud = || PointCloud::generate(&domain, CloudKind::Halton { skip: 0 }, n).unwrap();
+    let (_, serial, _) = build_operators(&setup, cloud(), &domain).unwrap();
+    let petsc = PetscSolver::new(session);
+    let (_, distributed, report) = build_operators_with(&setup, cloud(), &domain, &petsc).unwrap();
+    assert!(report.stokes_error <= 1e-9, "{D}-D {solver:?}: {report:?}");
+    let scale = serial.gradient.values().iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let difference = serial
+        .gradient
+        .values()
+        .iter()
+        .zip(distributed.gradient.values())
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max)
+        / scale;
+    let records = petsc.records();
+    assert_eq!(
+        records.len() % D,
+        0,
+        "one PETSc solve per component and refinement"
+    );
+    let method = format!("{}+{}", records[0].ksp_type, records[0].pc_type);
+    (difference, method)
+}
+
+#[test]
+fn the_correction_on_every_rank_count_is_the_serial_correction() {
+    if child() {
+        let session = session();
+        for solver in [CorrectionSolver::Direct, CorrectionSolver::Multigrid] {
+            for (dimension, (difference, method)) in [
+                (2, compare_correction::<2>(&session, solver, 700)),
+                (3, compare_correction::<3>(&session, solver, 500)),
+            ] {
+                assert!(
+                    difference <= 1e-9,
+                    "{dimension}-D {solver:?} on {} ranks ({method}): differs by {difference:.3e}",
+                    session.size()
+                );
+                if session.rank() == 0 {
+                    println!(
+                        "correction {dimension}-D {solver:?}: {} ranks, {method}, difference {difference:.2e}",
+                        session.size()
+                    );
+                }
+            }
+        }
+        return;
+    }
+    for ranks in [1, 2, 3] {
+        on_ranks(
+            "the_correction_on_every_rank_count_is_the_serial_correction",
+            ranks,
+        );
     }
 }
 

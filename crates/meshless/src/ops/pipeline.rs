@@ -4,7 +4,7 @@
 //! took.
 
 use super::construction::{build_gradient, GradientKind};
-use super::correction::{correct, CorrectionError, CorrectionInfo, CorrectionParams};
+use super::correction::{correct, correct_with, CorrectionError, CorrectionInfo, CorrectionParams};
 use super::diagnostics::{
     diagnose, local_condition, Consistency, DualConsistency, Prop23Residuals,
 };
@@ -14,6 +14,7 @@ use crate::geometry::Domain;
 use crate::kernel::{Kernel, Weight};
 use crate::neighbors::{neighbor_graph, NeighborSearch};
 use crate::smoothing::SmoothingRule;
+use crate::solve::SystemSolver;
 use crate::sparse::VecCsr;
 use crate::volume::construction::{build_volume_operators, VolumeKind};
 use serde::Serialize;
@@ -190,8 +191,31 @@ pub struct OperatorsReport {
 /// basis, bad volumes or boundary data); the correction's ([`CorrectionError::Solve`]).
 pub fn build_operators<const D: usize>(
     setup: &OperatorSetup,
+    cloud: PointCloud<D>,
+    domain: &Domain<D>,
+) -> Result<(PointCloud<D>, Operators<D>, OperatorsReport), CorrectionError> {
+    build_operators_on(setup, cloud, domain, None)
+}
+
+/// [`build_operators`] with the correction system solved by `engine`
+/// ([`crate::ops::correction::correct_with`]).
+///
+/// # Errors
+/// As [`build_operators`].
+pub fn build_operators_with<const D: usize>(
+    setup: &OperatorSetup,
+    cloud: PointCloud<D>,
+    domain: &Domain<D>,
+    engine: &dyn SystemSolver,
+) -> Result<(PointCloud<D>, Operators<D>, OperatorsReport), CorrectionError> {
+    build_operators_on(setup, cloud, domain, Some(engine))
+}
+
+fn build_operators_on<const D: usize>(
+    setup: &OperatorSetup,
     mut cloud: PointCloud<D>,
     domain: &Domain<D>,
+    engine: Option<&dyn SystemSolver>,
 ) -> Result<(PointCloud<D>, Operators<D>, OperatorsReport), CorrectionError> {
     let start = Instant::now();
     let mut last = Instant::now();
@@ -250,7 +274,12 @@ pub fn build_operators<const D: usize>(
     let correction = match &setup.correction {
         Some(params) => {
             let weight = setup.correction_weight();
-            let info = correct(&mut operators, &cloud.points, h, weight, params)?;
+            let info = match engine {
+                Some(engine) => {
+                    correct_with(&mut operators, &cloud.points, h, weight, params, engine)?
+                }
+                None => correct(&mut operators, &cloud.points, h, weight, params)?,
+            };
             timings.correction = Some(lap());
             Some(info)
         }

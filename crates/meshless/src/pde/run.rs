@@ -25,7 +25,7 @@ use crate::mesh::{structured, Mesh, MeshError};
 use crate::neighbors::NeighborSearch;
 use crate::ops::correction::CorrectionError;
 use crate::ops::pipeline::{
-    build_operators, BoundaryRule, Construction, NodalVolumes, OperatorSetup,
+    build_operators_with, BoundaryRule, Construction, NodalVolumes, OperatorSetup,
 };
 use crate::ops::sfem::MeshSampling;
 use crate::progress::{Progress, ProgressSink};
@@ -552,7 +552,7 @@ fn solve_zero_mean(
     let pin = 0;
     let mut rhs: Vec<f64> = rhs.iter().map(|b| b - sum / n as f64).collect();
     rhs[pin] = 0.0;
-    let matrix = matrix.pinned(pin);
+    let matrix = matrix.pinned(&[pin]);
     let (mut values, info) = engine.solve(&matrix, &rhs, solver, &[vec![1.0; n]])?;
     let mean = volume_mean(&values, volumes);
     values.iter_mut().for_each(|u| *u -= mean);
@@ -879,7 +879,7 @@ fn finish<const D: usize, P: EllipticProblem<D>>(
 }
 
 /// The weak form with boundary nodes ([`super::weak`]): the interior cloud, the nodal triple
-/// of [`build_operators`] (uniform volumes, the boundary row projected onto Prop. 2.3, the
+/// of [`build_operators_with`] (uniform volumes, the boundary row projected onto Prop. 2.3, the
 /// gradient and its correction), assembly, solve and the cloud error norms.
 fn run_weak<const D: usize>(
     setup: &Setup,
@@ -916,8 +916,8 @@ fn run_weak<const D: usize>(
 
     progress.report(Progress::Phase("operators"));
     let phase = Instant::now();
-    let (cloud, operators, operators_report) = build_operators(&operator_setup, interior, &domain)
-        .map_err(|e| match e {
+    let (cloud, operators, operators_report) =
+        build_operators_with(&operator_setup, interior, &domain, engine).map_err(|e| match e {
             CorrectionError::Data(e) => PdeError::Data(e),
             CorrectionError::Solve(e) => PdeError::Solve(e),
         })?;

@@ -156,6 +156,12 @@ pub trait SystemSolver {
         params: &SolverParams,
         near_null: &[Vec<f64>],
     ) -> Result<(Vec<f64>, SolveInfo), SolveError>;
+
+    /// Whether this is the library's own stack, so that systems with a tuned path of their own
+    /// (the correction's `D` right-hand sides on one factorisation) keep it.
+    fn is_own_stack(&self) -> bool {
+        false
+    }
 }
 
 /// The library's own solver stack: [`solve_near_null`].
@@ -171,6 +177,10 @@ impl SystemSolver for OwnStack {
         near_null: &[Vec<f64>],
     ) -> Result<(Vec<f64>, SolveInfo), SolveError> {
         solve_near_null(k, b, params, near_null)
+    }
+
+    fn is_own_stack(&self) -> bool {
+        true
     }
 }
 

@@ -101,31 +101,36 @@ impl CsrMatrix {
         }
     }
 
-    /// The square matrix with row and column `p` replaced by the unit vector `e_p` scaled by
-    /// `|M_pp|` (or 1 if that is zero): the system it gives fixes `x_p = b_p / |M_pp|` and keeps
-    /// the other rows' coupling to the rest. Pinning one node of a symmetric semi-definite
-    /// matrix whose null space is the constants leaves it definite.
+    /// The square matrix with each pinned row and column `p` replaced by the unit vector `e_p`
+    /// scaled by `|M_pp|` (or 1 if that is zero): the system it gives fixes
+    /// `x_p = b_p / |M_pp|` and keeps the other rows' coupling to the rest. Pinning one node of
+    /// a symmetric semi-definite matrix whose null space is the constants leaves it definite;
+    /// pinning `D + 1` affinely independent nodes does the same for the null space `{1, x}`.
     ///
     /// # Panics
-    /// If the matrix is not square or `p` is out of range.
+    /// If the matrix is not square or a pinned row is out of range.
     #[track_caller]
-    pub fn pinned(&self, p: usize) -> Self {
+    pub fn pinned(&self, pins: &[usize]) -> Self {
         assert_eq!(self.n_rows(), self.n_cols, "a square matrix");
-        assert!(p < self.n_cols, "pinned row {p} out of {}", self.n_cols);
-        let scale = match self.get(p, p).abs() {
-            d if d > 0.0 => d,
-            _ => 1.0,
-        };
+        let mut is_pinned = vec![false; self.n_cols];
+        for &p in pins {
+            assert!(p < self.n_cols, "pinned row {p} out of {}", self.n_cols);
+            is_pinned[p] = true;
+        }
         let rows = (0..self.n_rows())
             .map(|r| {
-                if r == p {
-                    return vec![(p as u32, scale)];
+                if is_pinned[r] {
+                    let scale = match self.get(r, r).abs() {
+                        d if d > 0.0 => d,
+                        _ => 1.0,
+                    };
+                    return vec![(r as u32, scale)];
                 }
                 let (columns, values) = self.row(r);
                 columns
                     .iter()
                     .zip(values)
-                    .filter(|(&j, _)| j as usize != p)
+                    .filter(|(&j, _)| !is_pinned[j as usize])
                     .map(|(&j, &v)| (j, v))
                     .collect()
             })

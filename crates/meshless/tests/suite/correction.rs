@@ -11,12 +11,15 @@ use meshless::geometry::Domain;
 use meshless::kernel::{Kernel, Weight};
 use meshless::neighbors::{neighbor_graph, NeighborSearch};
 use meshless::ops::chiu::chiu_gradient;
-use meshless::ops::correction::{correct, CorrectionError, CorrectionParams, CorrectionSolver};
+use meshless::ops::correction::{
+    correct, correct_with, CorrectionError, CorrectionParams, CorrectionSolver,
+};
 use meshless::ops::diagnostics::{column_sum_defect, consistency, stokes_error};
 use meshless::ops::mls::dmls;
 use meshless::ops::sph::sph_gradient;
 use meshless::ops::{boundary, volumes, Operators};
-use meshless::sparse::{Graph, VecCsr};
+use meshless::solve::{OwnStack, SolveError, SolveInfo, SolverParams, SystemSolver};
+use meshless::sparse::{CsrMatrix, Graph, VecCsr};
 use meshless::{Error, Point};
 use std::sync::Arc;
 
@@ -250,4 +253,58 @@ fn partial_correction_stops_at_the_target_2d() {
 #[test]
 fn partial_correction_stops_at_the_target_3d() {
     check_partial::<3>(1200, 2.4, &[5.0, 0.5]);
+}
+
+/// An engine that is not the library's stack but solves with it: [`correct_with`] takes the
+/// engine path (`S` pinned at `D + 1` nodes, one solve per component, refined).
+struct Forwarding;
+
+impl SystemSolver for Forwarding {
+    fn solve(
+        &self,
+        k: &CsrMatrix,
+        b: &[f64],
+        params: &SolverParams,
+        near_null: &[Vec<f64>],
+    ) -> Result<(Vec<f64>, SolveInfo), SolveError> {
+        OwnStack.solve(k, b, params, near_null)
+    }
+}
+
+/// The correction solved by another engine gives the library's own correction (the two paths
+/// share nothing but the assembled `S`).
+fn check_engine<const D: usize>(n: usize, factor: f64) {
+    let s = setup::<D>(n, factor);
+    let weight = Weight::Regular(Kernel::WendlandC2);
+    for (solver, target) in [
+        (CorrectionSolver::Direct, None),
+        (CorrectionSolver::Multigrid, None),
+        (CorrectionSolver::Direct, Some(1.0)),
+    ] {
+        let params = full(solver).with_stokes_target(target);
+        let mut own = s.dmls_operators(weight);
+        correct(&mut own, &s.points, s.h, weight, &params).unwrap();
+        let mut engine = s.dmls_operators(weight);
+        let info = correct_with(&mut engine, &s.points, s.h, weight, &params, &Forwarding).unwrap();
+        let label = format!("{D}-D {solver:?} target {target:?}: {info:?}");
+        let difference = max_difference(&own.gradient, &engine.gradient);
+        let after = stokes_error(&engine);
+        assert!(difference < 1e-9, "{label}: differs by {difference:e}");
+        match target {
+            None => assert!(after <= 1e-9, "{label}"),
+            Some(t) => assert!(after <= t && after >= 0.999 * t, "{label}"),
+        }
+        let c = consistency(&engine.gradient, &s.points, &s.volumes, s.h);
+        assert!(c.order0 <= 1e-10 && c.order1 <= 1e-10, "{label}: {c:?}");
+    }
+}
+
+#[test]
+fn an_engine_gives_the_librarys_correction_2d() {
+    check_engine::<2>(800, 2.6);
+}
+
+#[test]
+fn an_engine_gives_the_librarys_correction_3d() {
+    check_engine::<3>(800, 2.4);
 }

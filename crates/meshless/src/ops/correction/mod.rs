@@ -20,6 +20,12 @@
 //!   with the affine near null space: 77 iterations at `10⁴` nodes, 206 at `10⁵` (not yet
 //!   bounded; still 8× slower than Cholesky at `10⁵`), `BENCHMARKS.md`, "Correction".
 //!
+//! Any other [`SystemSolver`] (PETSc on MPI ranks, `meshless-petsc`) can solve the system
+//! instead ([`correct_with`]): `S` is assembled, `D + 1` affinely independent nodes are pinned
+//! (the reduced matrix is SPD, and `λ = D Cᵀ μ` does not depend on the null-space part of `μ`),
+//! and each component is one solve, refined by re-solving for the defect until it meets the
+//! tolerance.
+//!
 //! Partial correction stops once the defect norm (the Stokes error, for compatibility) reaches
 //! a target: the Krylov solvers stop their iteration there; the direct solver scales the full
 //! least-norm correction down to the target, which is the least-norm correction that removes
@@ -37,7 +43,7 @@ use super::Operators;
 use crate::kernel::Weight;
 use crate::solve::{
     conjugate_gradient, refine, AmgParams, AmgPreconditioner, Factorization, Jacobi, KrylovParams,
-    NullSpace, ResidualNorm, SolveError,
+    NullSpace, ResidualNorm, SolveError, SolverKind, SolverParams, SystemSolver,
 };
 use crate::sparse::VecCsr;
 use crate::{Error, Point};
@@ -166,18 +172,52 @@ pub fn correct<const D: usize>(
     weight: Weight,
     params: &CorrectionParams,
 ) -> Result<CorrectionInfo> {
+    correct_on(operators, points, h, weight, params, None)
+}
+
+/// [`correct`] with the correction system solved by `engine` (module doc): `params.solver`
+/// picks its method, `direct` → [`SolverKind::Direct`], `conjugate_gradient` →
+/// [`SolverKind::Cg`], `multigrid` → [`SolverKind::Amg`] with the affine near null space. The
+/// library's own stack ([`SystemSolver::is_own_stack`]) keeps the tuned paths of [`correct`].
+///
+/// # Errors
+/// As [`least_norm_correction`]; the engine's failures as [`CorrectionError::Solve`].
+///
+/// # Panics
+/// As [`correct`].
+pub fn correct_with<const D: usize>(
+    operators: &mut Operators<D>,
+    points: &[Point<D>],
+    h: f64,
+    weight: Weight,
+    params: &CorrectionParams,
+    engine: &dyn SystemSolver,
+) -> Result<CorrectionInfo> {
+    let engine = (!engine.is_own_stack()).then_some(engine);
+    correct_on(operators, points, h, weight, params, engine)
+}
+
+fn correct_on<const D: usize>(
+    operators: &mut Operators<D>,
+    points: &[Point<D>],
+    h: f64,
+    weight: Weight,
+    params: &CorrectionParams,
+    engine: Option<&dyn SystemSolver>,
+) -> Result<CorrectionInfo> {
     let constraints = Compatibility {
         boundary: &operators.boundary,
         volumes: &operators.volumes,
     };
     let edge_weight = |i: usize, k: usize| weight.value((points[k] - points[i]).norm() / h);
-    let (gradient, mut info) = least_norm_correction(
+    let (gradient, mut info) = least_norm_correction_on(
         &operators.gradient,
         points,
         &operators.volumes,
         edge_weight,
         &constraints,
         params,
+        engine,
     )?;
     operators.gradient = gradient;
     info.stokes_after = stokes_error(operators);
@@ -206,6 +246,27 @@ pub fn least_norm_correction<const D: usize>(
     edge_weight: impl Fn(usize, usize) -> f64 + Sync,
     constraints: &impl ConstraintSet<D>,
     params: &CorrectionParams,
+) -> Result<(VecCsr<D>, CorrectionInfo)> {
+    least_norm_correction_on(
+        gradient,
+        points,
+        volumes,
+        edge_weight,
+        constraints,
+        params,
+        None,
+    )
+}
+
+/// [`least_norm_correction`] on the library's solvers (`engine = None`) or on `engine`.
+fn least_norm_correction_on<const D: usize>(
+    gradient: &VecCsr<D>,
+    points: &[Point<D>],
+    volumes: &[f64],
+    edge_weight: impl Fn(usize, usize) -> f64 + Sync,
+    constraints: &impl ConstraintSet<D>,
+    params: &CorrectionParams,
+    engine: Option<&dyn SystemSolver>,
 ) -> Result<(VecCsr<D>, CorrectionInfo)> {
     let clock = std::time::Instant::now();
     let system = CorrectionSystem::new(gradient, points, volumes, edge_weight)?;
@@ -236,6 +297,28 @@ pub fn least_norm_correction<const D: usize>(
     let null_space = affine_null_space(points);
     null_space.project(&mut rhs);
     let mut hierarchy = None;
+    if let Some(engine) = engine {
+        let full = params.tolerance * before;
+        let (x, residual_norm, solves) =
+            solve_with_engine(engine, &system, &rhs, &null_space, points, params, norm)?;
+        let scale = if goal > full {
+            1.0 - (goal - residual_norm) / before
+        } else {
+            1.0
+        };
+        let multipliers: Vec<Point<D>> = x.into_iter().map(|m| m * scale).collect();
+        return Ok(corrected_by(
+            gradient,
+            &system,
+            &multipliers,
+            solves,
+            before,
+            defect_of,
+            defect_norm,
+            clock,
+            None,
+        ));
+    }
     let (multipliers, iterations) = match params.solver {
         CorrectionSolver::ConjugateGradient => {
             let krylov = KrylovParams {
@@ -303,8 +386,35 @@ pub fn least_norm_correction<const D: usize>(
             (multipliers, solves)
         }
     };
+    Ok(corrected_by(
+        gradient,
+        &system,
+        &multipliers,
+        iterations,
+        before,
+        defect_of,
+        defect_norm,
+        clock,
+        hierarchy,
+    ))
+}
+
+/// The gradient corrected by the multipliers `μ` (`Ã = A + P(D Cᵀ μ)`) and what the correction
+/// did.
+#[allow(clippy::too_many_arguments)]
+fn corrected_by<const D: usize>(
+    gradient: &VecCsr<D>,
+    system: &CorrectionSystem<'_, D>,
+    multipliers: &[Point<D>],
+    iterations: usize,
+    before: f64,
+    defect_of: impl Fn(&VecCsr<D>) -> Vec<Point<D>>,
+    defect_norm: impl Fn(&[Point<D>]) -> f64,
+    clock: std::time::Instant,
+    hierarchy: Option<(usize, f64)>,
+) -> (VecCsr<D>, CorrectionInfo) {
     let mut correction = vec![Point::<D>::zeros(); gradient.nnz()];
-    system.correction_into(&multipliers, &mut correction);
+    system.correction_into(multipliers, &mut correction);
     let corrected = VecCsr::new(
         gradient.graph().clone(),
         gradient
@@ -324,7 +434,70 @@ pub fn least_norm_correction<const D: usize>(
         levels: hierarchy.map(|h| h.0),
         operator_complexity: hierarchy.map(|h| h.1),
     };
-    Ok((corrected, info))
+    (corrected, info)
+}
+
+/// Solves `S μ = r` with `engine`, component by component, on `S` with `D + 1` affinely
+/// independent nodes pinned; a component is re-solved for its defect (iterative refinement)
+/// until the defect norm of all components meets `params.tolerance · ‖r‖`; refinement that
+/// stops halving the defect is a [`SolveError::NoConvergence`]. Returns `μ`, the final defect
+/// norm and the solves.
+fn solve_with_engine<const D: usize>(
+    engine: &dyn SystemSolver,
+    system: &CorrectionSystem<'_, D>,
+    rhs: &[Point<D>],
+    null_space: &NullSpace,
+    points: &[Point<D>],
+    params: &CorrectionParams,
+    norm: ResidualNorm<'_>,
+) -> Result<(Vec<Point<D>>, f64, usize)> {
+    let kind = match params.solver {
+        CorrectionSolver::Direct => SolverKind::Direct,
+        CorrectionSolver::ConjugateGradient => SolverKind::Cg,
+        CorrectionSolver::Multigrid => SolverKind::Amg,
+    };
+    let solver = SolverParams {
+        kind,
+        tolerance: params.tolerance,
+        max_iterations: params.max_iterations,
+        amg: params.amg,
+    };
+    let assembled = system.assemble();
+    let pins = affinely_independent_nodes(points);
+    let pinned = assembled.pinned(&pins);
+    let target = params.tolerance * norm.of(rhs);
+    let mut x = vec![Point::<D>::zeros(); rhs.len()];
+    let mut defect = rhs.to_vec();
+    let mut solves = 0;
+    let mut previous = f64::INFINITY;
+    loop {
+        for a in 0..D {
+            let mut b: Vec<f64> = defect.iter().map(|r| r[a]).collect();
+            for &p in &pins {
+                b[p] = 0.0;
+            }
+            let (dx, _) = engine.solve(&pinned, &b, &solver, null_space.basis())?;
+            x.iter_mut().zip(&dx).for_each(|(x, d)| x[a] += d);
+        }
+        solves += 1;
+        let mut sx = vec![Point::<D>::zeros(); rhs.len()];
+        crate::solve::LinearOperator::apply(&assembled, &x, &mut sx);
+        defect = rhs.iter().zip(&sx).map(|(r, s)| r - s).collect();
+        null_space.project(&mut defect);
+        let residual = norm.of(&defect);
+        if residual <= target {
+            return Ok((x, residual, solves));
+        }
+        if residual > 0.5 * previous || solves >= params.max_iterations {
+            return Err(SolveError::NoConvergence {
+                kind: "refinement of the engine's solves",
+                iterations: solves,
+                residual: residual / norm.of(rhs),
+            }
+            .into());
+        }
+        previous = residual;
+    }
 }
 
 /// The null space `{1, x^(β)}` of `S` (in coordinates centred at the mean node). Projecting
