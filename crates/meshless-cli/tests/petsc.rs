@@ -161,3 +161,75 @@ fn petsc_options_choose_the_solver_and_a_failing_case_fails_on_every_rank() {
         "at least one node",
     );
 }
+
+/// `meshless operators --correct --petsc`: the correction system on PETSc gives the serial
+/// corrected operators (the same Stokes error before, compatible and consistent after), with
+/// one PETSc solve per component, and PETSc options choose the method.
+#[test]
+fn two_ranks_correct_the_operators_as_the_serial_run_does() {
+    let base = [
+        "operators",
+        "--n",
+        "1500",
+        "--gradient",
+        "dmls",
+        "--weight",
+        "singular",
+        "--correct",
+        "--json",
+        "--quiet",
+    ];
+    let serial = json(&base);
+    let mut args = base.to_vec();
+    args.push("--petsc");
+    let run = mpirun(2, &args);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let report: Value = serde_json::from_slice(&run.stdout).expect("one JSON report, from rank 0");
+    assert_eq!(report["petsc"]["ranks"], 2);
+    let solves = report["petsc"]["solves"].as_array().unwrap();
+    assert_eq!(solves.len(), 2, "one solve per component: {solves:?}");
+    assert_eq!(solves[0]["pc_type"], "cholesky");
+    let before = |r: &Value| r["correction"]["stokes_before"].as_f64().unwrap();
+    assert!((before(&report) - before(&serial)).abs() <= 1e-12 * before(&serial));
+    assert_eq!(report["n_nodes"], serial["n_nodes"]);
+    assert!(report["stokes_error"].as_f64().unwrap() <= 1e-9, "{report}");
+    for order in ["order0", "order1"] {
+        assert!(report["consistency"][order].as_f64().unwrap() <= 1e-10);
+    }
+    args.extend([
+        "--",
+        "-ksp_type",
+        "cg",
+        "-pc_type",
+        "gamg",
+        "-ksp_rtol",
+        "1e-12",
+    ]);
+    let run = mpirun(2, &args);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let report: Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(report["petsc"]["solves"][0]["pc_type"], "gamg");
+    assert!(report["stokes_error"].as_f64().unwrap() <= 1e-9, "{report}");
+    refused_once(
+        &[
+            "operators",
+            "--n",
+            "400",
+            "--correct",
+            "--quiet",
+            "--petsc",
+            "--",
+            "-pc_type",
+            "nonsense",
+        ],
+        "nonsense",
+    );
+}

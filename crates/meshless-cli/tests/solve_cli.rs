@@ -808,4 +808,22 @@ fn petsc_without_the_feature_says_how_to_build_it() {
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("--features petsc"), "{stderr}");
+    let out = common::meshless(&["operators", "--n", "400", "--correct", "--petsc"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--features petsc"), "{stderr}");
+}
+
+/// `operators --petsc` distributes the correction's solves: without `--correct` there is none,
+/// and PETSc options need `--petsc`.
+#[test]
+fn operators_petsc_needs_the_correction_and_options_need_petsc() {
+    let out = common::meshless(&["operators", "--n", "400", "--petsc"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--correct"), "{stderr}");
+    let out = common::meshless(&["operators", "--n", "400", "--", "-ksp_type", "cg"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--petsc is not"), "{stderr}");
 }

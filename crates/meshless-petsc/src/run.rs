@@ -73,18 +73,34 @@ where
         Some(dir) => write_pieces(session, &solution, dir)?,
         None => Vec::new(),
     };
-    let seconds_per_rank = session.all_gather(&[start.elapsed().as_secs_f64()])?;
-    let peak = session.all_gather(&[peak_memory() as f64])?;
     Ok(DistributedRun {
         report: solution.report,
-        petsc: PetscReport {
+        petsc: PetscReport::gather(session, &solver, start, files)?,
+    })
+}
+
+impl PetscReport {
+    /// The report of the solves of `solver` since `start`, with every rank's wall time and peak
+    /// memory (a collective call: every rank must make it).
+    ///
+    /// # Errors
+    /// [`Error::Petsc`] if the gather fails.
+    pub fn gather(
+        session: &Session,
+        solver: &PetscSolver<'_>,
+        start: Instant,
+        files: Vec<PathBuf>,
+    ) -> Result<Self, Error> {
+        let seconds_per_rank = session.all_gather(&[start.elapsed().as_secs_f64()])?;
+        let peak = session.all_gather(&[peak_memory() as f64])?;
+        Ok(PetscReport {
             ranks: session.size(),
             solves: solver.records(),
             seconds_per_rank,
             peak_memory_per_rank: peak.into_iter().map(|b| b as u64).collect(),
             files,
-        },
-    })
+        })
+    }
 }
 
 /// Rank `r` of `R` writes nodes `[r n/R, (r+1) n/R)` to `solution-<r>.vtu`; rank 0 writes

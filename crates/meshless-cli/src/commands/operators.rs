@@ -13,11 +13,12 @@ use meshless::ops::consistent::{Consistency, ConsistentSampling, LinearCompatibi
 use meshless::ops::construction::GradientKind;
 use meshless::ops::correction::{CorrectionParams, CorrectionSolver};
 use meshless::ops::pipeline::{
-    build_operators, BoundaryRule, Construction, NodalVolumes, OperatorSetup, OperatorsReport,
+    build_operators_with, BoundaryRule, Construction, NodalVolumes, OperatorSetup, OperatorsReport,
 };
 use meshless::pde::run::{build_mesh, Builders, MeshBuilders};
 use meshless::pde::setup::{DomainSetup, MeshBuilder, MeshSetup};
 use meshless::smoothing::{default_operators_spacing_factor, SmoothingRule};
+use meshless::solve::{OwnStack, SystemSolver};
 use meshless::study::log_log_slope;
 use meshless::volume::construction::VolumeKind;
 use meshless::volume::placement::PlacementInfo;
@@ -191,6 +192,14 @@ pub struct OperatorsCommand {
     /// largest cell defect and its cell), as `solve` reports it for `efg-vc`.
     #[arg(long, value_enum, conflicts_with = "trace")]
     pub consistency: Option<ConsistencyArg>,
+    /// Solve the correction system with PETSc on the ranks of
+    /// `mpirun -n N meshless operators … --correct --petsc` (a build with the `petsc` feature);
+    /// rank 0 prints the report, with a `petsc` section.
+    #[arg(long, requires = "correct", conflicts_with_all = ["sweep", "trace"])]
+    pub petsc: bool,
+    /// PETSc options, after `--` (with `--petsc`): `-- -ksp_type gmres -pc_type hypre`.
+    #[arg(last = true, allow_hyphen_values = true)]
+    pub petsc_options: Vec<String>,
 }
 
 impl OperatorsCommand {
@@ -281,6 +290,15 @@ impl OperatorsCommand {
 }
 
 pub fn run(command: &OperatorsCommand) -> Result<()> {
+    if command.petsc {
+        return super::petsc::run_operators(command);
+    }
+    if !command.petsc_options.is_empty() {
+        bail!(
+            "PETSc options ({}) are given but --petsc is not",
+            command.petsc_options.join(" ")
+        );
+    }
     let (spec, dimension) = command.cloud.resolve()?;
     if command.sweep.is_some() && command.cloud.cloud.is_some() {
         bail!("--sweep generates its clouds; it cannot be combined with --cloud");
@@ -289,6 +307,75 @@ pub fn run(command: &OperatorsCommand) -> Result<()> {
         2 => run_in(command, &spec, &spec.domain::<2>()?, &spec.cracks::<2>()?),
         _ => run_in(command, &spec, &spec.domain::<3>()?, &spec.cracks::<3>()?),
     }
+}
+
+/// One build of `command` (no sweep, no trace) with its correction system solved by `engine`:
+/// `meshless operators --correct --petsc` on every rank.
+pub fn single_report(command: &OperatorsCommand, engine: &dyn SystemSolver) -> Result<Report> {
+    let (spec, dimension) = command.cloud.resolve()?;
+    match dimension {
+        2 => build_single(
+            command,
+            &spec,
+            &spec.domain::<2>()?,
+            &spec.cracks::<2>()?,
+            engine,
+        ),
+        _ => build_single(
+            command,
+            &spec,
+            &spec.domain::<3>()?,
+            &spec.cracks::<3>()?,
+            engine,
+        ),
+    }
+}
+
+/// Builds the operators of `command` on its cloud of `n` interior nodes of `domain`, the
+/// correction solved by `engine`, and reports them.
+fn build_report<const D: usize>(
+    command: &OperatorsCommand,
+    setup: &OperatorSetup,
+    spec: &DomainSpec,
+    domain: &Domain<D>,
+    n: usize,
+    engine: &dyn SystemSolver,
+) -> Result<Report>
+where
+    Builders: MeshBuilders<D>,
+{
+    let bar = Bar::new(command.cloud.quiet);
+    let (cloud, placement) = command.cloud.interior(domain, n, command.placement_target, &bar)?;
+    if command.cloud.cloud.is_some() {
+        cloud.check_inside(domain)?;
+    }
+    let (cloud, _, operators) = build_operators_with(setup, cloud, domain, engine)?;
+    let linear_compatibility = command
+        .consistency
+        .map(|c| linear_compatibility(command, c, spec, &cloud.points, operators.h))
+        .transpose()?;
+    Ok(Report {
+        operators,
+        placement,
+        linear_compatibility,
+    })
+}
+
+fn build_single<const D: usize>(
+    command: &OperatorsCommand,
+    spec: &DomainSpec,
+    domain: &Domain<D>,
+    cracks: &[Crack],
+    engine: &dyn SystemSolver,
+) -> Result<Report>
+where
+    Builders: MeshBuilders<D>,
+{
+    if !cracks.is_empty() {
+        bail!("the domain has cracks, which only the trace formulation's operators see (--trace)");
+    }
+    let setup = command.setup(D)?;
+    build_report(command, &setup, spec, domain, command.cloud.n, engine)
 }
 
 /// The order-1 compatibility of the `efg-vc` mesh sampling of `points` (`--consistency`):
@@ -335,7 +422,7 @@ where
 
 /// The JSON report of one build: the library's report and the blue-noise placement, if any.
 #[derive(Serialize)]
-struct Report {
+pub struct Report {
     #[serde(flatten)]
     operators: OperatorsReport,
     placement: Option<PlacementInfo>,
@@ -442,33 +529,13 @@ where
              (--trace); the nodal operators would couple the crack's two faces"
         );
     }
-    let bar = Bar::new(command.cloud.quiet);
-    let build = |n: usize| -> Result<Report> {
-        let (cloud, placement) =
-            command.cloud.interior(domain, n, command.placement_target, &bar)?;
-        if command.cloud.cloud.is_some() {
-            cloud.check_inside(domain)?;
-        }
-        let (cloud, _, operators) = build_operators(&setup, cloud, domain)?;
-        let linear_compatibility = command
-            .consistency
-            .map(|c| linear_compatibility(command, c, spec, &cloud.points, operators.h))
-            .transpose()?;
-        Ok(Report {
-            operators,
-            placement,
-            linear_compatibility,
-        })
-    };
+    let build = |n: usize| build_report(command, &setup, spec, domain, n, &OwnStack);
     let Some(sizes) = &command.sweep else {
         let report = build(command.cloud.n)?;
         if command.json {
             println!("{}", serde_json::to_string_pretty(&report)?);
         } else {
-            print_single(&report.operators);
-            if let Some(c) = &report.linear_compatibility {
-                print_linear_compatibility(c);
-            }
+            print_report(&report);
         }
         return Ok(());
     };
@@ -511,6 +578,14 @@ where
         None => println!("Stokes error slope undefined (a Stokes error is zero)"),
     }
     Ok(())
+}
+
+/// Prints one build as a table.
+pub fn print_report(report: &Report) {
+    print_single(&report.operators);
+    if let Some(c) = &report.linear_compatibility {
+        print_linear_compatibility(c);
+    }
 }
 
 fn print_linear_compatibility(c: &LinearCompatibility) {

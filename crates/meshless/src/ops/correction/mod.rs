@@ -437,9 +437,15 @@ fn corrected_by<const D: usize>(
     (corrected, info)
 }
 
+/// The relative residual each engine solve must reach; the refinement of
+/// [`solve_with_engine`] takes the defect the rest of the way. `S` conditions like a
+/// fourth-order operator: MUMPS's Cholesky of the pinned `S` of 10⁵ nodes leaves 6.5e-8.
+const ENGINE_SOLVE_TOLERANCE: f64 = 1e-6;
+
 /// Solves `S μ = r` with `engine`, component by component, on `S` with `D + 1` affinely
-/// independent nodes pinned; a component is re-solved for its defect (iterative refinement)
-/// until the defect norm of all components meets `params.tolerance · ‖r‖`; refinement that
+/// independent nodes pinned, each solve to [`ENGINE_SOLVE_TOLERANCE`]; the components are
+/// re-solved for their defect (iterative refinement) until the defect norm meets
+/// `params.tolerance · ‖r‖`; refinement that
 /// stops halving the defect is a [`SolveError::NoConvergence`]. Returns `μ`, the final defect
 /// norm and the solves.
 fn solve_with_engine<const D: usize>(
@@ -458,7 +464,7 @@ fn solve_with_engine<const D: usize>(
     };
     let solver = SolverParams {
         kind,
-        tolerance: params.tolerance,
+        tolerance: params.tolerance.max(ENGINE_SOLVE_TOLERANCE),
         max_iterations: params.max_iterations,
         amg: params.amg,
     };
