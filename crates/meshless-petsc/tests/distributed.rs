@@ -58,8 +58,8 @@ fn relative_difference(a: &[f64], b: &[f64]) -> f64 {
     (diff / norm).sqrt()
 }
 
-/// Each case solved serially by the library and by PETSc on every rank: the same nodal
-/// values to `1e-10` relative.
+/// Each case solved serially by the library and by PETSc on every rank (the corrections of the
+/// weak and trace forms too): the same nodal values to `1e-10` relative.
 fn compare_cases(cases: &[(&str, usize, &str)]) {
     let session = session();
     for (label, dimension, text) in cases {
@@ -76,7 +76,16 @@ fn compare_cases(cases: &[(&str, usize, &str)]) {
             ),
         };
         let difference = relative_difference(&distributed, &serial);
-        let record = &solver.records()[0];
+        // The weak and trace forms' corrections are solved first, one solve per component.
+        let records = solver.records();
+        let corrected = label.starts_with("weak") || label.starts_with("trace");
+        assert_eq!(
+            records.len() > 1,
+            corrected,
+            "{label}: {} solves",
+            records.len()
+        );
+        let record = records.last().cloned().unwrap();
         assert_eq!(record.rows_per_rank.len(), session.size());
         assert_eq!(record.rows_per_rank.iter().sum::<usize>(), record.rows);
         assert!(
@@ -181,6 +190,22 @@ exact = "sin(2*PI*x) * sin(PI*y)"
 [solver]
 "#;
 
+const TRACE_2D: &str = r#"
+[domain]
+ball = { center = [0.5, 0.5], radius = 0.4 }
+[cloud]
+kind = "halton"
+n = 600
+[discretisation]
+formulation = "trace"
+gradient = "dmls"
+correction = "full"
+taylor_alpha = 20.0
+[problem]
+exact = "sin(2*PI*x) * sin(PI*y)"
+[solver]
+"#;
+
 fn with_solver(case: &str, solver: &str) -> String {
     format!("{case}{solver}\n")
 }
@@ -212,6 +237,7 @@ fn all_cases() -> Vec<(String, usize, String)> {
             with_solver(ELASTICITY_2D, amg),
         ),
         ("weak-2d direct".into(), 2, with_solver(WEAK_2D, direct)),
+        ("trace-2d direct".into(), 2, with_solver(TRACE_2D, direct)),
     ]
 }
 

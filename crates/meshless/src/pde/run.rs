@@ -1123,13 +1123,14 @@ fn run_trace<const D: usize>(
     let phase = Instant::now();
     let disc = &setup.discretisation;
     let correction = disc.correction_params();
-    let operators = TraceOperators::new(
+    let operators = TraceOperators::new_with(
         cloud,
         &domain,
         h,
         disc.gradient_kind(),
         disc.kernel,
         correction.as_ref(),
+        engine,
     )
     .map_err(|e| match e {
         CorrectionError::Data(e) => PdeError::Data(e),

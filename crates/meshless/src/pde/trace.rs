@@ -51,9 +51,10 @@ use crate::neighbors::{neighbor_graph, CellList, NeighborSearch};
 use crate::ops::boundary::project_onto_prop_2_3;
 use crate::ops::construction::{build_gradient, GradientKind};
 use crate::ops::correction::{
-    least_norm_correction, ConstraintSet, CorrectionError, CorrectionInfo, CorrectionParams,
+    least_norm_correction_with, ConstraintSet, CorrectionError, CorrectionInfo, CorrectionParams,
 };
 use crate::ops::Operators;
+use crate::solve::{OwnStack, SystemSolver};
 use crate::sparse::{CsrMatrix, Graph, VecCsr};
 use crate::{Error, Point, Result};
 use nalgebra::{DMatrix, SMatrix};
@@ -357,6 +358,23 @@ impl<const D: usize> TraceOperators<D> {
         kernel: Kernel,
         correction: Option<&CorrectionParams>,
     ) -> std::result::Result<Self, CorrectionError> {
+        Self::new_with(cloud, domain, h, kind, kernel, correction, &OwnStack)
+    }
+
+    /// [`TraceOperators::new`] with the correction system solved by `engine`
+    /// ([`crate::ops::correction::least_norm_correction_with`]).
+    ///
+    /// # Errors
+    /// As [`TraceOperators::new`].
+    pub fn new_with(
+        cloud: TraceCloud<D>,
+        domain: &Domain<D>,
+        h: f64,
+        kind: GradientKind,
+        kernel: Kernel,
+        correction: Option<&CorrectionParams>,
+        engine: &dyn SystemSolver,
+    ) -> std::result::Result<Self, CorrectionError> {
         let n = cloud.n_interior;
         let interior = shepard_volumes(&cloud.points[..n], domain, h, kernel)?;
         let owned = cloud.owners.iter().map(|&i| interior[i]);
@@ -387,7 +405,7 @@ impl<const D: usize> TraceOperators<D> {
             };
             let points = &operators.cloud.points;
             let edge_weight = |i: usize, k: usize| weight.value((points[k] - points[i]).norm() / h);
-            let (corrected, info) = least_norm_correction(
+            let (corrected, info) = least_norm_correction_with(
                 &operators.gradient,
                 points,
                 &operators.volumes,
@@ -396,6 +414,7 @@ impl<const D: usize> TraceOperators<D> {
                     operators: &operators,
                 },
                 params,
+                engine,
             )?;
             operators.gradient = corrected;
             operators.correction = Some(info);

@@ -671,13 +671,14 @@ pub(super) fn run<const D: usize>(
     let phase = Instant::now();
     let disc = &setup.discretisation;
     let correction = disc.correction_params();
-    let operators = TraceOperators::new(
+    let operators = TraceOperators::new_with(
         cloud,
         &domain,
         h,
         disc.gradient_kind(),
         disc.kernel,
         correction.as_ref(),
+        engine,
     )
     .map_err(|e| match e {
         CorrectionError::Data(e) => PdeError::Data(e),

@@ -258,6 +258,33 @@ pub fn least_norm_correction<const D: usize>(
     )
 }
 
+/// [`least_norm_correction`] with the system solved by `engine`, as [`correct_with`] does.
+///
+/// # Errors
+/// As [`least_norm_correction`]; the engine's failures as [`CorrectionError::Solve`].
+///
+/// # Panics
+/// As [`least_norm_correction`].
+pub fn least_norm_correction_with<const D: usize>(
+    gradient: &VecCsr<D>,
+    points: &[Point<D>],
+    volumes: &[f64],
+    edge_weight: impl Fn(usize, usize) -> f64 + Sync,
+    constraints: &impl ConstraintSet<D>,
+    params: &CorrectionParams,
+    engine: &dyn SystemSolver,
+) -> Result<(VecCsr<D>, CorrectionInfo)> {
+    least_norm_correction_on(
+        gradient,
+        points,
+        volumes,
+        edge_weight,
+        constraints,
+        params,
+        (!engine.is_own_stack()).then_some(engine),
+    )
+}
+
 /// [`least_norm_correction`] on the library's solvers (`engine = None`) or on `engine`.
 fn least_norm_correction_on<const D: usize>(
     gradient: &VecCsr<D>,
