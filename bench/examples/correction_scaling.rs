@@ -4,13 +4,17 @@
 //! `cargo run --release -p meshless-bench --features hand-run --example correction_scaling -- SOLVER N [TARGET]`
 //! with `SOLVER` = `direct`, `cg` or `amg`, `N` interior nodes and an optional partial-correction
 //! Stokes target; prints one line of JSON. For `amg`, the environment variables `AMG_STRENGTH`
-//! and `AMG_SWEEPS` override the hierarchy's strength threshold and smoothing sweeps. Run it under `/usr/bin/time -v` for peak memory.
+//! and `AMG_SWEEPS` override the hierarchy's strength threshold and smoothing sweeps; for
+//! `direct`, `ORDERING` = `amd` (default) or `metis` picks the fill-reducing ordering (the JSON's
+//! `correction.factor` reports it with the factor size and phase times). Run it under
+//! `/usr/bin/time -v` for peak memory.
 //! Expected runtime: 1 s at N = 10⁴, 5 s at 10⁵, 3 min at 10⁶ (direct, 2 cores).
 
 use anyhow::{bail, Context, Result};
 use meshless::kernel::Weight;
 use meshless::ops::correction::{correct, CorrectionParams, CorrectionSolver};
 use meshless::ops::diagnostics::consistency;
+use meshless::solve::FillOrdering;
 use meshless_bench::HaltonSquare;
 use std::time::Instant;
 
@@ -33,6 +37,13 @@ fn main() -> Result<()> {
         .with_stokes_target(target);
     if let Ok(strength) = std::env::var("AMG_STRENGTH") {
         params.amg.strength = strength.parse().context("AMG_STRENGTH")?;
+    }
+    if let Ok(ordering) = std::env::var("ORDERING") {
+        params = params.with_ordering(match ordering.as_str() {
+            "amd" => FillOrdering::Amd,
+            "metis" => FillOrdering::Metis,
+            other => bail!("ORDERING must be `amd` or `metis`, got {other:?}"),
+        });
     }
     if let Ok(sweeps) = std::env::var("AMG_SWEEPS") {
         params.amg.sweeps = sweeps.parse().context("AMG_SWEEPS")?;

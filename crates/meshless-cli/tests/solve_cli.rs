@@ -742,6 +742,60 @@ fn the_peer_problem_runs_at_reduced_size_and_converges() {
     assert!(e_fine < e_coarse / 3.0, "{e_coarse} -> {e_fine}");
 }
 
+/// Issue 11 item 4: the peer problem with the direct solver gives the same solution with
+/// either fill-reducing ordering (`solver.ordering`), reports it under `solver.factor`, and a
+/// bad ordering exits with code 2 naming the key.
+#[test]
+fn the_direct_solver_takes_either_fill_ordering() {
+    let dir = scratch("ordering");
+    let text = std::fs::read_to_string(examples().join("poisson-peer.toml")).unwrap();
+    assert!(
+        text.contains("kind = \"amg\""),
+        "the peer example solves with AMG"
+    );
+    let mut reports = Vec::new();
+    for ordering in ["amd", "metis"] {
+        let path = dir.join(format!("{ordering}.toml"));
+        let case = text.replace(
+            "kind = \"amg\"",
+            &format!("kind = \"direct\"\nordering = \"{ordering}\""),
+        );
+        std::fs::write(&path, case).unwrap();
+        let report = json(&["solve", s(&path), "--n", "2000", "--json"]);
+        assert_eq!(report["solver"]["kind"], "cholesky", "{report}");
+        let factor = &report["solver"]["factor"];
+        assert_eq!(factor["ordering"], ordering, "{report}");
+        for key in ["factor_nnz", "symbolic_seconds", "numeric_seconds"] {
+            assert!(
+                factor[key].as_f64().is_some(),
+                "solver.factor.{key}: {report}"
+            );
+        }
+        reports.push(report);
+    }
+    let errors: Vec<f64> = reports
+        .iter()
+        .map(|r| r["errors"]["l2_mesh"].as_f64().unwrap())
+        .collect();
+    assert!(
+        (errors[0] - errors[1]).abs() <= 1e-9 * errors[0],
+        "the same solution: {errors:?}"
+    );
+    let path = dir.join("bad.toml");
+    std::fs::write(
+        &path,
+        text.replace("kind = \"amg\"", "kind = \"direct\"\nordering = \"nested\""),
+    )
+    .unwrap();
+    let out = meshless(&["solve", s(&path)]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("ordering") && stderr.contains("nested"),
+        "{stderr}"
+    );
+}
+
 /// The third-order examples of issue 18 (Poisson and elasticity) run at reduced size and
 /// report their contract keys:
 /// the study's `rates.l2_mesh`, `rates.l2_cloud` and `rates.h1_cloud`, and `solve`'s

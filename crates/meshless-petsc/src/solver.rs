@@ -339,6 +339,7 @@ impl SystemSolver for PetscSolver<'_> {
                 seconds: start.elapsed().as_secs_f64(),
                 levels: None,
                 operator_complexity: None,
+                factor: None,
             },
         ))
     }

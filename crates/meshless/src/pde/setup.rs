@@ -27,7 +27,7 @@ use crate::ops::construction::GradientKind;
 use crate::ops::correction::CorrectionParams;
 use crate::ops::sfem::CellGradientKind;
 use crate::smoothing::{default_solve_factor, SmoothingRule};
-use crate::solve::{SolverKind, SolverParams};
+use crate::solve::{FillOrdering, SolverKind, SolverParams};
 use crate::Point;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::path::{Path, PathBuf};
@@ -1407,6 +1407,12 @@ pub struct SolverSetup {
     /// The Krylov iteration limit.
     #[serde(default = "default_iterations")]
     pub max_iterations: usize,
+    /// Fill-reducing ordering of the direct solver's Cholesky factor: `amd` or `metis` (nested
+    /// dissection). Default: `amd` in 2-D, `metis` in 3-D, where its smaller factor pays for
+    /// the ordering (measured 23 % faster at 2.4·10⁴ nodes, BENCHMARKS.md "Fill-reducing
+    /// orderings"; in 2-D the serial ordering costs more than the factorisation saves).
+    #[serde(default)]
+    pub ordering: Option<FillOrdering>,
 }
 
 impl Default for SolverSetup {
@@ -1415,6 +1421,7 @@ impl Default for SolverSetup {
             kind: None,
             tolerance: default_tolerance(),
             max_iterations: default_iterations(),
+            ordering: None,
         }
     }
 }
@@ -1438,6 +1445,11 @@ impl SolverSetup {
         let mut params = SolverParams::with_kind(self.kind.unwrap_or(default));
         params.tolerance = self.tolerance;
         params.max_iterations = self.max_iterations;
+        params.ordering = self.ordering.unwrap_or(if d == 3 {
+            FillOrdering::Metis
+        } else {
+            FillOrdering::Amd
+        });
         params
     }
 }

@@ -24,7 +24,7 @@ pub mod preconditioner;
 
 pub use amg::{Amg, AmgParams, AmgPreconditioner};
 pub use block::{dots, Block};
-pub use direct::{refine, Factorization, Refined};
+pub use direct::{refine, FactorStats, Factorization, FillOrdering, Refined};
 pub use krylov::{bicgstab, conjugate_gradient, KrylovParams, KrylovSolution};
 pub use null_space::NullSpace;
 pub use operator::{relative_residual, LinearOperator, ResidualNorm};
@@ -65,6 +65,8 @@ pub struct SolverParams {
     pub max_iterations: usize,
     /// Set-up of the multigrid hierarchy ([`SolverKind::Amg`]).
     pub amg: AmgParams,
+    /// Fill-reducing ordering of the Cholesky factorisation ([`SolverKind::Direct`]).
+    pub ordering: FillOrdering,
 }
 
 impl Default for SolverParams {
@@ -74,6 +76,7 @@ impl Default for SolverParams {
             tolerance: 1e-10,
             max_iterations: 20_000,
             amg: AmgParams::default(),
+            ordering: FillOrdering::default(),
         }
     }
 }
@@ -105,6 +108,9 @@ pub struct SolveInfo {
     /// `Σ_l nnz(A_l) / nnz(A_0)` of the multigrid hierarchy (AMG only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub operator_complexity: Option<f64>,
+    /// Ordering, factor size and phase times of the Cholesky factorisation (Cholesky only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub factor: Option<FactorStats>,
 }
 
 /// A failed solve.
@@ -247,14 +253,20 @@ pub fn solve_near_null(
     };
     let lu = || Factorization::lu(k, &[])?.solve(b);
     let mut hierarchy = None;
+    let mut factor = None;
     let (x, kind, iterations) = match params.kind {
         // Cholesky reads one triangle only, so it is tried on symmetric matrices alone.
-        SolverKind::Direct => match k
-            .is_symmetric(1e-12)
-            .then(|| Factorization::cholesky(k, &[]).and_then(|f| f.solve(b)))
-        {
+        SolverKind::Direct => match k.is_symmetric(1e-12).then(|| {
+            Factorization::cholesky_ordered(k, &[], params.ordering).and_then(|f| {
+                factor = f.stats();
+                f.solve(b)
+            })
+        }) {
             Some(Ok(x)) => (x, "cholesky", 0),
-            _ => (lu()?, "lu", 0),
+            _ => {
+                factor = None;
+                (lu()?, "lu", 0)
+            }
         },
         SolverKind::Lu => (lu()?, "lu", 0),
         SolverKind::Cg => {
@@ -287,6 +299,7 @@ pub fn solve_near_null(
             seconds: start.elapsed().as_secs_f64(),
             levels: hierarchy.map(|h| h.0),
             operator_complexity: hierarchy.map(|h| h.1),
+            factor,
         },
     ))
 }

@@ -16,6 +16,7 @@ use meshless::ops::diagnostics::{column_sum_defect, consistency, stokes_error};
 use meshless::ops::mls::dmls;
 use meshless::ops::sph::sph_gradient;
 use meshless::ops::{boundary, volumes, Operators};
+use meshless::solve::FillOrdering;
 use meshless::sparse::{Graph, VecCsr};
 use meshless::{Error, Point};
 use std::sync::Arc;
@@ -101,6 +102,35 @@ fn full_correction_is_compatible_and_linearly_consistent_3d() {
     check_full_correction::<3>(1200, 2.4, CorrectionSolver::Direct);
     check_full_correction::<3>(1200, 2.4, CorrectionSolver::ConjugateGradient);
     check_full_correction::<3>(3000, 2.4, CorrectionSolver::Multigrid);
+}
+
+/// The direct solver with nested dissection (METIS) gives the same corrected gradient as with
+/// AMD, to round-off, and reports the ordering it used.
+fn check_orderings_agree<const D: usize>(n: usize, factor: f64) {
+    let run = |ordering: FillOrdering| {
+        let s = setup::<D>(n, factor);
+        let weight = Weight::Regular(Kernel::WendlandC2);
+        let mut ops = s.dmls_operators(weight);
+        let params = full(CorrectionSolver::Direct).with_ordering(ordering);
+        let info = correct(&mut ops, &s.points, s.h, weight, &params).unwrap();
+        (info, ops.gradient)
+    };
+    let (amd, a) = run(FillOrdering::Amd);
+    let (metis, m) = run(FillOrdering::Metis);
+    let label = format!("{D}-D: {amd:?} against {metis:?}");
+    assert_eq!(amd.factor.unwrap().ordering, "amd", "{label}");
+    assert_eq!(metis.factor.unwrap().ordering, "metis", "{label}");
+    assert!(
+        amd.stokes_after <= 1e-9 && metis.stokes_after <= 1e-9,
+        "{label}"
+    );
+    assert!(max_difference(&a, &m) <= 1e-10, "{label}");
+}
+
+#[test]
+fn the_correction_is_the_same_with_either_fill_ordering() {
+    check_orderings_agree::<2>(1500, 2.6);
+    check_orderings_agree::<3>(1200, 2.4);
 }
 
 #[test]

@@ -14,7 +14,8 @@ use meshless::ops::sfem::{CellGradientKind, MeshSampling};
 use meshless::pde::{assemble, Formulation, NitscheParams, PoissonProblem, SineProduct};
 use meshless::solve::{
     conjugate_gradient, relative_residual, solve, Amg, AmgParams, AmgPreconditioner, Block,
-    Factorization, KrylovParams, NullSpace, ResidualNorm, SolveError, SolverKind, SolverParams,
+    Factorization, FillOrdering, KrylovParams, NullSpace, ResidualNorm, SolveError, SolverKind,
+    SolverParams,
 };
 use meshless::sparse::CsrMatrix;
 use meshless::Point;
@@ -224,4 +225,105 @@ fn amg_failures_are_errors() {
         matches!(breakdown, Err(SolveError::Breakdown { kind: "cg", .. })),
         "{breakdown:?}"
     );
+}
+
+/// Every fill-reducing ordering gives the same solution to round-off: the 2-D and 3-D
+/// Laplacians (with a pinned row and a block of two right-hand sides) and the 2-D and 3-D EFG
+/// Nitsche systems through [`solve`], which reports the ordering, the factor size and the phase
+/// times.
+#[test]
+fn every_fill_ordering_gives_the_same_solution() {
+    let orderings = [FillOrdering::Amd, FillOrdering::Metis];
+    let systems = [
+        (laplacian::<2>(50), "5-point"),
+        (laplacian::<3>(14), "7-point"),
+    ];
+    for (k, label) in &systems {
+        let n = k.n_rows();
+        let b: Vec<SVector<f64, 2>> = (0..n)
+            .map(|i| SVector::<f64, 2>::new((i as f64 * 0.1).sin(), (i as f64 * 0.37).cos()))
+            .collect();
+        let solutions: Vec<_> = orderings
+            .iter()
+            .map(|&o| {
+                let f = Factorization::cholesky_ordered(k, &[3], o).unwrap();
+                assert_eq!(f.stats().unwrap().ordering, o.name(), "{label}");
+                f.solve(&b).unwrap()
+            })
+            .collect();
+        assert_eq!(
+            solutions[0][3],
+            SVector::<f64, 2>::zeros(),
+            "{label}: the pin"
+        );
+        let scale = solutions[0].iter().fold(0.0f64, |s, v| s.max(v.amax()));
+        for (x, y) in solutions[0].iter().zip(&solutions[1]) {
+            assert!((x - y).amax() <= 1e-12 * scale, "{label}: {x} against {y}");
+        }
+    }
+    let (k2, b2) = nitsche_system::<2>(
+        3000,
+        Formulation::Galerkin(CellGradientKind::GaussMls),
+        squares,
+    );
+    let (k3, b3) = nitsche_system::<3>(
+        1500,
+        Formulation::Galerkin(CellGradientKind::GaussMls),
+        cubes,
+    );
+    for (k, b, label) in [(k2, b2, "2-D EFG"), (k3, b3, "3-D EFG")] {
+        let runs: Vec<_> = orderings
+            .iter()
+            .map(|&ordering| {
+                let mut params = SolverParams::with_kind(SolverKind::Direct);
+                params.ordering = ordering;
+                solve(&k, &b, &params).unwrap()
+            })
+            .collect();
+        for ((_, info), ordering) in runs.iter().zip(orderings) {
+            let factor = info.factor.expect("a Cholesky solve reports its factor");
+            assert_eq!((info.kind, factor.ordering), ("cholesky", ordering.name()));
+            // The factor holds at least the lower triangle of K.
+            assert!(
+                factor.factor_nnz >= (k.nnz() + k.n_rows()) / 2,
+                "{label}: {factor:?}"
+            );
+            assert!(factor.symbolic_seconds >= 0.0 && factor.numeric_seconds >= 0.0);
+        }
+        let scale = runs[0].0.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        for (x, y) in runs[0].0.iter().zip(&runs[1].0) {
+            assert!((x - y).abs() <= 1e-10 * scale, "{label}: {x} against {y}");
+        }
+    }
+}
+
+/// Nested dissection is applied the right way round: on the 5-point Laplacian of a 120 × 120
+/// grid its factor is no larger than AMD's (measured: 315 333 against 321 309 entries; the inverse permutation
+/// would fill like a band solver).
+#[test]
+fn nested_dissection_fills_no_more_than_minimum_degree_on_a_grid() {
+    let k = laplacian::<2>(120);
+    let nnz = |o| {
+        Factorization::cholesky_ordered(&k, &[], o)
+            .unwrap()
+            .stats()
+            .unwrap()
+            .factor_nnz
+    };
+    let (amd, metis) = (nnz(FillOrdering::Amd), nnz(FillOrdering::Metis));
+    eprintln!("factor entries: amd {amd}, metis {metis}");
+    assert!(metis <= amd, "metis {metis} against amd {amd}");
+}
+
+/// The case file's `solver.ordering` defaults to AMD in 2-D and nested dissection in 3-D
+/// (where it was measured faster), and an explicit choice wins in either.
+#[test]
+fn the_default_fill_ordering_depends_on_the_dimension() {
+    let mut setup = meshless::pde::setup::SolverSetup::default();
+    assert_eq!(setup.params(2).ordering, FillOrdering::Amd);
+    assert_eq!(setup.params(3).ordering, FillOrdering::Metis);
+    setup.ordering = Some(FillOrdering::Amd);
+    assert_eq!(setup.params(3).ordering, FillOrdering::Amd);
+    setup.ordering = Some(FillOrdering::Metis);
+    assert_eq!(setup.params(2).ordering, FillOrdering::Metis);
 }

@@ -36,8 +36,8 @@ use super::diagnostics::stokes_error;
 use super::Operators;
 use crate::kernel::Weight;
 use crate::solve::{
-    conjugate_gradient, refine, AmgParams, AmgPreconditioner, Factorization, Jacobi, KrylovParams,
-    NullSpace, ResidualNorm, SolveError,
+    conjugate_gradient, refine, AmgParams, AmgPreconditioner, FactorStats, Factorization,
+    FillOrdering, Jacobi, KrylovParams, NullSpace, ResidualNorm, SolveError,
 };
 use crate::sparse::VecCsr;
 use crate::{Error, Point};
@@ -95,6 +95,8 @@ pub struct CorrectionParams {
     pub stokes_target: Option<f64>,
     /// Set-up of the multigrid hierarchy ([`CorrectionSolver::Multigrid`]).
     pub amg: AmgParams,
+    /// Fill-reducing ordering of the Cholesky factor of `S` ([`CorrectionSolver::Direct`]).
+    pub ordering: FillOrdering,
 }
 
 impl Default for CorrectionParams {
@@ -108,6 +110,7 @@ impl Default for CorrectionParams {
             max_iterations: 100_000,
             stokes_target: None,
             amg: AmgParams::default(),
+            ordering: FillOrdering::default(),
         }
     }
 }
@@ -116,6 +119,12 @@ impl CorrectionParams {
     /// These parameters with another solver.
     pub fn with_solver(mut self, solver: CorrectionSolver) -> Self {
         self.solver = solver;
+        self
+    }
+
+    /// These parameters with another fill-reducing ordering for the direct solver.
+    pub fn with_ordering(mut self, ordering: FillOrdering) -> Self {
+        self.ordering = ordering;
         self
     }
 
@@ -145,6 +154,10 @@ pub struct CorrectionInfo {
     /// Operator complexity of the multigrid hierarchy ([`CorrectionSolver::Multigrid`] only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub operator_complexity: Option<f64>,
+    /// Ordering, factor size and phase times of the Cholesky factor of `S`
+    /// ([`CorrectionSolver::Direct`] only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub factor: Option<FactorStats>,
 }
 
 /// Corrects `operators.gradient` for compatibility with `(V, Γ)` in place, with the edge weights
@@ -230,12 +243,14 @@ pub fn least_norm_correction<const D: usize>(
             seconds: clock.elapsed().as_secs_f64(),
             levels: None,
             operator_complexity: None,
+            factor: None,
         };
         return Ok((gradient.clone(), info));
     }
     let null_space = affine_null_space(points);
     null_space.project(&mut rhs);
     let mut hierarchy = None;
+    let mut factor_stats = None;
     let (multipliers, iterations) = match params.solver {
         CorrectionSolver::ConjugateGradient => {
             let krylov = KrylovParams {
@@ -264,8 +279,12 @@ pub fn least_norm_correction<const D: usize>(
         CorrectionSolver::Direct => {
             let full = params.tolerance * before;
             let target = full.min(goal);
-            let factor =
-                Factorization::cholesky(&system.assemble(), &affinely_independent_nodes(points))?;
+            let factor = Factorization::cholesky_ordered(
+                &system.assemble(),
+                &affinely_independent_nodes(points),
+                params.ordering,
+            )?;
+            factor_stats = factor.stats();
             // The matrix-free operator's scratch is allocated after the factorisation's peak.
             let operator = SystemOperator::new(&system);
             let refined = refine(
@@ -323,6 +342,7 @@ pub fn least_norm_correction<const D: usize>(
         seconds: clock.elapsed().as_secs_f64(),
         levels: hierarchy.map(|h| h.0),
         operator_complexity: hierarchy.map(|h| h.1),
+        factor: factor_stats,
     };
     Ok((corrected, info))
 }
