@@ -42,8 +42,9 @@ use super::diagnostics::stokes_error;
 use super::Operators;
 use crate::kernel::Weight;
 use crate::solve::{
-    conjugate_gradient, refine, AmgParams, AmgPreconditioner, Factorization, Jacobi, KrylovParams,
-    NullSpace, ResidualNorm, SolveError, SolverKind, SolverParams, SystemSolver,
+    conjugate_gradient, refine, AmgParams, AmgPreconditioner, FactorStats, Factorization,
+    FillOrdering, Jacobi, KrylovParams, NullSpace, ResidualNorm, SolveError, SolverKind,
+    SolverParams, SystemSolver,
 };
 use crate::sparse::VecCsr;
 use crate::{Error, Point};
@@ -101,6 +102,8 @@ pub struct CorrectionParams {
     pub stokes_target: Option<f64>,
     /// Set-up of the multigrid hierarchy ([`CorrectionSolver::Multigrid`]).
     pub amg: AmgParams,
+    /// Fill-reducing ordering of the Cholesky factor of `S` ([`CorrectionSolver::Direct`]).
+    pub ordering: FillOrdering,
 }
 
 impl Default for CorrectionParams {
@@ -114,6 +117,7 @@ impl Default for CorrectionParams {
             max_iterations: 100_000,
             stokes_target: None,
             amg: AmgParams::default(),
+            ordering: FillOrdering::default(),
         }
     }
 }
@@ -122,6 +126,12 @@ impl CorrectionParams {
     /// These parameters with another solver.
     pub fn with_solver(mut self, solver: CorrectionSolver) -> Self {
         self.solver = solver;
+        self
+    }
+
+    /// These parameters with another fill-reducing ordering for the direct solver.
+    pub fn with_ordering(mut self, ordering: FillOrdering) -> Self {
+        self.ordering = ordering;
         self
     }
 
@@ -151,6 +161,10 @@ pub struct CorrectionInfo {
     /// Operator complexity of the multigrid hierarchy ([`CorrectionSolver::Multigrid`] only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub operator_complexity: Option<f64>,
+    /// Ordering, factor size and phase times of the Cholesky factor of `S`
+    /// ([`CorrectionSolver::Direct`] only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub factor: Option<FactorStats>,
 }
 
 /// Corrects `operators.gradient` for compatibility with `(V, Γ)` in place, with the edge weights
@@ -318,6 +332,7 @@ fn least_norm_correction_on<const D: usize>(
             seconds: clock.elapsed().as_secs_f64(),
             levels: None,
             operator_complexity: None,
+            factor: None,
         };
         return Ok((gradient.clone(), info));
     }
@@ -344,8 +359,10 @@ fn least_norm_correction_on<const D: usize>(
             defect_norm,
             clock,
             None,
+            None,
         ));
     }
+    let mut factor_stats = None;
     let (multipliers, iterations) = match params.solver {
         CorrectionSolver::ConjugateGradient => {
             let krylov = KrylovParams {
@@ -374,8 +391,12 @@ fn least_norm_correction_on<const D: usize>(
         CorrectionSolver::Direct => {
             let full = params.tolerance * before;
             let target = full.min(goal);
-            let factor =
-                Factorization::cholesky(&system.assemble(), &affinely_independent_nodes(points))?;
+            let factor = Factorization::cholesky_ordered(
+                &system.assemble(),
+                &affinely_independent_nodes(points),
+                params.ordering,
+            )?;
+            factor_stats = factor.stats();
             // The matrix-free operator's scratch is allocated after the factorisation's peak.
             let operator = SystemOperator::new(&system);
             let refined = refine(
@@ -423,6 +444,7 @@ fn least_norm_correction_on<const D: usize>(
         defect_norm,
         clock,
         hierarchy,
+        factor_stats,
     ))
 }
 
@@ -439,6 +461,7 @@ fn corrected_by<const D: usize>(
     defect_norm: impl Fn(&[Point<D>]) -> f64,
     clock: std::time::Instant,
     hierarchy: Option<(usize, f64)>,
+    factor_stats: Option<FactorStats>,
 ) -> (VecCsr<D>, CorrectionInfo) {
     let mut correction = vec![Point::<D>::zeros(); gradient.nnz()];
     system.correction_into(multipliers, &mut correction);
@@ -460,6 +483,7 @@ fn corrected_by<const D: usize>(
         seconds: clock.elapsed().as_secs_f64(),
         levels: hierarchy.map(|h| h.0),
         operator_complexity: hierarchy.map(|h| h.1),
+        factor: factor_stats,
     };
     (corrected, info)
 }
@@ -494,6 +518,7 @@ fn solve_with_engine<const D: usize>(
         tolerance: params.tolerance.max(ENGINE_SOLVE_TOLERANCE),
         max_iterations: params.max_iterations,
         amg: params.amg,
+        ordering: params.ordering,
     };
     let assembled = system.assemble();
     let pins = affinely_independent_nodes(points);
