@@ -52,8 +52,23 @@
 //! `−P_i dV_i/dt = P_i V_i² Σ_j v_ij · ∇_i W_ij`, the classical SPH energy equation of the
 //! number-density form. The step integrates the adiabatic part exactly along the drift
 //! (`e_i ∝ V_i^{1−γ}`, i.e. `P_i/ρ_i^γ` constant), so without viscosity the step is the
-//! symplectic leapfrog of the Hamiltonian `H(X)` and the energy error is bounded and `O(Δt²)`;
-//! the heat `q_i` is added in the two half kicks, with the velocities of the viscous forces.
+//! symplectic leapfrog of the Hamiltonian `H(X)` and the energy error is bounded and `O(Δt²)`.
+//!
+//! **Viscous heat with a second-order energy error.** A kick of length `τ = ½Δt` changes
+//! `½m_i|v_i|²` by exactly `τ F_i · v̄_i`, `v̄ = ½(v + v')` its time-centred velocity; for the
+//! pairwise viscous part `Σ_i F^ν_i · v̄_i = ½ Σ_ij f_ij · (v̄_i − v̄_j)`, so the kick's heat
+//! `τ q̄_i`, `q̄_i = −½ Σ_j f_ij · (v̄_i − v̄_j)` ([`Evaluation::kick_heating`]), makes
+//! `Σ ½m|v|² + m e` change by exactly zero for the viscous forces, whatever `τ`. (With the
+//! velocities of the force evaluation instead, each kick leaves an `O(τ²)` residue and the
+//! energy error is first order.) The pressure part must stay the leapfrog of one energy: the
+//! drift keeps the entropic functions `A_i` that the pressures of the kick before it had, and
+//! the kick after it uses the pressures at the drift's end with the same `A_i`. So both heats
+//! of a step go into `e_i` at its end, at fixed positions, and the pressures and pressure
+//! forces are recomputed from the heated energies before the next step's first kick. Each step
+//! is then the symplectic leapfrog of `H` with one set of `A_i` plus exactly
+//! energy-conserving viscous kicks and heat, and the energy error is `O(Δt²)` (the suite
+//! measures a ratio ≈ 4 when `Δt` is halved, artificial viscosity on). For a barotropic law the
+//! same centred work is summed into [`Simulation::dissipated`].
 //!
 //! The integrator is velocity Verlet (kick–drift–kick leapfrog), symplectic and time-reversible
 //! for the inviscid system, so the energy error is bounded and `O(Δt²)`; it conserves momentum
@@ -180,9 +195,68 @@ pub struct Evaluation<const D: usize> {
     pub heating: Vec<f64>,
     /// `∂V_tot/∂x_i = Σ_j ∂V_j/∂x_i`, the direction of ALE shifting.
     pub total_volume_gradient: Vec<Point<D>>,
+    /// The viscous pair forces `f_ij` on each particle `i` (ideal gas with viscosity only;
+    /// empty otherwise), from which a kick computes its heat
+    /// ([`Evaluation::kick_heating`]).
+    pub viscous_pairs: Vec<Vec<PairForce<D>>>,
+}
+
+/// One viscous pair force `f_ij` on particle `i` (physical and artificial).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairForce<const D: usize> {
+    /// The particle `j` (the source of a wall ghost).
+    pub j: u32,
+    /// For a wall ghost of `j`: the axes (bits) across which it is mirrored, whose velocity
+    /// components are reversed; 0 for `j` itself.
+    pub mirror: u8,
+    /// `f_ij`.
+    pub force: Point<D>,
+}
+
+/// The velocity of a partner `j` seen through `mirror` (the wall ghost's reflected velocity).
+pub(crate) fn mirrored<const D: usize>(v: &Point<D>, mirror: u8) -> Point<D> {
+    let mut w = *v;
+    for (a, c) in w.iter_mut().enumerate() {
+        if mirror & (1 << a) != 0 {
+            *c = -*c;
+        }
+    }
+    w
 }
 
 impl<const D: usize> Evaluation<D> {
+    /// The heat of a kick whose velocities go from `v` to `v'` under these forces:
+    /// `q̄_i = −½ Σ_j f_ij · (v̄_i − v̄_j)` with the kick's time-centred velocities
+    /// `v̄ = ½(v + v')` (`v̄_j` mirrored for a wall ghost). Over a kick of length `τ`,
+    /// `½m_i|v'_i|² − ½m_i|v_i|² = τ F_i · v̄_i` exactly (`v'_i − v_i = τF_i/m_i`), and
+    /// `Σ_i F^ν_i · v̄_i = Σ_ij f_ij · v̄_i = ½ Σ_ij f_ij · (v̄_i − v̄_j)` by `f_ji = −f_ij`,
+    /// so the viscous part of the kinetic energy change is `−τ Σ_i q̄_i`: adding `τ q̄_i` to
+    /// `m_i e_i` makes `Σ ½m|v|² + m e` change by exactly zero for the viscous forces
+    /// (module doc). Zero for every particle when no pair forces were recorded.
+    ///
+    /// # Panics
+    /// If `mid` has not one velocity per particle.
+    pub fn kick_heating(&self, mid: &[Point<D>]) -> Vec<f64> {
+        if self.viscous_pairs.is_empty() {
+            return vec![0.0; mid.len()];
+        }
+        assert_eq!(
+            mid.len(),
+            self.viscous_pairs.len(),
+            "one velocity per particle"
+        );
+        self.viscous_pairs
+            .par_iter()
+            .enumerate()
+            .map(|(i, pairs)| {
+                pairs
+                    .iter()
+                    .map(|p| -0.5 * p.force.dot(&(mid[i] - mirrored(&mid[p.j as usize], p.mirror))))
+                    .sum()
+            })
+            .collect()
+    }
+
     /// `Σ_j P_j ∂V_j/∂x_i + F^ν_i`, node by node.
     pub fn total_forces(&self) -> Vec<Point<D>> {
         self.pressure_forces
@@ -307,16 +381,18 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                 total_volume_gradient[i as usize] += d;
             }
         }
-        let (viscous_forces, heating) = if self.viscosity > 0.0 || self.artificial_viscosity > 0.0 {
-            let graph = derivatives.graph();
-            let fields = [&volumes[..], &densities, &sound_speeds];
-            self.viscous_forces(graph, positions, velocities, masses, fields)
-        } else {
-            (
-                vec![Point::zeros(); positions.len()],
-                vec![0.0; positions.len()],
-            )
-        };
+        let (viscous_forces, heating, viscous_pairs) =
+            if self.viscosity > 0.0 || self.artificial_viscosity > 0.0 {
+                let graph = derivatives.graph();
+                let fields = [&volumes[..], &densities, &sound_speeds];
+                self.viscous_forces(graph, positions, velocities, masses, fields)
+            } else {
+                (
+                    vec![Point::zeros(); positions.len()],
+                    vec![0.0; positions.len()],
+                    Vec::new(),
+                )
+            };
         let dissipation = -velocities
             .iter()
             .zip(&viscous_forces)
@@ -333,7 +409,14 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
             dissipation,
             heating,
             total_volume_gradient,
+            viscous_pairs,
         })
+    }
+
+    /// Whether evaluations record the viscous pair forces: an ideal gas with viscosity,
+    /// whose kicks compute their heat from them ([`Evaluation::kick_heating`]).
+    pub fn records_pairs(&self) -> bool {
+        self.eos.is_ideal_gas() && (self.viscosity > 0.0 || self.artificial_viscosity > 0.0)
     }
 
     /// The viscous forces and their heat `q_i = −½ Σ_j f_ij · v_ij`; `fields` are the
@@ -345,14 +428,16 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         v: &[Point<D>],
         m: &[f64],
         [volumes, rho, sounds]: [&[f64]; 3],
-    ) -> (Vec<Point<D>>, Vec<f64>) {
+    ) -> ViscousRows<D> {
         let c = self.kernel.normalisation::<D>(self.h);
+        let record = self.records_pairs();
         let eta2 = 0.0025 * self.h * self.h;
         let central = 2.0 * (D as f64 + 2.0);
         (0..x.len())
             .into_par_iter()
             .map(|i| {
                 let (mut f, mut heat) = (Point::<D>::zeros(), 0.0);
+                let mut recorded = Vec::new();
                 for &j in graph.row(i) {
                     let j = j as usize;
                     if j == i {
@@ -387,10 +472,70 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                     pair += grad * scale;
                     f += pair;
                     heat -= 0.5 * pair.dot(&vij);
+                    if record {
+                        recorded.push(PairForce {
+                            j: j as u32,
+                            mirror: 0,
+                            force: pair,
+                        });
+                    }
                 }
-                (f, heat)
+                (f, heat, recorded)
             })
-            .unzip()
+            .collect::<Vec<_>>()
+            .into_iter()
+            .fold(
+                (Vec::new(), Vec::new(), Vec::new()),
+                |(mut f, mut q, mut p), (fi, qi, pi)| {
+                    f.push(fi);
+                    q.push(qi);
+                    if record {
+                        p.push(pi);
+                    }
+                    (f, q, p)
+                },
+            )
+    }
+
+    /// Sets the specific internal energies of `eval` (an ideal gas at the evaluated
+    /// positions) to `energies` and recomputes the pressures, sound speeds and pressure forces
+    /// from them (pair by pair on `list` where it applies, through `∂V/∂X` otherwise); the
+    /// viscous forces are left as they are.
+    ///
+    /// # Errors
+    /// As [`VolumeFunction::sensitivities`] on the sparse path.
+    pub fn reheat(
+        &self,
+        list: Option<&PairList<D>>,
+        positions: &[Point<D>],
+        energies: &[f64],
+        eval: &mut Evaluation<D>,
+    ) -> Result<()> {
+        let eos = self.eos;
+        eval.energies.clear();
+        eval.energies.extend_from_slice(energies);
+        for (i, e) in energies.iter().enumerate() {
+            eval.pressures[i] = eos.gas_pressure(eval.densities[i], *e);
+            eval.sound_speeds[i] = eos.gas_sound_speed(*e);
+        }
+        match (list, self.sph_pairs()) {
+            (Some(list), Some(_)) => {
+                eval.pressure_forces =
+                    self.pair_pressure_forces(list, &eval.volumes, &eval.pressures);
+            }
+            _ => {
+                let derivatives = self.volumes.sensitivities(positions)?.node_derivatives;
+                let mut forces = vec![Point::<D>::zeros(); positions.len()];
+                for (j, p) in eval.pressures.iter().enumerate() {
+                    let (columns, values) = derivatives.row(j);
+                    for (&i, d) in columns.iter().zip(values) {
+                        forces[i as usize] += d * *p;
+                    }
+                }
+                eval.pressure_forces = forces;
+            }
+        }
+        Ok(())
     }
 
     /// The largest stable step: `Δt = courant · h / max_i(c_i + |v_i|)`, and with viscosity at
@@ -431,6 +576,28 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
     }
 }
 
+/// The heat `q̄_i` of a kick from `before` to `after` (ideal gas; empty otherwise) and the work
+/// `Σ_i F^ν_i · v̄_i` of its viscous forces with the time-centred `v̄ = ½(before + after)`
+/// ([`Evaluation::kick_heating`]).
+fn kick_heat<const D: usize>(
+    eval: &Evaluation<D>,
+    before: &[Point<D>],
+    after: &[Point<D>],
+    gas: bool,
+) -> (Vec<f64>, f64) {
+    let mid: Vec<Point<D>> = before.iter().zip(after).map(|(a, b)| (a + b) * 0.5).collect();
+    let work = mid.iter().zip(&eval.viscous_forces).map(|(v, f)| v.dot(f)).sum();
+    let heat = if gas {
+        eval.kick_heating(&mid)
+    } else {
+        Vec::new()
+    };
+    (heat, work)
+}
+
+/// The viscous forces, their heat and (when recorded) the pair forces, particle by particle.
+type ViscousRows<const D: usize> = (Vec<Point<D>>, Vec<f64>, Vec<Vec<PairForce<D>>>);
+
 /// A running simulation: the fluid, its state at time `time`, the forces there, and the energy
 /// removed by viscosity so far.
 #[derive(Debug, Clone)]
@@ -443,8 +610,9 @@ pub struct Simulation<const D: usize, V> {
     pub evaluation: Evaluation<D>,
     /// The time.
     pub time: f64,
-    /// `∫ −Σ v·F^ν dt` so far (trapezoidal rule), so that `H + dissipated` is conserved (0 for
-    /// an ideal gas, whose internal energy takes up that heat).
+    /// `−Σ_kicks τ Σ_i F^ν_i · v̄_i` so far, the viscous work with each kick's time-centred
+    /// velocity ([`Evaluation::kick_heating`]), so that `H + dissipated` changes by no viscous
+    /// term (0 for an ideal gas, whose internal energy takes up that heat).
     pub dissipated: f64,
     /// The neighbour list of the pair evaluation ([`Fluid::evaluate_with`]), kept between
     /// steps.
@@ -481,46 +649,50 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
 
     /// One kick–drift–kick step of length `dt`:
     /// `v ← v + ½Δt a(x, v)`, `x ← x + Δt v`, `v ← v + ½Δt a(x, v)`; for an ideal gas also
-    /// `e ← e + ½Δt q/m` in each kick and `e ← e (V(x_old)/V(x_new))^{γ−1}` (the adiabatic
-    /// energy equation, exactly) over the drift (module doc).
+    /// `e ← e (V(x_old)/V(x_new))^{γ−1}` (the adiabatic energy equation, exactly) over the
+    /// drift and, at the end, `e ← e + ½Δt (q̄¹ + q̄²)/m` with the heats of the two kicks at
+    /// their time-centred velocities, after which the pressure forces are recomputed
+    /// (module doc).
     ///
     /// # Errors
     /// As [`Fluid::evaluate_with_thermo`]; the state is then left at the drifted positions.
     pub fn step(&mut self, dt: f64) -> Result<()> {
-        let before = self.evaluation.dissipation;
         let gas = self.fluid.eos.is_ideal_gas();
         let g = self.fluid.eos.gamma;
+        let space = self.fluid.space;
+        let shifting = self.fluid.shifting;
         let state = &mut self.state;
-        // The heat of the first half kick, then the entropic functions A_i = P_i/ρ_i^γ that
-        // the drift keeps.
+        // The entropic functions A_i = P_i/ρ_i^γ that the drift keeps: those of the pressures
+        // of this kick's forces.
         let entropies: Vec<f64> = if gas {
             let eval = &self.evaluation;
             state
                 .energies
-                .iter_mut()
-                .zip(&state.masses)
-                .zip(eval.heating.iter().zip(&eval.densities))
-                .map(|((e, m), (q, rho))| {
-                    *e += 0.5 * dt * q / m;
-                    (g - 1.0) * *e / rho.powf(g - 1.0)
-                })
+                .iter()
+                .zip(&eval.densities)
+                .map(|(e, rho)| (g - 1.0) * e / rho.powf(g - 1.0))
                 .collect()
         } else {
             Vec::new()
         };
-        let space = self.fluid.space;
+        let before = state.velocities.clone();
         let forces = self.evaluation.total_forces();
-        let shifting = self.fluid.shifting;
+        state
+            .velocities
+            .par_iter_mut()
+            .zip(forces.par_iter().zip(&state.masses))
+            .for_each(|(v, (f, m))| *v += f * (0.5 * dt / m));
+        let (mut heat, work) = kick_heat(&self.evaluation, &before, &state.velocities, gas);
+        if !gas {
+            self.dissipated -= 0.5 * dt * work;
+        }
         let shifts = &self.evaluation.total_volume_gradient;
         state
             .positions
             .par_iter_mut()
-            .zip(&mut state.velocities)
-            .zip(forces.par_iter().zip(&state.masses).zip(shifts))
-            .for_each(|((x, v), ((f, m), g))| {
-                *v += f * (0.5 * dt / m);
-                *x = space.wrap(&(*x + *v * dt + g * shifting));
-            });
+            .zip(&state.velocities)
+            .zip(shifts)
+            .for_each(|((x, v), g)| *x = space.wrap(&(*x + *v * dt + g * shifting)));
         let thermo = if gas {
             Thermo::Entropies(&entropies)
         } else {
@@ -533,25 +705,40 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
             &state.masses,
             thermo,
         )?;
+        let half = state.velocities.clone();
         let forces = self.evaluation.total_forces();
         state
             .velocities
             .par_iter_mut()
             .zip(forces.par_iter().zip(&state.masses))
             .for_each(|(v, (f, m))| *v += f * (0.5 * dt / m));
+        let (second, work) = kick_heat(&self.evaluation, &half, &state.velocities, gas);
+        if !gas {
+            self.dissipated -= 0.5 * dt * work;
+        }
         if gas {
-            // The heat of the second half kick; the reported pressures and sound speeds follow
-            // (the forces of the next first kick keep the pressures before it).
-            let eval = &mut self.evaluation;
-            let eos = self.fluid.eos;
-            for (i, e) in eval.energies.iter_mut().enumerate() {
-                *e += 0.5 * dt * eval.heating[i] / state.masses[i];
-                eval.pressures[i] = eos.gas_pressure(eval.densities[i], *e);
-                eval.sound_speeds[i] = eos.gas_sound_speed(*e);
+            // The heat of both half kicks goes in now, at fixed positions, and the pressure
+            // forces follow it: the next drift keeps the entropies of the next first kick.
+            for (q, q2) in heat.iter_mut().zip(&second) {
+                *q += q2;
             }
-            state.energies.clone_from(&eval.energies);
-        } else {
-            self.dissipated += 0.5 * dt * (before + self.evaluation.dissipation);
+            let energies: Vec<f64> = self
+                .evaluation
+                .energies
+                .iter()
+                .zip(&heat)
+                .zip(&state.masses)
+                .map(|((e, q), m)| e + 0.5 * dt * q / m)
+                .collect();
+            if self.fluid.records_pairs() {
+                self.fluid.reheat(
+                    self.pairs.as_ref(),
+                    &state.positions,
+                    &energies,
+                    &mut self.evaluation,
+                )?;
+            }
+            state.energies = energies;
         }
         self.time += dt;
         Ok(())

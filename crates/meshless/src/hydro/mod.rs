@@ -17,9 +17,10 @@
 //! For SPH volumes the time loop evaluates the forces pair by pair on a neighbour list reused
 //! over several steps ([`pairs`]), the same forces to round-off without the sparse `∂V/∂X`.
 //!
-//! Not built: walls (Sod runs as a periodic double tube instead); artificial conductivity; an
-//! energy error of second order with artificial viscosity (it is first order: the heat of a
-//! kick uses the velocities of the viscous forces).
+//! With viscosity the heat of each kick uses its time-centred velocities, so the energy error
+//! stays `O(Δt²)` ([`dynamics`]).
+//!
+//! Not built: walls (Sod runs as a periodic double tube instead); artificial conductivity.
 
 pub mod dynamics;
 pub mod eos;

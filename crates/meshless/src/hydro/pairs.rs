@@ -21,7 +21,7 @@
 //! particle has moved `s/2` or more from there: until then every pair within `h` is on it
 //! (`|x_ij| ≥ |x_ij^0| − |δ_i| − |δ_j| > h + s − s`), and the kernel vanishes beyond `h`.
 
-use super::dynamics::{Evaluation, Fluid, Space, Thermo, ViscousForm};
+use super::dynamics::{Evaluation, Fluid, PairForce, Space, Thermo, ViscousForm};
 use crate::neighbors::{neighbor_graph, periodic_neighbor_graph, NeighborSearch};
 use crate::sparse::Graph;
 use crate::volume::{SphPairs, VolumeFunction};
@@ -243,7 +243,8 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         let artificial = self.artificial_viscosity > 0.0;
         let eta2 = 0.0025 * h2;
         let central = 2.0 * (D as f64 + 2.0);
-        let rows: Vec<([Point<D>; 3], f64)> = list
+        let record = self.records_pairs();
+        let rows: Vec<([Point<D>; 3], f64, Vec<PairForce<D>>)> = list
             .near
             .par_iter()
             .enumerate()
@@ -254,6 +255,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                     Point::<D>::zeros(),
                 );
                 let mut heat = 0.0;
+                let mut recorded = Vec::new();
                 for n in near {
                     let (j, xij) = (n.j as usize, n.xij);
                     let grad = xij * n.gradient;
@@ -289,14 +291,26 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                     pair += grad * scale;
                     friction += pair;
                     heat -= 0.5 * pair.dot(&vij);
+                    if record {
+                        recorded.push(PairForce {
+                            j: n.j,
+                            mirror: 0,
+                            force: pair,
+                        });
+                    }
                 }
-                ([pressure, shift, friction], heat)
+                ([pressure, shift, friction], heat, recorded)
             })
             .collect();
         let pressure_forces = rows.iter().map(|r| r.0[0]).collect();
         let total_volume_gradient = rows.iter().map(|r| r.0[1]).collect();
         let viscous_forces: Vec<Point<D>> = rows.iter().map(|r| r.0[2]).collect();
         let heating = rows.iter().map(|r| r.1).collect();
+        let viscous_pairs = if record {
+            rows.into_iter().map(|r| r.2).collect()
+        } else {
+            Vec::new()
+        };
         let dissipation = -v.iter().zip(&viscous_forces).map(|(v, f)| v.dot(f)).sum::<f64>();
         Ok(Evaluation {
             volumes,
@@ -309,6 +323,29 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
             dissipation,
             heating,
             total_volume_gradient,
+            viscous_pairs,
         })
+    }
+
+    /// The pressure forces `−Σ_{j≠i} (P_i V_i² + P_j V_j²) ∇_i W_ij` for `pressures` over the
+    /// pairs of the last evaluation on `list` (its volumes `volumes`).
+    pub(crate) fn pair_pressure_forces(
+        &self,
+        list: &PairList<D>,
+        volumes: &[f64],
+        pressures: &[f64],
+    ) -> Vec<Point<D>> {
+        let squares: Vec<f64> = volumes.iter().zip(pressures).map(|(v, p)| p * v * v).collect();
+        list.near
+            .par_iter()
+            .enumerate()
+            .map(|(i, near)| {
+                let mut f = Point::<D>::zeros();
+                for n in near {
+                    f -= n.xij * (n.gradient * (squares[i] + squares[n.j as usize]));
+                }
+                f
+            })
+            .collect()
     }
 }

@@ -803,13 +803,18 @@ fn the_ideal_gas_conserves_energy_to_second_order_and_momentum_to_round_off() {
     );
     assert!(coarse.energy_error < 1e-2, "{coarse:?}");
     // With artificial viscosity (α = 1, which takes 75 % of the kinetic energy by t = 0.08)
-    // its heat goes into e and the energy error falls with the step, to first order only: the
-    // heat of a kick uses the velocities of the viscous forces, not the kick's mean velocity.
-    // Measured 6.1e-2 and 2.9e-2 of K(0) (ratio 2.1).
+    // its heat goes into e with each kick's time-centred velocity and the pressure forces
+    // follow the heated energies, so the energy error is second order too (it was first order,
+    // 6.1e-2 → 2.9e-2 of K(0), with the velocities of the force evaluation).
     let (coarse, fine) = (error(2e-3, 1.0), error(1e-3, 1.0));
     let ratio = coarse.energy_error / fine.energy_error;
-    assert!(coarse.energy_error < 0.1, "{coarse:?}");
-    assert!((1.6..3.0).contains(&ratio), "{ratio}");
+    eprintln!(
+        "artificial viscosity: energy error {:.3e} → {:.3e}, ratio {ratio:.2}",
+        coarse.energy_error, fine.energy_error
+    );
+    assert!(coarse.energy_error < 1e-2, "{coarse:?}");
+    assert!((3.0..5.0).contains(&ratio), "{ratio}");
+    assert!(coarse.momentum_error < 1e-13 && fine.momentum_error < 1e-13);
     // Momentum to round-off over 1 000 steps, with viscosity and artificial viscosity.
     let mut setup = ideal_gas_random(144, 1000);
     setup.artificial_viscosity = 1.0;
@@ -985,4 +990,59 @@ fn bad_ideal_gas_settings_name_their_key() {
         "gamma"
     );
     assert!(sod(400).validate().is_ok());
+}
+
+#[test]
+fn a_kick_with_its_centred_heat_conserves_energy_exactly() {
+    // Evaluation::kick_heating: over a kick v' = v + τF/m, ½m|v'|² − ½m|v|² = τ F·v̄ with
+    // v̄ = ½(v + v'), and τ Σ q̄ cancels the viscous part of it, so the kinetic energy change
+    // minus the pressure work τ Σ F_p·v̄ plus the heat is zero to round-off, for any τ; at
+    // v̄ = v the heat is the evaluation's q_i (both paths).
+    let (x, v) = jittered(12, 1.0, 21);
+    let h = 0.25;
+    let periodic_box = PeriodicBox::unit();
+    let volumes = PeriodicSphVolumes::new(h, Kernel::WendlandC2, periodic_box).unwrap();
+    let mut model = fluid(volumes, Space::Periodic(periodic_box), h);
+    model.eos = ideal_gas();
+    model.artificial_viscosity = 1.0;
+    let m = masses(&x, &model.volumes, 22);
+    let e = random_energies(x.len(), 23);
+    let sparse = model.evaluate_thermo(&x, &v, &m, Thermo::Energies(&e)).unwrap();
+    let pairs = model
+        .evaluate_with_thermo(&mut None, &x, &v, &m, Thermo::Energies(&e))
+        .unwrap();
+    for eval in [&sparse, &pairs] {
+        assert_eq!(eval.viscous_pairs.len(), x.len());
+        let scale = eval.heating.iter().map(|q| q.abs()).fold(0.0, f64::max);
+        for (a, b) in eval.kick_heating(&v).iter().zip(&eval.heating) {
+            assert!((a - b).abs() < 1e-13 * scale, "{a} vs {b}");
+        }
+        let forces = eval.total_forces();
+        for tau in [1e-3, 0.05] {
+            let after: Vec<Point<2>> = v
+                .iter()
+                .zip(&forces)
+                .zip(&m)
+                .map(|((v, f), m)| v + f * (tau / m))
+                .collect();
+            let mid: Vec<Point<2>> = v.iter().zip(&after).map(|(a, b)| (a + b) * 0.5).collect();
+            let kinetic: f64 = (0..x.len())
+                .map(|i| 0.5 * m[i] * (after[i].norm_squared() - v[i].norm_squared()))
+                .sum();
+            let work: f64 = (0..x.len()).map(|i| tau * eval.pressure_forces[i].dot(&mid[i])).sum();
+            let heat: f64 = tau * eval.kick_heating(&mid).iter().sum::<f64>();
+            let viscous: f64 = (0..x.len())
+                .map(|i| (tau * eval.viscous_forces[i].dot(&mid[i])).abs())
+                .sum();
+            assert!(viscous > 0.0 && heat != 0.0);
+            assert!(
+                (kinetic - work + heat).abs() < 1e-13 * viscous,
+                "τ = {tau}: {kinetic} − {work} + {heat}"
+            );
+        }
+    }
+    // A barotropic law records no pairs (its dissipated work needs only Σ F^ν·v̄).
+    model.eos = eos();
+    let eval = model.evaluate(&x, &v, &m).unwrap();
+    assert!(eval.viscous_pairs.is_empty());
 }
