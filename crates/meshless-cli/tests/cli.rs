@@ -585,6 +585,53 @@ fn hydro_reports_the_contract_keys_and_writes_a_time_series() {
     assert!(r["momentum_error"].as_f64().unwrap() < 1e-12, "{r}");
 }
 
+/// `examples/sod-walls.toml` at 30² (to its t = 0.2): Sod between walls reports
+/// `density_l1_error` against the single-interface solution, `wall_reflections`, and with
+/// `--out` a `sod-profile.csv` whose exact density is the wall tube's (the star state left of
+/// the contact, 0.42632, at x near 0.5 + 0.2 · 0.927 − a little).
+#[test]
+fn hydro_runs_sod_between_walls() {
+    let case = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/sod-walls.toml");
+    let out = std::env::temp_dir().join(format!("meshless-sod-walls-{}", std::process::id()));
+    let r = json(&[
+        "hydro",
+        case.to_str().unwrap(),
+        "--particles",
+        "900",
+        "--json",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r["particles"], 900, "{r}");
+    assert!((r["end_time"].as_f64().unwrap() - 0.2).abs() < 1e-12, "{r}");
+    let l1 = r["density_l1_error"].as_f64().unwrap();
+    assert!(l1 > 0.0 && l1 < 0.08, "{r}");
+    assert!(r["energy_error"].as_f64().unwrap() < 1e-2, "{r}");
+    assert!(r["angular_momentum_error"].is_null(), "{r}");
+    assert_eq!(r["wall_reflections"], 0, "{r}");
+    let csv = std::fs::read_to_string(out.join("sod-profile.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 900);
+    assert!(rows.iter().all(|r| (0.0..=1.0).contains(&r[0])));
+    // One interface: the left state at x < 0.2 (the rarefaction head is at 0.5 − 0.237), the
+    // right state at x > 0.9 (the shock is at 0.85), the star plateau in between.
+    for r in &rows {
+        if r[0] < 0.2 {
+            assert_eq!(r[3], 1.0);
+        }
+        if r[0] > 0.9 {
+            assert_eq!(r[3], 0.125);
+        }
+    }
+    assert!(rows.iter().any(|r| (r[3] - 0.42632).abs() < 1e-4));
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
 /// `examples/sod.toml` at 30² (to its t = 0.1) reports `density_l1_error` and, with `--out`,
 /// writes `sod-profile.csv` (x, y, density, exact density of every particle, sorted by x) and
 /// an `internal_energy` field in the snapshots; `examples/gresho.toml` at 20² to t = 0.1

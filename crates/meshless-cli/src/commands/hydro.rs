@@ -90,13 +90,12 @@ fn write_sod_profile<const D: usize>(
     setup: &HydroSetup,
     frame: &Frame<'_, D>,
 ) -> meshless::Result<()> {
-    let problem = setup.sod_problem();
     let mut rows: Vec<(f64, f64, f64, f64)> = frame
         .positions
         .iter()
         .zip(frame.densities)
         .map(|(x, &rho)| {
-            let exact = problem.double_tube(x[0], frame.time).map_or(f64::NAN, |s| s.density);
+            let exact = setup.sod_exact(x[0], frame.time).map_or(f64::NAN, |s| s.density);
             (x[0], x[1], rho, exact)
         })
         .collect();

@@ -80,7 +80,8 @@ use super::pairs::PairList;
 use crate::kernel::Kernel;
 use crate::neighbors::PeriodicBox;
 use crate::sparse::Graph;
-use crate::volume::VolumeFunction;
+use crate::volume::wall_sph::reflect;
+use crate::volume::{VolumeFunction, WallBox};
 use crate::{Error, Point, Result};
 use rayon::prelude::*;
 
@@ -91,20 +92,23 @@ pub enum Space<const D: usize> {
     Free,
     /// A periodic box (positions are kept wrapped into it).
     Periodic(PeriodicBox<D>),
+    /// A box of reflecting walls: the volumes and forces include the particles' mirror ghosts
+    /// ([`crate::volume::WallSphVolumes`]; the pair evaluation only).
+    Walls(WallBox<D>),
 }
 
 impl<const D: usize> Space<D> {
     /// `x_j − x_i`, the nearest image in a periodic box.
     pub fn separation(&self, xi: &Point<D>, xj: &Point<D>) -> Point<D> {
         match self {
-            Space::Free => xj - xi,
+            Space::Free | Space::Walls(_) => xj - xi,
             Space::Periodic(b) => b.minimum_image(&(xj - xi)),
         }
     }
 
     fn wrap(&self, x: &Point<D>) -> Point<D> {
         match self {
-            Space::Free => *x,
+            Space::Free | Space::Walls(_) => *x,
             Space::Periodic(b) => b.wrap(x),
         }
     }
@@ -213,17 +217,6 @@ pub struct PairForce<const D: usize> {
     pub force: Point<D>,
 }
 
-/// The velocity of a partner `j` seen through `mirror` (the wall ghost's reflected velocity).
-pub(crate) fn mirrored<const D: usize>(v: &Point<D>, mirror: u8) -> Point<D> {
-    let mut w = *v;
-    for (a, c) in w.iter_mut().enumerate() {
-        if mirror & (1 << a) != 0 {
-            *c = -*c;
-        }
-    }
-    w
-}
-
 impl<const D: usize> Evaluation<D> {
     /// The heat of a kick whose velocities go from `v` to `v'` under these forces:
     /// `q̄_i = −½ Σ_j f_ij · (v̄_i − v̄_j)` with the kick's time-centred velocities
@@ -251,7 +244,7 @@ impl<const D: usize> Evaluation<D> {
             .map(|(i, pairs)| {
                 pairs
                     .iter()
-                    .map(|p| -0.5 * p.force.dot(&(mid[i] - mirrored(&mid[p.j as usize], p.mirror))))
+                    .map(|p| -0.5 * p.force.dot(&(mid[i] - reflect(&mid[p.j as usize], p.mirror))))
                     .sum()
             })
             .collect()
@@ -381,18 +374,26 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                 total_volume_gradient[i as usize] += d;
             }
         }
-        let (viscous_forces, heating, viscous_pairs) =
-            if self.viscosity > 0.0 || self.artificial_viscosity > 0.0 {
-                let graph = derivatives.graph();
-                let fields = [&volumes[..], &densities, &sound_speeds];
-                self.viscous_forces(graph, positions, velocities, masses, fields)
-            } else {
-                (
-                    vec![Point::zeros(); positions.len()],
-                    vec![0.0; positions.len()],
-                    Vec::new(),
-                )
-            };
+        let viscous = self.viscosity > 0.0 || self.artificial_viscosity > 0.0;
+        if viscous && matches!(self.space, Space::Walls(_)) {
+            return Err(Error::InvalidSetting {
+                key: "boundary",
+                message: "the viscous forces of walls (with the ghosts' velocities) are \
+                          evaluated pair by pair only: use SPH volumes"
+                    .into(),
+            });
+        }
+        let (viscous_forces, heating, viscous_pairs) = if viscous {
+            let graph = derivatives.graph();
+            let fields = [&volumes[..], &densities, &sound_speeds];
+            self.viscous_forces(graph, positions, velocities, masses, fields)
+        } else {
+            (
+                vec![Point::zeros(); positions.len()],
+                vec![0.0; positions.len()],
+                Vec::new(),
+            )
+        };
         let dissipation = -velocities
             .iter()
             .zip(&viscous_forces)
@@ -617,6 +618,9 @@ pub struct Simulation<const D: usize, V> {
     /// The neighbour list of the pair evaluation ([`Fluid::evaluate_with`]), kept between
     /// steps.
     pub pairs: Option<PairList<D>>,
+    /// How many times a particle crossed a wall in a drift and was reflected back
+    /// ([`crate::volume::WallBox::reflect_inside`]).
+    pub reflections: usize,
 }
 
 impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
@@ -644,6 +648,7 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
             time: 0.0,
             dissipated: 0.0,
             pairs,
+            reflections: 0,
         })
     }
 
@@ -693,6 +698,16 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
             .zip(&state.velocities)
             .zip(shifts)
             .for_each(|((x, v), g)| *x = space.wrap(&(*x + *v * dt + g * shifting)));
+        if let Space::Walls(walls) = space {
+            // Mirror ghosts are a soft wall (the kernel gradient between a particle and its own
+            // ghost vanishes at the wall), so a fast particle can cross it: it is reflected
+            // back specularly, which leaves the set of particles and ghosts as it was.
+            for (x, v) in state.positions.iter_mut().zip(&mut state.velocities) {
+                if walls.reflect_inside(x, v) {
+                    self.reflections += 1;
+                }
+            }
+        }
         let thermo = if gas {
             Thermo::Entropies(&entropies)
         } else {

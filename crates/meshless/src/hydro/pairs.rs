@@ -24,7 +24,8 @@
 use super::dynamics::{Evaluation, Fluid, PairForce, Space, Thermo, ViscousForm};
 use crate::neighbors::{neighbor_graph, periodic_neighbor_graph, NeighborSearch};
 use crate::sparse::Graph;
-use crate::volume::{SphPairs, VolumeFunction};
+use crate::volume::wall_sph::{reflect, Ghost};
+use crate::volume::{SphPairs, VolumeFunction, WallBox};
 use crate::{Error, Point, Result};
 use rayon::prelude::*;
 
@@ -40,12 +41,17 @@ pub struct PairList<const D: usize> {
     skin: f64,
     builds: usize,
     near: Vec<Vec<Near<D>>>,
+    /// The mirror ghosts of a walled box (listed after the particles in `graph`), empty
+    /// otherwise.
+    ghosts: Vec<Ghost>,
 }
 
-/// A pair `(i, j)` within `h`: `j`, `x_ij = x_i − x_j` and `∇_i W_ij = x_ij · gradient`.
+/// A pair `(i, j)` within `h`: `j` (the source of a wall ghost), the axes the partner is
+/// mirrored across (0 for `j` itself), `x_ij = x_i − x_j` and `∇_i W_ij = x_ij · gradient`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Near<const D: usize> {
     j: u32,
+    mirror: u8,
     gradient: f64,
     xij: Point<D>,
 }
@@ -73,9 +79,17 @@ impl<const D: usize> PairList<D> {
     fn build(pairs: &SphPairs<D>, points: &[Point<D>], builds: usize) -> Result<Self> {
         let skin = Self::skin_for(pairs);
         let radius = pairs.h + skin;
-        let graph = match pairs.periodic_box {
-            Some(b) => periodic_neighbor_graph(points, radius, b)?,
-            None => neighbor_graph(points, radius, NeighborSearch::CellList)?,
+        let mut ghosts = Vec::new();
+        let graph = match (pairs.periodic_box, pairs.walls) {
+            (Some(b), _) => periodic_neighbor_graph(points, radius, b)?,
+            (None, Some(walls)) => {
+                // Every particle within h + s of a wall has its ghosts listed: until the list is
+                // rebuilt, a ghost within h of a particle belongs to one of them.
+                ghosts = walls.ghosts(points, radius);
+                let all = walls.extended(points, &ghosts);
+                neighbor_graph(&all, radius, NeighborSearch::CellList)?
+            }
+            (None, None) => neighbor_graph(points, radius, NeighborSearch::CellList)?,
         };
         Ok(PairList {
             graph,
@@ -83,6 +97,7 @@ impl<const D: usize> PairList<D> {
             skin,
             builds: builds + 1,
             near: vec![Vec::new(); points.len()],
+            ghosts,
         })
     }
 
@@ -105,9 +120,10 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
     /// this fluid's space with this fluid's kernel and `h`; `None` otherwise.
     pub fn sph_pairs(&self) -> Option<SphPairs<D>> {
         let pairs = self.volumes.sph_pairs()?;
-        let same_space = match (self.space, pairs.periodic_box) {
-            (Space::Free, None) => true,
-            (Space::Periodic(a), Some(b)) => a == b,
+        let same_space = match (self.space, pairs.periodic_box, pairs.walls) {
+            (Space::Free, None, None) => true,
+            (Space::Periodic(a), Some(b), None) => a == b,
+            (Space::Walls(a), None, Some(b)) => a == b,
             _ => false,
         };
         (same_space && pairs.h == self.h && pairs.kernel == self.kernel).then_some(pairs)
@@ -153,6 +169,17 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         let Some(pairs) = self.sph_pairs() else {
             return self.evaluate_thermo(positions, velocities, masses, thermo);
         };
+        if let Space::Walls(walls) = self.space {
+            if let Some(i) = positions.iter().position(|x| !walls.contains(x)) {
+                return Err(Error::InvalidSetting {
+                    key: "boundary",
+                    message: format!(
+                        "particle {i} at {:?} has left the walled box (a time step too long?)",
+                        positions[i].as_slice()
+                    ),
+                });
+            }
+        }
         assert_eq!(
             positions.len(),
             velocities.len(),
@@ -186,15 +213,29 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         let graph = &list.graph;
         let wrapped: Vec<Point<D>>;
         let (x_in, periodic) = match space {
-            Space::Free => (x, None),
+            Space::Free | Space::Walls(_) => (x, None),
             Space::Periodic(b) => {
                 wrapped = x.par_iter().map(|p| b.wrap(p)).collect();
                 (&wrapped[..], Some(b))
             }
         };
-        let separation = |i: usize, j: usize| {
-            let d = x_in[j] - x_in[i];
-            periodic.map_or(d, |b| b.minimum_image_within(&d))
+        let n = x.len();
+        let walls = match space {
+            Space::Walls(b) => Some(b),
+            _ => None,
+        };
+        let ghosts = &list.ghosts;
+        // The partner k of the graph: its particle, the mirror and x_k − x_i.
+        let partner = |i: usize, k: usize| -> (usize, u8, Point<D>) {
+            if k < n {
+                let d = x_in[k] - x_in[i];
+                (k, 0, periodic.map_or(d, |b| b.minimum_image_within(&d)))
+            } else {
+                let g = &ghosts[k - n];
+                let walls: WallBox<D> = walls.expect("ghosts only in a walled box");
+                let s = g.source as usize;
+                (s, g.mirror, walls.image(&x_in[s], g) - x_in[i])
+            }
         };
         let volumes: Vec<f64> = list
             .near
@@ -203,28 +244,30 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
             .map(|(i, near)| {
                 near.clear();
                 let mut sum = 0.0;
-                for &j in graph.row(i) {
-                    // x_ij = x_i − x_j, exactly antisymmetric in (i, j).
-                    let xij = -separation(i, j as usize);
+                for &k in graph.row(i) {
+                    // x_ij = x_i − x_j, exactly antisymmetric in (i, j) between particles.
+                    let (j, mirror, d) = partner(i, k as usize);
+                    let xij = -d;
                     let r2 = xij.norm_squared();
                     if r2 >= h2 {
                         continue;
                     }
-                    if j as usize == i {
+                    if k as usize == i {
                         sum += kernel.profile(0.0);
                         continue;
                     }
                     if r2 == 0.0 {
                         return Err(Error::DuplicateNode {
-                            first: i.min(j as usize),
-                            second: i.max(j as usize),
+                            first: i.min(j),
+                            second: i.max(j),
                         });
                     }
                     let r = r2.sqrt();
                     let q = r * inverse_h;
                     sum += kernel.profile(q);
                     near.push(Near {
-                        j,
+                        j: j as u32,
+                        mirror,
                         gradient: kernel.derivative(q) * inverse_ch / r,
                         xij,
                     });
@@ -266,7 +309,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                     }
                     // The viscous pair terms of Fluid::evaluate (dynamics module doc).
                     let r2 = xij.norm_squared();
-                    let vij = v[i] - v[j];
+                    let vij = v[i] - reflect(&v[j], n.mirror);
                     let approach = vij.dot(&xij) / (r2 + eta2);
                     let mut scale = 0.0;
                     let mut pair = Point::<D>::zeros();
@@ -294,7 +337,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                     if record {
                         recorded.push(PairForce {
                             j: n.j,
-                            mirror: 0,
+                            mirror: n.mirror,
                             force: pair,
                         });
                     }

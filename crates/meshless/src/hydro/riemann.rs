@@ -269,6 +269,29 @@ impl RiemannProblem {
         }
     }
 
+    /// The tube `[0, 1]` between two walls of `flow = "sod"` with `boundary = "walls"`: the
+    /// left state on `[0, ½)`, the right state on `[½, 1]`, the solution at `(x, t)` while no
+    /// wave has reached a wall (`t ≤ ½ / max |wave speed|`, [`RiemannProblem::wall_tube_end`]).
+    pub fn wall_tube(&self, x: f64, t: f64) -> Option<GasState> {
+        let offset = x - 0.5;
+        if t > 0.0 {
+            self.sample(offset / t)
+        } else {
+            self.sample(if offset < 0.0 {
+                f64::NEG_INFINITY
+            } else {
+                f64::INFINITY
+            })
+        }
+    }
+
+    /// The time at which the fastest wave of the wall tube reaches a wall (half the tube over
+    /// the fastest wave speed).
+    pub fn wall_tube_end(&self) -> Option<f64> {
+        let (left, right) = self.extreme_speeds()?;
+        Some(0.5 / left.abs().max(right.abs()))
+    }
+
     /// The time at which the fastest waves of the two interfaces of the double tube meet
     /// (a quarter of the box over the fastest wave speed).
     pub fn double_tube_end(&self) -> Option<f64> {

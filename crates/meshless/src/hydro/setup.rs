@@ -35,12 +35,13 @@ use crate::geometry::Domain;
 use crate::kernel::Kernel;
 use crate::neighbors::PeriodicBox;
 use crate::progress::{Progress, ProgressSink};
-use crate::volume::{PeriodicSphVolumes, SphVolumes, VolumeFunction};
+use crate::volume::{PeriodicSphVolumes, SphVolumes, VolumeFunction, WallBox, WallSphVolumes};
 use crate::{Error, Point, Result};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// Free space or the unit periodic box (names in case files: `free`, `periodic`).
+/// The unit periodic box, free space or the unit box with walls (names in case files:
+/// `periodic`, `free`, `walls`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Boundary {
@@ -49,6 +50,9 @@ pub enum Boundary {
     Periodic,
     /// The particles start in the unit box of free space: a cluster without boundary.
     Free,
+    /// The unit box with reflecting walls: mirror ghosts across each face within `h`
+    /// ([`crate::volume::WallSphVolumes`]; free-slip, no particle leaves).
+    Walls,
 }
 
 /// The initial velocity field (names in case files: `taylor-green`, `random`, `rest`).
@@ -103,7 +107,7 @@ pub struct HydroSetup {
     pub dimension: usize,
     /// Particles of the starting lattice (`m^D`, the nearest lattice to the count).
     pub particles: usize,
-    /// `periodic` (the unit box) or `free`.
+    /// `periodic` (the unit box), `free` or `walls` (the unit box with reflecting walls).
     #[serde(default)]
     pub boundary: Boundary,
     /// The initial velocity field.
@@ -307,7 +311,10 @@ impl HydroSetup {
                 );
             }
             if self.boundary == Boundary::Free {
-                return bad("boundary", format!("{name} needs boundary = \"periodic\""));
+                return bad(
+                    "boundary",
+                    format!("{name} needs boundary = \"periodic\" or \"walls\""),
+                );
             }
         }
         if self.flow == Flow::Sod {
@@ -317,15 +324,23 @@ impl HydroSetup {
                     "the Sod shock tube runs to an end_time, not a step count".into(),
                 );
             }
-            let limit = self.sod_problem().double_tube_end().unwrap_or(0.0);
+            let (limit, when) = if self.boundary == Boundary::Walls {
+                (
+                    self.sod_problem().wall_tube_end(),
+                    "the shock reaches the wall",
+                )
+            } else {
+                (
+                    self.sod_problem().double_tube_end(),
+                    "the waves of the two interfaces of the periodic tube meet",
+                )
+            };
+            let limit = limit.unwrap_or(0.0);
             if let Some(end) = self.end_time {
                 if end > limit {
                     return bad(
                         "end_time",
-                        format!(
-                            "{end} is after {limit:.4}, when the waves of the two interfaces \
-                             of the periodic tube meet"
-                        ),
+                        format!("{end} is after {limit:.4}, when {when}"),
                     );
                 }
             }
@@ -348,8 +363,18 @@ impl HydroSetup {
                 return bad("checkpoints", format!("{last} is after end_time = {end}"));
             }
         }
-        // Three cells of size h per side of the unit box: the periodic search needs them.
         let m = self.lattice_side();
+        // Walls: h below half the box, so that no ghost's own reflection reaches back.
+        if self.boundary == Boundary::Walls && 2.0 * self.smoothing_ratio >= m as f64 {
+            return bad(
+                "smoothing_ratio",
+                format!(
+                    "h = {} spacings is not below half the walled box ({m} spacings)",
+                    self.smoothing_ratio
+                ),
+            );
+        }
+        // Three cells of size h per side of the unit box: the periodic search needs them.
         if self.boundary == Boundary::Periodic && 3.0 * self.smoothing_ratio > m as f64 {
             return bad(
                 "smoothing_ratio",
@@ -374,6 +399,18 @@ impl HydroSetup {
     /// Sod's Riemann problem with this `γ`.
     pub fn sod_problem(&self) -> RiemannProblem {
         RiemannProblem::sod(self.equation_of_state().gamma)
+    }
+
+    /// The exact solution of Sod's tube at `(x, t)`: the wall tube with `boundary = "walls"`,
+    /// the periodic double tube otherwise ([`RiemannProblem::wall_tube`],
+    /// [`RiemannProblem::double_tube`]).
+    pub fn sod_exact(&self, x: f64, t: f64) -> Option<super::riemann::GasState> {
+        let problem = self.sod_problem();
+        if self.boundary == Boundary::Walls {
+            problem.wall_tube(x, t)
+        } else {
+            problem.double_tube(x, t)
+        }
     }
 
     /// The equation of state of these settings.
@@ -451,6 +488,9 @@ pub struct HydroReport {
     pub velocity_l1_error: Option<f64>,
     /// The maximum speed at each time of [`HydroSetup::checkpoints`] that the run reached.
     pub checkpoints: Vec<Checkpoint>,
+    /// How many times a particle crossed a wall in a drift and was reflected back (0 without
+    /// walls; [`Simulation::reflections`]).
+    pub wall_reflections: usize,
 }
 
 /// The maximum speed at one checkpoint time (stable snake_case keys: scripts read them).
@@ -575,6 +615,11 @@ pub fn run_hydro<const D: usize>(
         Boundary::Free => {
             let volumes = SphVolumes::new(h, setup.kernel)?;
             run_with(setup, volumes, Space::Free, h, progress, &mut frame)
+        }
+        Boundary::Walls => {
+            let walls = WallBox::unit();
+            let volumes = WallSphVolumes::new(h, setup.kernel, walls)?;
+            run_with(setup, volumes, Space::Walls(walls), h, progress, &mut frame)
         }
     }
 }
@@ -761,10 +806,9 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
         volumes.iter().enumerate().map(|(i, v)| v * error(i)).sum::<f64>() / total
     };
     let density_l1_error = (setup.flow == Flow::Sod).then(|| {
-        let problem = setup.sod_problem();
         volume_average(&|i| {
-            let exact = problem
-                .double_tube(sim.state.positions[i][0], sim.time)
+            let exact = setup
+                .sod_exact(sim.state.positions[i][0], sim.time)
                 .expect("Sod's data are physical");
             (sim.evaluation.densities[i] - exact.density).abs()
         })
@@ -797,5 +841,6 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
         density_l1_error,
         velocity_l1_error,
         checkpoints,
+        wall_reflections: sim.reflections,
     })
 }

@@ -21,6 +21,7 @@ pub mod rkhs;
 pub mod rkhs_domain;
 pub mod sph;
 pub mod voronoi;
+pub mod wall_sph;
 
 pub use construction::{build_volume_operators, VolumeKind, RKHS_MAX_NODES};
 pub use determinant::{DeterminantBasis, DeterminantVolumes};
@@ -29,6 +30,7 @@ pub use rkhs::{implicit_sph_sweep, RkhsVolumes};
 pub use rkhs_domain::RkhsDomainVolumes;
 pub use sph::SphVolumes;
 pub use voronoi::{VoronoiCell, VoronoiVolumes};
+pub use wall_sph::{WallBox, WallSphVolumes};
 
 use crate::ops::Operators;
 use crate::sparse::VecCsr;
@@ -83,6 +85,8 @@ pub struct SphPairs<const D: usize> {
     pub h: f64,
     /// The periodic box whose nearest images are summed, or `None` in free space.
     pub periodic_box: Option<crate::neighbors::PeriodicBox<D>>,
+    /// The box of reflecting walls whose mirror ghosts are summed too, or `None`.
+    pub walls: Option<wall_sph::WallBox<D>>,
 }
 
 /// Volumes and their first derivatives: everything the operators are made of.

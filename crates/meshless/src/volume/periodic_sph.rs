@@ -109,6 +109,7 @@ impl<const D: usize> VolumeFunction<D> for PeriodicSphVolumes<D> {
             kernel: self.kernel,
             h: self.h,
             periodic_box: Some(self.periodic_box),
+            walls: None,
         })
     }
 

@@ -212,6 +212,7 @@ impl<const D: usize> VolumeFunction<D> for SphVolumes {
             kernel: self.kernel,
             h: self.h,
             periodic_box: None,
+            walls: None,
         })
     }
 

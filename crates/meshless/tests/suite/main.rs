@@ -13,6 +13,7 @@ mod fracture;
 mod fuzz_corpus;
 mod fuzz_harness;
 mod hydro;
+mod hydro_walls;
 mod mesh;
 mod operators;
 mod pipeline;
