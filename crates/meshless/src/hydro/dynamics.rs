@@ -148,6 +148,14 @@ pub struct Fluid<const D: usize, V> {
     /// `α_s ∂V_tot/∂x_i = −α_s V_i ∇*_i 1` besides `Δt v_i`, towards a compatible cloud;
     /// velocities are not corrected, so shifting trades exact energy conservation for order.
     pub shifting: f64,
+    /// The artificial-conductivity coefficient `α_u ≥ 0` (Price 2008; an ideal gas, pair
+    /// evaluation only): `m_i de_i/dt += Σ_j m_i m_j α_u v^u_ij (e_i − e_j) ê_ij·∇_i W_ij / ρ̄_ij`,
+    /// `v^u_ij = sqrt(|P_i − P_j|/ρ̄_ij)`, `ρ̄_ij = ½(ρ_i + ρ_j)`. Each pair term is antisymmetric
+    /// in `(i, j)` (a wall ghost carries its particle's `e`, and the pairs `(i, Mj)` and `(j, Mi)`
+    /// are mirror images), so `Σ_i m_i de_i/dt` of it is zero and total energy is conserved
+    /// exactly; `ê·∇W < 0`, so heat flows from hot to cold. It smooths the pressure blip of a
+    /// contact discontinuity.
+    pub artificial_conductivity: f64,
 }
 
 /// Positions, velocities and (constant) masses.
@@ -199,6 +207,9 @@ pub struct Evaluation<const D: usize> {
     pub heating: Vec<f64>,
     /// `∂V_tot/∂x_i = Σ_j ∂V_j/∂x_i`, the direction of ALE shifting.
     pub total_volume_gradient: Vec<Point<D>>,
+    /// `m_i de_i/dt` of artificial conductivity ([`Fluid::artificial_conductivity`]; empty
+    /// without it).
+    pub conduction: Vec<f64>,
     /// The viscous pair forces `f_ij` on each particle `i` (ideal gas with viscosity only;
     /// empty otherwise), from which a kick computes its heat
     /// ([`Evaluation::kick_heating`]).
@@ -374,6 +385,13 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
                 total_volume_gradient[i as usize] += d;
             }
         }
+        if self.artificial_conductivity > 0.0 {
+            return Err(Error::InvalidSetting {
+                key: "artificial_conductivity",
+                message: "artificial conductivity is evaluated pair by pair only: use SPH volumes"
+                    .into(),
+            });
+        }
         let viscous = self.viscosity > 0.0 || self.artificial_viscosity > 0.0;
         if viscous && matches!(self.space, Space::Walls(_)) {
             return Err(Error::InvalidSetting {
@@ -411,6 +429,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
             heating,
             total_volume_gradient,
             viscous_pairs,
+            conduction: Vec::new(),
         })
     }
 
@@ -577,6 +596,13 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
     }
 }
 
+/// Adds the conductive `m_i de_i/dt` to the heat of a kick (nothing without conduction).
+fn add_conduction(heat: &mut [f64], conduction: &[f64]) {
+    for (q, c) in heat.iter_mut().zip(conduction) {
+        *q += c;
+    }
+}
+
 /// The heat `q̄_i` of a kick from `before` to `after` (ideal gas; empty otherwise) and the work
 /// `Σ_i F^ν_i · v̄_i` of its viscous forces with the time-centred `v̄ = ½(before + after)`
 /// ([`Evaluation::kick_heating`]).
@@ -688,6 +714,7 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
             .zip(forces.par_iter().zip(&state.masses))
             .for_each(|(v, (f, m))| *v += f * (0.5 * dt / m));
         let (mut heat, work) = kick_heat(&self.evaluation, &before, &state.velocities, gas);
+        add_conduction(&mut heat, &self.evaluation.conduction);
         if !gas {
             self.dissipated -= 0.5 * dt * work;
         }
@@ -727,7 +754,8 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
             .par_iter_mut()
             .zip(forces.par_iter().zip(&state.masses))
             .for_each(|(v, (f, m))| *v += f * (0.5 * dt / m));
-        let (second, work) = kick_heat(&self.evaluation, &half, &state.velocities, gas);
+        let (mut second, work) = kick_heat(&self.evaluation, &half, &state.velocities, gas);
+        add_conduction(&mut second, &self.evaluation.conduction);
         if !gas {
             self.dissipated -= 0.5 * dt * work;
         }
@@ -745,7 +773,7 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
                 .zip(&state.masses)
                 .map(|((e, q), m)| e + 0.5 * dt * q / m)
                 .collect();
-            if self.fluid.records_pairs() {
+            if self.fluid.records_pairs() || self.fluid.artificial_conductivity > 0.0 {
                 self.fluid.reheat(
                     self.pairs.as_ref(),
                     &state.positions,

@@ -20,7 +20,11 @@
 //! With viscosity the heat of each kick uses its time-centred velocities, so the energy error
 //! stays `O(Δt²)` ([`dynamics`]).
 //!
-//! Not built: walls (Sod runs as a periodic double tube instead); artificial conductivity.
+//! `Space::Walls` is the unit box with reflecting walls: mirror ghosts of the particles within
+//! `h` of each face in the SPH volumes ([`crate::volume::WallSphVolumes`]) and in the pair
+//! forces, and specular reflection of a particle that crosses a face. Artificial conductivity
+//! (Price 2008, [`Fluid::artificial_conductivity`]) smooths contact discontinuities and
+//! conserves energy exactly.
 
 pub mod dynamics;
 pub mod eos;

@@ -349,6 +349,28 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
         let total_volume_gradient = rows.iter().map(|r| r.0[1]).collect();
         let viscous_forces: Vec<Point<D>> = rows.iter().map(|r| r.0[2]).collect();
         let heating = rows.iter().map(|r| r.1).collect();
+        let conduction = if self.artificial_conductivity > 0.0 && !energies.is_empty() {
+            let alpha = self.artificial_conductivity;
+            list.near
+                .par_iter()
+                .enumerate()
+                .map(|(i, near)| {
+                    let mut rate = 0.0;
+                    for n in near {
+                        let j = n.j as usize;
+                        let rho = 0.5 * (densities[i] + densities[j]);
+                        let signal = ((pressures[i] - pressures[j]).abs() / rho).sqrt();
+                        // ê_ij·∇_i W_ij = |x_ij| · gradient factor (negative).
+                        let radial = n.xij.norm() * n.gradient;
+                        rate += m[i] * m[j] * alpha * signal * (energies[i] - energies[j]) * radial
+                            / rho;
+                    }
+                    rate
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         let viscous_pairs = if record {
             rows.into_iter().map(|r| r.2).collect()
         } else {
@@ -367,6 +389,7 @@ impl<const D: usize, V: VolumeFunction<D>> Fluid<D, V> {
             heating,
             total_volume_gradient,
             viscous_pairs,
+            conduction,
         })
     }
 

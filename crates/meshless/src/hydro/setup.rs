@@ -157,6 +157,9 @@ pub struct HydroSetup {
     /// The artificial-viscosity coefficient `α` (Monaghan 1992); 0 for none.
     #[serde(default)]
     pub artificial_viscosity: f64,
+    /// The artificial-conductivity coefficient `α_u` (Price 2008, an ideal gas); 0 for none.
+    #[serde(default)]
+    pub artificial_conductivity: f64,
     /// The ALE shifting coefficient (eq. 3.72; a per-step displacement `α_s ∂V_tot/∂x_i`);
     /// 0 for a purely Lagrangian run.
     #[serde(default)]
@@ -215,6 +218,7 @@ impl HydroSetup {
             smoothing_ratio: default_smoothing_ratio(),
             kernel: Kernel::default(),
             artificial_viscosity: 0.0,
+            artificial_conductivity: 0.0,
             shifting: 0.0,
             seed: default_seed(),
             frames: default_frames(),
@@ -274,6 +278,12 @@ impl HydroSetup {
             return bad(
                 "artificial_viscosity",
                 format!("{} is not a finite α ≥ 0", self.artificial_viscosity),
+            );
+        }
+        if !(self.artificial_conductivity.is_finite() && self.artificial_conductivity >= 0.0) {
+            return bad(
+                "artificial_conductivity",
+                format!("{} is not a finite α_u ≥ 0", self.artificial_conductivity),
             );
         }
         if !(self.shifting.is_finite() && self.shifting >= 0.0) {
@@ -344,6 +354,14 @@ impl HydroSetup {
                     );
                 }
             }
+        }
+        if self.artificial_conductivity > 0.0
+            && self.equation_of_state != EquationOfStateKind::IdealGas
+        {
+            return bad(
+                "artificial_conductivity",
+                "artificial conductivity needs equation_of_state = \"ideal-gas\"".into(),
+            );
         }
         if self.frames == 0 {
             return bad("frames", "at least one frame is needed".into());
@@ -650,6 +668,7 @@ fn run_with<const D: usize, V: VolumeFunction<D>>(
         viscous_form: setup.viscous_form,
         artificial_viscosity: setup.artificial_viscosity,
         shifting: setup.shifting,
+        artificial_conductivity: setup.artificial_conductivity,
     };
     let mut sim = Simulation::new(
         fluid,

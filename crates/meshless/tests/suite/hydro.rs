@@ -55,6 +55,7 @@ fn fluid<V: VolumeFunction<2>>(volumes: V, space: Space<2>, h: f64) -> Fluid<2, 
         viscous_form: ViscousForm::Central,
         artificial_viscosity: 0.5,
         shifting: 0.0,
+        artificial_conductivity: 0.0,
     }
 }
 
@@ -374,6 +375,7 @@ fn a_run_on_the_pair_path_follows_the_sparse_path() {
         viscous_form: with_pairs.viscous_form,
         artificial_viscosity: with_pairs.artificial_viscosity,
         shifting: with_pairs.shifting,
+        artificial_conductivity: 0.0,
     };
     assert!(with_pairs.sph_pairs().is_some() && sparse.sph_pairs().is_none());
     let mut a = Simulation::new(with_pairs, state.clone()).unwrap();

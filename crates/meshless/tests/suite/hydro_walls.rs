@@ -54,6 +54,7 @@ fn walled(h: f64, artificial: f64) -> Fluid<2, WallSphVolumes<2>> {
         viscous_form: ViscousForm::Morris,
         artificial_viscosity: artificial,
         shifting: 0.0,
+        artificial_conductivity: 0.0,
     }
 }
 
@@ -415,4 +416,97 @@ fn random_velocities_at_a_low_mach_number_stay_in_the_box_without_reflections() 
     assert!(report.energy_error < 1e-2, "{report:?}");
     // The walls push: momentum is not conserved (it is for the periodic box, 1e-12).
     assert!(report.momentum_error > 1e-6, "{report:?}");
+}
+
+/// The largest density on the star plateau left of the contact of Sod's tube at t = 0.1
+/// (x in [0.50, 0.5927], the contact at 0.5 + u* t) of `setup`'s run, and its report.
+fn contact_peak(setup: &HydroSetup) -> (f64, meshless::hydro::HydroReport) {
+    let mut peak = 0.0_f64;
+    let report = run_hydro::<2>(setup, &Silent, |frame| {
+        peak = frame
+            .positions
+            .iter()
+            .zip(frame.densities)
+            .filter(|(x, _)| (0.50..=0.5927).contains(&x[0]))
+            .map(|(_, &rho)| rho)
+            .fold(0.0, f64::max);
+        Ok(())
+    })
+    .unwrap();
+    (peak, report)
+}
+
+#[test]
+fn artificial_conductivity_conserves_energy_and_lowers_the_contact_overshoot() {
+    // (1) Its pair terms are antisymmetric: Σ_i m_i de_i/dt = 0 to round-off, with walls
+    // (ghost pairs included) and without, and the hottest particle cools.
+    let (x, v) = jittered(10, 0.5, 8);
+    let mut model = walled(0.3, 1.0);
+    model.artificial_conductivity = 1.0;
+    let m = model.volumes.volumes(&x).unwrap();
+    let mut rng = SplitMix64::new(9);
+    let e: Vec<f64> = (0..x.len()).map(|_| 1.0 + rng.next_f64()).collect();
+    let eval = model
+        .evaluate_with_thermo(&mut None, &x, &v, &m, Thermo::Energies(&e))
+        .unwrap();
+    let total: f64 = eval.conduction.iter().sum();
+    let scale: f64 = eval.conduction.iter().map(|c| c.abs()).sum();
+    assert!(
+        scale > 0.0 && total.abs() < 1e-14 * scale,
+        "{total} of {scale}"
+    );
+    let hottest = (0..x.len()).max_by(|&a, &b| e[a].total_cmp(&e[b])).unwrap();
+    assert!(eval.conduction[hottest] < 0.0);
+    // The sparse path does not have it: refused by name.
+    assert!(matches!(
+        model.evaluate_thermo(&x, &v, &m, Thermo::Energies(&e)),
+        Err(Error::InvalidSetting {
+            key: "artificial_conductivity",
+            ..
+        })
+    ));
+    // (2) examples/sod.toml at 50² (α_u = 1) against α_u = 0: the density peak left of the
+    // contact falls (measured at 100²: 0.470 → 0.453, exact 0.426), the energy is still
+    // conserved.
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/sod.toml"),
+    )
+    .unwrap();
+    let table: toml::Table = toml::from_str(&text).unwrap();
+    let mut setup: HydroSetup = table["hydro"].clone().try_into().unwrap();
+    setup.particles = 2500;
+    assert_eq!(setup.artificial_conductivity, 1.0);
+    let (with, report) = contact_peak(&setup);
+    setup.artificial_conductivity = 0.0;
+    let (without, plain) = contact_peak(&setup);
+    eprintln!(
+        "contact peak {without} → {with}; L¹ {:?} → {:?}",
+        plain.density_l1_error, report.density_l1_error
+    );
+    assert!(with < without - 0.005, "{without} → {with}");
+    assert!(report.energy_error < 2e-3, "{report:?}");
+    assert!(report.momentum_error < 1e-12, "{report:?}");
+    // A barotropic law has no energy to conduct: refused by name.
+    let barotropic = HydroSetup {
+        artificial_conductivity: 0.5,
+        ..HydroSetup::taylor_green(2, 400, 100.0, 0.1)
+    };
+    assert!(matches!(
+        barotropic.validate(),
+        Err(Error::InvalidSetting {
+            key: "artificial_conductivity",
+            ..
+        })
+    ));
+    let negative = HydroSetup {
+        artificial_conductivity: -1.0,
+        ..setup
+    };
+    assert!(matches!(
+        negative.validate(),
+        Err(Error::InvalidSetting {
+            key: "artificial_conductivity",
+            ..
+        })
+    ));
 }
