@@ -17,9 +17,14 @@
 //! For SPH volumes the time loop evaluates the forces pair by pair on a neighbour list reused
 //! over several steps ([`pairs`]), the same forces to round-off without the sparse `∂V/∂X`.
 //!
-//! Not built: walls (Sod runs as a periodic double tube instead); artificial conductivity; an
-//! energy error of second order with artificial viscosity (it is first order: the heat of a
-//! kick uses the velocities of the viscous forces).
+//! With viscosity the heat of each kick uses its time-centred velocities, so the energy error
+//! stays `O(Δt²)` ([`dynamics`]).
+//!
+//! `Space::Walls` is the unit box with reflecting walls: mirror ghosts of the particles within
+//! `h` of each face in the SPH volumes ([`crate::volume::WallSphVolumes`]) and in the pair
+//! forces, and specular reflection of a particle that crosses a face. Artificial conductivity
+//! (Price 2008, [`Fluid::artificial_conductivity`]) smooths contact discontinuities and
+//! conserves energy exactly.
 
 pub mod dynamics;
 pub mod eos;
