@@ -311,6 +311,7 @@ pub fn run(command: &OperatorsCommand) -> Result<()> {
 
 /// One build of `command` (no sweep, no trace) with its correction system solved by `engine`:
 /// `meshless operators --correct --petsc` on every rank.
+#[cfg(feature = "petsc")]
 pub fn single_report(command: &OperatorsCommand, engine: &dyn SystemSolver) -> Result<Report> {
     let (spec, dimension) = command.cloud.resolve()?;
     match dimension {
@@ -361,6 +362,7 @@ where
     })
 }
 
+#[cfg(feature = "petsc")]
 fn build_single<const D: usize>(
     command: &OperatorsCommand,
     spec: &DomainSpec,

@@ -145,8 +145,12 @@ pub struct Fluid<const D: usize, V> {
     /// The artificial-viscosity coefficient `α ≥ 0`.
     pub artificial_viscosity: f64,
     /// The ALE shifting coefficient `α_s ≥ 0` (eq. 3.72): each step moves particle `i` by
-    /// `α_s ∂V_tot/∂x_i = −α_s V_i ∇*_i 1` besides `Δt v_i`, towards a compatible cloud;
-    /// velocities are not corrected, so shifting trades exact energy conservation for order.
+    /// `α_s V_i^{(2−D)/D} ∂V_tot/∂x_i = −α_s V_i^{2/D} ∇*_i 1` besides `Δt v_i`, towards a
+    /// compatible cloud; velocities are not corrected, so shifting trades exact energy
+    /// conservation for order. In 2-D this is the thesis's `α_s V_i ∇*_i 1`; the factor
+    /// `V_i^{(2−D)/D}` (one over the particle spacing in 3-D) makes the shift a length in any
+    /// dimension, so one `α_s` moves particles by the same fraction of their spacing in 2-D
+    /// and 3-D (without it the 3-D Taylor–Green vortex at 24³ was 48 % off at t = 1).
     pub shifting: f64,
     /// The artificial-conductivity coefficient `α_u ≥ 0` (Price 2008; an ideal gas, pair
     /// evaluation only): `m_i de_i/dt += Σ_j m_i m_j α_u v^u_ij (e_i − e_j) ê_ij·∇_i W_ij / ρ̄_ij`,
@@ -719,12 +723,17 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
             self.dissipated -= 0.5 * dt * work;
         }
         let shifts = &self.evaluation.total_volume_gradient;
+        let volumes = &self.evaluation.volumes;
+        let exponent = (2.0 - D as f64) / D as f64;
         state
             .positions
             .par_iter_mut()
             .zip(&state.velocities)
-            .zip(shifts)
-            .for_each(|((x, v), g)| *x = space.wrap(&(*x + *v * dt + g * shifting)));
+            .zip(shifts.par_iter().zip(volumes))
+            .for_each(|((x, v), (g, volume))| {
+                let shift = g * (shifting * volume.powf(exponent));
+                *x = space.wrap(&(*x + *v * dt + shift));
+            });
         if let Space::Walls(walls) = space {
             // Mirror ghosts are a soft wall (the kernel gradient between a particle and its own
             // ghost vanishes at the wall), so a fast particle can cross it: it is reflected

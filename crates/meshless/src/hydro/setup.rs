@@ -160,7 +160,8 @@ pub struct HydroSetup {
     /// The artificial-conductivity coefficient `α_u` (Price 2008, an ideal gas); 0 for none.
     #[serde(default)]
     pub artificial_conductivity: f64,
-    /// The ALE shifting coefficient (eq. 3.72; a per-step displacement `α_s ∂V_tot/∂x_i`);
+    /// The ALE shifting coefficient (eq. 3.72; a per-step displacement
+    /// `α_s V_i^{(2−D)/D} ∂V_tot/∂x_i`, [`super::Fluid::shifting`]);
     /// 0 for a purely Lagrangian run.
     #[serde(default)]
     pub shifting: f64,

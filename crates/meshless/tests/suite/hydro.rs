@@ -495,6 +495,23 @@ fn taylor_green_decays_at_the_viscous_rate_at_small_size() {
 }
 
 #[test]
+fn taylor_green_in_3d_decays_at_the_viscous_rate_with_dimension_free_shifting() {
+    // The z-independent Taylor–Green vortex on a 10³ lattice, Re = 100, to t = 0.2, with the
+    // example's shifting α_s = 0.1: 0.5 % off (measured). With the 2-D shift α_s ∂V_tot/∂x_i
+    // unscaled, the same run was 14.7 % off (the shift being a spacing too short in 3-D);
+    // at 24³ to t = 1, 1.6 % against 48 % (README).
+    let setup = HydroSetup {
+        shifting: 0.1,
+        ..HydroSetup::taylor_green(3, 1000, 100.0, 0.2)
+    };
+    let report = run_hydro::<3>(&setup, &Silent, |_| Ok(())).unwrap();
+    assert_eq!(report.particles, 1000);
+    let error = report.max_speed_error.unwrap();
+    assert!(error < 0.03, "{report:?}");
+    assert!(report.momentum_error < 1e-12, "{report:?}");
+}
+
+#[test]
 fn checkpoints_land_on_their_times_and_match_a_run_that_ends_there() {
     // A run to t = 0.2 with checkpoints at 0.1 and 0.2 records, at 0.1, the maximum speed of a
     // run that ends at 0.1 (the same steps), and at 0.2 the end report's.
