@@ -696,12 +696,11 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
         let g = self.fluid.eos.gamma;
         let space = self.fluid.space;
         let shifting = self.fluid.shifting;
-        let state = &mut self.state;
         // The entropic functions A_i = P_i/ρ_i^γ that the drift keeps: those of the pressures
         // of this kick's forces.
         let entropies: Vec<f64> = if gas {
             let eval = &self.evaluation;
-            state
+            self.state
                 .energies
                 .iter()
                 .zip(&eval.densities)
@@ -710,18 +709,8 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
         } else {
             Vec::new()
         };
-        let before = state.velocities.clone();
-        let forces = self.evaluation.total_forces();
-        state
-            .velocities
-            .par_iter_mut()
-            .zip(forces.par_iter().zip(&state.masses))
-            .for_each(|(v, (f, m))| *v += f * (0.5 * dt / m));
-        let (mut heat, work) = kick_heat(&self.evaluation, &before, &state.velocities, gas);
-        add_conduction(&mut heat, &self.evaluation.conduction);
-        if !gas {
-            self.dissipated -= 0.5 * dt * work;
-        }
+        let mut heat = self.half_kick(dt, gas);
+        let state = &mut self.state;
         let shifts = &self.evaluation.total_volume_gradient;
         let volumes = &self.evaluation.volumes;
         let exponent = (2.0 - D as f64) / D as f64;
@@ -756,18 +745,8 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
             &state.masses,
             thermo,
         )?;
-        let half = state.velocities.clone();
-        let forces = self.evaluation.total_forces();
-        state
-            .velocities
-            .par_iter_mut()
-            .zip(forces.par_iter().zip(&state.masses))
-            .for_each(|(v, (f, m))| *v += f * (0.5 * dt / m));
-        let (mut second, work) = kick_heat(&self.evaluation, &half, &state.velocities, gas);
-        add_conduction(&mut second, &self.evaluation.conduction);
-        if !gas {
-            self.dissipated -= 0.5 * dt * work;
-        }
+        let second = self.half_kick(dt, gas);
+        let state = &mut self.state;
         if gas {
             // The heat of both half kicks goes in now, at fixed positions, and the pressure
             // forces follow it: the next drift keeps the entropies of the next first kick.
@@ -794,6 +773,26 @@ impl<const D: usize, V: VolumeFunction<D>> Simulation<D, V> {
         }
         self.time += dt;
         Ok(())
+    }
+
+    /// The half kick `v_i += F_i Δt/(2 m_i)` with the current forces; returns each particle's
+    /// heat of it (the viscous heat at the kick's time-centred velocities, plus conduction),
+    /// and for a barotropic law adds the viscous work to [`Simulation::dissipated`].
+    fn half_kick(&mut self, dt: f64, gas: bool) -> Vec<f64> {
+        let state = &mut self.state;
+        let before = state.velocities.clone();
+        let forces = self.evaluation.total_forces();
+        state
+            .velocities
+            .par_iter_mut()
+            .zip(forces.par_iter().zip(&state.masses))
+            .for_each(|(v, (f, m))| *v += f * (0.5 * dt / m));
+        let (mut heat, work) = kick_heat(&self.evaluation, &before, &state.velocities, gas);
+        add_conduction(&mut heat, &self.evaluation.conduction);
+        if !gas {
+            self.dissipated -= 0.5 * dt * work;
+        }
+        heat
     }
 
     /// `Σ_i m_i v_i`.
