@@ -113,7 +113,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &Silent,
         )?;
         let errors = solved.errors(&disc.sampling, &disc.points, exact.as_ref());
-        let defect = disc.sampling.mixed_stokes_defect(kind);
+        let defect = disc.sampling.mixed_stokes_defect(kind)?;
         println!(
             "{:>8} {:>9.5} {:>8} {:>10.4e} {:>10.4e} {:>12.4e}",
             disc.points.len(),

@@ -251,9 +251,24 @@ pub fn shape_functions<const D: usize>(
     order: usize,
     weight: Weight,
 ) -> Result<ShapeFunctions<D>> {
+    sample(cells, points, x, h, order, weight, true)
+}
+
+/// [`shape_functions`], with the gradients and diffuse gradients computed only if
+/// `derivatives` (they are empty otherwise: the values cost a third of the whole fit).
+pub(crate) fn sample<const D: usize>(
+    cells: &CellList<D>,
+    points: &[Point<D>],
+    x: &Point<D>,
+    h: f64,
+    order: usize,
+    weight: Weight,
+    derivatives: bool,
+) -> Result<ShapeFunctions<D>> {
     check_smoothing_length(h)?;
     check_order(order, 0..=2, "MLS reconstruction")?;
-    let mut neighbours = Vec::new();
+    // Room for a 3-D support, so that the push loop does not reallocate.
+    let mut neighbours = Vec::with_capacity(64);
     cells.for_each_within(x, |j, _| {
         neighbours.push((j, scaled_offset(x, &points[j], h)))
     });
@@ -263,17 +278,19 @@ pub fn shape_functions<const D: usize>(
         if let Some(k) = neighbours.iter().position(|n| norm(&n.1) == 0.0) {
             let mut values = vec![0.0; nodes.len()];
             values[k] = 1.0;
+            let zeros = vec![Point::zeros(); if derivatives { nodes.len() } else { 0 }];
             return Ok(ShapeFunctions {
-                gradients: vec![Point::zeros(); nodes.len()],
-                diffuse_gradients: vec![Point::zeros(); nodes.len()],
+                gradients: zeros.clone(),
+                diffuse_gradients: zeros,
                 nodes,
                 values,
             });
         }
     }
     let mut values = vec![0.0; nodes.len()];
-    let mut gradients = vec![Point::zeros(); nodes.len()];
-    let mut diffuse_gradients = vec![Point::zeros(); nodes.len()];
+    let derivative_count = if derivatives { nodes.len() } else { 0 };
+    let mut gradients = vec![Point::zeros(); derivative_count];
+    let mut diffuse_gradients = vec![Point::zeros(); derivative_count];
     // Near a node a singular weight makes one row of the weighted Vandermonde matrix dominate:
     // κ grows without bound while the fit tends to the delta property, which the pivoted QR
     // resolves, so only the rank is checked there.
@@ -289,7 +306,7 @@ pub fn shape_functions<const D: usize>(
         weight,
         (usize::MAX, limit),
         &mut values,
-        Some((&mut gradients, &mut diffuse_gradients)),
+        derivatives.then_some((&mut gradients[..], &mut diffuse_gradients[..])),
     )?;
     Ok(ShapeFunctions {
         nodes,

@@ -22,7 +22,7 @@
 //! `Σ_i A_ij = Σ_i Γ_ij` holds to round-off (Prop. 2.10) whatever the cloud and mesh.
 
 use super::consistent::ConsistentSampling;
-use super::mls::{shape_functions, ShapeFunctions};
+use super::mls::{self, ShapeFunctions};
 use super::volume_sfem::VolumeSfem;
 use super::Operators;
 use crate::kernel::Weight;
@@ -32,6 +32,7 @@ use crate::sparse::{CsrMatrix, GramSum, Graph, VecCsr};
 use crate::{Error, Point, Result};
 use nalgebra::SMatrix;
 use rayon::prelude::*;
+use std::borrow::Cow;
 use std::sync::Arc;
 
 /// A boundary face of the integration mesh.
@@ -60,6 +61,16 @@ pub enum CellGradientKind {
     OnePointDmls,
 }
 
+/// Whether a [`MeshSampling`] samples the shape functions' derivatives at the cell centroids.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CentroidDerivatives {
+    /// Sampled: the one-point cell gradients ([`CellGradientKind::OnePointFmls`],
+    /// [`CellGradientKind::OnePointDmls`]) and the volume-based SFEM need them.
+    Sampled,
+    /// Skipped: Gauss MLS and the nodal SFEM use values only at the centroids.
+    Skipped,
+}
+
 /// MLS shape functions sampled on an integration mesh, with everything the SFEM operators and
 /// EFG assembly need.
 #[derive(Debug, Clone)]
@@ -72,10 +83,12 @@ pub struct MeshSampling<const D: usize> {
     pub boundary_faces: Vec<BoundaryFace<D>>,
     /// `φ_j(x_c)`, one row per cell.
     pub cell_values: CsrMatrix,
-    /// `∂_a φ_j(x_c)`, one matrix per component `a`, one row per cell.
-    pub cell_gradients: [CsrMatrix; D],
-    /// The DMLS derivatives `(ψ_j(x_c))_a` (D.13), one matrix per component, one row per cell.
-    pub cell_diffuse_gradients: [CsrMatrix; D],
+    /// `∂_a φ_j(x_c)`, one matrix per component `a`, one row per cell; `None` if sampled
+    /// without [`CentroidDerivatives::Sampled`].
+    pub cell_gradients: Option<[CsrMatrix; D]>,
+    /// The DMLS derivatives `(ψ_j(x_c))_a` (D.13), one matrix per component, one row per cell;
+    /// `None` if sampled without [`CentroidDerivatives::Sampled`].
+    pub cell_diffuse_gradients: Option<[CsrMatrix; D]>,
     /// `φ_j(x_F)`, one row per boundary face (in the order of `boundary_faces`).
     pub boundary_values: CsrMatrix,
     /// Gauss-MLS cell gradient (4.20), one matrix per component, one row per cell.
@@ -97,7 +110,8 @@ pub struct MeshSampling<const D: usize> {
 
 impl<const D: usize> MeshSampling<D> {
     /// Samples the MLS shape functions of order `order` with support radius `h` at the cell and
-    /// face centroids of `mesh` and at the nodes.
+    /// face centroids of `mesh` and at the nodes, with their derivatives at the cell centroids
+    /// ([`MeshSampling::build`] with [`CentroidDerivatives::Sampled`]).
     ///
     /// # Errors
     /// [`Error::UnsupportedSample`] if a centroid sees too few nodes to support the basis
@@ -112,14 +126,35 @@ impl<const D: usize> MeshSampling<D> {
         order: usize,
         weight: Weight,
     ) -> Result<Self> {
+        Self::build(mesh, points, h, order, weight, CentroidDerivatives::Sampled)
+    }
+
+    /// Samples the MLS shape functions as [`MeshSampling::new`] does, with the derivatives at
+    /// the cell centroids only if `derivatives` asks for them. Faces get derivatives only where
+    /// the first-moment term needs them (non-planar interior faces of a 3-D mesh) and nodes
+    /// never: values alone cost about a third of a fit with derivatives.
+    ///
+    /// # Errors
+    /// As [`MeshSampling::new`].
+    ///
+    /// # Panics
+    /// As [`MeshSampling::new`].
+    pub fn build(
+        mesh: &Mesh<D>,
+        points: &[Point<D>],
+        h: f64,
+        order: usize,
+        weight: Weight,
+        derivatives: CentroidDerivatives,
+    ) -> Result<Self> {
         assert_eq!(mesh.dimension(), D, "SFEM needs a full-dimensional mesh");
         let n = points.len();
         let cells = CellList::new(points, h)?;
         let geometry = mesh.geometry();
         let topology = mesh.topology();
         let n_cells = mesh.n_cells();
-        let sample = |x: &Point<D>, what: &'static str, index: usize| {
-            shape_functions(&cells, points, x, h, order, weight).map_err(|e| match e {
+        let sample = |x: &Point<D>, what: &'static str, index: usize, derivatives: bool| {
+            mls::sample(&cells, points, x, h, order, weight, derivatives).map_err(|e| match e {
                 Error::SingularMomentMatrix { neighbours, .. } => Error::UnsupportedSample {
                     what,
                     index,
@@ -135,39 +170,64 @@ impl<const D: usize> MeshSampling<D> {
         let cell_centroids: Vec<Point<D>> = (0..n_cells).map(|c| geometry.centroid(D, c)).collect();
         // Parallel results are collected before the first error is taken, so errors name the
         // lowest failing cell, face or node whatever the thread schedule.
+        let at_centroids = derivatives == CentroidDerivatives::Sampled;
         let cell_shapes: Vec<ShapeFunctions<D>> = cell_centroids
             .par_iter()
             .enumerate()
-            .map(|(c, x)| sample(x, "cell", c))
+            .map(|(c, x)| sample(x, "cell", c, at_centroids))
             .collect::<Vec<_>>()
             .into_iter()
             .collect::<Result<_>>()?;
-        let n_faces = topology.n_faces();
-        let face_shapes: Vec<ShapeFunctions<D>> = (0..n_faces)
-            .into_par_iter()
-            .map(|f| sample(&geometry.centroid(D - 1, f), "face", f))
-            .collect::<Vec<_>>()
-            .into_iter()
-            .collect::<Result<_>>()?;
-        let cell_values = values_matrix(n, &cell_shapes);
+        let cell_values = sampled_matrix(n, &cell_shapes, |s, k| s.values[k]);
+        let component = |a: usize, pick: fn(&ShapeFunctions<D>) -> &[Point<D>]| {
+            sampled_matrix(n, &cell_shapes, |s, k| pick(s)[k][a])
+        };
+        let (cell_gradients, cell_diffuse_gradients) = if at_centroids {
+            (
+                Some(std::array::from_fn(|a| component(a, |s| &s.gradients))),
+                Some(std::array::from_fn(|a| {
+                    component(a, |s| &s.diffuse_gradients)
+                })),
+            )
+        } else {
+            (None, None)
+        };
+        drop(cell_shapes);
         let node_shapes: Vec<ShapeFunctions<D>> = points
             .par_iter()
             .enumerate()
-            .map(|(i, x)| sample(x, "node", i))
+            .map(|(i, x)| sample(x, "node", i, false))
             .collect::<Vec<_>>()
             .into_iter()
             .collect::<Result<_>>()?;
-        let node_values = values_matrix(n, &node_shapes);
-        let component = |a: usize, pick: fn(&ShapeFunctions<D>) -> &[Point<D>]| {
-            let rows = cell_shapes
-                .iter()
-                .map(|s| s.nodes.iter().zip(pick(s)).map(|(&j, g)| (j as u32, g[a])).collect())
-                .collect();
-            CsrMatrix::from_rows(n, rows)
-        };
-        let cell_gradients = std::array::from_fn(|a| component(a, |s| &s.gradients));
-        let cell_diffuse_gradients =
-            std::array::from_fn(|a| component(a, |s| &s.diffuse_gradients));
+        let node_values = sampled_matrix(n, &node_shapes, |s, k| s.values[k]);
+        drop(node_shapes);
+        // The first-moment correction C_F = M_F − Γ(F) x_Fᵀ of the non-planar interior faces
+        // (in 2-D faces are segments, planar). Planar faces have M_F = Γ(F) x_Fᵀ up to
+        // round-off in the face's own scale, and no correction.
+        let n_faces = topology.n_faces();
+        let corrections: Vec<Option<SMatrix<f64, D, D>>> = (0..n_faces)
+            .into_par_iter()
+            .map(|f| {
+                if D < 3 || topology.is_boundary_face(f) {
+                    return None;
+                }
+                let correction = geometry.face_first_moment(f)
+                    - geometry.vector_area(f) * geometry.centroid(D - 1, f).transpose();
+                let area = geometry.vector_area(f).norm();
+                (correction.norm() > 1e-10 * area * area.sqrt()).then_some(correction)
+            })
+            .collect();
+        let n_curved_faces = corrections.iter().filter(|c| c.is_some()).count();
+        let face_shapes: Vec<ShapeFunctions<D>> = (0..n_faces)
+            .into_par_iter()
+            .map(|f| {
+                let curved = corrections[f].is_some();
+                sample(&geometry.centroid(D - 1, f), "face", f, curved)
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .collect::<Result<_>>()?;
         let boundary_faces: Vec<BoundaryFace<D>> = mesh
             .outward_boundary_faces()
             .into_iter()
@@ -178,36 +238,23 @@ impl<const D: usize> MeshSampling<D> {
             })
             .collect();
         let boundary_ids: Vec<usize> = topology.boundary_faces().collect();
-        let boundary_values = CsrMatrix::from_rows(
+        let boundary_values = CsrMatrix::from_parts(
             n,
-            boundary_ids.iter().map(|&f| shape_row(&face_shapes[f])).collect(),
+            offsets(boundary_ids.iter().map(|&f| face_shapes[f].nodes.len())),
+            boundary_ids
+                .iter()
+                .flat_map(|&f| face_shapes[f].nodes.iter().map(|&j| j as u32))
+                .collect(),
+            boundary_ids
+                .iter()
+                .flat_map(|&f| face_shapes[f].values.iter().copied())
+                .collect(),
         );
-        // The first-moment correction C_F = M_F − Γ(F) x_Fᵀ of the interior faces (zero to
-        // round-off unless the face is non-planar). Skipped in 2-D: faces are segments, planar.
-        let corrections: Vec<Option<SMatrix<f64, D, D>>> = (0..n_faces)
-            .into_par_iter()
-            .map(|f| {
-                (D >= 3 && !topology.is_boundary_face(f)).then(|| {
-                    geometry.face_first_moment(f)
-                        - geometry.vector_area(f) * geometry.centroid(D - 1, f).transpose()
-                })
-            })
-            .collect();
-        let n_curved_faces = corrections
-            .iter()
-            .zip(0..n_faces)
-            .filter(|(c, f)| {
-                // Planar faces have M_F = Γ(F) x_Fᵀ up to round-off in the face's own scale.
-                c.is_some_and(|c| {
-                    let area = geometry.vector_area(*f).norm();
-                    c.norm() > 1e-10 * area * area.sqrt()
-                })
-            })
-            .count();
         let gauss_rows: Vec<Vec<(u32, Point<D>)>> = (0..n_cells)
             .into_par_iter()
             .map(|c| {
-                let mut row = Vec::new();
+                let length = topology.facets(D, c).map(|(f, _)| face_shapes[f].nodes.len());
+                let mut row = Vec::with_capacity(length.sum());
                 for (f, o) in topology.facets(D, c) {
                     let o = f64::from(o);
                     let oriented = geometry.vector_area(f) * o;
@@ -225,16 +272,12 @@ impl<const D: usize> MeshSampling<D> {
                         }
                     }
                 }
+                merge_row(&mut row);
                 row
             })
             .collect();
-        let gauss_gradient = std::array::from_fn(|a| {
-            let rows = gauss_rows
-                .iter()
-                .map(|row| row.iter().map(|(j, g)| (*j, g[a])).collect())
-                .collect();
-            CsrMatrix::from_rows(n, rows)
-        });
+        drop(face_shapes);
+        let gauss_gradient = components_matrix(n, &gauss_rows);
         Ok(MeshSampling {
             cell_volumes,
             cell_centroids,
@@ -295,9 +338,12 @@ impl<const D: usize> MeshSampling<D> {
     /// `max_{j,a} |Σ_c A_{c,j} − Σ_{F∈∂M} Γ(F) φ_j(x_F)|_a`, relative to `max_{j,a} Σ_c |A_{c,j}|_a`:
     /// round-off for Gauss-MLS on any mesh, `O((s/h)²)` in the cell size `s` for one-point FMLS,
     /// and `O(1)` for one-point DMLS on irregular clouds.
-    pub fn mixed_stokes_defect(&self, kind: CellGradientKind) -> f64 {
+    ///
+    /// # Errors
+    /// As [`MeshSampling::cell_gradient`].
+    pub fn mixed_stokes_defect(&self, kind: CellGradientKind) -> Result<f64> {
         let (mut defect, mut scale) = (0.0f64, 0.0f64);
-        for (a, component) in self.cell_gradient(kind).iter().enumerate() {
+        for (a, component) in self.cell_gradient(kind)?.iter().enumerate() {
             let cells = component.transpose_mul_vec(&vec![1.0; self.n_cells()]);
             let along: Vec<f64> = self.boundary_faces.iter().map(|f| f.vector_area[a]).collect();
             let faces = self.boundary_values.transpose_mul_vec(&along);
@@ -315,7 +361,7 @@ impl<const D: usize> MeshSampling<D> {
                 .fold(defect, f64::max);
             scale = absolute.into_iter().fold(scale, f64::max);
         }
-        defect / scale
+        Ok(defect / scale)
     }
 
     /// An upper bound on the rank of every Nitsche bilinear form built on this sampling with
@@ -349,19 +395,27 @@ impl<const D: usize> MeshSampling<D> {
         self.cell_values.transpose_mul_vec(&self.cell_volumes)
     }
 
-    /// The cell gradient `A_{c,j}` of `kind`, one matrix per component.
-    pub fn cell_gradient(&self, kind: CellGradientKind) -> [CsrMatrix; D] {
-        match kind {
-            CellGradientKind::GaussMls => self.gauss_gradient.clone(),
-            CellGradientKind::OnePointFmls => self.scaled_by_cell_volume(&self.cell_gradients),
-            CellGradientKind::OnePointDmls => {
-                self.scaled_by_cell_volume(&self.cell_diffuse_gradients)
-            }
-        }
-    }
-
-    fn scaled_by_cell_volume(&self, gradient: &[CsrMatrix; D]) -> [CsrMatrix; D] {
-        std::array::from_fn(|a| gradient[a].scale_rows(&self.cell_volumes))
+    /// The cell gradient `A_{c,j}` of `kind`, one matrix per component (borrowed for Gauss MLS).
+    ///
+    /// # Errors
+    /// [`Error::Unsupported`] for a one-point kind if the sampling skipped the derivatives at
+    /// the centroids ([`CentroidDerivatives::Skipped`]).
+    pub fn cell_gradient(&self, kind: CellGradientKind) -> Result<Cow<'_, [CsrMatrix; D]>> {
+        let one_point = match kind {
+            CellGradientKind::GaussMls => return Ok(Cow::Borrowed(&self.gauss_gradient)),
+            CellGradientKind::OnePointFmls => &self.cell_gradients,
+            CellGradientKind::OnePointDmls => &self.cell_diffuse_gradients,
+        };
+        let gradient = one_point.as_ref().ok_or_else(|| {
+            Error::Unsupported(format!(
+                "the {kind:?} cell gradient needs the shape-function derivatives at the cell \
+                 centroids: this sampling skipped them (build it with \
+                 CentroidDerivatives::Sampled, as the setup of a one-point formulation does)"
+            ))
+        })?;
+        Ok(Cow::Owned(std::array::from_fn(|a| {
+            gradient[a].scale_rows(&self.cell_volumes)
+        })))
     }
 
     /// The nodal SFEM gradient (2.80–2.81), one matrix per component:
@@ -480,12 +534,58 @@ impl<const D: usize> From<[CsrMatrix; D]> for NodalGradient<D> {
     }
 }
 
-fn shape_row<const D: usize>(s: &ShapeFunctions<D>) -> Vec<(u32, f64)> {
-    s.nodes.iter().zip(&s.values).map(|(&j, &v)| (j as u32, v)).collect()
+/// The CSR offsets of rows of the given lengths.
+fn offsets(lengths: impl Iterator<Item = usize>) -> Vec<usize> {
+    std::iter::once(0)
+        .chain(lengths.scan(0, |end, length| {
+            *end += length;
+            Some(*end)
+        }))
+        .collect()
 }
 
-fn values_matrix<const D: usize>(n: usize, shapes: &[ShapeFunctions<D>]) -> CsrMatrix {
-    CsrMatrix::from_rows(n, shapes.iter().map(shape_row).collect())
+/// One row per sample, `value(s, k)` at the `k`-th node of sample `s` (the nodes of a sample
+/// are sorted and distinct, so the arrays are the CSR arrays as they stand).
+fn sampled_matrix<const D: usize>(
+    n: usize,
+    shapes: &[ShapeFunctions<D>],
+    value: impl Fn(&ShapeFunctions<D>, usize) -> f64,
+) -> CsrMatrix {
+    CsrMatrix::from_parts(
+        n,
+        offsets(shapes.iter().map(|s| s.nodes.len())),
+        shapes
+            .iter()
+            .flat_map(|s| s.nodes.iter().map(|&j| j as u32))
+            .collect(),
+        shapes
+            .iter()
+            .flat_map(|s| (0..s.nodes.len()).map(|k| value(s, k)))
+            .collect(),
+    )
+}
+
+/// Sorts a row by column and sums repeated columns, in input order (a stable sort), so the
+/// sums do not depend on the thread count.
+fn merge_row<const D: usize>(row: &mut Vec<(u32, Point<D>)>) {
+    row.sort_by_key(|e| e.0);
+    row.dedup_by(|later, kept| {
+        let repeated = later.0 == kept.0;
+        if repeated {
+            kept.1 += later.1;
+        }
+        repeated
+    });
+}
+
+/// The `D` component matrices of merged vector-valued rows (one shared pattern).
+fn components_matrix<const D: usize>(n: usize, rows: &[Vec<(u32, Point<D>)>]) -> [CsrMatrix; D] {
+    let offsets = offsets(rows.iter().map(Vec::len));
+    let indices: Vec<u32> = rows.iter().flatten().map(|e| e.0).collect();
+    std::array::from_fn(|a| {
+        let values = rows.iter().flatten().map(|e| e.1[a]).collect();
+        CsrMatrix::from_parts(n, offsets.clone(), indices.clone(), values)
+    })
 }
 
 /// Joins `D` square component matrices into one [`VecCsr`] on the union of their patterns.

@@ -72,7 +72,9 @@ impl<const D: usize> VolumeSfem<D> {
     /// carry the linear basis.
     ///
     /// # Panics
-    /// If `sampling` does not have one column per point and one row per cell of `mesh`.
+    /// If `sampling` does not have one column per point and one row per cell of `mesh`, or was
+    /// built without the centroid derivatives ([`super::sfem::CentroidDerivatives::Skipped`]).
+    #[track_caller]
     pub fn new(
         mesh: &Mesh<D>,
         sampling: &MeshSampling<D>,
@@ -100,6 +102,10 @@ impl<const D: usize> VolumeSfem<D> {
             n_cells,
             "one sampled cell per mesh cell"
         );
+        let centroid_gradients = sampling
+            .cell_gradients
+            .as_ref()
+            .expect("the volume-based SFEM needs the shape-function gradients at the centroids");
         let cells = CellList::new(points, h)?;
         let unsupported = |what: &'static str, index: usize, x: Point<D>| {
             move |e: Error| match e {
@@ -212,7 +218,7 @@ impl<const D: usize> VolumeSfem<D> {
                         let volume = sampling.cell_volumes[c];
                         for b in 0..D {
                             let weight = volume * jacobian[(b, a)];
-                            let (columns, values) = sampling.cell_gradients[b].row(c);
+                            let (columns, values) = centroid_gradients[b].row(c);
                             row.extend(columns.iter().zip(values).map(|(&j, &g)| (j, weight * g)));
                         }
                     }

@@ -397,7 +397,7 @@ impl<const D: usize> NitscheParts<D> {
                 nodal_body_force(points, &volumes, problem)?,
             ),
             Formulation::Galerkin(kind) => (
-                sampling.cell_gradient(kind),
+                sampling.cell_gradient(kind)?.into_owned(),
                 sampling.cell_volumes.clone(),
                 cell_to_face(sampling, &volumes, params.galerkin_flux),
                 galerkin_body_force(sampling, problem)?,

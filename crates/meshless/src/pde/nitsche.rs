@@ -190,13 +190,13 @@ pub fn assemble<const D: usize>(
             )
         }
         Formulation::Galerkin(kind) => {
-            galerkin_gradient = sampling.cell_gradient(kind);
+            galerkin_gradient = sampling.cell_gradient(kind)?;
             (
-                &galerkin_gradient,
+                &*galerkin_gradient,
                 sampling.cell_volumes.iter().map(|v| kappa / v).collect(),
                 scalar_flux(
                     sampling,
-                    &galerkin_gradient,
+                    &*galerkin_gradient,
                     &cell_to_face(sampling, &volumes, params.galerkin_flux),
                     kappa,
                 ),

@@ -76,7 +76,7 @@ pub(super) fn mechanics<const D: usize>(
                 Formulation::Galerkin(kind) => (
                     sampling.cell_centroids.clone(),
                     sampling.cell_volumes.clone(),
-                    sampling.cell_gradient(kind),
+                    sampling.cell_gradient(kind)?.into_owned(),
                 ),
                 _ => (
                     disc.points.clone(),

@@ -27,7 +27,7 @@ use crate::ops::correction::CorrectionError;
 use crate::ops::pipeline::{
     build_operators_with, BoundaryRule, Construction, NodalVolumes, OperatorSetup,
 };
-use crate::ops::sfem::MeshSampling;
+use crate::ops::sfem::{CentroidDerivatives, MeshSampling};
 use crate::progress::{Progress, ProgressSink};
 use crate::solve::{OwnStack, SolveInfo, SolverParams, SystemSolver};
 use crate::sparse::CsrMatrix;
@@ -189,7 +189,20 @@ where
         progress.report(Progress::Phase("shape functions"));
         let phase = Instant::now();
         let disc = &setup.discretisation;
-        let mut sampling = MeshSampling::new(&mesh, &points, h, disc.order, disc.weight())?;
+        // Only the one-point cell gradients and the volume-based SFEM use derivatives at the
+        // centroids; skipping them saves a third of the sampling time.
+        let derivatives = match disc.formulation {
+            FormulationName::EfgFmls | FormulationName::EfgDmls | FormulationName::NodalVsfem => {
+                CentroidDerivatives::Sampled
+            }
+            FormulationName::EfgGauss
+            | FormulationName::NodalSfem
+            | FormulationName::EfgVc
+            | FormulationName::WeakBoundaryNodes
+            | FormulationName::Trace => CentroidDerivatives::Skipped,
+        };
+        let mut sampling =
+            MeshSampling::build(&mesh, &points, h, disc.order, disc.weight(), derivatives)?;
         if disc.formulation == FormulationName::EfgVc {
             sampling = sampling.with_consistent(&mesh, &points, h, disc.order, disc.weight())?;
         }

@@ -142,6 +142,8 @@ fn the_assembled_matrix_is_symmetric() {
         300,
     );
     setup.discretisation.stabilisation = 5.0;
+    // Built for a one-point form, the sampling also has what Gauss MLS and the nodal form use.
+    setup.discretisation.formulation = FormulationName::EfgFmls;
     let disc = Discretisation::<2>::build(&setup, &Silent).unwrap();
     let exact = AffineDisplacement::<2> {
         matrix: SMatrix::<f64, 2, 2>::new(0.1, 0.2, 0.3, 0.4),

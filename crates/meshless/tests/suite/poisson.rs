@@ -51,7 +51,7 @@ fn mesh_integrated_sfem_is_compatible_and_linearly_consistent() {
     assert!(consistency.order0 < 1e-11, "{consistency:?}");
     assert!(consistency.order1 < 1e-11, "{consistency:?}");
     // Mixed Stokes condition (4.25) of the Gauss-MLS cell gradient: Σ_c A_cj = Σ_F Γ(F) φ_j(x_F).
-    let defect = sampling.mixed_stokes_defect(CellGradientKind::GaussMls);
+    let defect = sampling.mixed_stokes_defect(CellGradientKind::GaussMls).unwrap();
     assert!(defect < 1e-13, "mixed Stokes defect {defect:.3e}");
 }
 
@@ -189,9 +189,9 @@ fn fig_4_5_one_point_fmls_is_asymptotically_compatible_and_dmls_is_not() {
     let (mut fmls, mut dmls) = (vec![], vec![]);
     for m in [16, 32, 64] {
         let (_, _, sampling) = setup(300, m);
-        assert!(sampling.mixed_stokes_defect(CellGradientKind::GaussMls) < 1e-13);
-        fmls.push(sampling.mixed_stokes_defect(CellGradientKind::OnePointFmls));
-        dmls.push(sampling.mixed_stokes_defect(CellGradientKind::OnePointDmls));
+        assert!(sampling.mixed_stokes_defect(CellGradientKind::GaussMls).unwrap() < 1e-13);
+        fmls.push(sampling.mixed_stokes_defect(CellGradientKind::OnePointFmls).unwrap());
+        dmls.push(sampling.mixed_stokes_defect(CellGradientKind::OnePointDmls).unwrap());
     }
     println!("(4.25) defects on 16², 32², 64² × 2 cells: FMLS {fmls:?}, DMLS {dmls:?}");
     for k in 1..3 {
@@ -351,6 +351,7 @@ fn the_one_pass_assembly_is_the_term_by_term_nitsche_matrix() {
             _ => {
                 let g: Vec<_> = sampling
                     .cell_gradient(CellGradientKind::GaussMls)
+                    .unwrap()
                     .iter()
                     .map(dense)
                     .collect();

@@ -18,7 +18,7 @@ use meshless::kernel::Weight;
 use meshless::mesh::structured::{self, Jitter};
 use meshless::mesh::Mesh;
 use meshless::ops::diagnostics;
-use meshless::ops::sfem::{CellGradientKind, MeshSampling};
+use meshless::ops::sfem::{CellGradientKind, CentroidDerivatives, MeshSampling};
 use meshless::pde::{
     assemble, error_norms, Affine, Formulation, NitscheParams, PoissonProblem, SineProduct,
 };
@@ -105,7 +105,7 @@ fn mesh_integrated_sfem_is_compatible_and_linearly_consistent_in_3d() {
             diagnostics::consistency(&operators.gradient, &points, &operators.volumes, h);
         assert!(consistency.order0 < 1e-11, "{kind:?}: {consistency:?}");
         assert!(consistency.order1 < 1e-11, "{kind:?}: {consistency:?}");
-        let stokes = sampling.mixed_stokes_defect(CellGradientKind::GaussMls);
+        let stokes = sampling.mixed_stokes_defect(CellGradientKind::GaussMls).unwrap();
         assert!(stokes < 1e-13, "{kind:?}: mixed Stokes defect {stokes:.3e}");
         // Cell by cell, Σ_j A_cj u_j = V(c) ∇u for affine u (relative to V(c)|∇u|); on
         // jittered hexahedra this needs the first-moment term of the non-planar faces.
@@ -124,6 +124,54 @@ fn mesh_integrated_sfem_is_compatible_and_linearly_consistent_in_3d() {
             worst < 1e-11,
             "{kind:?}: Gauss-MLS cell gradient defect {worst:.3e}"
         );
+    }
+}
+
+/// A sampling that skips the derivatives at the centroids (and at the nodes, and on planar
+/// faces) holds the same values and Gauss-MLS gradients as the full one, bit for bit, on
+/// planar and non-planar faces; the one-point gradients it cannot give are an error.
+#[test]
+fn a_sampling_without_centroid_derivatives_keeps_the_rest_and_refuses_one_point_gradients() {
+    let (points, h) = cloud(300);
+    for kind in [
+        MeshKind::Hexahedra,
+        MeshKind::JitteredHexahedra,
+        MeshKind::Tetrahedra,
+    ] {
+        let mesh = unit_cube_mesh(kind, 5);
+        let full = MeshSampling::new(&mesh, &points, h, 1, Weight::default()).expect("MLS");
+        let lean = MeshSampling::build(
+            &mesh,
+            &points,
+            h,
+            1,
+            Weight::default(),
+            CentroidDerivatives::Skipped,
+        )
+        .expect("MLS");
+        assert_eq!(lean.cell_values, full.cell_values, "{kind:?}");
+        assert_eq!(lean.node_values, full.node_values, "{kind:?}");
+        assert_eq!(lean.boundary_values, full.boundary_values, "{kind:?}");
+        assert_eq!(lean.gauss_gradient, full.gauss_gradient, "{kind:?}");
+        assert_eq!(lean.n_curved_faces, full.n_curved_faces, "{kind:?}");
+        assert_eq!(
+            lean.n_curved_faces > 0,
+            kind == MeshKind::JitteredHexahedra,
+            "{kind:?}: only jittered hexahedra have non-planar faces"
+        );
+        assert!(lean.cell_gradients.is_none() && lean.cell_diffuse_gradients.is_none());
+        for one_point in [
+            CellGradientKind::OnePointFmls,
+            CellGradientKind::OnePointDmls,
+        ] {
+            assert!(full.cell_gradient(one_point).is_ok());
+            match lean.cell_gradient(one_point) {
+                Err(meshless::Error::Unsupported(message)) => {
+                    assert!(message.contains("derivatives"), "{message}")
+                }
+                other => panic!("{kind:?}: {one_point:?} must be refused, got {other:?}"),
+            }
+        }
     }
 }
 
