@@ -16,6 +16,7 @@ pub mod nitsche;
 pub mod nitsche_mechanics;
 pub mod nitsche_vsfem;
 pub mod norms;
+pub mod piece;
 pub mod point_stress;
 pub mod run;
 pub mod setup;

@@ -326,7 +326,7 @@ pub(super) fn nodal_weights<const D: usize>(
     sampling: &MeshSampling<D>,
     points: &[Point<D>],
 ) -> PdeResult<Vec<f64>> {
-    let mut weights = sampling.volumes();
+    let weights = sampling.volumes();
     if weights.iter().all(|v| *v > 0.0) {
         return Ok(weights);
     }
@@ -337,7 +337,27 @@ pub(super) fn nodal_weights<const D: usize>(
             mass[j as usize] += phi.abs() * volume;
         }
     }
-    for (w, m) in weights.iter_mut().zip(&mass) {
+    weights_from_sums(weights, &mass, points)
+}
+
+/// The nodal weights of [`nodal_weights`] from their two cell sums, `V_i = Σ_c φ_i(x_c) V(c)`
+/// (`volumes`) and `Σ_c |φ_i(x_c)| V(c)` (`masses`): `V_i` where positive, else the mass.
+/// The sums may come from pieces of the cells ([`super::piece`]).
+///
+/// # Errors
+/// [`PdeError::NonPositiveVolume`] naming the first node no centroid sees.
+///
+/// # Panics
+/// If the lengths differ.
+pub fn weights_from_sums<const D: usize>(
+    volumes: Vec<f64>,
+    masses: &[f64],
+    points: &[Point<D>],
+) -> PdeResult<Vec<f64>> {
+    assert_eq!(volumes.len(), masses.len(), "one mass per volume");
+    assert_eq!(volumes.len(), points.len(), "one volume per node");
+    let mut weights = volumes;
+    for (w, m) in weights.iter_mut().zip(masses) {
         if w.is_nan() || *w <= 0.0 {
             *w = *m;
         }

@@ -165,27 +165,7 @@ where
     /// # Panics
     /// If `setup.dimension() != D`.
     pub fn build(setup: &Setup, progress: &dyn ProgressSink) -> PdeResult<Self> {
-        assert_eq!(setup.dimension(), D, "a {D}-D set-up");
-        let start = Instant::now();
-        progress.report(Progress::Phase("cloud"));
-        let domain = setup.domain.domain::<D>()?;
-        let cloud = cloud(setup, &domain)?;
-        cloud.validate()?;
-        let points = cloud.points;
-        let rule = setup.smoothing.rule(D)?;
-        let h = rule.radius::<D>(domain.measure(), points.len());
-        check_support_fits(h, &domain)?;
-        let cloud_s = start.elapsed().as_secs_f64();
-
-        progress.report(Progress::Phase("mesh"));
-        let phase = Instant::now();
-        let section = setup.mesh.as_ref().ok_or_else(|| PdeError::InvalidSetup {
-            key: "mesh".into(),
-            message: "this formulation integrates on a mesh: add a [mesh] table".into(),
-        })?;
-        let mesh = build_mesh(section, &setup.domain, points.len())?;
-        let mesh_s = phase.elapsed().as_secs_f64();
-
+        let (points, h, mesh, [cloud_s, mesh_s]) = cloud_and_mesh::<D>(setup, progress)?;
         progress.report(Progress::Phase("shape functions"));
         let phase = Instant::now();
         let disc = &setup.discretisation;
@@ -204,6 +184,45 @@ where
             seconds: [cloud_s, mesh_s, phase.elapsed().as_secs_f64()],
         })
     }
+}
+
+/// The first two phases of [`Discretisation::build`]: the nodes, the support radius and the
+/// integration mesh of `setup` (`D`-dimensional and valid), with the seconds of each phase —
+/// what a run that samples the shape functions by pieces ([`super::piece`]) starts from.
+///
+/// # Errors
+/// As [`Discretisation::build`], the sampling's aside.
+///
+/// # Panics
+/// If `setup.dimension() != D`.
+#[allow(clippy::type_complexity)]
+pub fn cloud_and_mesh<const D: usize>(
+    setup: &Setup,
+    progress: &dyn ProgressSink,
+) -> PdeResult<(Vec<Point<D>>, f64, Mesh<D>, [f64; 2])>
+where
+    Builders: MeshBuilders<D>,
+{
+    assert_eq!(setup.dimension(), D, "a {D}-D set-up");
+    let start = Instant::now();
+    progress.report(Progress::Phase("cloud"));
+    let domain = setup.domain.domain::<D>()?;
+    let cloud = cloud(setup, &domain)?;
+    cloud.validate()?;
+    let points = cloud.points;
+    let rule = setup.smoothing.rule(D)?;
+    let h = rule.radius::<D>(domain.measure(), points.len());
+    check_support_fits(h, &domain)?;
+    let cloud_s = start.elapsed().as_secs_f64();
+
+    progress.report(Progress::Phase("mesh"));
+    let phase = Instant::now();
+    let section = setup.mesh.as_ref().ok_or_else(|| PdeError::InvalidSetup {
+        key: "mesh".into(),
+        message: "this formulation integrates on a mesh: add a [mesh] table".into(),
+    })?;
+    let mesh = build_mesh(section, &setup.domain, points.len())?;
+    Ok((points, h, mesh, [cloud_s, phase.elapsed().as_secs_f64()]))
 }
 
 /// The integration mesh of a `[mesh]` table on `domain`: read from the table's `file` (a box

@@ -16,6 +16,7 @@ mod hydro;
 mod hydro_walls;
 mod mesh;
 mod operators;
+mod piece;
 mod pipeline;
 mod poisson;
 mod poisson_3d;
