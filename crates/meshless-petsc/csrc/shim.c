@@ -11,3 +11,11 @@ int meshless_mpi_initialized(void) {
   MPI_Initialized(&flag);
   return flag;
 }
+
+int meshless_allreduce_sum_doubles(MPI_Comm comm, double *values, int count) {
+  return MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_DOUBLE, MPI_SUM, comm);
+}
+
+int meshless_broadcast_bytes(MPI_Comm comm, char *bytes, int count, int root) {
+  return MPI_Bcast(bytes, count, MPI_CHAR, root, comm);
+}

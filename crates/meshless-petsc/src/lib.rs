@@ -16,10 +16,17 @@
 //! would give them too, but it cannot be made optional at build time, and the crate must build
 //! (returning [`Error::NotInstalled`]) where PETSc and MPI are absent.
 //!
-//! What is distributed today is the linear solve: every rank builds the cloud and assembles
-//! the whole system (the library's rayon code, replicated), inserts its own rows into PETSc's
-//! matrix and solves together with the others; the memory of the assembly is not divided.
+//! - [`assembly`]: the distributed assembly of `efg-gauss` Poisson cases — each rank samples
+//!   and assembles only its own cells, boundary faces and node rows, PETSc sums them
+//!   (`petsc.assembly = "distributed"` in the report).
+//!
+//! Every other case (elasticity, the nodal, weak and trace forms, pure Neumann problems) is
+//! *replicated*: every rank builds the cloud and assembles the whole system (the library's
+//! rayon code), inserts its own rows into PETSc's matrix and solves together with the others;
+//! only the solve is divided (`petsc.assembly = "replicated"`).
 
+#[cfg(not(meshless_no_petsc))]
+pub mod assembly;
 pub mod partition;
 #[cfg(not(meshless_no_petsc))]
 pub mod petsc;
@@ -85,6 +92,10 @@ pub enum Error {
     /// PETSc options that nothing read (misspelt or meaningless for this run).
     #[error("PETSc did not use the option(s) {0}: misspelt, or not meaningful for this solver")]
     UnusedOptions(String),
+    /// Another rank failed where this one did not (its sampling of its own cells, say):
+    /// that rank's message.
+    #[error("on rank {rank}: {message}")]
+    OnRank { rank: usize, message: String },
     /// The pipeline failed (the same on every rank).
     #[error(transparent)]
     Pde(#[from] meshless::pde::PdeError),

@@ -164,6 +164,72 @@ impl Session {
         Ok(out)
     }
 
+    /// `values` summed over the ranks, in place on every rank (each rank gives the same
+    /// count; sent in chunks below 2³¹ values).
+    ///
+    /// # Errors
+    /// [`Error::Petsc`] if MPI fails.
+    pub fn all_reduce_sum(&self, values: &mut [f64]) -> Result<(), Error> {
+        for chunk in values.chunks_mut(1 << 30) {
+            // SAFETY: `chunk` holds `len` doubles, summed in place; PETSc's world communicator.
+            let code = unsafe {
+                ffi::meshless_allreduce_sum_doubles(
+                    ffi::PETSC_COMM_WORLD,
+                    chunk.as_mut_ptr(),
+                    chunk.len() as c_int,
+                )
+            };
+            if code != 0 {
+                return Err(Error::Petsc(format!(
+                    "MPI_Allreduce failed with code {code}"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// `result` where every rank succeeded; otherwise every rank returns an error (a
+    /// collective call): a failed rank its own, the others [`Error::OnRank`] with the message
+    /// of the lowest failed rank, so that rank 0 can say what went wrong and no rank waits
+    /// for the others in a later collective call.
+    ///
+    /// # Errors
+    /// As described, and [`Error::Petsc`] if MPI fails.
+    pub fn agree<T>(&self, result: Result<T, Error>) -> Result<T, Error> {
+        let flags = self.all_gather(&[f64::from(u8::from(result.is_err()))])?;
+        let Some(failed) = flags.iter().position(|&f| f != 0.0) else {
+            return result;
+        };
+        let mut message = match &result {
+            Err(e) if self.rank == failed => e.to_string().into_bytes(),
+            _ => Vec::new(),
+        };
+        message.truncate(4096);
+        let mut length = [message.len() as f64];
+        let lengths = self.all_gather(&length)?;
+        length[0] = lengths[failed];
+        message.resize(length[0] as usize, 0);
+        // SAFETY: every rank passes a buffer of the root's length.
+        let code = unsafe {
+            ffi::meshless_broadcast_bytes(
+                ffi::PETSC_COMM_WORLD,
+                message.as_mut_ptr().cast(),
+                message.len() as c_int,
+                failed as c_int,
+            )
+        };
+        if code != 0 {
+            return Err(Error::Petsc(format!("MPI_Bcast failed with code {code}")));
+        }
+        match result {
+            Err(e) => Err(e),
+            Ok(_) => Err(Error::OnRank {
+                rank: failed,
+                message: String::from_utf8_lossy(&message).into_owned(),
+            }),
+        }
+    }
+
     /// The options given to PETSc that nothing read, as `-name value`.
     ///
     /// # Errors

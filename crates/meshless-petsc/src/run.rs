@@ -1,8 +1,10 @@
-//! A case of `meshless solve` on all ranks of a PETSc [`Session`]: the pipeline of
-//! [`meshless::pde::run::run_with`] on every rank with [`PetscSolver`], each rank's piece of
+//! A case of `meshless solve` on all ranks of a PETSc [`Session`]: the distributed assembly
+//! of [`crate::assembly`] for the cases it takes, else the pipeline of
+//! [`meshless::pde::run::run_with`] on every rank with [`PetscSolver`]; each rank's piece of
 //! the nodes as `solution-<rank>.vtu` with a `solution.pvtu` index, and the report of rank 0
 //! with per-rank sizes, timings and peak memory.
 
+use crate::assembly::{distributes, solve_by_pieces};
 use crate::petsc::Session;
 use crate::solver::{PetscSolver, SolveRecord};
 use crate::Error;
@@ -29,6 +31,10 @@ pub struct DistributedRun {
 pub struct PetscReport {
     /// The number of MPI ranks.
     pub ranks: usize,
+    /// `"distributed"`: each rank sampled and assembled its own cells, faces and node rows
+    /// ([`crate::assembly`]); `"replicated"`: every rank assembled the whole system and
+    /// inserted its own rows.
+    pub assembly: &'static str,
     /// One record per linear solve of the run.
     pub solves: Vec<SolveRecord>,
     /// Wall seconds of the whole run on each rank.
@@ -68,14 +74,27 @@ where
 {
     let start = Instant::now();
     let solver = PetscSolver::new(session);
-    let solution = run_with::<D>(setup, progress, &solver)?;
+    let by_pieces = if distributes(setup) {
+        solve_by_pieces::<D>(session, setup, progress)?
+    } else {
+        None
+    };
+    let (solution, assembly) = match by_pieces {
+        Some((solution, record)) => {
+            solver.push_record(record);
+            (solution, "distributed")
+        }
+        None => (run_with::<D>(setup, progress, &solver)?, "replicated"),
+    };
     let files = match out {
         Some(dir) => write_pieces(session, &solution, dir)?,
         None => Vec::new(),
     };
+    let mut petsc = PetscReport::gather(session, &solver, start, files)?;
+    petsc.assembly = assembly;
     Ok(DistributedRun {
         report: solution.report,
-        petsc: PetscReport::gather(session, &solver, start, files)?,
+        petsc,
     })
 }
 
@@ -95,6 +114,7 @@ impl PetscReport {
         let peak = session.all_gather(&[peak_memory() as f64])?;
         Ok(PetscReport {
             ranks: session.size(),
+            assembly: "replicated",
             solves: solver.records(),
             seconds_per_rank,
             peak_memory_per_rank: peak.into_iter().map(|b| b as u64).collect(),

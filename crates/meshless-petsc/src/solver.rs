@@ -72,6 +72,11 @@ impl<'s> PetscSolver<'s> {
         }
     }
 
+    /// Adds the record of a solve made outside the solver ([`crate::assembly`]).
+    pub(crate) fn push_record(&self, record: SolveRecord) {
+        self.records.borrow_mut().push(record);
+    }
+
     /// The records of the solves so far.
     pub fn records(&self) -> Vec<SolveRecord> {
         self.records.borrow().clone()
@@ -215,35 +220,7 @@ impl<'s> PetscSolver<'s> {
         };
 
         let method = Method::of(params.kind, symmetric);
-        let retry_workspace = method.factor && !option_given("-mat_mumps_icntl_14")?;
-        let mut workspace = MUMPS_WORKSPACE;
-        let outcome = loop {
-            let outcome = krylov_solve(&matrix, &rhs, &solution, params, method, workspace)?;
-            match outcome.mumps_status {
-                Some(status)
-                    if retry_workspace
-                        && MUMPS_WORKSPACE_ERRORS.contains(&status)
-                        && workspace < 1000 =>
-                {
-                    workspace *= 2;
-                }
-                _ => break outcome,
-            }
-        };
-        if outcome.reason < 0 {
-            let mumps = outcome
-                .mumps_status
-                .map(|s| {
-                    format!(" (MUMPS INFOG(1) = {s}, workspace increase ICNTL(14) = {workspace} %)")
-                })
-                .unwrap_or_default();
-            return Err(Error::Diverged {
-                ksp: outcome.ksp_type,
-                pc: outcome.pc_type,
-                reason: format!("{}{mumps}", outcome.reason_name),
-                iterations: outcome.iterations,
-            });
-        }
+        let outcome = solve_system(&matrix, &rhs, &solution, params, method)?;
         let (ksp_type, pc_type, reason, iterations) = (
             outcome.ksp_type,
             outcome.pc_type,
@@ -252,36 +229,9 @@ impl<'s> PetscSolver<'s> {
         );
 
         // The whole solution on every rank, back in the library's numbering.
-        let mut scatter = Scatter(std::ptr::null_mut());
-        let mut all = Vector(std::ptr::null_mut());
         let mut x = vec![0.0; n];
-        unsafe {
-            check(ffi::VecScatterCreateToAll(
-                solution.0,
-                &mut scatter.0,
-                &mut all.0,
-            ))?;
-            check(ffi::VecScatterBegin(
-                scatter.0,
-                solution.0,
-                all.0,
-                ffi::InsertMode_INSERT_VALUES,
-                ffi::ScatterMode_SCATTER_FORWARD,
-            ))?;
-            check(ffi::VecScatterEnd(
-                scatter.0,
-                solution.0,
-                all.0,
-                ffi::InsertMode_INSERT_VALUES,
-                ffi::ScatterMode_SCATTER_FORWARD,
-            ))?;
-            let mut data: *const f64 = std::ptr::null();
-            check(ffi::VecGetArrayRead(all.0, &mut data))?;
-            let values = std::slice::from_raw_parts(data, n);
-            for (new, &u) in values.iter().enumerate() {
-                x[partition.order[new]] = u;
-            }
-            check(ffi::VecRestoreArrayRead(all.0, &mut data))?;
+        for (new, u) in gather_to_all(&solution, n)?.into_iter().enumerate() {
+            x[partition.order[new]] = u;
         }
         let per_rank = |count: f64| self.session.all_gather(&[count]);
         let off: usize = off_counts.iter().map(|&c| c as usize).sum();
@@ -345,6 +295,78 @@ impl SystemSolver for PetscSolver<'_> {
     }
 }
 
+/// One solve of `matrix x = rhs` into `solution` by `method` (overridden by the PETSc
+/// options), a MUMPS factorisation retried with twice the workspace while MUMPS says it was
+/// too small; a negative convergence reason is [`Error::Diverged`].
+pub(crate) fn solve_system(
+    matrix: &Matrix,
+    rhs: &Vector,
+    solution: &Vector,
+    params: &SolverParams,
+    method: Method,
+) -> Result<Outcome, Error> {
+    let retry_workspace = method.factor && !option_given("-mat_mumps_icntl_14")?;
+    let mut workspace = MUMPS_WORKSPACE;
+    let outcome = loop {
+        let outcome = krylov_solve(matrix, rhs, solution, params, method, workspace)?;
+        match outcome.mumps_status {
+            Some(status)
+                if retry_workspace
+                    && MUMPS_WORKSPACE_ERRORS.contains(&status)
+                    && workspace < 1000 =>
+            {
+                workspace *= 2;
+            }
+            _ => break outcome,
+        }
+    };
+    if outcome.reason < 0 {
+        let mumps = outcome
+            .mumps_status
+            .map(|s| {
+                format!(" (MUMPS INFOG(1) = {s}, workspace increase ICNTL(14) = {workspace} %)")
+            })
+            .unwrap_or_default();
+        return Err(Error::Diverged {
+            ksp: outcome.ksp_type,
+            pc: outcome.pc_type,
+            reason: format!("{}{mumps}", outcome.reason_name),
+            iterations: outcome.iterations,
+        });
+    }
+    Ok(outcome)
+}
+
+/// The `n` values of the distributed vector `v` on every rank (`VecScatterCreateToAll`), in
+/// the distributed numbering.
+pub(crate) fn gather_to_all(v: &Vector, n: usize) -> Result<Vec<f64>, Error> {
+    let mut scatter = Scatter(std::ptr::null_mut());
+    let mut all = Vector(std::ptr::null_mut());
+    // SAFETY: handles of this thread; PETSc's array holds the `n` values of `all`.
+    unsafe {
+        check(ffi::VecScatterCreateToAll(v.0, &mut scatter.0, &mut all.0))?;
+        check(ffi::VecScatterBegin(
+            scatter.0,
+            v.0,
+            all.0,
+            ffi::InsertMode_INSERT_VALUES,
+            ffi::ScatterMode_SCATTER_FORWARD,
+        ))?;
+        check(ffi::VecScatterEnd(
+            scatter.0,
+            v.0,
+            all.0,
+            ffi::InsertMode_INSERT_VALUES,
+            ffi::ScatterMode_SCATTER_FORWARD,
+        ))?;
+        let mut data: *const f64 = std::ptr::null();
+        check(ffi::VecGetArrayRead(all.0, &mut data))?;
+        let values = std::slice::from_raw_parts(data, n).to_vec();
+        check(ffi::VecRestoreArrayRead(all.0, &mut data))?;
+        Ok(values)
+    }
+}
+
 /// MUMPS's first estimate of its working space is raised by this percentage (ICNTL(14)).
 const MUMPS_WORKSPACE: ffi::PetscInt = 35;
 
@@ -354,7 +376,7 @@ const MUMPS_WORKSPACE_ERRORS: [ffi::PetscInt; 5] = [-8, -9, -11, -14, -15];
 
 /// Our solver kind as PETSc KSP and PC types (module doc).
 #[derive(Debug, Clone, Copy)]
-struct Method {
+pub(crate) struct Method {
     ksp: &'static str,
     pc: &'static str,
     /// A factorisation by MUMPS.
@@ -362,7 +384,7 @@ struct Method {
 }
 
 impl Method {
-    fn of(kind: SolverKind, symmetric: bool) -> Self {
+    pub(crate) fn of(kind: SolverKind, symmetric: bool) -> Self {
         let (ksp, pc, factor) = match kind {
             SolverKind::Direct if symmetric => ("preonly", "cholesky", true),
             SolverKind::Direct | SolverKind::Lu => ("preonly", "lu", true),
@@ -375,12 +397,12 @@ impl Method {
 }
 
 /// What one KSP solve ended with.
-struct Outcome {
-    ksp_type: String,
-    pc_type: String,
+pub(crate) struct Outcome {
+    pub(crate) ksp_type: String,
+    pub(crate) pc_type: String,
     reason: ffi::KSPConvergedReason,
-    reason_name: String,
-    iterations: usize,
+    pub(crate) reason_name: String,
+    pub(crate) iterations: usize,
     /// MUMPS's `INFOG(1)` (0 on success) when MUMPS factored.
     mumps_status: Option<ffi::PetscInt>,
 }

@@ -397,3 +397,124 @@ fn the_error_type_says_how_to_get_petsc() {
     let message = Error::NotInstalled.to_string();
     assert!(message.contains("libpetsc-real-dev"), "{message}");
 }
+
+/// The peer example `name` (`examples/`) with `n` interior nodes and the solver `kind`
+/// (AMG-CG to a residual of 1e-13, so that it meets the direct solution to 1e-10).
+fn peer_case(name: &str, n: usize, kind: meshless::solve::SolverKind) -> Setup {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples")
+        .join(name);
+    let mut setup: Setup = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    setup.cloud.n = Some(n);
+    setup.solver.kind = Some(kind);
+    setup.solver.tolerance = 1e-13;
+    setup
+}
+
+/// Issue 17, items 2–3: the assembly distributed by cell owner
+/// (`meshless_petsc::assembly`) gives the serial library's solution to 1e-10 relative and
+/// its error norms, on 1, 2 and 3 ranks, for the 2-D and 3-D peer problems (Dirichlet) and a
+/// mixed Dirichlet–Neumann case, with the direct and the AMG-CG solvers.
+#[test]
+fn the_distributed_assembly_gives_the_serial_solution_on_every_rank_count() {
+    use meshless::solve::SolverKind;
+    use meshless_petsc::assembly::distributes;
+    if child() {
+        let session = session();
+        let mixed: Setup = toml::from_str(&with_solver(POISSON_2D, "kind = \"direct\"")).unwrap();
+        let cases = [
+            (
+                "peer-2d direct",
+                2,
+                peer_case("poisson-peer.toml", 1500, SolverKind::Direct),
+            ),
+            (
+                "peer-2d amg",
+                2,
+                peer_case("poisson-peer.toml", 1500, SolverKind::Amg),
+            ),
+            (
+                "peer-3d direct",
+                3,
+                peer_case("poisson-peer-3d.toml", 1200, SolverKind::Direct),
+            ),
+            (
+                "peer-3d amg",
+                3,
+                peer_case("poisson-peer-3d.toml", 1200, SolverKind::Amg),
+            ),
+            ("mixed-2d direct", 2, mixed),
+        ];
+        for (label, dimension, setup) in cases {
+            assert!(distributes(&setup), "{label}");
+            let (serial, distributed, record) = match dimension {
+                2 => serial_and_by_pieces::<2>(&session, &setup),
+                _ => serial_and_by_pieces::<3>(&session, &setup),
+            };
+            let difference = relative_difference(&distributed.0, &serial.0);
+            assert!(
+                difference <= 1e-10,
+                "{label} on {} ranks: relative difference {difference:.3e}",
+                session.size()
+            );
+            let (d, s) = (&distributed.1, &serial.1);
+            assert_eq!(d.nnz, s.nnz, "{label}: the same pattern");
+            assert_eq!((d.n_nodes, d.n_cells), (s.n_nodes, s.n_cells));
+            let (de, se) = (d.errors.unwrap(), s.errors.unwrap());
+            for (a, b) in [
+                (de.l2_cloud, se.l2_cloud),
+                (de.l2_mesh, se.l2_mesh),
+                (de.h1_cloud, se.h1_cloud),
+            ] {
+                let (a, b) = (a.unwrap(), b.unwrap());
+                assert!((a - b).abs() <= 1e-9 * b, "{label}: error {a} against {b}");
+            }
+            assert_eq!(record.rows_per_rank.len(), session.size());
+            assert_eq!(record.rows_per_rank.iter().sum::<usize>(), d.n_nodes);
+            assert_eq!(record.entries_per_rank.iter().sum::<usize>(), d.nnz);
+            if session.size() == 1 {
+                assert_eq!(record.off_rank_entries_per_rank, [0]);
+            } else {
+                assert!(record.off_rank_entries_per_rank.iter().all(|&e| e > 0));
+            }
+            if session.rank() == 0 {
+                println!(
+                    "{label}: {} ranks, {}+{}, rows {:?}, difference {difference:.2e}",
+                    session.size(),
+                    record.ksp_type,
+                    record.pc_type,
+                    record.rows_per_rank
+                );
+            }
+        }
+        return;
+    }
+    for ranks in [1, 2, 3] {
+        on_ranks(
+            "the_distributed_assembly_gives_the_serial_solution_on_every_rank_count",
+            ranks,
+        );
+    }
+}
+
+type Run = (Vec<f64>, meshless::pde::RunReport);
+
+/// The serial run of `setup` and its run by pieces on the ranks of `session`.
+fn serial_and_by_pieces<const D: usize>(
+    session: &Session,
+    setup: &Setup,
+) -> (Run, Run, meshless_petsc::SolveRecord)
+where
+    meshless::pde::run::Builders: meshless::pde::run::MeshBuilders<D>,
+{
+    let serial = run::<D>(setup, &Silent).unwrap();
+    let (distributed, record) =
+        meshless_petsc::assembly::solve_by_pieces::<D>(session, setup, &Silent)
+            .unwrap()
+            .expect("not pure Neumann");
+    (
+        (serial.values, serial.report),
+        (distributed.values, distributed.report),
+        record,
+    )
+}
