@@ -55,6 +55,8 @@ fn two_ranks_report_the_serial_errors_and_write_pieces_with_an_index() {
     let report: Value = serde_json::from_slice(&run.stdout).expect("one JSON report, from rank 0");
     assert_eq!(report["solver"]["kind"], "petsc");
     assert_eq!(report["petsc"]["ranks"], 2);
+    assert_eq!(report["petsc"]["assembly"], "distributed");
+    assert_eq!(report["nnz"], serial["nnz"]);
     let solve = &report["petsc"]["solves"][0];
     assert_eq!(solve["ksp_type"], "preonly");
     assert_eq!(solve["pc_type"], "cholesky");
@@ -232,4 +234,104 @@ fn two_ranks_correct_the_operators_as_the_serial_run_does() {
         ],
         "nonsense",
     );
+}
+
+fn example(name: &str) -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples")
+        .join(name);
+    path.to_str().unwrap().to_string()
+}
+
+/// Issue 17, items 2–3: the 3-D peer problem on 2 and 3 ranks is assembled by cell owner and
+/// reports the serial run's keys and errors; elasticity keeps the replicated assembly and
+/// says so.
+#[test]
+fn the_peer_problem_is_assembled_by_cell_owner_and_elasticity_is_replicated() {
+    let case = example("poisson-peer-3d.toml");
+    let base = ["solve", &case, "--n", "1500", "--json", "--quiet"];
+    let serial = json(&base);
+    for ranks in [2, 3] {
+        let mut args = base.to_vec();
+        args.push("--petsc");
+        let run = mpirun(ranks, &args);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let report: Value = serde_json::from_slice(&run.stdout).unwrap();
+        assert_eq!(report["petsc"]["assembly"], "distributed");
+        for key in ["n_nodes", "n_cells", "nnz", "formulation", "dimension"] {
+            assert_eq!(report[key], serial[key], "{key}");
+        }
+        let keys = |v: &Value| {
+            let mut k: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
+            k.retain(|k| k != "petsc");
+            k.sort();
+            k
+        };
+        assert_eq!(keys(&report), keys(&serial));
+        // CG + Jacobi to 1e-7 on both sides: the errors agree to the solver's tolerance.
+        for key in ["l2_cloud", "l2_mesh", "h1_cloud"] {
+            let (a, b) = (error_of(key, &report), error_of(key, &serial));
+            assert!((a - b).abs() <= 1e-5 * b, "{key}: {a} against {b}");
+        }
+    }
+    let elasticity = example("elasticity-square.toml");
+    let run = mpirun(
+        2,
+        &[
+            "solve",
+            &elasticity,
+            "--n",
+            "400",
+            "--json",
+            "--quiet",
+            "--petsc",
+        ],
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let report: Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(report["petsc"]["assembly"], "replicated");
+}
+
+/// A datum that fails on one rank's cells only (a source that is NaN for x > 0.75, where
+/// rank 1's cells lie) is one error from rank 0 naming the rank and the datum, and no rank
+/// hangs.
+#[test]
+fn a_failure_on_one_rank_is_reported_by_rank_0() {
+    let dir = scratch("one-rank-fails");
+    let case = dir.join("case.toml");
+    std::fs::write(
+        &case,
+        r#"
+[domain]
+box = [0.0, 0.0, 1.0, 1.0]
+[cloud]
+kind = "halton"
+n = 800
+[mesh]
+builder = "structured"
+cells_per_node = 1.0
+[discretisation]
+formulation = "efg-gauss"
+stabilisation = 10.0
+[problem]
+source = "sqrt(0.75 - x)"
+dirichlet_data = "0"
+"#,
+    )
+    .unwrap();
+    refused_once(
+        &["solve", case.to_str().unwrap(), "--quiet", "--petsc"],
+        "on rank 1",
+    );
+    let run = mpirun(2, &["solve", case.to_str().unwrap(), "--quiet", "--petsc"]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(stderr.contains("source"), "{stderr}");
 }
