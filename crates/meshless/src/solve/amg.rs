@@ -8,14 +8,21 @@
 //!    strongest aggregated neighbour, then leftovers form aggregates of their own);
 //! 3. tentative prolongator `T`: per aggregate, the near-null vectors orthonormalised (thin QR
 //!    by Gram–Schmidt), `B = T B_c`, dependent columns dropped;
-//! 4. prolongator smoothing `P = (I − ω D⁻¹ A) T` with `ω = 4 / (3 ρ(D⁻¹A))`, `ρ` by power
-//!    iteration;
+//! 4. prolongator smoothing `P = (I − ω D⁻¹ A)^k T` with `ω = 4 / (3 ρ(D⁻¹A))`, `ρ` by power
+//!    iteration, `k` = [`AmgParams::prolongator_degree`] (1 by default);
 //! 5. Galerkin coarse operator `A_c = Pᵀ A P`.
 //!
-//! The cycle is a V-cycle with forward Gauss–Seidel before and backward Gauss–Seidel after the
-//! coarse correction (so the preconditioner is symmetric, as CG needs) and a dense
-//! pseudo-inverse on the coarsest level (which keeps an exact null space, as the correction's
-//! has, harmless). It runs on blocks of right-hand sides ([`Block`]).
+//! The cycle is a V-cycle (or a W-cycle, [`AmgParams::cycle`]) with forward Gauss–Seidel before
+//! and backward Gauss–Seidel after the coarse correction, or the same Chebyshev polynomial in
+//! `D⁻¹A` on both sides ([`AmgParams::chebyshev`]), so the preconditioner is symmetric, as CG
+//! needs; the coarsest level is a dense pseudo-inverse (which keeps an exact null space, as the
+//! correction's has, harmless). It runs on blocks of right-hand sides ([`Block`]).
+//!
+//! The fourth-order correction system `S = C D Cᵀ` (condition `~h⁻⁴`) needs all three knobs
+//! ([`AmgParams::fourth_order`]): with one smoothing step of the prolongator, Gauss–Seidel and
+//! a V-cycle the iterations grow like `n^0.4` (77 at 10⁴ nodes, 186 at 3·10⁴); with `k` = 2,
+//! Chebyshev of degree 3 and a W-cycle they are 27, 39, 39, 43 at 10⁴, 3·10⁴, 10⁵, 3·10⁵
+//! (`BENCHMARKS.md`, "Fourth-order multigrid").
 //!
 //! Why our own: the pure-Rust candidates were read, not adopted. `kryst` (4.x) is a PETSc-like
 //! framework whose AMG is built around its own `LinOp`/`CsrMatrix` types, MPI-style
@@ -48,8 +55,34 @@ pub struct AmgParams {
     pub max_coarse: usize,
     /// At most this many levels.
     pub max_levels: usize,
-    /// Gauss–Seidel sweeps before (forward) and after (backward) the coarse correction.
+    /// Gauss–Seidel sweeps before (forward) and after (backward) the coarse correction (or
+    /// Chebyshev smoothing steps, with [`AmgParams::chebyshev`]).
     pub sweeps: usize,
+    /// Prolongator smoothing steps `k` in `P = (I − ω D⁻¹ A)^k T` (1: classical smoothed
+    /// aggregation; 0: the tentative prolongator).
+    pub prolongator_degree: usize,
+    /// Degree of a Chebyshev polynomial smoother in `D⁻¹ A` on `[ρ/30, 1.1 ρ]` (`ρ` the
+    /// largest Ritz value of 30 Lanczos steps, the upper end capped by Gershgorin's bound)
+    /// instead of Gauss–Seidel (0: Gauss–Seidel).
+    pub chebyshev: usize,
+    /// Coarse-level visits per level: 1 is the V-cycle, 2 the W-cycle (at least 1).
+    pub cycle: usize,
+}
+
+impl AmgParams {
+    /// The set-up for the fourth-order correction system `S = C D Cᵀ` (a discrete Hessian
+    /// energy, condition `~h⁻⁴`): prolongator smoothed twice, three Chebyshev steps before and
+    /// after, W-cycle. Measured on the 2-D correction (`BENCHMARKS.md`, "Fourth-order
+    /// multigrid"): 27, 39, 39, 43 iterations at 10⁴, 3·10⁴, 10⁵, 3·10⁵ nodes against 77, 186,
+    /// 206 (10⁴ to 10⁵) for [`AmgParams::default`]; 20–22 in 3-D from 4·10³ to 3.6·10⁴.
+    pub fn fourth_order() -> Self {
+        AmgParams {
+            prolongator_degree: 2,
+            chebyshev: 3,
+            cycle: 2,
+            ..AmgParams::default()
+        }
+    }
 }
 
 impl Default for AmgParams {
@@ -59,6 +92,9 @@ impl Default for AmgParams {
             max_coarse: 400,
             max_levels: 12,
             sweeps: 1,
+            prolongator_degree: 1,
+            chebyshev: 0,
+            cycle: 1,
         }
     }
 }
@@ -66,6 +102,15 @@ impl Default for AmgParams {
 struct Level {
     a: CsrMatrix,
     inverse_diagonal: Vec<f64>,
+    /// `ρ(D⁻¹A)` estimated by power iteration (a lower bound, in practice): the lower end of
+    /// the Chebyshev interval is `rho / CHEBYSHEV_RATIO`.
+    rho: f64,
+    /// The upper end of the Chebyshev interval: `1.1` times the largest Ritz value of 30
+    /// Lanczos steps on `D^{-1/2} A D^{-1/2}`, at most the Gershgorin bound
+    /// `max_i Σ_j |a_ij| / a_ii` (an underestimate makes the smoother amplify the top modes,
+    /// the cycle indefinite and CG break down: 1.1 times the 20-step power estimate did at
+    /// 3·10⁵ nodes); 0 without Chebyshev smoothing.
+    bound: f64,
     /// `P` (fine × coarse) and `R = Pᵀ`.
     p: CsrMatrix,
     r: CsrMatrix,
@@ -95,7 +140,8 @@ impl Amg {
     ///
     /// # Errors
     /// [`SolveError::Factorisation`] (kind `amg`) if a diagonal entry is not positive: smoothed
-    /// aggregation is for symmetric positive (semi-)definite matrices.
+    /// aggregation is for symmetric positive (semi-)definite matrices; or if `params.cycle` is
+    /// 0.
     ///
     /// # Panics
     /// If `a` is not square, `near_null` is empty or a vector has the wrong length.
@@ -113,6 +159,12 @@ impl Amg {
                 a.n_rows(),
                 "near-null vectors of the matrix's size"
             );
+        }
+        if params.cycle == 0 {
+            return Err(SolveError::Factorisation {
+                kind: "amg",
+                message: "cycle must be at least 1 (1: V-cycle, 2: W-cycle), got 0".into(),
+            });
         }
         let mut levels = Vec::new();
         let mut current = a.clone();
@@ -151,10 +203,19 @@ impl Amg {
                 // No coarsening (every node isolated): stop here.
                 return Ok(finish(levels, &current));
             }
-            let omega = 4.0 / (3.0 * spectral_radius(&current, &inverse_diagonal));
-            let at = multiply(&current, &t);
-            let p = smooth(&t, &at, &inverse_diagonal, omega);
-            drop(at);
+            let rho = spectral_radius(&current, &inverse_diagonal);
+            let bound = if params.chebyshev > 0 {
+                (1.1 * lanczos_max(&current, &inverse_diagonal))
+                    .min(gershgorin(&current, &inverse_diagonal))
+            } else {
+                0.0
+            };
+            let omega = 4.0 / (3.0 * rho);
+            let mut p = t;
+            for _ in 0..params.prolongator_degree {
+                let ap = multiply(&current, &p);
+                p = smooth(&p, &ap, &inverse_diagonal, omega);
+            }
             let r = p.transpose();
             let ap = multiply(&current, &p);
             let coarse_matrix = multiply(&r, &ap);
@@ -162,6 +223,8 @@ impl Amg {
             levels.push(Level {
                 a: std::mem::replace(&mut current, coarse_matrix),
                 inverse_diagonal,
+                rho,
+                bound,
                 p,
                 r,
             });
@@ -182,34 +245,105 @@ impl Amg {
         total as f64 / fine.max(1) as f64
     }
 
-    fn cycle<T: Block>(&self, level: usize, b: &[T], x: &mut [T], sweeps: usize) {
+    fn cycle<T: Block>(&self, level: usize, b: &[T], x: &mut [T], smoother: &Smoother) {
         let Some(l) = self.levels.get(level) else {
             dense_apply(&self.coarse, b, x);
             return;
         };
         x.fill(T::zero());
-        for _ in 0..sweeps {
-            gauss_seidel(&l.a, &l.inverse_diagonal, b, x, false);
-        }
+        smoother.smooth(l, b, x, false);
         let mut residual = vec![T::zero(); b.len()];
-        l.a.apply(x, &mut residual);
-        residual
-            .par_iter_mut()
+        let mut coarse_b = vec![T::zero(); l.r.n_rows()];
+        let mut coarse_x = vec![T::zero(); l.r.n_rows()];
+        let visits = if level + 1 < self.levels.len() {
+            smoother.cycle
+        } else {
+            1
+        };
+        for _ in 0..visits {
+            l.a.apply(x, &mut residual);
+            residual
+                .par_iter_mut()
+                .with_min_len(CHUNK)
+                .zip(b)
+                .for_each(|(r, b)| *r = *b - *r);
+            l.r.apply(&residual, &mut coarse_b);
+            self.cycle(level + 1, &coarse_b, &mut coarse_x, smoother);
+            l.p.apply(&coarse_x, &mut residual);
+            x.par_iter_mut()
+                .with_min_len(CHUNK)
+                .zip(&residual)
+                .for_each(|(x, c)| *x += *c);
+        }
+        smoother.smooth(l, b, x, true);
+    }
+}
+
+/// The smoother and cycle of one application.
+struct Smoother {
+    sweeps: usize,
+    chebyshev: usize,
+    cycle: usize,
+}
+
+/// Lower end of the Chebyshev interval as a fraction of `ρ(D⁻¹A)`.
+const CHEBYSHEV_RATIO: f64 = 30.0;
+
+impl Smoother {
+    fn smooth<T: Block>(&self, l: &Level, b: &[T], x: &mut [T], reverse: bool) {
+        if self.chebyshev == 0 {
+            for _ in 0..self.sweeps {
+                gauss_seidel(&l.a, &l.inverse_diagonal, b, x, reverse);
+            }
+        } else {
+            for _ in 0..self.sweeps {
+                chebyshev(l, b, x, self.chebyshev);
+            }
+        }
+    }
+}
+
+/// `degree` steps of the Chebyshev semi-iteration on `D⁻¹ A x = D⁻¹ b` for the interval
+/// `[ρ/CHEBYSHEV_RATIO, bound]` (see [`Level::bound`]) (Saad, Alg. 12.1); its error propagation `p(D⁻¹A)` is
+/// `A`-self-adjoint, so the same smoother before and after keeps the cycle symmetric.
+fn chebyshev<T: Block>(l: &Level, b: &[T], x: &mut [T], degree: usize) {
+    let upper = l.bound;
+    let lower = l.rho / CHEBYSHEV_RATIO;
+    let theta = 0.5 * (upper + lower);
+    let delta = 0.5 * (upper - lower);
+    let sigma = theta / delta;
+    let mut rho = 1.0 / sigma;
+    let n = b.len();
+    let mut r = vec![T::zero(); n];
+    let residual = |x: &[T], r: &mut [T]| {
+        l.a.apply(x, r);
+        r.par_iter_mut()
             .with_min_len(CHUNK)
             .zip(b)
             .for_each(|(r, b)| *r = *b - *r);
-        let mut coarse_b = vec![T::zero(); l.r.n_rows()];
-        l.r.apply(&residual, &mut coarse_b);
-        let mut coarse_x = vec![T::zero(); l.r.n_rows()];
-        self.cycle(level + 1, &coarse_b, &mut coarse_x, sweeps);
-        l.p.apply(&coarse_x, &mut residual);
+    };
+    residual(x, &mut r);
+    let mut d: Vec<T> = r
+        .iter()
+        .zip(&l.inverse_diagonal)
+        .map(|(r, m)| *r * (m / theta))
+        .collect();
+    for step in 0..degree {
         x.par_iter_mut()
             .with_min_len(CHUNK)
-            .zip(&residual)
-            .for_each(|(x, c)| *x += *c);
-        for _ in 0..sweeps {
-            gauss_seidel(&l.a, &l.inverse_diagonal, b, x, true);
+            .zip(&d)
+            .for_each(|(x, d)| *x += *d);
+        if step + 1 == degree {
+            break;
         }
+        residual(x, &mut r);
+        let next = 1.0 / (2.0 * sigma - rho);
+        d.par_iter_mut()
+            .with_min_len(CHUNK)
+            .zip(&r)
+            .zip(&l.inverse_diagonal)
+            .for_each(|((d, r), m)| *d = *d * (next * rho) + *r * (2.0 * next / delta * m));
+        rho = next;
     }
 }
 
@@ -220,6 +354,10 @@ pub struct AmgPreconditioner {
     pub amg: Amg,
     /// Gauss–Seidel sweeps per side.
     pub sweeps: usize,
+    /// Chebyshev degree (0: Gauss–Seidel).
+    pub chebyshev: usize,
+    /// Coarse visits per level.
+    pub cycle: usize,
 }
 
 impl AmgPreconditioner {
@@ -235,13 +373,20 @@ impl AmgPreconditioner {
         Ok(AmgPreconditioner {
             amg: Amg::new(a, near_null, params)?,
             sweeps: params.sweeps,
+            chebyshev: params.chebyshev,
+            cycle: params.cycle,
         })
     }
 }
 
 impl<T: Block> Preconditioner<T> for AmgPreconditioner {
     fn apply(&self, r: &[T], z: &mut [T]) {
-        self.amg.cycle(0, r, z, self.sweeps);
+        let smoother = Smoother {
+            sweeps: self.sweeps,
+            chebyshev: self.chebyshev,
+            cycle: self.cycle,
+        };
+        self.amg.cycle(0, r, z, &smoother);
     }
 }
 
@@ -414,6 +559,74 @@ fn tentative(
         width,
     )
 }
+
+/// `max_i Σ_j |a_ij| / a_ii`, an upper bound of `ρ(D⁻¹A)`.
+fn gershgorin(a: &CsrMatrix, inverse_diagonal: &[f64]) -> f64 {
+    (0..a.n_rows())
+        .into_par_iter()
+        .map(|i| a.row(i).1.iter().map(|v| v.abs()).sum::<f64>() * inverse_diagonal[i])
+        .reduce(|| 0.0, f64::max)
+}
+
+/// The largest Ritz value of [`LANCZOS_STEPS`] Lanczos steps on `D^{-1/2} A D^{-1/2}`
+/// (similar to `D⁻¹A`), a lower bound of `ρ(D⁻¹A)` that converges much faster than power
+/// iteration.
+fn lanczos_max(a: &CsrMatrix, inverse_diagonal: &[f64]) -> f64 {
+    let n = a.n_rows();
+    let scale: Vec<f64> = inverse_diagonal.iter().map(|m| m.sqrt()).collect();
+    let norm = |v: &[f64]| v.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let mut v: Vec<f64> = (0..n)
+        .map(|i| ((i * 7919 + 13) % 1009) as f64 / 1009.0 - 0.5)
+        .collect();
+    let first = norm(&v);
+    v.iter_mut().for_each(|v| *v /= first);
+    let mut previous = vec![0.0; n];
+    let mut scaled = vec![0.0; n];
+    let mut w = vec![0.0; n];
+    let (mut alphas, mut betas) = (Vec::new(), Vec::new());
+    let mut beta = 0.0;
+    for _ in 0..LANCZOS_STEPS.min(n) {
+        scaled
+            .iter_mut()
+            .zip(&v)
+            .zip(&scale)
+            .for_each(|((s, v), c)| *s = v * c);
+        a.apply(&scaled, &mut w);
+        w.iter_mut().zip(&scale).for_each(|(w, c)| *w *= c);
+        let alpha: f64 = w.iter().zip(&v).map(|(w, v)| w * v).sum();
+        w.iter_mut()
+            .zip(&v)
+            .zip(&previous)
+            .for_each(|((w, v), p)| *w -= alpha * v + beta * p);
+        alphas.push(alpha);
+        beta = norm(&w);
+        if beta <= 1e-12 * alpha.abs() {
+            break;
+        }
+        betas.push(beta);
+        previous.copy_from_slice(&v);
+        v.iter_mut().zip(&w).for_each(|(v, w)| *v = w / beta);
+    }
+    let k = alphas.len();
+    let t = DMatrix::from_fn(k, k, |i, j| {
+        if i == j {
+            alphas[i]
+        } else if i + 1 == j {
+            betas[i]
+        } else if j + 1 == i {
+            betas[j]
+        } else {
+            0.0
+        }
+    });
+    t.symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .fold(0.0, |m: f64, &l| m.max(l))
+}
+
+/// Lanczos steps of [`lanczos_max`].
+const LANCZOS_STEPS: usize = 30;
 
 /// `ρ(D⁻¹A)` by 20 power iterations (similar to the symmetric `D^{-1/2} A D^{-1/2}`).
 fn spectral_radius(a: &CsrMatrix, inverse_diagonal: &[f64]) -> f64 {

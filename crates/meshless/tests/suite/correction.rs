@@ -18,7 +18,9 @@ use meshless::ops::diagnostics::{column_sum_defect, consistency, stokes_error};
 use meshless::ops::mls::dmls;
 use meshless::ops::sph::sph_gradient;
 use meshless::ops::{boundary, volumes, Operators};
-use meshless::solve::{FillOrdering, OwnStack, SolveError, SolveInfo, SolverParams, SystemSolver};
+use meshless::solve::{
+    AmgParams, FillOrdering, OwnStack, SolveError, SolveInfo, SolverParams, SystemSolver,
+};
 use meshless::sparse::{CsrMatrix, Graph, VecCsr};
 use meshless::{Error, Point};
 use std::sync::Arc;
@@ -104,6 +106,76 @@ fn full_correction_is_compatible_and_linearly_consistent_3d() {
     check_full_correction::<3>(1200, 2.4, CorrectionSolver::Direct);
     check_full_correction::<3>(1200, 2.4, CorrectionSolver::ConjugateGradient);
     check_full_correction::<3>(3000, 2.4, CorrectionSolver::Multigrid);
+}
+
+/// CG with the fourth-order multigrid ([`AmgParams::fourth_order`], the default of
+/// `CorrectionSolver::Multigrid`) solves the correction system to the full tolerance and gives
+/// the direct solver's corrected gradient; it needs fewer iterations than the second-order
+/// set-up ([`AmgParams::default`]); and an iteration limit it cannot meet is an error, not a
+/// partial answer.
+fn check_multigrid_matches_direct<const D: usize>(n: usize, factor: f64) {
+    let s = setup::<D>(n, factor);
+    let weight = Weight::Singular;
+    let run = |params: &CorrectionParams| {
+        let mut ops = s.dmls_operators(weight);
+        correct(&mut ops, &s.points, s.h, weight, params).map(|info| (info, ops))
+    };
+    let (direct, direct_ops) = run(&full(CorrectionSolver::Direct)).unwrap();
+    let (multigrid, multigrid_ops) = run(&full(CorrectionSolver::Multigrid)).unwrap();
+    let label = format!("{D}-D: {multigrid:?} against {direct:?}");
+    assert_eq!(
+        full(CorrectionSolver::Multigrid).amg,
+        AmgParams::fourth_order()
+    );
+    assert!(multigrid.levels.unwrap() >= 2, "{label}");
+    assert!(multigrid.operator_complexity.unwrap() > 1.0, "{label}");
+    let setup = multigrid.setup_seconds.unwrap();
+    assert!(setup > 0.0 && setup <= multigrid.seconds, "{label}");
+    assert!(direct.setup_seconds.is_none(), "{label}");
+    assert!(multigrid.stokes_after <= 1e-9, "{label}");
+    assert!(
+        multigrid.stokes_after <= 1e-10 * multigrid.stokes_before,
+        "{label}"
+    );
+    let difference = max_difference(&direct_ops.gradient, &multigrid_ops.gradient);
+    assert!(difference <= 1e-9, "{label}: differs by {difference:e}");
+    let c = consistency(&multigrid_ops.gradient, &s.points, &s.volumes, s.h);
+    assert!(c.order0 <= 1e-10 && c.order1 <= 1e-10, "{label}: {c:?}");
+    // At the default tolerance: at 1e-12 the second-order set-up stalls at the round-off
+    // floor of the singular-weight `S` (1.4e-12, NoConvergence from the restarted CG); the
+    // looser target favours it.
+    let mut second_order = CorrectionParams::default().with_solver(CorrectionSolver::Multigrid);
+    second_order.amg = AmgParams::default();
+    let (classic, _) = run(&second_order).unwrap();
+    assert!(
+        multigrid.iterations < classic.iterations,
+        "{label}: the second-order set-up took {}",
+        classic.iterations
+    );
+    let mut limited = full(CorrectionSolver::Multigrid);
+    limited.max_iterations = 3;
+    let error = run(&limited).map(|r| r.0);
+    assert!(
+        matches!(
+            error,
+            Err(CorrectionError::Solve(SolveError::NoConvergence {
+                kind: "cg",
+                iterations: 3,
+                ..
+            }))
+        ),
+        "{D}-D: {error:?}"
+    );
+}
+
+#[test]
+fn fourth_order_multigrid_reproduces_the_direct_correction_2d() {
+    check_multigrid_matches_direct::<2>(4000, 2.6);
+}
+
+#[test]
+fn fourth_order_multigrid_reproduces_the_direct_correction_3d() {
+    check_multigrid_matches_direct::<3>(3000, 2.4);
 }
 
 /// The direct solver with nested dissection (METIS) gives the same corrected gradient as with
@@ -261,9 +333,12 @@ fn check_partial<const D: usize>(n: usize, factor: f64, targets: &[f64]) {
             let label = format!("{D}-D {solver:?} target {target}: {info:?}");
             assert!(info.stokes_before > targets[0], "{label}");
             assert!(after <= target, "{label}");
-            // CG stops at the first iterate below the target; the direct solver lands on it.
+            // CG stops at the first iterate below the target (one Jacobi-preconditioned
+            // iteration at most halves the defect here, one fourth-order multigrid iteration
+            // cuts it by up to 10×); the direct solver lands on it.
             let floor = match solver {
                 CorrectionSolver::Direct => 0.999,
+                CorrectionSolver::Multigrid => 0.1,
                 _ => 0.5,
             };
             assert!(after >= floor * target, "{label}");

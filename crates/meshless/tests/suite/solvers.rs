@@ -14,8 +14,8 @@ use meshless::ops::sfem::{CellGradientKind, MeshSampling};
 use meshless::pde::{assemble, Formulation, NitscheParams, PoissonProblem, SineProduct};
 use meshless::solve::{
     conjugate_gradient, relative_residual, solve, Amg, AmgParams, AmgPreconditioner, Block,
-    Factorization, FillOrdering, KrylovParams, NullSpace, ResidualNorm, SolveError, SolverKind,
-    SolverParams,
+    Factorization, FillOrdering, KrylovParams, NullSpace, Preconditioner, ResidualNorm, SolveError,
+    SolverKind, SolverParams,
 };
 use meshless::sparse::CsrMatrix;
 use meshless::Point;
@@ -192,6 +192,59 @@ fn singular_block_systems_with_a_known_null_space() {
         Factorization::cholesky(&k, &[]).and_then(|f| f.solve(&b)),
         Err(SolveError::Factorisation { .. })
     ));
+}
+
+/// Each cycle the AMG can run (Gauss–Seidel or Chebyshev smoothing, V- or W-cycle, the
+/// prolongator smoothed 0 to 3 times, and [`AmgParams::fourth_order`] that combines them) is a
+/// symmetric positive definite preconditioner, as CG needs: `⟨M x, y⟩ = ⟨x, M y⟩` to round-off
+/// and `⟨M x, x⟩ > 0`; and CG with it solves the Laplacian to 1e-10.
+#[test]
+fn amg_cycles_are_symmetric_and_converge() {
+    let k = laplacian::<2>(48);
+    let n = k.n_rows();
+    let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).sin()).collect();
+    let y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos() + 0.1).collect();
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| a * b).sum::<f64>();
+    let mut variants = vec![AmgParams::fourth_order()];
+    for (degree, chebyshev, cycle) in [(1, 0, 2), (1, 3, 1), (0, 0, 1), (3, 2, 2)] {
+        let mut p = AmgParams::default();
+        p.prolongator_degree = degree;
+        p.chebyshev = chebyshev;
+        p.cycle = cycle;
+        variants.push(p);
+    }
+    for mut params in variants {
+        // Four levels or more, so that the W-cycle recurses.
+        params.max_coarse = 40;
+        let amg = AmgPreconditioner::new(&k, &[vec![1.0; n]], &params).unwrap();
+        let label = format!("{params:?}: {:?}", amg.amg);
+        assert!(amg.amg.n_levels() >= 3, "{label}");
+        let (mut mx, mut my) = (vec![0.0; n], vec![0.0; n]);
+        amg.apply(&x, &mut mx);
+        amg.apply(&y, &mut my);
+        let (a, b) = (dot(&mx, &y), dot(&x, &my));
+        assert!(
+            (a - b).abs() <= 1e-12 * a.abs().max(b.abs()),
+            "{label}: {a} vs {b}"
+        );
+        assert!(dot(&mx, &x) > 0.0 && dot(&my, &y) > 0.0, "{label}");
+        let krylov = KrylovParams {
+            target: 1e-10 * dot(&y, &y).sqrt(),
+            max_iterations: 60,
+            norm: ResidualNorm::Euclidean,
+            null_space: None,
+        };
+        let solution = conjugate_gradient(&k, &amg, &y, &krylov).unwrap();
+        assert!(relative_residual(&k, &solution.x, &y) <= 1e-10, "{label}");
+    }
+    // A cycle that never visits the coarse level is refused, naming the parameter.
+    let mut params = AmgParams::fourth_order();
+    params.cycle = 0;
+    let error = Amg::new(&k, &[vec![1.0; n]], &params).unwrap_err();
+    assert!(
+        matches!(&error, SolveError::Factorisation { kind: "amg", message } if message.contains("cycle")),
+        "{error}"
+    );
 }
 
 #[test]

@@ -17,8 +17,11 @@
 //!   needs `O(n)` iterations in 2-D (77× slower than Cholesky for a full correction at `10⁴`
 //!   nodes, 16× for a partial one);
 //! - conjugate gradients on the assembled `S` preconditioned by smoothed-aggregation multigrid
-//!   with the affine near null space: 77 iterations at `10⁴` nodes, 206 at `10⁵` (not yet
-//!   bounded; still 8× slower than Cholesky at `10⁵`), `BENCHMARKS.md`, "Correction".
+//!   with the affine near null space, set up for a fourth-order operator
+//!   ([`AmgParams::fourth_order`]: prolongator smoothed twice, Chebyshev smoothing, W-cycle):
+//!   27, 39, 39, 43 iterations at `10⁴`, `3·10⁴`, `10⁵`, `3·10⁵` nodes (the second-order
+//!   set-up needed 77 and 206 at `10⁴` and `10⁵`), but 4–9× slower than Cholesky at every size
+//!   measured (`BENCHMARKS.md`, "Fourth-order multigrid").
 //!
 //! Any other [`SystemSolver`] (PETSc on MPI ranks, `meshless-petsc`) can solve the system
 //! instead ([`correct_with`]): `S` is assembled, `D + 1` affinely independent nodes are pinned
@@ -43,10 +46,10 @@ use super::Operators;
 use crate::kernel::Weight;
 use crate::solve::{
     conjugate_gradient, refine, AmgParams, AmgPreconditioner, FactorStats, Factorization,
-    FillOrdering, Jacobi, KrylovParams, NullSpace, ResidualNorm, SolveError, SolverKind,
-    SolverParams, SystemSolver,
+    FillOrdering, Jacobi, KrylovParams, LinearOperator, NullSpace, ResidualNorm, SolveError,
+    SolverKind, SolverParams, SystemSolver,
 };
-use crate::sparse::VecCsr;
+use crate::sparse::{CsrMatrix, VecCsr};
 use crate::{Error, Point};
 use serde::Serialize;
 use system::{CorrectionSystem, SystemOperator};
@@ -100,7 +103,8 @@ pub struct CorrectionParams {
     /// Partial correction: stop once the defect norm (the Stokes error) is at most this value,
     /// instead of at `tolerance`.
     pub stokes_target: Option<f64>,
-    /// Set-up of the multigrid hierarchy ([`CorrectionSolver::Multigrid`]).
+    /// Set-up of the multigrid hierarchy ([`CorrectionSolver::Multigrid`]); the default is
+    /// [`AmgParams::fourth_order`].
     pub amg: AmgParams,
     /// Fill-reducing ordering of the Cholesky factor of `S` ([`CorrectionSolver::Direct`]).
     pub ordering: FillOrdering,
@@ -116,7 +120,7 @@ impl Default for CorrectionParams {
             tolerance: 1e-10,
             max_iterations: 100_000,
             stokes_target: None,
-            amg: AmgParams::default(),
+            amg: AmgParams::fourth_order(),
             ordering: FillOrdering::default(),
         }
     }
@@ -161,6 +165,11 @@ pub struct CorrectionInfo {
     /// Operator complexity of the multigrid hierarchy ([`CorrectionSolver::Multigrid`] only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub operator_complexity: Option<f64>,
+    /// Seconds from the start of the correction until the hierarchy is ready (the system,
+    /// its assembly and the set-up; [`CorrectionSolver::Multigrid`] only); the rest of
+    /// `seconds` is CG and the update.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub setup_seconds: Option<f64>,
     /// Ordering, factor size and phase times of the Cholesky factor of `S`
     /// ([`CorrectionSolver::Direct`] only).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -332,6 +341,7 @@ fn least_norm_correction_on<const D: usize>(
             seconds: clock.elapsed().as_secs_f64(),
             levels: None,
             operator_complexity: None,
+            setup_seconds: None,
             factor: None,
         };
         return Ok((gradient.clone(), info));
@@ -378,15 +388,14 @@ fn least_norm_correction_on<const D: usize>(
         CorrectionSolver::Multigrid => {
             let assembled = system.assemble();
             let amg = AmgPreconditioner::new(&assembled, null_space.basis(), &params.amg)?;
-            hierarchy = Some((amg.amg.n_levels(), amg.amg.operator_complexity()));
-            let krylov = KrylovParams {
-                target: goal,
-                max_iterations: params.max_iterations,
-                norm,
-                null_space: Some(&null_space),
-            };
-            let solution = conjugate_gradient(&assembled, &amg, &rhs, &krylov)?;
-            (solution.x, solution.iterations)
+            hierarchy = Some((
+                amg.amg.n_levels(),
+                amg.amg.operator_complexity(),
+                clock.elapsed().as_secs_f64(),
+            ));
+            let (x, _, iterations) =
+                restarted_cg(&assembled, &amg, &rhs, &null_space, norm, goal, params)?;
+            (x, iterations)
         }
         CorrectionSolver::Direct => {
             let full = params.tolerance * before;
@@ -448,6 +457,68 @@ fn least_norm_correction_on<const D: usize>(
     ))
 }
 
+/// The relative reduction each conjugate-gradient pass of [`restarted_cg`] asks of its
+/// right-hand side. One pass to the full tolerance (1e-10 relative) stalls at the round-off
+/// floor of the recursively updated residual on `S` (condition `~n²`): at 3·10⁵ nodes CG broke
+/// down at 6e-10 relative; two passes of 1e-6 reach 1e-10 in about the same iterations.
+const CG_PASS_REDUCTION: f64 = 1e-6;
+
+/// Conjugate gradients preconditioned by `m` on `S μ = r`, restarted from the true defect
+/// `r − S μ` (projected off the null space) after each pass: a pass stops at
+/// `max(goal, CG_PASS_REDUCTION ‖defect‖)`, the passes stop once the true defect is at most
+/// `goal`. Returns `μ`, its defect norm and the iterations of all passes.
+///
+/// # Errors
+/// [`SolveError::NoConvergence`] if the iterations exceed `params.max_iterations` or a pass
+/// does not halve the true defect; a pass's [`SolveError::Breakdown`].
+fn restarted_cg<const D: usize>(
+    s: &CsrMatrix,
+    m: &AmgPreconditioner,
+    rhs: &[Point<D>],
+    null_space: &NullSpace,
+    norm: ResidualNorm<'_>,
+    goal: f64,
+    params: &CorrectionParams,
+) -> Result<(Vec<Point<D>>, f64, usize)> {
+    let mut x = vec![Point::<D>::zeros(); rhs.len()];
+    let mut defect = rhs.to_vec();
+    let mut residual = norm.of(&defect);
+    let mut iterations = 0;
+    while residual > goal {
+        let krylov = KrylovParams {
+            target: goal.max(CG_PASS_REDUCTION * residual),
+            max_iterations: params.max_iterations - iterations,
+            norm,
+            null_space: Some(null_space),
+        };
+        let pass = conjugate_gradient(s, m, &defect, &krylov).map_err(|e| match e {
+            SolveError::NoConvergence { kind, residual, .. } => SolveError::NoConvergence {
+                kind,
+                iterations: params.max_iterations,
+                residual,
+            },
+            other => other,
+        })?;
+        iterations += pass.iterations;
+        x.iter_mut().zip(&pass.x).for_each(|(x, d)| *x += d);
+        let mut sx = vec![Point::<D>::zeros(); rhs.len()];
+        LinearOperator::apply(s, &x, &mut sx);
+        defect = rhs.iter().zip(&sx).map(|(r, s)| r - s).collect();
+        null_space.project(&mut defect);
+        let next = norm.of(&defect);
+        if next > goal && next > 0.5 * residual {
+            return Err(SolveError::NoConvergence {
+                kind: "restarted cg",
+                iterations,
+                residual: next,
+            }
+            .into());
+        }
+        residual = next;
+    }
+    Ok((x, residual, iterations))
+}
+
 /// The gradient corrected by the multipliers `μ` (`Ã = A + P(D Cᵀ μ)`) and what the correction
 /// did.
 #[allow(clippy::too_many_arguments)]
@@ -460,7 +531,7 @@ fn corrected_by<const D: usize>(
     defect_of: impl Fn(&VecCsr<D>) -> Vec<Point<D>>,
     defect_norm: impl Fn(&[Point<D>]) -> f64,
     clock: std::time::Instant,
-    hierarchy: Option<(usize, f64)>,
+    hierarchy: Option<(usize, f64, f64)>,
     factor_stats: Option<FactorStats>,
 ) -> (VecCsr<D>, CorrectionInfo) {
     let mut correction = vec![Point::<D>::zeros(); gradient.nnz()];
@@ -483,6 +554,7 @@ fn corrected_by<const D: usize>(
         seconds: clock.elapsed().as_secs_f64(),
         levels: hierarchy.map(|h| h.0),
         operator_complexity: hierarchy.map(|h| h.1),
+        setup_seconds: hierarchy.map(|h| h.2),
         factor: factor_stats,
     };
     (corrected, info)
