@@ -389,6 +389,40 @@ fn correction_makes_the_triple_compatible() {
     }
 }
 
+/// `--solver amg`: CG with the fourth-order multigrid reaches the direct solver's compatibility
+/// and reports its hierarchy and set-up time.
+#[test]
+fn multigrid_correction_reports_its_hierarchy() {
+    let r = json(&[
+        "operators",
+        "--n",
+        "2000",
+        "--gradient",
+        "dmls",
+        "--weight",
+        "singular",
+        "--correct",
+        "--solver",
+        "amg",
+        "--json",
+    ]);
+    let c = &r["correction"];
+    let before = c["stokes_before"].as_f64().unwrap();
+    assert!(before > 10.0, "{r}");
+    // The default tolerance: the defect down by 1e-10 (CG stops there; Cholesky overshoots).
+    assert!(r["stokes_error"].as_f64().unwrap() <= 1e-10 * before, "{r}");
+    assert!(r["consistency"]["order1"].as_f64().unwrap() < 1e-10, "{r}");
+    assert!(c["levels"].as_u64().unwrap() >= 2, "{r}");
+    assert!(c["operator_complexity"].as_f64().unwrap() > 1.0, "{r}");
+    let setup = c["setup_seconds"].as_f64().unwrap();
+    assert!(
+        setup > 0.0 && setup <= c["seconds"].as_f64().unwrap(),
+        "{r}"
+    );
+    let iterations = c["iterations"].as_u64().unwrap();
+    assert!((1..=60).contains(&iterations), "{r}");
+}
+
 #[test]
 fn partial_correction_sweep_holds_the_target() {
     let r = json(&[
