@@ -21,7 +21,7 @@
 //! The fourth-order correction system `S = C D Cᵀ` (condition `~h⁻⁴`) needs all three knobs
 //! ([`AmgParams::fourth_order`]): with one smoothing step of the prolongator, Gauss–Seidel and
 //! a V-cycle the iterations grow like `n^0.4` (77 at 10⁴ nodes, 186 at 3·10⁴); with `k` = 2,
-//! Chebyshev of degree 3 and a W-cycle they are 27, 39, 39, 43 at 10⁴, 3·10⁴, 10⁵, 3·10⁵
+//! Chebyshev of degree 3 and a W-cycle they are 27, 39, 40, 43 at 10⁴, 3·10⁴, 10⁵, 3·10⁵
 //! (`BENCHMARKS.md`, "Fourth-order multigrid").
 //!
 //! Why our own: the pure-Rust candidates were read, not adopted. `kryst` (4.x) is a PETSc-like
@@ -73,7 +73,7 @@ impl AmgParams {
     /// The set-up for the fourth-order correction system `S = C D Cᵀ` (a discrete Hessian
     /// energy, condition `~h⁻⁴`): prolongator smoothed twice, three Chebyshev steps before and
     /// after, W-cycle. Measured on the 2-D correction (`BENCHMARKS.md`, "Fourth-order
-    /// multigrid"): 27, 39, 39, 43 iterations at 10⁴, 3·10⁴, 10⁵, 3·10⁵ nodes against 77, 186,
+    /// multigrid"): 27, 39, 40, 43 iterations at 10⁴, 3·10⁴, 10⁵, 3·10⁵ nodes against 77, 186,
     /// 206 (10⁴ to 10⁵) for [`AmgParams::default`]; 20–22 in 3-D from 4·10³ to 3.6·10⁴.
     pub fn fourth_order() -> Self {
         AmgParams {

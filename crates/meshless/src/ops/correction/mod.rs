@@ -19,7 +19,7 @@
 //! - conjugate gradients on the assembled `S` preconditioned by smoothed-aggregation multigrid
 //!   with the affine near null space, set up for a fourth-order operator
 //!   ([`AmgParams::fourth_order`]: prolongator smoothed twice, Chebyshev smoothing, W-cycle):
-//!   27, 39, 39, 43 iterations at `10⁴`, `3·10⁴`, `10⁵`, `3·10⁵` nodes (the second-order
+//!   27, 39, 40, 43 iterations at `10⁴`, `3·10⁴`, `10⁵`, `3·10⁵` nodes (the second-order
 //!   set-up needed 77 and 206 at `10⁴` and `10⁵`), but 4–9× slower than Cholesky at every size
 //!   measured (`BENCHMARKS.md`, "Fourth-order multigrid").
 //!
