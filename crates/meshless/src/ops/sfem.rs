@@ -147,14 +147,66 @@ impl<const D: usize> MeshSampling<D> {
         weight: Weight,
         derivatives: CentroidDerivatives,
     ) -> Result<Self> {
+        Self::sample_on(mesh, points, h, order, weight, derivatives, None)
+    }
+
+    /// The sampling of a part of the mesh and cloud (a distributed run's piece,
+    /// [`crate::pde::piece`]): rows for the given `cells` and `nodes` only, in their order;
+    /// the faces of those cells are sampled (`n_faces` counts them), and the boundary faces are
+    /// the whole mesh's whose owning cell is one of `cells`, with [`BoundaryFace::cell`] that
+    /// cell's position in `cells`. With every cell and node it is [`MeshSampling::build`].
+    ///
+    /// # Errors
+    /// As [`MeshSampling::new`], naming mesh cells, faces and nodes by their global index.
+    ///
+    /// # Panics
+    /// As [`MeshSampling::new`], and if `cells` or `nodes` is not sorted, distinct and in range.
+    #[track_caller]
+    pub fn build_part(
+        mesh: &Mesh<D>,
+        points: &[Point<D>],
+        (h, order, weight): (f64, usize, Weight),
+        derivatives: CentroidDerivatives,
+        cells: &[usize],
+        nodes: &[usize],
+    ) -> Result<Self> {
+        let sorted = |v: &[usize], len: usize, what: &str| {
+            assert!(
+                v.windows(2).all(|w| w[0] < w[1]) && v.last().is_none_or(|&l| l < len),
+                "the part's {what} are sorted, distinct and exist"
+            );
+        };
+        sorted(cells, mesh.n_cells(), "cells");
+        sorted(nodes, points.len(), "nodes");
+        Self::sample_on(
+            mesh,
+            points,
+            h,
+            order,
+            weight,
+            derivatives,
+            Some((cells, nodes)),
+        )
+    }
+
+    /// [`MeshSampling::build`] on every cell and node, or [`MeshSampling::build_part`] on a
+    /// part.
+    fn sample_on(
+        mesh: &Mesh<D>,
+        points: &[Point<D>],
+        h: f64,
+        order: usize,
+        weight: Weight,
+        derivatives: CentroidDerivatives,
+        part: Option<(&[usize], &[usize])>,
+    ) -> Result<Self> {
         assert_eq!(mesh.dimension(), D, "SFEM needs a full-dimensional mesh");
         let n = points.len();
-        let cells = CellList::new(points, h)?;
+        let list = CellList::new(points, h)?;
         let geometry = mesh.geometry();
         let topology = mesh.topology();
-        let n_cells = mesh.n_cells();
         let sample = |x: &Point<D>, what: &'static str, index: usize, derivatives: bool| {
-            mls::sample(&cells, points, x, h, order, weight, derivatives).map_err(|e| match e {
+            mls::sample(&list, points, x, h, order, weight, derivatives).map_err(|e| match e {
                 Error::SingularMomentMatrix { neighbours, .. } => Error::UnsupportedSample {
                     what,
                     index,
@@ -166,15 +218,20 @@ impl<const D: usize> MeshSampling<D> {
                 other => other,
             })
         };
-        let cell_volumes: Vec<f64> = (0..n_cells).map(|c| mesh.cell_volume(c)).collect();
-        let cell_centroids: Vec<Point<D>> = (0..n_cells).map(|c| geometry.centroid(D, c)).collect();
+        let (cells, nodes): (Vec<usize>, Vec<usize>) = match part {
+            Some((cells, nodes)) => (cells.to_vec(), nodes.to_vec()),
+            None => ((0..mesh.n_cells()).collect(), (0..n).collect()),
+        };
+        let cell_volumes: Vec<f64> = cells.iter().map(|&c| mesh.cell_volume(c)).collect();
+        let cell_centroids: Vec<Point<D>> =
+            cells.iter().map(|&c| geometry.centroid(D, c)).collect();
         // Parallel results are collected before the first error is taken, so errors name the
         // lowest failing cell, face or node whatever the thread schedule.
         let at_centroids = derivatives == CentroidDerivatives::Sampled;
-        let cell_shapes: Vec<ShapeFunctions<D>> = cell_centroids
+        let cell_shapes: Vec<ShapeFunctions<D>> = cells
             .par_iter()
-            .enumerate()
-            .map(|(c, x)| sample(x, "cell", c, at_centroids))
+            .zip(&cell_centroids)
+            .map(|(&c, x)| sample(x, "cell", c, at_centroids))
             .collect::<Vec<_>>()
             .into_iter()
             .collect::<Result<_>>()?;
@@ -193,22 +250,37 @@ impl<const D: usize> MeshSampling<D> {
             (None, None)
         };
         drop(cell_shapes);
-        let node_shapes: Vec<ShapeFunctions<D>> = points
+        let node_shapes: Vec<ShapeFunctions<D>> = nodes
             .par_iter()
-            .enumerate()
-            .map(|(i, x)| sample(x, "node", i, false))
+            .map(|&i| sample(&points[i], "node", i, false))
             .collect::<Vec<_>>()
             .into_iter()
             .collect::<Result<_>>()?;
         let node_values = sampled_matrix(n, &node_shapes, |s, k| s.values[k]);
         drop(node_shapes);
+        // The faces of the cells, each once, and where each sits among them.
+        let faces: Vec<usize> = match part {
+            Some(_) => {
+                let mut faces: Vec<usize> = cells
+                    .iter()
+                    .flat_map(|&c| topology.facets(D, c).map(|(f, _)| f))
+                    .collect();
+                faces.sort_unstable();
+                faces.dedup();
+                faces
+            }
+            None => (0..topology.n_faces()).collect(),
+        };
+        let mut face_position = vec![u32::MAX; topology.n_faces()];
+        for (k, &f) in faces.iter().enumerate() {
+            face_position[f] = k as u32;
+        }
         // The first-moment correction C_F = M_F − Γ(F) x_Fᵀ of the non-planar interior faces
         // (in 2-D faces are segments, planar). Planar faces have M_F = Γ(F) x_Fᵀ up to
         // round-off in the face's own scale, and no correction.
-        let n_faces = topology.n_faces();
-        let corrections: Vec<Option<SMatrix<f64, D, D>>> = (0..n_faces)
-            .into_par_iter()
-            .map(|f| {
+        let corrections: Vec<Option<SMatrix<f64, D, D>>> = faces
+            .par_iter()
+            .map(|&f| {
                 if D < 3 || topology.is_boundary_face(f) {
                     return None;
                 }
@@ -219,47 +291,61 @@ impl<const D: usize> MeshSampling<D> {
             })
             .collect();
         let n_curved_faces = corrections.iter().filter(|c| c.is_some()).count();
-        let face_shapes: Vec<ShapeFunctions<D>> = (0..n_faces)
-            .into_par_iter()
-            .map(|f| {
-                let curved = corrections[f].is_some();
-                sample(&geometry.centroid(D - 1, f), "face", f, curved)
+        let face_shapes: Vec<ShapeFunctions<D>> = faces
+            .par_iter()
+            .zip(&corrections)
+            .map(|(&f, correction)| {
+                sample(
+                    &geometry.centroid(D - 1, f),
+                    "face",
+                    f,
+                    correction.is_some(),
+                )
             })
             .collect::<Vec<_>>()
             .into_iter()
             .collect::<Result<_>>()?;
-        let boundary_faces: Vec<BoundaryFace<D>> = mesh
+        let at_face = |f: usize| face_position[f] as usize;
+        // The boundary faces of the whole mesh, kept where the owning cell is one of `cells`.
+        let (boundary_faces, boundary_ids): (Vec<BoundaryFace<D>>, Vec<usize>) = mesh
             .outward_boundary_faces()
             .into_iter()
-            .map(|(f, vector_area)| BoundaryFace {
-                centroid: geometry.centroid(D - 1, f),
-                vector_area,
-                cell: topology.face_cells(f).next().expect("a face has a cell").0,
+            .filter_map(|(f, vector_area)| {
+                let owner = topology.face_cells(f).next().expect("a face has a cell").0;
+                let cell = match part {
+                    Some(_) => cells.binary_search(&owner).ok()?,
+                    None => owner,
+                };
+                let face = BoundaryFace {
+                    centroid: geometry.centroid(D - 1, f),
+                    vector_area,
+                    cell,
+                };
+                Some((face, f))
             })
-            .collect();
-        let boundary_ids: Vec<usize> = topology.boundary_faces().collect();
+            .unzip();
+        let boundary_shapes = boundary_ids.iter().map(|&f| &face_shapes[at_face(f)]);
         let boundary_values = CsrMatrix::from_parts(
             n,
-            offsets(boundary_ids.iter().map(|&f| face_shapes[f].nodes.len())),
-            boundary_ids
-                .iter()
-                .flat_map(|&f| face_shapes[f].nodes.iter().map(|&j| j as u32))
+            offsets(boundary_shapes.clone().map(|s| s.nodes.len())),
+            boundary_shapes
+                .clone()
+                .flat_map(|s| s.nodes.iter().map(|&j| j as u32))
                 .collect(),
-            boundary_ids
-                .iter()
-                .flat_map(|&f| face_shapes[f].values.iter().copied())
-                .collect(),
+            boundary_shapes.flat_map(|s| s.values.iter().copied()).collect(),
         );
-        let gauss_rows: Vec<Vec<(u32, Point<D>)>> = (0..n_cells)
-            .into_par_iter()
-            .map(|c| {
-                let length = topology.facets(D, c).map(|(f, _)| face_shapes[f].nodes.len());
+        let gauss_rows: Vec<Vec<(u32, Point<D>)>> = cells
+            .par_iter()
+            .map(|&c| {
+                let length = topology
+                    .facets(D, c)
+                    .map(|(f, _)| face_shapes[at_face(f)].nodes.len());
                 let mut row = Vec::with_capacity(length.sum());
                 for (f, o) in topology.facets(D, c) {
                     let o = f64::from(o);
                     let oriented = geometry.vector_area(f) * o;
-                    let s = &face_shapes[f];
-                    match &corrections[f] {
+                    let s = &face_shapes[at_face(f)];
+                    match &corrections[at_face(f)] {
                         None => row.extend(
                             s.nodes.iter().zip(&s.values).map(|(&j, &v)| (j as u32, oriented * v)),
                         ),
@@ -288,7 +374,7 @@ impl<const D: usize> MeshSampling<D> {
             boundary_values,
             gauss_gradient,
             node_values,
-            n_faces,
+            n_faces: faces.len(),
             n_curved_faces,
             consistent: None,
             volume_sfem: None,

@@ -247,6 +247,33 @@ pub(super) fn check_parameters<const D: usize>(
     modulus: (&'static str, f64),
     params: &NitscheParams,
 ) -> PdeResult<()> {
+    check_values(h, modulus, params)?;
+    let kind = match params.formulation {
+        Formulation::NodalSfem => CellGradientKind::GaussMls,
+        Formulation::Galerkin(kind) => kind,
+        // Several points per cell: no rank bound is known to be binding.
+        Formulation::Consistent(_) => return Ok(()),
+        // The node-position derivatives put a diagonal term in A*: no rank bound binds;
+        // under-integration shows in the solve instead (super::nitsche_vsfem).
+        Formulation::NodalVsfem => return Ok(()),
+    };
+    let samples = sampling.rank_bound(kind);
+    if params.stabilisation == 0.0 && samples < sampling.n_nodes() {
+        return Err(PdeError::SingularUnstabilisedSystem {
+            unknowns: sampling.n_nodes(),
+            samples,
+        });
+    }
+    Ok(())
+}
+
+/// Checks that `h`, the penalty and the material `modulus` (name, value) are positive and
+/// finite and that `δ ≥ 0`.
+pub(super) fn check_values(
+    h: f64,
+    modulus: (&'static str, f64),
+    params: &NitscheParams,
+) -> PdeResult<()> {
     for (name, value) in [
         ("h", h),
         ("the penalty coefficient", params.penalty),
@@ -265,22 +292,6 @@ pub(super) fn check_parameters<const D: usize>(
             name: "the stabilisation δ",
             range: "non-negative and finite",
             value: params.stabilisation,
-        });
-    }
-    let kind = match params.formulation {
-        Formulation::NodalSfem => CellGradientKind::GaussMls,
-        Formulation::Galerkin(kind) => kind,
-        // Several points per cell: no rank bound is known to be binding.
-        Formulation::Consistent(_) => return Ok(()),
-        // The node-position derivatives put a diagonal term in A*: no rank bound binds;
-        // under-integration shows in the solve instead (super::nitsche_vsfem).
-        Formulation::NodalVsfem => return Ok(()),
-    };
-    let samples = sampling.rank_bound(kind);
-    if params.stabilisation == 0.0 && samples < sampling.n_nodes() {
-        return Err(PdeError::SingularUnstabilisedSystem {
-            unknowns: sampling.n_nodes(),
-            samples,
         });
     }
     Ok(())

@@ -26,17 +26,14 @@
 //! of them empty), a piece's rows may belong to nodes of other pieces.
 
 use super::exact::ExactSolution;
-use super::nitsche::{boundary_terms, finite, nitsche_terms, NitscheParams};
+use super::nitsche::{boundary_terms, check_values, finite, nitsche_terms, NitscheParams};
 use super::norms::SquaredSums;
 use super::{Formulation, GalerkinFlux, PdeError, PdeResult, PoissonProblem};
 use crate::kernel::Weight;
 use crate::mesh::Mesh;
-use crate::neighbors::CellList;
-use crate::ops::mls::{shape_functions, ShapeFunctions};
-use crate::ops::sfem::{BoundaryFace, CellGradientKind};
+use crate::ops::sfem::{BoundaryFace, CellGradientKind, CentroidDerivatives, MeshSampling};
 use crate::sparse::{CsrMatrix, GramSum};
-use crate::{Error, Point, Result};
-use rayon::prelude::*;
+use crate::{Point, Result};
 
 pub use super::nitsche::weights_from_sums;
 
@@ -126,130 +123,23 @@ impl<const D: usize> PieceSampling<D> {
         weight: Weight,
         piece: Piece,
     ) -> Result<Self> {
-        assert_eq!(mesh.dimension(), D, "SFEM needs a full-dimensional mesh");
-        let sorted = |v: &[usize], len: usize, what: &str| {
-            assert!(
-                v.windows(2).all(|w| w[0] < w[1]) && v.last().is_none_or(|&l| l < len),
-                "the piece's {what} are sorted, distinct and exist"
-            );
-        };
-        sorted(&piece.cells, mesh.n_cells(), "cells");
-        sorted(&piece.nodes, points.len(), "nodes");
-        let n = points.len();
-        let list = CellList::new(points, h)?;
-        let geometry = mesh.geometry();
-        let topology = mesh.topology();
-        let sample = |x: &Point<D>, what: &'static str, index: usize| {
-            shape_functions(&list, points, x, h, order, weight).map_err(|e| match e {
-                Error::SingularMomentMatrix { neighbours, .. } => Error::UnsupportedSample {
-                    what,
-                    index,
-                    position: x.as_slice().to_vec(),
-                    neighbours,
-                    h,
-                    order,
-                },
-                other => other,
-            })
-        };
-        let cell_volumes: Vec<f64> = piece.cells.iter().map(|&c| mesh.cell_volume(c)).collect();
-        let cell_centroids: Vec<Point<D>> =
-            piece.cells.iter().map(|&c| geometry.centroid(D, c)).collect();
-        let cell_shapes: Vec<ShapeFunctions<D>> = piece
-            .cells
-            .par_iter()
-            .zip(&cell_centroids)
-            .map(|(&c, x)| sample(x, "cell", c))
-            .collect::<Vec<_>>()
-            .into_iter()
-            .collect::<Result<_>>()?;
-        let cell_values = values_matrix(n, &cell_shapes);
-        drop(cell_shapes);
-        // The faces of the piece's cells, each sampled once.
-        let mut faces: Vec<usize> = piece
-            .cells
-            .iter()
-            .flat_map(|&c| topology.facets(D, c).map(|(f, _)| f))
-            .collect();
-        faces.sort_unstable();
-        faces.dedup();
-        let face_shapes: Vec<ShapeFunctions<D>> = faces
-            .par_iter()
-            .map(|&f| sample(&geometry.centroid(D - 1, f), "face", f))
-            .collect::<Vec<_>>()
-            .into_iter()
-            .collect::<Result<_>>()?;
-        let shape_of = |f: usize| &face_shapes[faces.binary_search(&f).expect("a piece face")];
-        let gauss_rows: Vec<Vec<(u32, Point<D>)>> = piece
-            .cells
-            .par_iter()
-            .map(|&c| {
-                let mut row = Vec::new();
-                for (f, o) in topology.facets(D, c) {
-                    let o = f64::from(o);
-                    let oriented = geometry.vector_area(f) * o;
-                    let s = shape_of(f);
-                    // The first-moment term of MeshSampling::new (non-planar interior faces).
-                    if D >= 3 && !topology.is_boundary_face(f) {
-                        let correction = geometry.face_first_moment(f)
-                            - geometry.vector_area(f) * geometry.centroid(D - 1, f).transpose();
-                        row.extend(
-                            s.nodes
-                                .iter()
-                                .zip(&s.values)
-                                .zip(&s.gradients)
-                                .map(|((&j, &v), g)| (j as u32, oriented * v + correction * g * o)),
-                        );
-                    } else {
-                        row.extend(
-                            s.nodes.iter().zip(&s.values).map(|(&j, &v)| (j as u32, oriented * v)),
-                        );
-                    }
-                }
-                row
-            })
-            .collect();
-        let gauss_gradient = std::array::from_fn(|a| {
-            let rows = gauss_rows
-                .iter()
-                .map(|row| row.iter().map(|(j, g)| (*j, g[a])).collect())
-                .collect();
-            CsrMatrix::from_rows(n, rows)
-        });
-        drop(gauss_rows);
-        // The boundary faces of the whole mesh, kept where the owning cell is the piece's.
-        let mut boundary_faces = Vec::new();
-        let mut boundary_rows = Vec::new();
-        for (f, vector_area) in mesh.outward_boundary_faces() {
-            let owner = topology.face_cells(f).next().expect("a face has a cell").0;
-            if let Ok(local) = piece.cells.binary_search(&owner) {
-                boundary_faces.push(BoundaryFace {
-                    centroid: geometry.centroid(D - 1, f),
-                    vector_area,
-                    cell: local,
-                });
-                boundary_rows.push(shape_row(shape_of(f)));
-            }
-        }
-        let boundary_values = CsrMatrix::from_rows(n, boundary_rows);
-        drop(face_shapes);
-        let node_shapes: Vec<ShapeFunctions<D>> = piece
-            .nodes
-            .par_iter()
-            .map(|&i| sample(&points[i], "node", i))
-            .collect::<Vec<_>>()
-            .into_iter()
-            .collect::<Result<_>>()?;
-        let node_values = values_matrix(n, &node_shapes);
+        let sampling = MeshSampling::build_part(
+            mesh,
+            points,
+            (h, order, weight),
+            CentroidDerivatives::Skipped,
+            &piece.cells,
+            &piece.nodes,
+        )?;
         Ok(PieceSampling {
             piece,
-            cell_volumes,
-            cell_centroids,
-            cell_values,
-            gauss_gradient,
-            boundary_faces,
-            boundary_values,
-            node_values,
+            cell_volumes: sampling.cell_volumes,
+            cell_centroids: sampling.cell_centroids,
+            cell_values: sampling.cell_values,
+            gauss_gradient: sampling.gauss_gradient,
+            boundary_faces: sampling.boundary_faces,
+            boundary_values: sampling.boundary_values,
+            node_values: sampling.node_values,
         })
     }
 
@@ -475,33 +365,5 @@ fn check_parameters(h: f64, diffusivity: f64, params: &NitscheParams) -> PdeResu
             value: f64::NAN,
         });
     }
-    for (name, value) in [
-        ("h", h),
-        ("the penalty coefficient", params.penalty),
-        ("the diffusivity", diffusivity),
-    ] {
-        if !(value > 0.0 && value.is_finite()) {
-            return Err(PdeError::InvalidParameter {
-                name,
-                range: "positive and finite",
-                value,
-            });
-        }
-    }
-    if !(params.stabilisation >= 0.0 && params.stabilisation.is_finite()) {
-        return Err(PdeError::InvalidParameter {
-            name: "the stabilisation δ",
-            range: "non-negative and finite",
-            value: params.stabilisation,
-        });
-    }
-    Ok(())
-}
-
-fn shape_row<const D: usize>(s: &ShapeFunctions<D>) -> Vec<(u32, f64)> {
-    s.nodes.iter().zip(&s.values).map(|(&j, &v)| (j as u32, v)).collect()
-}
-
-fn values_matrix<const D: usize>(n: usize, shapes: &[ShapeFunctions<D>]) -> CsrMatrix {
-    CsrMatrix::from_rows(n, shapes.iter().map(shape_row).collect())
+    check_values(h, ("the diffusivity", diffusivity), params)
 }

@@ -129,7 +129,8 @@ fn mesh_integrated_sfem_is_compatible_and_linearly_consistent_in_3d() {
 
 /// A sampling that skips the derivatives at the centroids (and at the nodes, and on planar
 /// faces) holds the same values and Gauss-MLS gradients as the full one, bit for bit, on
-/// planar and non-planar faces; the one-point gradients it cannot give are an error.
+/// planar and non-planar faces, as does a part made of every cell and node; the one-point
+/// gradients it cannot give are an error.
 #[test]
 fn a_sampling_without_centroid_derivatives_keeps_the_rest_and_refuses_one_point_gradients() {
     let (points, h) = cloud(300);
@@ -160,6 +161,21 @@ fn a_sampling_without_centroid_derivatives_keeps_the_rest_and_refuses_one_point_
             "{kind:?}: only jittered hexahedra have non-planar faces"
         );
         assert!(lean.cell_gradients.is_none() && lean.cell_diffuse_gradients.is_none());
+        // A part made of every cell and node is the whole sampling.
+        let whole = MeshSampling::build_part(
+            &mesh,
+            &points,
+            (h, 1, Weight::default()),
+            CentroidDerivatives::Skipped,
+            &(0..mesh.n_cells()).collect::<Vec<_>>(),
+            &(0..points.len()).collect::<Vec<_>>(),
+        )
+        .expect("MLS");
+        assert_eq!(whole.gauss_gradient, lean.gauss_gradient, "{kind:?}");
+        assert_eq!(whole.boundary_values, lean.boundary_values, "{kind:?}");
+        assert_eq!(whole.node_values, lean.node_values, "{kind:?}");
+        assert_eq!(whole.boundary_faces, lean.boundary_faces, "{kind:?}");
+        assert_eq!(whole.n_faces, lean.n_faces, "{kind:?}");
         for one_point in [
             CellGradientKind::OnePointFmls,
             CellGradientKind::OnePointDmls,
