@@ -196,7 +196,7 @@ pub fn assemble<const D: usize>(
                 sampling.cell_volumes.iter().map(|v| kappa / v).collect(),
                 scalar_flux(
                     sampling,
-                    &*galerkin_gradient,
+                    &galerkin_gradient,
                     &cell_to_face(sampling, &volumes, params.galerkin_flux),
                     kappa,
                 ),
