@@ -24,8 +24,9 @@ fn eos() -> EquationOfState {
     }
 }
 
-/// A jittered `m × m` lattice of the unit square, random velocities of size `speed`.
-fn jittered(m: usize, speed: f64, seed: u64) -> (Vec<Point<2>>, Vec<Point<2>>) {
+/// A jittered `m × m` lattice of the unit square (every particle inside), random velocities of
+/// size `speed` (also the walls suite's).
+pub(crate) fn jittered(m: usize, speed: f64, seed: u64) -> (Vec<Point<2>>, Vec<Point<2>>) {
     let mut rng = SplitMix64::new(seed);
     let dx = 1.0 / m as f64;
     let mut x = Vec::new();

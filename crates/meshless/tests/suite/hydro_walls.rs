@@ -12,6 +12,8 @@ use meshless::progress::Silent;
 use meshless::volume::{VolumeFunction, WallBox, WallSphVolumes};
 use meshless::{Error, Point};
 
+use crate::hydro::jittered;
+
 fn gas(sound_speed: f64) -> EquationOfState {
     EquationOfState {
         kind: EquationOfStateKind::IdealGas,
@@ -20,26 +22,6 @@ fn gas(sound_speed: f64) -> EquationOfState {
         background_pressure: 0.0,
         gamma: 1.4,
     }
-}
-
-/// A jittered `m × m` lattice of the unit square (every particle inside), random velocities.
-fn jittered(m: usize, speed: f64, seed: u64) -> (Vec<Point<2>>, Vec<Point<2>>) {
-    let mut rng = SplitMix64::new(seed);
-    let dx = 1.0 / m as f64;
-    let mut x = Vec::new();
-    let mut v = Vec::new();
-    for k in 0..m * m {
-        let (a, b) = ((k % m) as f64, (k / m) as f64);
-        x.push(Point::<2>::new(
-            (a + 0.5 + 0.5 * (rng.next_f64() - 0.5)) * dx,
-            (b + 0.5 + 0.5 * (rng.next_f64() - 0.5)) * dx,
-        ));
-        v.push(Point::<2>::new(
-            speed * (2.0 * rng.next_f64() - 1.0),
-            speed * (2.0 * rng.next_f64() - 1.0),
-        ));
-    }
-    (x, v)
 }
 
 fn walled(h: f64, artificial: f64) -> Fluid<2, WallSphVolumes<2>> {
