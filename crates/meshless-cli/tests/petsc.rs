@@ -22,8 +22,16 @@ fn case() -> String {
     path.to_str().unwrap().to_string()
 }
 
+/// Open MPI 4.1 races on its session directory when two `mpirun`s start at once (`mkdir`
+/// of `/tmp/ompi.<host>.<uid>` fails with "File exists" and the run aborts), and the test
+/// harness runs tests on several threads: launch one at a time.
+static ONE_MPIRUN_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// `mpirun -n ranks meshless args`.
 fn mpirun(ranks: usize, args: &[&str]) -> Output {
+    let _launch = ONE_MPIRUN_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     Command::new("mpirun")
         .args(["--oversubscribe", "-n", &ranks.to_string()])
         .arg(env!("CARGO_BIN_EXE_meshless"))

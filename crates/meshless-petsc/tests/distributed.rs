@@ -21,9 +21,17 @@ use meshless::sparse::CsrMatrix;
 use meshless_petsc::{Error, PetscSolver, Session};
 use std::process::Command;
 
+/// Open MPI 4.1 races on its session directory when two `mpirun`s start at once (`mkdir`
+/// of `/tmp/ompi.<host>.<uid>` fails with "File exists" and the run aborts), and the test
+/// harness runs tests on several threads: launch one at a time.
+static ONE_MPIRUN_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Runs the test `name` of this binary on `ranks` MPI ranks; panics with the ranks' output
 /// unless every rank succeeded.
 fn on_ranks(name: &str, ranks: usize) {
+    let _launch = ONE_MPIRUN_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     let output = Command::new("mpirun")
         .args(["--oversubscribe", "-n", &ranks.to_string()])
         .arg(std::env::current_exe().unwrap())
