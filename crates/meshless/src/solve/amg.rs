@@ -12,8 +12,10 @@
 //!    iteration, `k` = [`AmgParams::prolongator_degree`] (1 by default);
 //! 5. Galerkin coarse operator `A_c = Pᵀ A P`.
 //!
-//! The cycle is a V-cycle (or a W-cycle, [`AmgParams::cycle`]) with forward Gauss–Seidel before
-//! and backward Gauss–Seidel after the coarse correction, or the same Chebyshev polynomial in
+//! The cycle is a V-cycle (or a W-cycle, [`AmgParams::cycle`]) with forward ℓ1 hybrid
+//! Gauss–Seidel before and backward after the coarse correction ([`super::gauss_seidel`]: blocks
+//! of rows swept in parallel; the fine level is renumbered breadth-first first, so the blocks
+//! are slabs), or the same Chebyshev polynomial in
 //! `D⁻¹A` on both sides ([`AmgParams::chebyshev`]), so the preconditioner is symmetric, as CG
 //! needs; the coarsest level is a dense pseudo-inverse (which keeps an exact null space, as the
 //! correction's has, harmless). It runs on blocks of right-hand sides ([`Block`]).
@@ -33,6 +35,7 @@
 //! not timed on our matrices (session time); that comparison is still open.
 
 use super::block::{Block, CHUNK};
+use super::gauss_seidel::{breadth_first_order, permuted, HybridGaussSeidel, PARALLEL_ROWS};
 use super::operator::LinearOperator;
 use super::preconditioner::Preconditioner;
 use super::SolveError;
@@ -102,6 +105,7 @@ impl Default for AmgParams {
 struct Level {
     a: CsrMatrix,
     inverse_diagonal: Vec<f64>,
+    gauss_seidel: HybridGaussSeidel,
     /// `ρ(D⁻¹A)` estimated by power iteration (a lower bound, in practice): the lower end of
     /// the Chebyshev interval is `rho / CHEBYSHEV_RATIO`.
     rho: f64,
@@ -119,6 +123,9 @@ struct Level {
 /// A smoothed-aggregation hierarchy, used as a [`Preconditioner`] (one V-cycle per
 /// application).
 pub struct Amg {
+    /// The breadth-first order of the fine level (`order[new] = old`), when it is swept by
+    /// Gauss–Seidel in parallel blocks; every level is built on the renumbered matrix.
+    order: Option<Vec<usize>>,
     levels: Vec<Level>,
     /// The pseudo-inverse of the coarsest matrix.
     coarse: DMatrix<f64>,
@@ -167,21 +174,30 @@ impl Amg {
             });
         }
         let mut levels = Vec::new();
-        let mut current = a.clone();
-        // Near-null vectors as n × k row-major.
+        // Parallel Gauss–Seidel blocks need a compact numbering; Chebyshev does not care.
+        let split = params.chebyshev == 0 && a.n_rows() > PARALLEL_ROWS;
+        let order = split.then(|| breadth_first_order(a));
+        let mut current = match &order {
+            Some(order) => permuted(a, order),
+            None => a.clone(),
+        };
+        let old = |new: usize| order.as_ref().map_or(new, |order| order[new]);
+        // Near-null vectors as n × k row-major, in the new order.
         let k = near_null.len();
         let mut b: Vec<f64> = (0..a.n_rows())
-            .flat_map(|i| near_null.iter().map(move |v| v[i]))
+            .flat_map(|i| near_null.iter().map(move |v| v[old(i)]))
             .collect();
         let mut width = k;
         loop {
             let n = current.n_rows();
             let diagonal = LinearOperator::<f64>::diagonal(&current).unwrap_or_default();
             if let Some(row) = diagonal.iter().position(|d| d.is_nan() || *d <= 0.0) {
+                // The fine level's rows in the caller's numbering.
+                let reported = if levels.is_empty() { old(row) } else { row };
                 return Err(SolveError::Factorisation {
                     kind: "amg",
                     message: format!(
-                        "level {} row {row}: diagonal {} is not positive",
+                        "level {} row {reported}: diagonal {} is not positive",
                         levels.len(),
                         diagonal[row]
                     ),
@@ -189,19 +205,14 @@ impl Amg {
             }
             let inverse_diagonal: Vec<f64> = diagonal.iter().map(|d| 1.0 / d).collect();
             // The coarsest level: solved densely.
-            let finish = |levels, current: &CsrMatrix| Amg {
-                levels,
-                coarse: pseudo_inverse(current),
-                coarse_nnz: current.nnz(),
-            };
             if n <= params.max_coarse || levels.len() + 1 >= params.max_levels {
-                return Ok(finish(levels, &current));
+                break;
             }
             let (aggregate, n_aggregates) = aggregate(&current, params.strength);
             let (t, b_coarse, coarse_width) = tentative(&aggregate, n_aggregates, &b, width);
             if t.n_cols() >= n {
                 // No coarsening (every node isolated): stop here.
-                return Ok(finish(levels, &current));
+                break;
             }
             let rho = spectral_radius(&current, &inverse_diagonal);
             let bound = if params.chebyshev > 0 {
@@ -221,6 +232,7 @@ impl Amg {
             let coarse_matrix = multiply(&r, &ap);
             drop(ap);
             levels.push(Level {
+                gauss_seidel: HybridGaussSeidel::new(&current),
                 a: std::mem::replace(&mut current, coarse_matrix),
                 inverse_diagonal,
                 rho,
@@ -231,6 +243,12 @@ impl Amg {
             b = b_coarse;
             width = coarse_width;
         }
+        Ok(Amg {
+            order,
+            levels,
+            coarse: pseudo_inverse(&current),
+            coarse_nnz: current.nnz(),
+        })
     }
 
     /// The number of levels, the coarsest included.
@@ -293,7 +311,7 @@ impl Smoother {
     fn smooth<T: Block>(&self, l: &Level, b: &[T], x: &mut [T], reverse: bool) {
         if self.chebyshev == 0 {
             for _ in 0..self.sweeps {
-                gauss_seidel(&l.a, &l.inverse_diagonal, b, x, reverse);
+                l.gauss_seidel.sweep(&l.a, b, x, reverse);
             }
         } else {
             for _ in 0..self.sweeps {
@@ -386,32 +404,16 @@ impl<T: Block> Preconditioner<T> for AmgPreconditioner {
             chebyshev: self.chebyshev,
             cycle: self.cycle,
         };
-        self.amg.cycle(0, r, z, &smoother);
-    }
-}
-
-/// One Gauss–Seidel sweep on `A x = b` (forward, or backward when `reverse`).
-fn gauss_seidel<T: Block>(
-    a: &CsrMatrix,
-    inverse_diagonal: &[f64],
-    b: &[T],
-    x: &mut [T],
-    reverse: bool,
-) {
-    let mut relax = |i: usize| {
-        let (columns, values) = a.row(i);
-        let mut s = b[i];
-        for (&j, &v) in columns.iter().zip(values) {
-            if j as usize != i {
-                s -= x[j as usize] * v;
-            }
+        let Some(order) = &self.amg.order else {
+            self.amg.cycle(0, r, z, &smoother);
+            return;
+        };
+        let r_new: Vec<T> = order.par_iter().map(|&old| r[old]).collect();
+        let mut z_new = vec![T::zero(); r.len()];
+        self.amg.cycle(0, &r_new, &mut z_new, &smoother);
+        for (&old, z_new) in order.iter().zip(z_new) {
+            z[old] = z_new;
         }
-        x[i] = s * inverse_diagonal[i];
-    };
-    if reverse {
-        (0..a.n_rows()).rev().for_each(&mut relax);
-    } else {
-        (0..a.n_rows()).for_each(&mut relax);
     }
 }
 

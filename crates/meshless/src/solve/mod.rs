@@ -8,7 +8,8 @@
 //! - [`preconditioner`]: the [`Preconditioner`] trait, identity and Jacobi;
 //! - [`direct`]: faer Cholesky and LU with pinned rows, and iterative refinement;
 //! - [`null_space`]: a known null space, projected out;
-//! - [`amg`]: smoothed-aggregation algebraic multigrid with a near-null-space input.
+//! - [`amg`]: smoothed-aggregation algebraic multigrid with a near-null-space input, smoothed
+//!   by the ℓ1 hybrid Gauss–Seidel of `gauss_seidel`.
 //!
 //! [`solve`] is the convenient entry point for one assembled system: it reports which method
 //! ran, its iterations, the relative residual `‖b − Kx‖ / ‖b‖` and its wall time, and fails with
@@ -17,6 +18,7 @@
 pub mod amg;
 mod block;
 pub mod direct;
+mod gauss_seidel;
 pub mod krylov;
 pub mod null_space;
 pub mod operator;

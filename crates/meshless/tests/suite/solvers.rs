@@ -109,6 +109,29 @@ fn amg_cg_solves_the_laplacians() {
     let k = laplacian::<3>(16);
     let b: Vec<f64> = (0..k.n_rows()).map(|i| ((i % 13) as f64).cos()).collect();
     check_amg_against_cholesky(&k, &b, 20, "7-point");
+    // Above 16 384 rows the fine level is renumbered breadth-first and swept in parallel
+    // blocks; a scrambled numbering checks that the preconditioner maps back to the caller's.
+    let m = 140;
+    let n = m * m;
+    let scramble = |i: usize| i * 7919 % n;
+    let grid = laplacian::<2>(m);
+    let mut rows = vec![Vec::new(); n];
+    for (i, row) in rows.iter_mut().enumerate() {
+        let (columns, values) = grid.row(i);
+        *row = columns
+            .iter()
+            .map(|&j| scramble(j as usize) as u32)
+            .zip(values.iter().copied())
+            .collect();
+        row.sort_by_key(|e| e.0);
+    }
+    let mut scrambled = vec![Vec::new(); n];
+    for (i, row) in rows.into_iter().enumerate() {
+        scrambled[scramble(i)] = row;
+    }
+    let k = CsrMatrix::from_rows(n, scrambled);
+    let b: Vec<f64> = (0..n).map(|i| ((i % 23) as f64).sin()).collect();
+    check_amg_against_cholesky(&k, &b, 20, "scrambled 5-point, parallel blocks");
 }
 
 #[test]

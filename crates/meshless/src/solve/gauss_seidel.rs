@@ -1,0 +1,322 @@
+//! The multigrid smoother: ℓ1 hybrid Gauss–Seidel (Baker, Falgout, Kolev & Yang 2011,
+//! "Multigrid smoothers for ultraparallel computing", §6), and the breadth-first order that
+//! makes its blocks compact.
+//!
+//! A level of more than [`PARALLEL_ROWS`] rows is cut into [`BLOCKS`] contiguous blocks; each
+//! block is swept by Gauss–Seidel with its own new values and reads the other blocks' values of
+//! the previous sweep, so the blocks run in parallel. Row `i` is divided by
+//! `d̃_i = a_ii + Σ_{j ∉ block(i)} |a_ij|`, which makes `M + Mᵀ − A` positive definite for
+//! every SPD `A` (`M` the forward sweep's matrix `D̃ + L` of the block diagonal), so the
+//! smoother converges, and the backward sweep's matrix is `Mᵀ`, so forward before and backward
+//! after the coarse correction keep the V-cycle symmetric, as CG needs. Smaller levels are one
+//! block: the classical sweep.
+//!
+//! The blocks are fixed by the row count alone, never by the thread count, so the answer is the
+//! same on every machine. They only help when a block's rows are neighbours of each other: on
+//! a quasi-random (Halton) numbering most of a row's couplings would cross blocks and the ℓ1
+//! term would double the diagonal. [`breadth_first_order`] renumbers the fine level by the
+//! fronts of a breadth-first search, so each block is a slab whose couplings cross only into
+//! the slabs beside it. On the 2-D peer problem this costs one CG iteration (15 against 14 at
+//! 60 000 nodes, 17 against 15 at 200 000) and saves about 10 % of the solve on two cores
+//! (`BENCHMARKS.md`); smaller blocks (8 192 rows) cost 3–4 iterations and saved nothing. (A
+//! multicolour Gauss–Seidel, parallel too, was measured slower: its sweep over one colour's
+//! scattered rows costs more than the serial sweep.)
+
+use super::block::Block;
+use crate::sparse::CsrMatrix;
+use rayon::prelude::*;
+use std::collections::VecDeque;
+
+/// Blocks of a level that is swept in parallel (more than the two cores of our machines, so
+/// that work stealing evens out blocks of unequal cost).
+pub(super) const BLOCKS: usize = 4;
+
+/// Levels with more rows than this are swept in [`BLOCKS`] parallel blocks.
+pub(super) const PARALLEL_ROWS: usize = 16384;
+
+/// ℓ1 hybrid Gauss–Seidel on one matrix: the block length and the inverse of the modified
+/// diagonal `d̃`.
+#[derive(Debug)]
+pub(super) struct HybridGaussSeidel {
+    block_rows: usize,
+    inverse_diagonal: Vec<f64>,
+}
+
+impl HybridGaussSeidel {
+    /// The smoother of `a` (positive diagonal, checked by the caller).
+    pub(super) fn new(a: &CsrMatrix) -> Self {
+        let n = a.n_rows();
+        let block_rows = if n > PARALLEL_ROWS {
+            n.div_ceil(BLOCKS)
+        } else {
+            n.max(1)
+        };
+        let inverse_diagonal = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let start = i / block_rows * block_rows;
+                let block = start..start + block_rows;
+                let (columns, values) = a.row(i);
+                let mut d = 0.0;
+                for (&j, &v) in columns.iter().zip(values) {
+                    let j = j as usize;
+                    if j == i {
+                        d += v;
+                    } else if !block.contains(&j) {
+                        d += v.abs();
+                    }
+                }
+                1.0 / d
+            })
+            .collect();
+        HybridGaussSeidel {
+            block_rows,
+            inverse_diagonal,
+        }
+    }
+
+    /// One sweep on `A x = b`, forward in every block (backward when `reverse`):
+    /// `x_i ← x_i + (b_i − Σ_j a_ij x_j) / d̃_i`, with the block's newest `x_j`.
+    pub(super) fn sweep<T: Block>(&self, a: &CsrMatrix, b: &[T], x: &mut [T], reverse: bool) {
+        let split = a.n_rows() > self.block_rows;
+        let previous: Vec<T> = if split { x.to_vec() } else { Vec::new() };
+        x.par_chunks_mut(self.block_rows).enumerate().for_each(|(k, own)| {
+            let start = k * self.block_rows;
+            let block = start..start + own.len();
+            let mut relax = |i: usize| {
+                let (columns, values) = a.row(i);
+                let mut s = b[i];
+                for (&j, &v) in columns.iter().zip(values) {
+                    let j = j as usize;
+                    if block.contains(&j) {
+                        s -= own[j - start] * v;
+                    } else {
+                        s -= previous[j] * v;
+                    }
+                }
+                own[i - start] += s * self.inverse_diagonal[i];
+            };
+            if reverse {
+                block.clone().rev().for_each(&mut relax);
+            } else {
+                block.clone().for_each(&mut relax);
+            }
+        });
+    }
+}
+
+/// A breadth-first order of the rows of the symmetric pattern of `a`: each connected component
+/// from the last row a first search from its lowest row reaches (a pseudo-peripheral row),
+/// neighbours in index order. `order[new] = old`. Consecutive rows are then on the same or
+/// adjacent fronts, so a range of rows is a slab of the domain.
+pub(super) fn breadth_first_order(a: &CsrMatrix) -> Vec<usize> {
+    let n = a.n_rows();
+    let mut order = Vec::with_capacity(n);
+    let mut visited = vec![false; n];
+    let mut queue = VecDeque::new();
+    for seed in 0..n {
+        if visited[seed] {
+            continue;
+        }
+        // The first search marks the component; unmark it for the second.
+        let component_start = order.len();
+        search(a, seed, &mut visited, &mut queue, &mut order);
+        let start = order[order.len() - 1];
+        for &i in &order[component_start..] {
+            visited[i] = false;
+        }
+        order.truncate(component_start);
+        search(a, start, &mut visited, &mut queue, &mut order);
+    }
+    order
+}
+
+/// Appends to `order` the rows a breadth-first search from `seed` reaches, marking them.
+fn search(
+    a: &CsrMatrix,
+    seed: usize,
+    visited: &mut [bool],
+    queue: &mut VecDeque<usize>,
+    order: &mut Vec<usize>,
+) {
+    visited[seed] = true;
+    queue.push_back(seed);
+    while let Some(i) = queue.pop_front() {
+        order.push(i);
+        for &j in a.row(i).0 {
+            let j = j as usize;
+            if !visited[j] {
+                visited[j] = true;
+                queue.push_back(j);
+            }
+        }
+    }
+}
+
+/// `P A Pᵀ` for the order `order[new] = old`: row `new` is row `order[new]` of `a` with its
+/// columns renumbered (and re-sorted).
+pub(super) fn permuted(a: &CsrMatrix, order: &[usize]) -> CsrMatrix {
+    let n = a.n_rows();
+    let mut position = vec![0u32; n];
+    for (new, &old) in order.iter().enumerate() {
+        position[old] = new as u32;
+    }
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0);
+    for &old in order {
+        let length = a.row(old).0.len();
+        offsets.push(offsets.last().copied().unwrap_or(0) + length);
+    }
+    let mut indices = vec![0u32; a.nnz()];
+    let mut values = vec![0.0; a.nnz()];
+    let mut rows: Vec<(&mut [u32], &mut [f64])> = Vec::with_capacity(n);
+    let (mut rest_i, mut rest_v) = (&mut indices[..], &mut values[..]);
+    for new in 0..n {
+        let length = offsets[new + 1] - offsets[new];
+        let (row_i, tail_i) = rest_i.split_at_mut(length);
+        let (row_v, tail_v) = rest_v.split_at_mut(length);
+        rows.push((row_i, row_v));
+        (rest_i, rest_v) = (tail_i, tail_v);
+    }
+    rows.into_par_iter().zip(order.par_iter()).for_each_init(
+        Vec::new,
+        |pairs, ((row_i, row_v), &old)| {
+            let (columns, entries) = a.row(old);
+            pairs.clear();
+            pairs.extend(
+                columns
+                    .iter()
+                    .map(|&j| position[j as usize])
+                    .zip(entries.iter().copied()),
+            );
+            pairs.sort_unstable_by_key(|&(j, _)| j);
+            for ((i, v), (j, w)) in row_i.iter_mut().zip(row_v.iter_mut()).zip(pairs.iter()) {
+                *i = *j;
+                *v = *w;
+            }
+        },
+    );
+    CsrMatrix::from_parts(a.n_cols(), offsets, indices, values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The 5-point Laplacian of an `m × m` grid with its rows numbered by `number`.
+    fn grid(m: usize, number: impl Fn(usize) -> usize) -> CsrMatrix {
+        let mut rows = vec![Vec::new(); m * m];
+        for i in 0..m * m {
+            let (x, y) = (i % m, i / m);
+            let mut row = vec![(number(i) as u32, 4.0)];
+            for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+                if (0..m as i64).contains(&xx) && (0..m as i64).contains(&yy) {
+                    row.push((number(yy as usize * m + xx as usize) as u32, -1.0));
+                }
+            }
+            row.sort_by_key(|e| e.0);
+            rows[number(i)] = row;
+        }
+        CsrMatrix::from_rows(m * m, rows)
+    }
+
+    #[test]
+    fn the_breadth_first_order_is_a_permutation_that_makes_a_scrambled_grid_banded() {
+        let m = 120;
+        let scramble = |i: usize| (i * 7919) % (m * m);
+        let a = grid(m, scramble);
+        let order = breadth_first_order(&a);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..m * m).collect::<Vec<_>>());
+        let p = permuted(&a, &order);
+        let bandwidth = (0..m * m)
+            .flat_map(|i| p.row(i).0.iter().map(move |&j| i.abs_diff(j as usize)))
+            .max()
+            .unwrap();
+        // The fronts from a corner are diagonals of at most m rows.
+        assert!(bandwidth <= 2 * m, "bandwidth {bandwidth}");
+        // P A Pᵀ holds the same entries: a_{order[i], order[j]}.
+        for i in (0..m * m).step_by(97) {
+            let (columns, values) = p.row(i);
+            assert!(columns.windows(2).all(|w| w[0] < w[1]));
+            for (&j, &v) in columns.iter().zip(values) {
+                assert_eq!(v, a.get(order[i], order[j as usize]));
+            }
+        }
+    }
+
+    #[test]
+    fn the_order_covers_every_component() {
+        // Two disconnected grids side by side and an isolated row.
+        let m = 10;
+        let a = grid(m, |i| i);
+        let b = grid(m, |i| i);
+        let mut rows: Vec<Vec<(u32, f64)>> = (0..m * m)
+            .map(|i| a.row(i).0.iter().zip(a.row(i).1).map(|(&j, &v)| (j, v)).collect())
+            .collect();
+        rows.push(vec![(rows.len() as u32, 1.0)]);
+        let shift = rows.len() as u32;
+        rows.extend((0..m * m).map(|i| {
+            b.row(i)
+                .0
+                .iter()
+                .zip(b.row(i).1)
+                .map(|(&j, &v)| (j + shift, v))
+                .collect()
+        }));
+        let n = rows.len();
+        let order = breadth_first_order(&CsrMatrix::from_rows(n, rows));
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..n).collect::<Vec<_>>());
+    }
+
+    /// With several blocks the forward and backward sweeps are transposes: for the two-sided
+    /// smoother `x ↦ S(b)`, `S` linear in `b` from `x = 0`, `yᵀ S x = xᵀ S y`; and the ℓ1
+    /// diagonal makes the symmetric sweep a contraction in the energy norm.
+    #[test]
+    fn the_hybrid_sweeps_are_transposes_and_contract_the_error() {
+        let m = 150; // 22 500 rows: 4 blocks
+        let a = grid(m, |i| i);
+        let n = m * m;
+        assert!(n > PARALLEL_ROWS);
+        let smoother = HybridGaussSeidel::new(&a);
+        let symmetric = |b: &[f64]| {
+            let mut x = vec![0.0; n];
+            smoother.sweep(&a, b, &mut x, false);
+            smoother.sweep(&a, b, &mut x, true);
+            x
+        };
+        let u: Vec<f64> = (0..n).map(|i| ((i * 37 % 101) as f64).sin()).collect();
+        let v: Vec<f64> = (0..n).map(|i| ((i * 53 % 89) as f64).cos()).collect();
+        let (su, sv) = (symmetric(&u), symmetric(&v));
+        let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
+        let (left, right) = (dot(&v, &su), dot(&u, &sv));
+        assert!(
+            (left - right).abs() <= 1e-12 * left.abs().max(1.0),
+            "{left} {right}"
+        );
+        // The solution is a fixed point of both sweeps.
+        let b = a.mul_vec(&u);
+        for reverse in [false, true] {
+            let mut x = u.clone();
+            smoother.sweep(&a, &b, &mut x, reverse);
+            let change = x.iter().zip(&u).map(|(x, u)| (x - u).abs()).fold(0.0, f64::max);
+            assert!(change <= 1e-12, "{change}");
+        }
+        // Error propagation on A e = 0: the energy of e falls at every symmetric sweep.
+        let zero = vec![0.0; n];
+        let mut e = u.clone();
+        let energy = |e: &[f64]| dot(e, &a.mul_vec(e));
+        let mut last = energy(&e);
+        for _ in 0..5 {
+            smoother.sweep(&a, &zero, &mut e, false);
+            smoother.sweep(&a, &zero, &mut e, true);
+            let now = energy(&e);
+            assert!(now < last, "{now} >= {last}");
+            last = now;
+        }
+    }
+}
