@@ -3,19 +3,19 @@
 //!   Morton order of their coordinates, cut into ranges of equal node count, and the cells
 //!   given to the rank whose range of keys holds their centroid's key — made before any matrix
 //!   exists;
-//! - [`Partition`], of the replicated assembly ([`crate::solver`]): a bandwidth-reducing order
-//!   of the assembled matrix's graph (reverse Cuthill–McKee, RCM) cut into contiguous ranges
-//!   of equal work (stored entries).
+//! - [`Partition`], of the replicated assembly ([`crate::solver`]): the bandwidth-reducing
+//!   order of the assembled matrix's graph that the AMG smoother uses too
+//!   ([`meshless::sparse::breadth_first_order`]), cut into contiguous ranges of equal work
+//!   (stored entries).
 //!
 //! For the replicated assembly the solver engine sees the assembled matrix only (scalar and
-//! vector unknowns alike), so the order is taken from its graph. RCM's breadth-first levels
-//! are fronts across the domain, so each range is a connected slab whose boundary with the
-//! next range is one front: the off-process entries a rank holds grow like `n^{(D−1)/D}`, as
-//! for a curve order. It is deterministic (ties by degree, then by index), so every rank
-//! computes the same partition without communicating.
+//! vector unknowns alike), so the order is taken from its graph. Its breadth-first levels are
+//! fronts across the domain, so each range is a connected slab whose boundary with the next
+//! range is one front: the off-process entries a rank holds grow like `n^{(D−1)/D}`, as for a
+//! curve order. It depends on the pattern alone, so every rank computes the same partition
+//! without communicating.
 
-use meshless::sparse::CsrMatrix;
-use std::collections::VecDeque;
+use meshless::sparse::{breadth_first_order, CsrMatrix};
 use std::ops::Range;
 
 /// A permutation of the rows and its cut into one contiguous range per rank.
@@ -30,7 +30,7 @@ pub struct Partition {
 }
 
 impl Partition {
-    /// The RCM order of the symmetrised pattern of `k`, cut into `ranks` ranges of about equal
+    /// The breadth-first order of the pattern of `k`, cut into `ranks` ranges of about equal
     /// `Σ (row length + 1)`. A range is empty only when there are fewer rows than ranks.
     ///
     /// # Panics
@@ -38,7 +38,7 @@ impl Partition {
     pub fn new(k: &CsrMatrix, ranks: usize) -> Self {
         assert_eq!(k.n_rows(), k.n_cols(), "a square matrix");
         assert!(ranks > 0, "at least one rank");
-        let order = reverse_cuthill_mckee(k);
+        let order = breadth_first_order(k);
         let mut position = vec![0; order.len()];
         for (new, &old) in order.iter().enumerate() {
             position[old] = new;
@@ -180,71 +180,6 @@ fn split(work: &[usize], ranks: usize) -> Vec<Range<usize>> {
     ranges
 }
 
-/// Reverse Cuthill–McKee on the symmetrised pattern of `k`: breadth-first from a
-/// pseudo-peripheral row of each connected component (the last row reached from a
-/// minimum-degree row), neighbours by increasing degree, the whole order reversed.
-fn reverse_cuthill_mckee(k: &CsrMatrix) -> Vec<usize> {
-    let n = k.n_rows();
-    let mut neighbours: Vec<Vec<usize>> = (0..n)
-        .map(|i| k.row(i).0.iter().map(|&j| j as usize).filter(|&j| j != i).collect())
-        .collect();
-    for i in 0..n {
-        for &j in k.row(i).0 {
-            if j as usize != i {
-                neighbours[j as usize].push(i);
-            }
-        }
-    }
-    for list in &mut neighbours {
-        list.sort_unstable();
-        list.dedup();
-    }
-    let degree: Vec<usize> = neighbours.iter().map(Vec::len).collect();
-    for list in &mut neighbours {
-        list.sort_unstable_by_key(|&j| (degree[j], j));
-    }
-    let mut order = Vec::with_capacity(n);
-    let mut visited = vec![false; n];
-    let mut by_degree: Vec<usize> = (0..n).collect();
-    by_degree.sort_by_key(|&i| (degree[i], i));
-    for &seed in &by_degree {
-        if visited[seed] {
-            continue;
-        }
-        let start = last_reached(seed, &neighbours);
-        let mut queue = VecDeque::from([start]);
-        visited[start] = true;
-        while let Some(i) = queue.pop_front() {
-            order.push(i);
-            for &j in &neighbours[i] {
-                if !visited[j] {
-                    visited[j] = true;
-                    queue.push_back(j);
-                }
-            }
-        }
-    }
-    order.reverse();
-    order
-}
-
-/// The last row a breadth-first search from `seed` reaches (a pseudo-peripheral row).
-fn last_reached(seed: usize, neighbours: &[Vec<usize>]) -> usize {
-    let mut seen = vec![false; neighbours.len()];
-    seen[seed] = true;
-    let mut queue = VecDeque::from([seed]);
-    let mut last = seed;
-    while let Some(i) = queue.pop_front() {
-        last = i;
-        for &j in &neighbours[i] {
-            if !std::mem::replace(&mut seen[j], true) {
-                queue.push_back(j);
-            }
-        }
-    }
-    last
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -291,7 +226,7 @@ mod tests {
     }
 
     #[test]
-    fn rcm_makes_a_scrambled_grid_banded_so_each_range_is_a_slab() {
+    fn the_order_makes_a_scrambled_grid_banded_so_each_range_is_a_slab() {
         let k = grid(30);
         let p = Partition::new(&k, 3);
         let position = &p.position;

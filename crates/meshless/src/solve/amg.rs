@@ -35,11 +35,11 @@
 //! not timed on our matrices (session time); that comparison is still open.
 
 use super::block::{Block, CHUNK};
-use super::gauss_seidel::{breadth_first_order, permuted, HybridGaussSeidel, PARALLEL_ROWS};
+use super::gauss_seidel::{HybridGaussSeidel, PARALLEL_ROWS};
 use super::operator::LinearOperator;
 use super::preconditioner::Preconditioner;
 use super::SolveError;
-use crate::sparse::CsrMatrix;
+use crate::sparse::{breadth_first_order, permuted, CsrMatrix};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 

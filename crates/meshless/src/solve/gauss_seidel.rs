@@ -1,6 +1,5 @@
 //! The multigrid smoother: ℓ1 hybrid Gauss–Seidel (Baker, Falgout, Kolev & Yang 2011,
-//! "Multigrid smoothers for ultraparallel computing", §6), and the breadth-first order that
-//! makes its blocks compact.
+//! "Multigrid smoothers for ultraparallel computing", §6).
 //!
 //! A level of more than [`PARALLEL_ROWS`] rows is cut into [`BLOCKS`] contiguous blocks; each
 //! block is swept by Gauss–Seidel with its own new values and reads the other blocks' values of
@@ -14,9 +13,9 @@
 //! The blocks are fixed by the row count alone, never by the thread count, so the answer is the
 //! same on every machine. They only help when a block's rows are neighbours of each other: on
 //! a quasi-random (Halton) numbering most of a row's couplings would cross blocks and the ℓ1
-//! term would double the diagonal. [`breadth_first_order`] renumbers the fine level by the
-//! fronts of a breadth-first search, so each block is a slab whose couplings cross only into
-//! the slabs beside it. On the 2-D peer problem this costs one CG iteration (15 against 14 at
+//! term would double the diagonal. The AMG renumbers the fine level by the fronts of a
+//! breadth-first search ([`crate::sparse::breadth_first_order`]), so each block is a slab
+//! whose couplings cross only into the slabs beside it. On the 2-D peer problem this costs one CG iteration (15 against 14 at
 //! 60 000 nodes, 17 against 15 at 200 000) and saves about 10 % of the solve on two cores
 //! (`BENCHMARKS.md`); smaller blocks (8 192 rows) cost 3–4 iterations and saved nothing. (A
 //! multicolour Gauss–Seidel, parallel too, was measured slower: its sweep over one colour's
@@ -25,7 +24,6 @@
 use super::block::Block;
 use crate::sparse::CsrMatrix;
 use rayon::prelude::*;
-use std::collections::VecDeque;
 
 /// Blocks of a level that is swept in parallel (more than the two cores of our machines, so
 /// that work stealing evens out blocks of unequal cost).
@@ -105,100 +103,6 @@ impl HybridGaussSeidel {
     }
 }
 
-/// A breadth-first order of the rows of the symmetric pattern of `a`: each connected component
-/// from the last row a first search from its lowest row reaches (a pseudo-peripheral row),
-/// neighbours in index order. `order[new] = old`. Consecutive rows are then on the same or
-/// adjacent fronts, so a range of rows is a slab of the domain.
-pub(super) fn breadth_first_order(a: &CsrMatrix) -> Vec<usize> {
-    let n = a.n_rows();
-    let mut order = Vec::with_capacity(n);
-    let mut visited = vec![false; n];
-    let mut queue = VecDeque::new();
-    for seed in 0..n {
-        if visited[seed] {
-            continue;
-        }
-        // The first search marks the component; unmark it for the second.
-        let component_start = order.len();
-        search(a, seed, &mut visited, &mut queue, &mut order);
-        let start = order[order.len() - 1];
-        for &i in &order[component_start..] {
-            visited[i] = false;
-        }
-        order.truncate(component_start);
-        search(a, start, &mut visited, &mut queue, &mut order);
-    }
-    order
-}
-
-/// Appends to `order` the rows a breadth-first search from `seed` reaches, marking them.
-fn search(
-    a: &CsrMatrix,
-    seed: usize,
-    visited: &mut [bool],
-    queue: &mut VecDeque<usize>,
-    order: &mut Vec<usize>,
-) {
-    visited[seed] = true;
-    queue.push_back(seed);
-    while let Some(i) = queue.pop_front() {
-        order.push(i);
-        for &j in a.row(i).0 {
-            let j = j as usize;
-            if !visited[j] {
-                visited[j] = true;
-                queue.push_back(j);
-            }
-        }
-    }
-}
-
-/// `P A Pᵀ` for the order `order[new] = old`: row `new` is row `order[new]` of `a` with its
-/// columns renumbered (and re-sorted).
-pub(super) fn permuted(a: &CsrMatrix, order: &[usize]) -> CsrMatrix {
-    let n = a.n_rows();
-    let mut position = vec![0u32; n];
-    for (new, &old) in order.iter().enumerate() {
-        position[old] = new as u32;
-    }
-    let mut offsets = Vec::with_capacity(n + 1);
-    offsets.push(0);
-    for &old in order {
-        let length = a.row(old).0.len();
-        offsets.push(offsets.last().copied().unwrap_or(0) + length);
-    }
-    let mut indices = vec![0u32; a.nnz()];
-    let mut values = vec![0.0; a.nnz()];
-    let mut rows: Vec<(&mut [u32], &mut [f64])> = Vec::with_capacity(n);
-    let (mut rest_i, mut rest_v) = (&mut indices[..], &mut values[..]);
-    for new in 0..n {
-        let length = offsets[new + 1] - offsets[new];
-        let (row_i, tail_i) = rest_i.split_at_mut(length);
-        let (row_v, tail_v) = rest_v.split_at_mut(length);
-        rows.push((row_i, row_v));
-        (rest_i, rest_v) = (tail_i, tail_v);
-    }
-    rows.into_par_iter().zip(order.par_iter()).for_each_init(
-        Vec::new,
-        |pairs, ((row_i, row_v), &old)| {
-            let (columns, entries) = a.row(old);
-            pairs.clear();
-            pairs.extend(
-                columns
-                    .iter()
-                    .map(|&j| position[j as usize])
-                    .zip(entries.iter().copied()),
-            );
-            pairs.sort_unstable_by_key(|&(j, _)| j);
-            for ((i, v), (j, w)) in row_i.iter_mut().zip(row_v.iter_mut()).zip(pairs.iter()) {
-                *i = *j;
-                *v = *w;
-            }
-        },
-    );
-    CsrMatrix::from_parts(a.n_cols(), offsets, indices, values)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -219,58 +123,6 @@ mod tests {
             rows[number(i)] = row;
         }
         CsrMatrix::from_rows(m * m, rows)
-    }
-
-    #[test]
-    fn the_breadth_first_order_is_a_permutation_that_makes_a_scrambled_grid_banded() {
-        let m = 120;
-        let scramble = |i: usize| (i * 7919) % (m * m);
-        let a = grid(m, scramble);
-        let order = breadth_first_order(&a);
-        let mut sorted = order.clone();
-        sorted.sort_unstable();
-        assert_eq!(sorted, (0..m * m).collect::<Vec<_>>());
-        let p = permuted(&a, &order);
-        let bandwidth = (0..m * m)
-            .flat_map(|i| p.row(i).0.iter().map(move |&j| i.abs_diff(j as usize)))
-            .max()
-            .unwrap();
-        // The fronts from a corner are diagonals of at most m rows.
-        assert!(bandwidth <= 2 * m, "bandwidth {bandwidth}");
-        // P A Pᵀ holds the same entries: a_{order[i], order[j]}.
-        for i in (0..m * m).step_by(97) {
-            let (columns, values) = p.row(i);
-            assert!(columns.windows(2).all(|w| w[0] < w[1]));
-            for (&j, &v) in columns.iter().zip(values) {
-                assert_eq!(v, a.get(order[i], order[j as usize]));
-            }
-        }
-    }
-
-    #[test]
-    fn the_order_covers_every_component() {
-        // Two disconnected grids side by side and an isolated row.
-        let m = 10;
-        let a = grid(m, |i| i);
-        let b = grid(m, |i| i);
-        let mut rows: Vec<Vec<(u32, f64)>> = (0..m * m)
-            .map(|i| a.row(i).0.iter().zip(a.row(i).1).map(|(&j, &v)| (j, v)).collect())
-            .collect();
-        rows.push(vec![(rows.len() as u32, 1.0)]);
-        let shift = rows.len() as u32;
-        rows.extend((0..m * m).map(|i| {
-            b.row(i)
-                .0
-                .iter()
-                .zip(b.row(i).1)
-                .map(|(&j, &v)| (j + shift, v))
-                .collect()
-        }));
-        let n = rows.len();
-        let order = breadth_first_order(&CsrMatrix::from_rows(n, rows));
-        let mut sorted = order.clone();
-        sorted.sort_unstable();
-        assert_eq!(sorted, (0..n).collect::<Vec<_>>());
     }
 
     /// With several blocks the forward and backward sweeps are transposes: for the two-sided

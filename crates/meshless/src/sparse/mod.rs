@@ -5,10 +5,12 @@
 mod csr;
 mod gram;
 mod graph;
+mod ordering;
 
 pub use csr::CsrMatrix;
 pub use gram::{GramSum, Pattern};
 pub use graph::Graph;
+pub use ordering::{breadth_first_order, permuted};
 
 use crate::{Point, Result};
 use rayon::prelude::*;
