@@ -12,7 +12,9 @@ overrides. For each tool a ladder of resolutions is run (steps of 2^(1/4) = 1.19
 until the relative L² error is below the finest target. Then the smallest run of each tool that
 reaches each target is re-timed round-robin (every round runs every tool once, so that all
 tools see the same machine load; the fastest round is kept and the median shown). The table
-gives its time with and without mesh (or cloud) generation. Every run goes to a JSON file.
+gives its time with and without mesh (or cloud) generation. Every run goes to a JSON file,
+rewritten after every rung and every round: a run that is killed keeps what it measured, and
+`--ladders-from` re-times its ladders.
 
 Timings:
   * scikit-fem: `time.perf_counter` around mesh generation (`MeshTri/MeshTet.init_tensor`) and
@@ -353,13 +355,13 @@ def best_of(repeat: int, fn, *args) -> dict:
     return min(runs, key=lambda r: r["total_s"])
 
 
-def climb(label: str, ladder, fn, repeat: int, log, max_seconds: float, targets) -> list[dict]:
+def climb(label: str, ladder, fn, repeat: int, log, max_seconds: float, targets, runs, save):
     """Runs `fn(step)` up the ladder until the finest target is reached (or a run takes longer
-    than `max_seconds`)."""
-    runs = []
+    than `max_seconds`), appending each rung to `runs` and calling `save()` after it."""
     for step in ladder:
         run = best_of(repeat, fn, step)
         runs.append(run)
+        save()
         if len(runs) == 1 and run["l2"] <= max(targets):
             log(f"  warning: {label} starts below {max(targets):.0e}; start the ladder lower")
         log(
@@ -371,7 +373,6 @@ def climb(label: str, ladder, fn, repeat: int, log, max_seconds: float, targets)
         if run["total_s"] > max_seconds:
             log(f"  {label}: stopped, a run took more than {max_seconds} s")
             break
-    return runs
 
 
 def geometric(start: float, factor: float, count: int, integer: bool = True):
@@ -412,9 +413,10 @@ def table(groups: dict[str, list[dict]], targets) -> str:
     return "\n".join(lines)
 
 
-def retime(solvers, groups, rounds: int, log, targets) -> dict[str, dict[str, dict]]:
+def retime(solvers, groups, rounds: int, log, targets, save) -> None:
     """Re-runs each tool's smallest run reaching each target, round-robin over the tools for
-    `rounds` rounds, so that every tool sees the same machine load; keeps the fastest round."""
+    `rounds` rounds, so that every tool sees the same machine load; keeps the fastest round.
+    Calls `save(retimed so far)` after every round."""
     chosen = {}
     for label, runs in groups.items():
         for target in targets:
@@ -431,12 +433,14 @@ def retime(solvers, groups, rounds: int, log, targets) -> dict[str, dict[str, di
             totals[key].append(run["total_s"])
             if key not in best or run["total_s"] < best[key]["total_s"]:
                 best[key] = run
-    out: dict[str, dict[str, dict]] = {}
-    for key, targets in chosen.items():
-        run = dict(best[key], median_total_s=float(np.median(totals[key])), rounds=totals[key])
-        for target in targets:
-            out.setdefault(key[0], {})[f"{target:.0e}"] = run
-    return out
+        out: dict[str, dict[str, dict]] = {}
+        for key, targets in chosen.items():
+            run = dict(
+                best[key], median_total_s=float(np.median(totals[key])), rounds=totals[key]
+            )
+            for target in targets:
+                out.setdefault(key[0], {})[f"{target:.0e}"] = run
+        save(out)
 
 
 def final_table(groups, retimed, targets) -> str:
@@ -507,6 +511,32 @@ def main() -> int:
     def log(msg):
         print(msg, file=sys.stderr, flush=True)
 
+    versions = {"python": platform.python_version()}
+    for module in ("numpy", "scipy", "skfem", "ngsolve", "pyamg"):
+        try:
+            versions[module] = __import__(module).__version__
+        except Exception:  # noqa: BLE001 - report what is there
+            pass
+    versions["ngsolve_threads"] = threads
+    versions["rayon_threads"] = os.environ.get("RAYON_NUM_THREADS", f"all ({os.cpu_count()})")
+    problem = {"dim": dim, "order": order, "exact": EXACT[dim], "targets": targets}
+    groups: dict[str, list[dict]] = {}
+    retimed: dict[str, dict[str, dict]] = {}
+
+    def save(retimed_so_far=None):
+        """Writes what is measured so far (after every rung and every round, so that a killed
+        run keeps its ladders for `--ladders-from`); a rename, so the file is never cut."""
+        if retimed_so_far is not None:
+            retimed.update(retimed_so_far)
+        partial = args.json.with_name(args.json.name + ".partial")
+        partial.write_text(
+            json.dumps(
+                {"versions": versions, "problem": problem, "runs": groups, "retimed": retimed},
+                indent=1,
+            )
+        )
+        partial.replace(args.json)
+
     with tempfile.TemporaryDirectory(prefix="meshless-peers-") as tmp:
         # label -> (ladder, run function of one rung)
         solvers = {}
@@ -541,34 +571,25 @@ def main() -> int:
             run_ngsolve(0.3, False, threads, dim, order)
 
         if args.ladders_from:
-            groups = json.loads(args.ladders_from.read_text())["runs"]
-            groups = {label: runs for label, runs in groups.items() if label in solvers}
+            loaded = json.loads(args.ladders_from.read_text())["runs"]
+            groups.update({label: runs for label, runs in loaded.items() if label in solvers})
         else:
-            groups = {}
             for label, (ladder, fn) in solvers.items():
                 log(label)
-                groups[label] = climb(
-                    label, ladder, fn, args.repeat, log, args.max_seconds, targets
+                groups[label] = []
+                climb(
+                    label,
+                    ladder,
+                    fn,
+                    args.repeat,
+                    log,
+                    args.max_seconds,
+                    targets,
+                    groups[label],
+                    save,
                 )
-        retimed = retime(
-            {k: fn for k, (_, fn) in solvers.items()}, groups, args.rounds, log, targets
-        )
-
-    versions = {"python": platform.python_version()}
-    for module in ("numpy", "scipy", "skfem", "ngsolve", "pyamg"):
-        try:
-            versions[module] = __import__(module).__version__
-        except Exception:  # noqa: BLE001 - report what is there
-            pass
-    versions["ngsolve_threads"] = threads
-    versions["rayon_threads"] = os.environ.get("RAYON_NUM_THREADS", f"all ({os.cpu_count()})")
-    problem = {"dim": dim, "order": order, "exact": EXACT[dim], "targets": targets}
-    args.json.write_text(
-        json.dumps(
-            {"versions": versions, "problem": problem, "runs": groups, "retimed": retimed},
-            indent=1,
-        )
-    )
+        save()
+        retime({k: fn for k, (_, fn) in solvers.items()}, groups, args.rounds, log, targets, save)
     print(f"versions: {versions}")
     print(f"problem: {problem}")
     print("Ladders (fastest of --repeat per rung):")
