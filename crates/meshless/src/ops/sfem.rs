@@ -81,8 +81,8 @@ pub struct MeshSampling<const D: usize> {
     pub cell_centroids: Vec<Point<D>>,
     /// The boundary faces, oriented outward.
     pub boundary_faces: Vec<BoundaryFace<D>>,
-    /// `φ_j(x_c)`, one row per cell.
-    pub cell_values: CsrMatrix,
+    /// `φ_j(x_c)`, one row per cell (shared with the [`NodalGradient::Factored`] of a system).
+    pub cell_values: Arc<CsrMatrix>,
     /// `∂_a φ_j(x_c)`, one matrix per component `a`, one row per cell; `None` if sampled
     /// without [`CentroidDerivatives::Sampled`].
     pub cell_gradients: Option<[CsrMatrix; D]>,
@@ -91,8 +91,9 @@ pub struct MeshSampling<const D: usize> {
     pub cell_diffuse_gradients: Option<[CsrMatrix; D]>,
     /// `φ_j(x_F)`, one row per boundary face (in the order of `boundary_faces`).
     pub boundary_values: CsrMatrix,
-    /// Gauss-MLS cell gradient (4.20), one matrix per component, one row per cell.
-    pub gauss_gradient: [CsrMatrix; D],
+    /// Gauss-MLS cell gradient (4.20), one matrix per component, one row per cell (shared
+    /// with the [`NodalGradient::Factored`] of a system).
+    pub gauss_gradient: Arc<[CsrMatrix; D]>,
     /// `φ_j(x_i)` at the nodes themselves (the reconstruction of the stabilisation 4.15).
     pub node_values: CsrMatrix,
     /// Faces of the integration mesh, all sampled.
@@ -235,7 +236,7 @@ impl<const D: usize> MeshSampling<D> {
             .collect::<Vec<_>>()
             .into_iter()
             .collect::<Result<_>>()?;
-        let cell_values = sampled_matrix(n, &cell_shapes, |s, k| s.values[k]);
+        let cell_values = Arc::new(sampled_matrix(n, &cell_shapes, |s, k| s.values[k]));
         let component = |a: usize, pick: fn(&ShapeFunctions<D>) -> &[Point<D>]| {
             sampled_matrix(n, &cell_shapes, |s, k| pick(s)[k][a])
         };
@@ -363,7 +364,7 @@ impl<const D: usize> MeshSampling<D> {
             })
             .collect();
         drop(face_shapes);
-        let gauss_gradient = components_matrix(n, &gauss_rows);
+        let gauss_gradient = Arc::new(components_matrix(n, &gauss_rows));
         Ok(MeshSampling {
             cell_volumes,
             cell_centroids,
@@ -488,7 +489,7 @@ impl<const D: usize> MeshSampling<D> {
     /// the centroids ([`CentroidDerivatives::Skipped`]).
     pub fn cell_gradient(&self, kind: CellGradientKind) -> Result<Cow<'_, [CsrMatrix; D]>> {
         let one_point = match kind {
-            CellGradientKind::GaussMls => return Ok(Cow::Borrowed(&self.gauss_gradient)),
+            CellGradientKind::GaussMls => return Ok(Cow::Borrowed(&*self.gauss_gradient)),
             CellGradientKind::OnePointFmls => &self.cell_gradients,
             CellGradientKind::OnePointDmls => &self.cell_diffuse_gradients,
         };
@@ -516,11 +517,12 @@ impl<const D: usize> MeshSampling<D> {
     /// The nodal SFEM gradient (2.80–2.81) as its two factors, `A_a = Φ_Cᵀ A^{Gauss}_a`
     /// ([`NodalGradient::Factored`]): what the EFG form needs to evaluate nodal gradients,
     /// without forming the product (it has the two-hop pattern of a stiffness matrix, and
-    /// forming it was half the 2-D EFG assembly time).
+    /// forming it was half the 2-D EFG assembly time). The factors are the sampling's own
+    /// (shared, not copied: a copy was 0.45 kB a node of the 2-D peer problem).
     pub fn nodal_gradient(&self) -> NodalGradient<D> {
         NodalGradient::Factored {
-            cell_values_t: self.cell_values.transpose(),
-            cell_gradient: self.gauss_gradient.clone(),
+            cell_values: Arc::clone(&self.cell_values),
+            cell_gradient: Arc::clone(&self.gauss_gradient),
         }
     }
 
@@ -573,12 +575,12 @@ impl<const D: usize> MeshSampling<D> {
 pub enum NodalGradient<const D: usize> {
     /// The matrices `A_a`.
     Assembled([CsrMatrix; D]),
-    /// `A_a = cell_values_t · cell_gradient[a]`.
+    /// `A_a = cell_valuesᵀ · cell_gradient[a]`.
     Factored {
-        /// `Pᵀ`, one row per node.
-        cell_values_t: CsrMatrix,
+        /// `Φ_C`, one row per cell.
+        cell_values: Arc<CsrMatrix>,
         /// `G_a`, one row per cell.
-        cell_gradient: [CsrMatrix; D],
+        cell_gradient: Arc<[CsrMatrix; D]>,
     },
 }
 
@@ -592,9 +594,9 @@ impl<const D: usize> NodalGradient<D> {
         match self {
             NodalGradient::Assembled(matrices) => matrices[a].mul_vec(u),
             NodalGradient::Factored {
-                cell_values_t,
+                cell_values,
                 cell_gradient,
-            } => cell_values_t.mul_vec(&cell_gradient[a].mul_vec(u)),
+            } => cell_values.transpose_mul_vec(&cell_gradient[a].mul_vec(u)),
         }
     }
 
@@ -603,13 +605,16 @@ impl<const D: usize> NodalGradient<D> {
         match self {
             NodalGradient::Assembled(matrices) => matrices.clone(),
             NodalGradient::Factored {
-                cell_values_t,
+                cell_values,
                 cell_gradient,
-            } => std::array::from_fn(|a| {
-                GramSum::new()
-                    .product(cell_values_t.clone(), &cell_gradient[a])
-                    .assemble()
-            }),
+            } => {
+                let cell_values_t = cell_values.transpose();
+                std::array::from_fn(|a| {
+                    GramSum::new()
+                        .product(cell_values_t.clone(), &cell_gradient[a])
+                        .assemble()
+                })
+            }
         }
     }
 }

@@ -34,6 +34,7 @@ use crate::mesh::Mesh;
 use crate::ops::sfem::{BoundaryFace, CellGradientKind, CentroidDerivatives, MeshSampling};
 use crate::sparse::{CsrMatrix, GramSum};
 use crate::{Point, Result};
+use std::sync::Arc;
 
 pub use super::nitsche::weights_from_sums;
 
@@ -135,8 +136,8 @@ impl<const D: usize> PieceSampling<D> {
             piece,
             cell_volumes: sampling.cell_volumes,
             cell_centroids: sampling.cell_centroids,
-            cell_values: sampling.cell_values,
-            gauss_gradient: sampling.gauss_gradient,
+            cell_values: Arc::unwrap_or_clone(sampling.cell_values),
+            gauss_gradient: Arc::unwrap_or_clone(sampling.gauss_gradient),
             boundary_faces: sampling.boundary_faces,
             boundary_values: sampling.boundary_values,
             node_values: sampling.node_values,
