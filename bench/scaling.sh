@@ -13,8 +13,8 @@
 # Binaries: MESHLESS (default target/release/meshless), CORRECTION
 # (target/release/examples/correction_scaling, built with
 # `cargo build --release -p meshless-bench --features hand-run --example correction_scaling`).
-# Each run is capped at 12 GiB of address space (prlimit); a run that hits the cap is reported
-# as such and ends that series. Expected runtime with the defaults: about 15 minutes on 2 cores.
+# Each run is capped at LIMIT_GIB (default 12) GiB of address space (prlimit); a run that hits
+# the cap is reported as such and ends that series. Expected runtime with the defaults: about 15 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 meshless=${MESHLESS:-target/release/meshless}
@@ -23,7 +23,8 @@ cases=("$@")
 [ ${#cases[@]} -gt 0 ] || cases=(2d 3d correction)
 scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT
-limit=$((12 * 1024 * 1024 * 1024))
+limit_gib=${LIMIT_GIB:-12}
+limit=$((limit_gib * 1024 * 1024 * 1024))
 
 # Least-squares slope of log(time) against log(nodes) over the "nodes seconds" lines of $1.
 exponent() {
@@ -48,7 +49,7 @@ for case in "${cases[@]}"; do
         out="$scratch/$case-$n.json"
         if ! prlimit --as=$limit /usr/bin/time -f "%M %e" -o "$out.time" \
           "$meshless" solve "$example" --n "$n" --json --quiet >"$out" 2>"$out.err"; then
-          echo "| $n | – | – | – | – | – | – | – | over 12 GiB or failed: $(tail -c 160 "$out.err" | tr '\n' ' ') | – |"
+          echo "| $n | – | – | – | – | – | – | – | over $limit_gib GiB or failed: $(tail -c 160 "$out.err" | tr '\n' ' ') | – |"
           break
         fi
         read -r peak wall <"$out.time"
@@ -67,7 +68,7 @@ for case in "${cases[@]}"; do
         out="$scratch/correction-$n.json"
         if ! ORDERING=$ordering prlimit --as=$limit /usr/bin/time -f "%M %e" -o "$out.time" \
           "$correction" direct "$n" >"$out" 2>"$out.err"; then
-          echo "| $n | – | – | – | – | – | – | over 12 GiB or failed: $(tail -c 160 "$out.err" | tr '\n' ' ') |"
+          echo "| $n | – | – | – | – | – | – | over $limit_gib GiB or failed: $(tail -c 160 "$out.err" | tr '\n' ' ') |"
           break
         fi
         read -r peak wall <"$out.time"
