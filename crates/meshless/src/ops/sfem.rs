@@ -518,7 +518,7 @@ impl<const D: usize> MeshSampling<D> {
     /// ([`NodalGradient::Factored`]): what the EFG form needs to evaluate nodal gradients,
     /// without forming the product (it has the two-hop pattern of a stiffness matrix, and
     /// forming it was half the 2-D EFG assembly time). The factors are the sampling's own
-    /// (shared, not copied: a copy was 0.45 kB a node of the 2-D peer problem).
+    /// (shared, not copied: the copies were 0.7 kB a node of the 2-D peer problem).
     pub fn nodal_gradient(&self) -> NodalGradient<D> {
         NodalGradient::Factored {
             cell_values: Arc::clone(&self.cell_values),
