@@ -335,13 +335,14 @@ impl<const D: usize> MeshSampling<D> {
                 .collect(),
             boundary_shapes.flat_map(|s| s.values.iter().copied()).collect(),
         );
+        // Each row is gathered from the cell's faces (a node once per face that sees it) in a
+        // scratch buffer of the thread, merged there, and stored at its merged length. Rows
+        // kept at their gathered capacity (each node about once per face) raised the peak of
+        // the 3-D peer problem at 3·10⁵ nodes from 5.9 to 7.3 GB (BENCHMARKS.md).
         let gauss_rows: Vec<Vec<(u32, Point<D>)>> = cells
             .par_iter()
-            .map(|&c| {
-                let length = topology
-                    .facets(D, c)
-                    .map(|(f, _)| face_shapes[at_face(f)].nodes.len());
-                let mut row = Vec::with_capacity(length.sum());
+            .map_init(Vec::new, |row, &c| {
+                row.clear();
                 for (f, o) in topology.facets(D, c) {
                     let o = f64::from(o);
                     let oriented = geometry.vector_area(f) * o;
@@ -359,8 +360,8 @@ impl<const D: usize> MeshSampling<D> {
                         }
                     }
                 }
-                merge_row(&mut row);
-                row
+                merge_row(row);
+                row.clone()
             })
             .collect();
         drop(face_shapes);
