@@ -33,8 +33,14 @@ run() {  # label, threads, ranks (0: the serial library, no PETSc)
   if [ "$ranks" = 0 ]; then
     json=$(RAYON_NUM_THREADS="$threads" "$bin" solve "$case_file" --n "$n" --json --quiet)
   else
-    json=$(RAYON_NUM_THREADS="$threads" mpirun --oversubscribe -n "$ranks" "$bin" solve "$case_file" \
-      --n "$n" --json --quiet --petsc)
+    # Open MPI binds each rank to one core when there are at most 2 ranks: right for
+    # single-threaded ranks (2 x 1 thread at 4.9e5 nodes: 68 s bound, 86 s unbound), but it
+    # puts both threads of a 2-thread rank on one core (shape functions at 6e4 nodes: 2.24 s
+    # bound, 1.40 s unbound), so a multi-threaded rank runs unbound.
+    local binding=core
+    [ "$threads" -gt 1 ] && binding=none
+    json=$(RAYON_NUM_THREADS="$threads" mpirun --oversubscribe --bind-to "$binding" -n "$ranks" \
+      "$bin" solve "$case_file" --n "$n" --json --quiet --petsc)
   fi
   echo "$json" | python3 -c "
 import json, sys
