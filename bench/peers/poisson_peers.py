@@ -479,6 +479,12 @@ def main() -> int:
     )
     parser.add_argument("--ngsolve-threads", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--skip-peers", action="store_true")
+    parser.add_argument(
+        "--skip-netgen",
+        action="store_true",
+        help="leave out NGSolve on netgen's mesh (its mesh generation dominates its time: 171 s "
+        "a run at 1e-3 in 3-D)",
+    )
     parser.add_argument("--skip-meshless", action="store_true", help="re-run only the peers")
     parser.add_argument(
         "--ladders-from", type=Path, help="reuse the ladders of an earlier JSON; only re-time"
@@ -552,13 +558,14 @@ def main() -> int:
                 geometric(grid_start, grid_step, 80),
                 lambda n: run_skfem(n, dim, order),
             )
-            maxh = [
-                round(v, 6) for v in geometric(maxh_start, 1 / grid_step, 80, integer=False)
-            ]
-            solvers[f"NGSolve P{order} (netgen)"] = (
-                maxh,
-                lambda h: run_ngsolve(h, False, threads, dim, order),
-            )
+            if not args.skip_netgen:
+                maxh = [
+                    round(v, 6) for v in geometric(maxh_start, 1 / grid_step, 80, integer=False)
+                ]
+                solvers[f"NGSolve P{order} (netgen)"] = (
+                    maxh,
+                    lambda h: run_ngsolve(h, False, threads, dim, order),
+                )
             solvers[f"NGSolve P{order} (structured)"] = (
                 geometric(grid_start, grid_step, 80),
                 lambda n: run_ngsolve(n, True, threads, dim, order),
