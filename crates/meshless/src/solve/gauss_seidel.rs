@@ -106,24 +106,7 @@ impl HybridGaussSeidel {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The 5-point Laplacian of an `m × m` grid with its rows numbered by `number`.
-    fn grid(m: usize, number: impl Fn(usize) -> usize) -> CsrMatrix {
-        let mut rows = vec![Vec::new(); m * m];
-        for i in 0..m * m {
-            let (x, y) = (i % m, i / m);
-            let mut row = vec![(number(i) as u32, 4.0)];
-            for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
-                let (xx, yy) = (x as i64 + dx, y as i64 + dy);
-                if (0..m as i64).contains(&xx) && (0..m as i64).contains(&yy) {
-                    row.push((number(yy as usize * m + xx as usize) as u32, -1.0));
-                }
-            }
-            row.sort_by_key(|e| e.0);
-            rows[number(i)] = row;
-        }
-        CsrMatrix::from_rows(m * m, rows)
-    }
+    use crate::sparse::five_point_laplacian as grid;
 
     /// With several blocks the forward and backward sweeps are transposes: for the two-sided
     /// smoother `x ↦ S(b)`, `S` linear in `b` from `x = 0`, `yᵀ S x = xᵀ S y`; and the ℓ1

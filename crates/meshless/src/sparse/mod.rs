@@ -10,6 +10,8 @@ mod ordering;
 pub use csr::CsrMatrix;
 pub use gram::{GramSum, Pattern};
 pub use graph::Graph;
+#[cfg(test)]
+pub(crate) use ordering::five_point_laplacian;
 pub use ordering::{breadth_first_order, permuted};
 
 use crate::{Point, Result};

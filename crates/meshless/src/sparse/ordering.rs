@@ -109,27 +109,30 @@ pub fn permuted(a: &CsrMatrix, order: &[usize]) -> CsrMatrix {
     CsrMatrix::from_parts(a.n_cols(), offsets, indices, values)
 }
 
+/// The 5-point Laplacian of an `m × m` grid with its rows numbered by `number` (a test
+/// matrix of the solvers' unit tests too).
+#[cfg(test)]
+pub(crate) fn five_point_laplacian(m: usize, number: impl Fn(usize) -> usize) -> CsrMatrix {
+    let mut rows = vec![Vec::new(); m * m];
+    for i in 0..m * m {
+        let (x, y) = (i % m, i / m);
+        let mut row = vec![(number(i) as u32, 4.0)];
+        for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+            let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+            if (0..m as i64).contains(&xx) && (0..m as i64).contains(&yy) {
+                row.push((number(yy as usize * m + xx as usize) as u32, -1.0));
+            }
+        }
+        row.sort_by_key(|e| e.0);
+        rows[number(i)] = row;
+    }
+    CsrMatrix::from_rows(m * m, rows)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The 5-point Laplacian of an `m × m` grid with its rows numbered by `number`.
-    fn grid(m: usize, number: impl Fn(usize) -> usize) -> CsrMatrix {
-        let mut rows = vec![Vec::new(); m * m];
-        for i in 0..m * m {
-            let (x, y) = (i % m, i / m);
-            let mut row = vec![(number(i) as u32, 4.0)];
-            for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
-                let (xx, yy) = (x as i64 + dx, y as i64 + dy);
-                if (0..m as i64).contains(&xx) && (0..m as i64).contains(&yy) {
-                    row.push((number(yy as usize * m + xx as usize) as u32, -1.0));
-                }
-            }
-            row.sort_by_key(|e| e.0);
-            rows[number(i)] = row;
-        }
-        CsrMatrix::from_rows(m * m, rows)
-    }
+    use five_point_laplacian as grid;
 
     #[test]
     fn the_breadth_first_order_is_a_permutation_that_makes_a_scrambled_grid_banded() {
